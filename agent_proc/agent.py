@@ -1,0 +1,369 @@
+"""The BECCA agent: the feature creator and the reinforcement learner composed, one step at a time.
+
+One step (the paper's figure 1): read sensors and reward; update groups and features; express
+the input as feature activity; train the model on the transition that just ended; attend to
+the most salient feature and update working memory; select a deliberate action (or explore),
+add the reactive actions with a bounded sum, and feed the executed action back to working
+memory so it becomes part of the next transition's cause.
+
+Example:
+    >>> import numpy as np
+    >>> from agent_proc import Agent
+    >>> agent = Agent(n_sensors=3, n_actions=2, seed=0)
+    >>> actions = agent.step(np.array([1.0, 0.0, 0.5]), reward=0.0)
+    >>> actions.shape, bool(((actions >= 0) & (actions <= 1)).all())
+    ((2,), True)
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from . import checkpoint as ckpt
+from .attention import Attention
+from .checkpoint import CheckpointError, Interface, InterfaceMismatch
+from .deliberation import Deliberation
+from .exploration import Exploration, Mode
+from .feature_creator import FeatureCreator
+from .mathops import bounded_sum
+from .model import Model
+from .params import AgentParams
+from .reaction import Reaction
+from .working_memory import WorkingMemory
+
+__all__ = ["Agent"]
+
+NO_CAUSE = -1
+"""Marks that no transition is pending (before the first step)."""
+
+
+class Agent:
+    """A BECCA agent for `n_sensors` inputs in [0, 1] and `n_actions` outputs in [0, 1]."""
+
+    def __init__(
+        self,
+        n_sensors: int,
+        n_actions: int,
+        seed: int | None = 0,
+        sensor_names: Sequence[str] | None = None,
+        action_names: Sequence[str] | None = None,
+        family: str | None = None,
+        **params: Any,
+    ) -> None:
+        """Builds a fresh agent.
+
+        Args:
+            n_sensors: Number of sensor channels (at least 1).
+            n_actions: Number of action channels (at least 1).
+            seed: Seed of the agent's only random generator.
+            sensor_names: Optional names of the sensor channels (recorded in checkpoints).
+            action_names: Optional names of the action channels.
+            family: Optional world family the agent is trained on.
+            **params: Overrides of `AgentParams` fields.
+
+        Raises:
+            ValueError: For bad counts, names of the wrong length or unknown parameters.
+        """
+        for name, value in (("n_sensors", n_sensors), ("n_actions", n_actions)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"Agent: {name} must be an integer >= 1, got {value!r}")
+        names: dict[str, tuple[str, ...] | None] = {}
+        for label, given, count in (
+            ("sensor_names", sensor_names, n_sensors),
+            ("action_names", action_names, n_actions),
+        ):
+            if given is not None:
+                given = tuple(str(x) for x in given)
+                if len(given) != count:
+                    raise ValueError(f"Agent: {label} has {len(given)} names for {count} channels")
+            names[label] = given
+        self.interface = Interface(
+            int(n_sensors), int(n_actions), names["sensor_names"], names["action_names"], family
+        )
+        self.params = AgentParams.from_dict(params)
+        self.rng = np.random.default_rng(seed)
+        self._build()
+
+    def _build(self) -> None:
+        """Allocates every part and buffer for the current interface and parameters."""
+        ns, na = self.interface.n_sensors, self.interface.n_actions
+        p = self.params
+        self.n_sensors, self.n_actions = ns, na
+        self.n_base = ns + na
+        self.action_slice = slice(ns, ns + na)
+        self.features = FeatureCreator(self.n_base, p)
+        cap = self.features.capacity
+        self.attention = Attention(self.action_slice, cap, p)
+        self.memory = WorkingMemory(cap, p)
+        self.model = Model(cap, p)
+        self.deliberation = Deliberation(self.action_slice, cap, p)
+        self.reaction = Reaction(self.action_slice)
+        self.exploration = Exploration(na, p)
+        self.step_count = 0
+        self._inputs = np.zeros(cap)
+        """[sensors, previous action, previous created-feature activity]."""
+        self._activity = np.zeros(cap)
+        """[sensors, previous action, current created-feature activity]: the feature activity."""
+        self._context = np.zeros(cap)
+        """Working memory when the pending transition's cause happened."""
+        self._cause = NO_CAUSE
+        self._action = np.zeros(na)
+        self._attended = -1
+        self._mode = Mode.OBSERVE
+
+    # --- the step -----------------------------------------------------------------------------
+
+    def step(self, sensors: np.ndarray | Sequence[float], reward: float) -> np.ndarray:
+        """Advances one time step.
+
+        Args:
+            sensors: `n_sensors` floats in [0, 1].
+            reward: The reward for the current situation, in [-1, 1].
+
+        Returns:
+            A new array of `n_actions` floats in [0, 1].
+
+        Raises:
+            ValueError: For a wrong length, NaN/inf or out-of-range values; the agent's state
+                is then unchanged.
+        """
+        s = self._check_sensors(sensors)
+        r = self._check_reward(reward)
+        ns, nb = self.n_sensors, self.n_base
+        x, f = self._inputs, self._activity
+        x[:ns] = s
+        x[ns:nb] = self._action
+        n = self.features.n_inputs
+        x[nb:n] = f[nb:n]
+        self.features.step(x, f)
+        n = self.features.n_inputs
+        if self._cause != NO_CAUSE:
+            self.model.train(self._context, self._cause, f, r, n)
+        self.deliberation.decay_goals(f, n)
+        attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
+        self.memory.update(attended, n)
+        mode, channel = self.exploration.draw(self.rng)
+        action = np.zeros(self.n_actions)
+        if mode is Mode.DELIBERATE and self.params.deliberation:
+            chosen = self.deliberation.choose(self.memory.vector, n, r, self.model)
+            channel = -1 if chosen is None else chosen
+        if channel >= 0:
+            action[channel] = 1.0
+        if mode is not Mode.OBSERVE and self.params.reaction:
+            action = bounded_sum(self.reaction.react(f, n, self.model), action)
+        self._context[:n] = self.memory.vector[:n]
+        if channel >= 0:
+            self._cause = ns + channel
+            self.memory.feed_back(self._cause)
+        else:
+            self._cause = attended
+        self._action = action
+        self._attended = attended
+        self._mode = mode
+        self.step_count += 1
+        return action.copy()
+
+    def _check_sensors(self, sensors: np.ndarray | Sequence[float]) -> np.ndarray:
+        """Returns the sensors as float64, or raises ValueError saying what is wrong."""
+        try:
+            s = np.asarray(sensors, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"Agent.step: sensors must be numeric, got {sensors!r:.80}") from exc
+        if s.shape != (self.n_sensors,):
+            raise ValueError(
+                f"Agent.step: expected {self.n_sensors} sensors (shape ({self.n_sensors},)), "
+                f"got shape {s.shape}"
+            )
+        lo, hi = s.min(), s.max()
+        if not (lo >= 0.0 and hi <= 1.0):
+            bad = np.flatnonzero(~((s >= 0.0) & (s <= 1.0)))[:5]
+            raise ValueError(
+                f"Agent.step: sensors must be finite and lie in [0, 1]; bad values "
+                f"{s[bad].tolist()} at index {bad.tolist()}"
+            )
+        return s
+
+    @staticmethod
+    def _check_reward(reward: float) -> float:
+        """Returns the reward as a float, or raises ValueError saying what is wrong."""
+        try:
+            r = float(reward)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"Agent.step: reward must be a number, got {reward!r:.80}") from exc
+        if not -1.0 <= r <= 1.0:
+            raise ValueError(f"Agent.step: reward must be finite and lie in [-1, 1], got {r}")
+        return r
+
+    # --- stats --------------------------------------------------------------------------------
+
+    def stats(self) -> dict[str, Any]:
+        """Small per-step statistics for the bus and logs (plain ints, floats and lists)."""
+        levels = self.features.stats()
+        return {
+            "step": self.step_count,
+            **levels,
+            "n_features": self.features.n_inputs - self.n_base,
+            "model_entries": self.model.size,
+            "attended": self._attended,
+            "mode": self._mode.name.lower(),
+            "deliberate_entry": self.deliberation.chosen,
+            "working_memory_max": float(self.memory.vector.max()),
+            "goal_max": float(self.deliberation.goals.max()),
+            "action_max": float(self._action.max()),
+        }
+
+    # --- interface ------------------------------------------------------------------------------
+
+    def check_interface(
+        self,
+        n_sensors: int,
+        n_actions: int,
+        sensor_names: Sequence[str] | None = None,
+        action_names: Sequence[str] | None = None,
+        family: str | None = None,
+    ) -> None:
+        """Raises `InterfaceMismatch` listing every difference from the given interface.
+
+        Names and family are compared only when both this agent and the caller give them.
+        """
+        expected = Interface(
+            n_sensors,
+            n_actions,
+            None if sensor_names is None else tuple(sensor_names),
+            None if action_names is None else tuple(action_names),
+            family,
+        )
+        diffs = self.interface.differences(expected)
+        if diffs:
+            raise InterfaceMismatch("agent interface differs: " + "; ".join(diffs))
+
+    # --- checkpoints ----------------------------------------------------------------------------
+
+    def to_bytes(self) -> bytes:
+        """The checkpoint as bytes (what `save` writes, and what travels over the bus)."""
+        levels = self.features.stats()
+        payload = {
+            "format_version": ckpt.FORMAT_VERSION,
+            "software_version": ckpt.software_version(),
+            "interface": self.interface.to_dict(),
+            "params": self.params.to_dict(),
+            "step": self.step_count,
+            "summary": {**levels, "model_entries": self.model.size},
+            "rng": self.rng.bit_generator.state,
+            "state": {
+                "grouper": self.features.grouper.state(),
+                "feature_map": self.features.feature_map.state(),
+                "model": self.model.state(),
+                "memory": self.memory.vector,
+                "goals": self.deliberation.goals,
+                "inputs": self._inputs,
+                "activity": self._activity,
+                "context": self._context,
+                "cause": self._cause,
+                "action": self._action,
+                "attended": self._attended,
+                "mode": int(self._mode),
+                "deliberate_entry": self.deliberation.chosen,
+            },
+        }
+        return ckpt.pack(payload)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Writes the checkpoint to `path` atomically (temp file, fsync, rename)."""
+        ckpt.write_atomic(path, self.to_bytes())
+
+    @classmethod
+    def from_bytes(
+        cls,
+        data: bytes,
+        expect_interface: Interface | Mapping[str, Any] | None = None,
+        source: str = "checkpoint",
+    ) -> Agent:
+        """Restores an agent from checkpoint bytes.
+
+        Args:
+            data: Bytes from `to_bytes` or a checkpoint file.
+            expect_interface: When given, refuse a checkpoint trained on a different interface.
+            source: What to call the bytes in error messages.
+
+        Raises:
+            CheckpointError: For corrupt, truncated or unreadable bytes.
+            InterfaceMismatch: When the interface differs from `expect_interface`.
+        """
+        payload = ckpt.unpack(data, source)
+        try:
+            interface = Interface.from_dict(payload["interface"])
+            if expect_interface is not None:
+                expected = (
+                    expect_interface
+                    if isinstance(expect_interface, Interface)
+                    else Interface.from_dict(dict(expect_interface))
+                )
+                diffs = interface.differences(expected)
+                if diffs:
+                    raise InterfaceMismatch(
+                        f"{source}: checkpoint was trained on another interface: "
+                        + "; ".join(diffs)
+                    )
+            agent = cls.__new__(cls)
+            agent.interface = interface
+            agent.params = AgentParams.from_dict(payload["params"])
+            agent.rng = np.random.default_rng()
+            agent.rng.bit_generator.state = payload["rng"]
+            agent._build()
+            agent._load_state(payload["state"])
+            agent.step_count = int(payload["step"])
+        except CheckpointError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise CheckpointError(f"{source}: checkpoint state is inconsistent ({exc!r})") from exc
+        return agent
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        expect_interface: Interface | Mapping[str, Any] | None = None,
+    ) -> Agent:
+        """Restores an agent from a checkpoint file (see `from_bytes`)."""
+        try:
+            with open(path, "rb") as handle:
+                data = handle.read()
+        except OSError as exc:
+            raise CheckpointError(f"{path}: cannot read checkpoint ({exc})") from exc
+        return cls.from_bytes(data, expect_interface, source=str(path))
+
+    def _load_state(self, state: dict[str, Any]) -> None:
+        """Restores every part from a decoded checkpoint's `state` map."""
+        self.features.grouper.load_state(state["grouper"])
+        self.features.feature_map.load_state(state["feature_map"])
+        self.model.load_state(state["model"])
+        cap = self.features.capacity
+        for name, target in (
+            ("memory", self.memory.vector),
+            ("goals", self.deliberation.goals),
+            ("inputs", self._inputs),
+            ("activity", self._activity),
+            ("context", self._context),
+        ):
+            array = np.asarray(state[name], dtype=np.float64)
+            if array.shape != (cap,):
+                raise CheckpointError(f"checkpoint {name} has shape {array.shape}, expected {cap}")
+            target[:] = array
+        self._cause = int(state["cause"])
+        self._action = np.asarray(state["action"], dtype=np.float64).copy()
+        self._attended = int(state["attended"])
+        self._mode = Mode(int(state["mode"]))
+        self.deliberation.chosen = int(state["deliberate_entry"])
+
+    def __repr__(self) -> str:
+        i = self.interface
+        return (
+            f"Agent(n_sensors={i.n_sensors}, n_actions={i.n_actions}, family={i.family!r}, "
+            f"step={self.step_count}, features={self.features.n_inputs - self.n_base}, "
+            f"entries={self.model.size})"
+        )

@@ -1,0 +1,297 @@
+"""Checkpoint files: msgpack of arrays plus metadata, checksummed, never pickle.
+
+A checkpoint records the interface the agent was trained on, its parameters, its step count,
+the software and format versions, a summary of its model sizes, the random generator's state
+and every state array, so a restored agent continues exactly as the original would have. A
+file from another machine cannot run code: it holds only maps, lists, numbers, strings and raw
+little-endian array bytes.
+
+Layout: an outer msgpack map `{magic, format_version, sha256, payload}` whose `payload` is the
+msgpack bytes of the inner map; `sha256` is the hex digest of `payload`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import msgpack
+import numpy as np
+
+from schemas.errors import BeccaError
+
+__all__ = [
+    "CheckpointError",
+    "InterfaceMismatch",
+    "Interface",
+    "FORMAT_VERSION",
+    "pack",
+    "unpack",
+    "write_atomic",
+    "read_file",
+    "inspect_checkpoint",
+    "format_inspection",
+    "software_version",
+]
+
+MAGIC = "becca-agent-checkpoint"
+"""Names the file type, so a stray msgpack file is told apart from a checkpoint."""
+FORMAT_VERSION = 1
+"""Bumped whenever the payload layout changes; older readers refuse newer files."""
+ARRAY_KEY = "__ndarray__"
+"""Marks an encoded array inside the payload."""
+BIGINT_KEY = "__bigint__"
+"""Marks an integer too large for msgpack (the PCG64 generator's 128-bit state)."""
+MSGPACK_INT_RANGE = (-(2**63), 2**64 - 1)
+"""Integers msgpack encodes natively."""
+
+
+class CheckpointError(BeccaError):
+    """A checkpoint could not be read: corrupt, truncated, wrong format or version."""
+
+
+class InterfaceMismatch(CheckpointError, ValueError):
+    """A checkpoint (or agent) was made for different sensors, actions or world family."""
+
+
+@dataclass(frozen=True)
+class Interface:
+    """What an agent faces: sensor and action counts, optional names, optional world family."""
+
+    n_sensors: int
+    n_actions: int
+    sensor_names: tuple[str, ...] | None = None
+    action_names: tuple[str, ...] | None = None
+    family: str | None = None
+
+    def differences(self, expected: Interface) -> list[str]:
+        """Lists, in words, every way `expected` differs from this interface.
+
+        Counts must match; names and family are compared only when both sides give them.
+        """
+        diffs = []
+        for name in ("n_sensors", "n_actions"):
+            mine, theirs = getattr(self, name), getattr(expected, name)
+            if mine != theirs:
+                diffs.append(f"{name}: checkpoint has {mine}, expected {theirs}")
+        for name in ("sensor_names", "action_names"):
+            mine, theirs = getattr(self, name), getattr(expected, name)
+            if mine is not None and theirs is not None and tuple(mine) != tuple(theirs):
+                pairs = enumerate(zip(mine, theirs, strict=False))
+                changed = [f"[{i}] {a!r} != {b!r}" for i, (a, b) in pairs if a != b][:5]
+                detail = ", ".join(changed) if changed else f"{len(mine)} vs {len(theirs)} names"
+                diffs.append(f"{name} differ: {detail}")
+        if self.family is not None and expected.family is not None:
+            if self.family != expected.family:
+                diffs.append(
+                    f"family: checkpoint has {self.family!r}, expected {expected.family!r}"
+                )
+        return diffs
+
+    def to_dict(self) -> dict[str, Any]:
+        """As a plain dict (names as lists)."""
+        out = asdict(self)
+        for name in ("sensor_names", "action_names"):
+            if out[name] is not None:
+                out[name] = list(out[name])
+        return out
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> Interface:
+        """From `to_dict()`'s output."""
+        names = {
+            k: (tuple(values[k]) if values.get(k) is not None else None)
+            for k in ("sensor_names", "action_names")
+        }
+        return cls(
+            n_sensors=int(values["n_sensors"]),
+            n_actions=int(values["n_actions"]),
+            family=values.get("family"),
+            **names,
+        )
+
+
+def software_version() -> str:
+    """The installed becca version, or a marker when running from an uninstalled tree."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("becca")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+def _encode(value: Any) -> Any:
+    """Turns arrays and big integers into msgpack-safe maps, recursively."""
+    if isinstance(value, np.ndarray):
+        array = np.ascontiguousarray(value)
+        dtype = array.dtype.newbyteorder("<") if array.dtype.byteorder == ">" else array.dtype
+        return {
+            ARRAY_KEY: True,
+            "dtype": dtype.str,
+            "shape": list(array.shape),
+            "data": array.astype(dtype, copy=False).tobytes(),
+        }
+    if isinstance(value, dict):
+        return {str(k): _encode(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_encode(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not MSGPACK_INT_RANGE[0] <= value <= MSGPACK_INT_RANGE[1]:
+            return {BIGINT_KEY: str(value)}
+    return value
+
+
+def _decode(value: Any) -> Any:
+    """Inverse of `_encode`."""
+    if isinstance(value, dict):
+        if value.get(ARRAY_KEY) is True:
+            dtype = np.dtype(value["dtype"])
+            if dtype.kind not in "biuf":
+                raise CheckpointError(f"array of unsupported dtype {dtype} in checkpoint")
+            data = np.frombuffer(value["data"], dtype=dtype)
+            return data.reshape(value["shape"]).astype(dtype.newbyteorder("="))
+        if BIGINT_KEY in value and len(value) == 1:
+            return int(value[BIGINT_KEY])
+        return {k: _decode(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_decode(v) for v in value]
+    return value
+
+
+def pack(payload: dict[str, Any]) -> bytes:
+    """Serialises a checkpoint payload (nested dicts of arrays and scalars) to bytes."""
+    inner = msgpack.packb(_encode(payload), use_bin_type=True)
+    outer = {
+        "magic": MAGIC,
+        "format_version": FORMAT_VERSION,
+        "sha256": hashlib.sha256(inner).hexdigest(),
+        "payload": inner,
+    }
+    return msgpack.packb(outer, use_bin_type=True)
+
+
+def unpack(data: bytes, source: str = "checkpoint") -> dict[str, Any]:
+    """Parses and verifies checkpoint bytes; raises `CheckpointError` saying what is wrong.
+
+    Args:
+        data: The bytes of a checkpoint file or message.
+        source: What to call the bytes in error messages (a path, a bus key).
+    """
+    try:
+        outer = msgpack.unpackb(data, raw=False)
+    except Exception as exc:  # msgpack raises several unrelated types for bad input
+        raise CheckpointError(
+            f"{source}: not a readable checkpoint (truncated or corrupt: {exc})"
+        ) from exc
+    if not isinstance(outer, dict) or outer.get("magic") != MAGIC:
+        raise CheckpointError(f"{source}: not a BECCA agent checkpoint (no {MAGIC!r} marker)")
+    version = outer.get("format_version")
+    if not isinstance(version, int) or version > FORMAT_VERSION:
+        raise CheckpointError(
+            f"{source}: checkpoint format version {version!r} is newer than this software "
+            f"reads ({FORMAT_VERSION}); upgrade becca"
+        )
+    inner = outer.get("payload")
+    if not isinstance(inner, bytes):
+        raise CheckpointError(f"{source}: checkpoint has no payload")
+    digest = hashlib.sha256(inner).hexdigest()
+    if digest != outer.get("sha256"):
+        raise CheckpointError(
+            f"{source}: checksum mismatch (file says {outer.get('sha256')!r}, content hashes to "
+            f"{digest!r}): the checkpoint is corrupt"
+        )
+    try:
+        payload = _decode(msgpack.unpackb(inner, raw=False))
+    except CheckpointError:
+        raise
+    except Exception as exc:
+        raise CheckpointError(f"{source}: checkpoint payload is malformed ({exc})") from exc
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{source}: checkpoint payload is not a map")
+    return payload
+
+
+def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
+    """Writes `data` to `path` so that readers see the old file or the new one, never a part.
+
+    The bytes go to a temporary file in the same directory, are fsynced, and replace `path`.
+    """
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_file(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Reads and verifies a checkpoint file."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot read checkpoint ({exc})") from exc
+    return unpack(data, source=str(path))
+
+
+def inspect_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Metadata and model sizes of a checkpoint file, without building an agent.
+
+    Returns:
+        A dict with `path`, `format_version`, `software_version`, `step`, `interface`, `params`,
+        `file_bytes` and `summary` (groups and features per level, model entries).
+    """
+    payload = read_file(path)
+    try:
+        return {
+            "path": str(path),
+            "format_version": payload["format_version"],
+            "software_version": payload["software_version"],
+            "step": payload["step"],
+            "interface": payload["interface"],
+            "params": payload["params"],
+            "file_bytes": Path(path).stat().st_size,
+            "summary": payload["summary"],
+        }
+    except KeyError as exc:
+        raise CheckpointError(f"{path}: checkpoint lacks field {exc}") from exc
+
+
+def format_inspection(info: dict[str, Any]) -> str:
+    """Renders `inspect_checkpoint`'s dict as readable text for `becca checkpoint inspect`."""
+    iface = info["interface"]
+    summary = info["summary"]
+    lines = [
+        f"checkpoint        {info['path']} ({info['file_bytes']:,} bytes)",
+        f"format / software {info['format_version']} / becca {info['software_version']}",
+        f"steps trained     {info['step']:,}",
+        f"world family      {iface.get('family') or '-'}",
+        f"sensors           {iface['n_sensors']}" + _names(iface.get("sensor_names")),
+        f"actions           {iface['n_actions']}" + _names(iface.get("action_names")),
+        f"groups per level  {summary['groups_per_level'] or '-'}",
+        f"features / level  {summary['features_per_level'] or '-'}",
+        f"model entries     {summary['model_entries']:,} (max {info['params']['max_entries']:,})",
+        "parameters:",
+    ]
+    lines += [f"  {key:<22}{value}" for key, value in sorted(info["params"].items())]
+    return "\n".join(lines)
+
+
+def _names(names: list[str] | None, shown: int = 6) -> str:
+    """A short parenthesised list of channel names."""
+    if not names:
+        return ""
+    more = f", ... (+{len(names) - shown})" if len(names) > shown else ""
+    return " (" + ", ".join(names[:shown]) + more + ")"

@@ -1,0 +1,77 @@
+"""Prediction and deliberative action selection (the paper's planning), with goals.
+
+Working memory seeds predictions: every entry's context is matched against it (`Model.match`).
+Each entry's value is what its effect would bring: the goals it reaches (bounded at 1) summed
+boundedly with how much better its reward value is than the current reward. One transition,
+chosen for both similarity and value, wins: its cause becomes a goal, and a goal on an action
+channel is executed at magnitude 1. Goals on features carry plans over several steps: next
+step, transitions whose effects reach those features gain value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mathops import bounded_sum
+from .model import Model
+from .params import AgentParams
+
+__all__ = ["Deliberation"]
+
+
+class Deliberation:
+    """Goals over features and the choice of one transition per step."""
+
+    def __init__(self, action_slice: slice, capacity: int, params: AgentParams) -> None:
+        """Starts with no goals, over `capacity` features, actions in `action_slice`."""
+        self.params = params
+        self.action_slice = action_slice
+        self.goals = np.zeros(capacity)
+        self.chosen = -1
+        """Entry chosen at the last deliberation (-1: none), for stats."""
+
+    def decay_goals(self, features: np.ndarray, n: int) -> None:
+        """Goals fade, and are cleared in proportion as their features become active."""
+        goals = self.goals[:n]
+        goals *= (1.0 - features[:n]) * (1.0 - self.params.goal_decay)
+
+    def choose(self, memory: np.ndarray, n: int, reward: float, model: Model) -> int | None:
+        """Picks the best transition for working memory `memory`; returns an action or None.
+
+        Args:
+            memory: Current working memory.
+            n: Features in use.
+            reward: The reward just received (an entry must promise better than this).
+            model: The transition table.
+
+        Returns:
+            The index of the action channel to execute at magnitude 1, or None.
+        """
+        self.chosen = -1
+        E = model.size
+        if E == 0:
+            return None
+        p = self.params
+        similarity = model.match(memory, n)
+        improvement = model.value[:E] - reward
+        goals = self.goals
+        goal_nz = np.flatnonzero(goals[:n])
+        if goal_nz.size:
+            reached = np.minimum(goals[goal_nz] @ model.effects[goal_nz, :E], 1.0)
+            value = bounded_sum(reached, improvement)
+            distance = (1.0 - goals[model.cause[:E]]) ** p.goal_distance_power
+            votes = value * similarity * distance
+        else:
+            value = improvement
+            votes = value * similarity
+        best = int(np.argmax(votes))
+        if votes[best] <= 0.0:
+            return None
+        self.chosen = best
+        cause = int(model.cause[best])
+        start, stop = self.action_slice.start, self.action_slice.stop
+        if start <= cause < stop:
+            goals[cause] = 0.0
+            return cause - start
+        goals[cause] = float(bounded_sum(goals[cause], min(float(value[best]), 1.0) * p.goal_gain))
+        return None

@@ -1,0 +1,144 @@
+"""Feature creation and mapping inside groups (the paper's "feature set" and "feature activity").
+
+A feature is a unit vector in its group's input subspace. Each step, the group input is
+compared with the nearest feature by angle; past a margin (and when the input is large enough)
+the normalised input becomes a new feature, which tiles only the part of the subspace that
+observations visit. Mapping projects each group input on its features and keeps only the
+strongest vote per group (winner-take-all).
+
+All groups are handled at once: features are rows of one matrix over the whole input space
+(zero outside their group), and a padded slot table (groups x features per group) lets one
+argmax do every group's winner-take-all.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mathops import HALF_PI, grow
+from .params import AgentParams
+
+__all__ = ["FeatureMap"]
+
+NO_FEATURE = -1
+"""Slot value for an empty slot; it indexes the sentinel at the end of the vote buffer."""
+
+
+class FeatureMap:
+    """The features of every group, their creation, and the winner-take-all mapping."""
+
+    def __init__(self, n_input_capacity: int, params: AgentParams) -> None:
+        """Starts with no groups and room for `params.max_features` features."""
+        self.params = params
+        self.n_groups = 0
+        self.n_features = 0
+        budget = params.max_features
+        self.weights = np.zeros((budget, n_input_capacity))
+        """Feature unit vectors, one row per feature, zero outside the feature's group."""
+        self.weights_sq = np.zeros((budget, n_input_capacity))
+        """Squared weights: the vote is sqrt(sum_k f_k^2 x_k), 1 when every input is fully on."""
+        self.feature_group = np.zeros(budget, dtype=np.int64)
+        self.membership = np.zeros((0, n_input_capacity))
+        """Group x input indicator, so all group-input norms come from one product."""
+        self.slots = np.full((0, 1), NO_FEATURE, dtype=np.int64)
+        """slots[g, k]: the k-th feature of group g, or NO_FEATURE."""
+        self.group_size = np.zeros(0, dtype=np.int64)
+        """Number of features in each group."""
+        self._buffer = np.full(budget + 1, -np.inf)
+        """Per-feature scratch values; its last element stays -inf for empty slots."""
+
+    @property
+    def budget_left(self) -> int:
+        """Features that may still be created."""
+        return self.params.max_features - self.n_features
+
+    def add_group(self, members: np.ndarray) -> None:
+        """Registers a new group of inputs (it has no features until an input visits it)."""
+        g = self.n_groups
+        self.membership = grow(self.membership, g + 1)
+        self.slots = grow(self.slots + 1, g + 1) - 1  # new rows are NO_FEATURE
+        self.group_size = grow(self.group_size, g + 1)
+        self.membership[g, members] = 1.0
+        self.n_groups = g + 1
+
+    def step(self, x: np.ndarray, n_inputs: int, out: np.ndarray) -> list[tuple[int, int]]:
+        """Creates features where needed, then writes every feature's activity into `out`.
+
+        A group whose input is farther than the margin from all its features (and not too
+        small) gains the normalised input as a new feature. Then each group's input is
+        projected on its features; the largest projection (the nearest feature by angle) wins,
+        and its vote sqrt(sum_k f_k^2 x_k), which is 1 when all its inputs are fully on, is its
+        activity. Every other feature of the group is 0.
+
+        Args:
+            x: The current inputs.
+            n_inputs: How many entries of `x` are in use.
+            out: Destination for the `n_features` activities (after creation).
+
+        Returns:
+            (feature id, group) for each feature created, in creation order.
+        """
+        G = self.n_groups
+        if G == 0:
+            return []
+        xs = x[:n_inputs]
+        projection = self._buffer
+        projection[: self.n_features] = self.weights[: self.n_features, :n_inputs] @ xs
+        created = []
+        if self.n_features < self.params.max_features:
+            norms = np.sqrt(self.membership[:G, :n_inputs] @ (xs * xs))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                nearest = projection[self.slots[:G]].max(axis=1) / norms
+            nearest = np.clip(np.nan_to_num(nearest, nan=-1.0), -1.0, 1.0)
+            margin = np.arccos(nearest) / HALF_PI
+            candidates = np.flatnonzero(
+                (margin > self.params.new_feature_margin) & (norms > self.params.min_input_size)
+            )
+            for g in candidates[: self.budget_left]:
+                created.append((self._add_feature(int(g), xs, float(norms[g])), int(g)))
+            if created:
+                projection[: self.n_features] = self.weights[: self.n_features, :n_inputs] @ xs
+        F = self.n_features
+        out[:F] = 0.0
+        if F == 0:
+            return created
+        slots = self.slots[:G]
+        winners = slots[np.arange(G), np.argmax(projection[slots], axis=1)]
+        winners = winners[winners != NO_FEATURE]
+        out[winners] = np.sqrt(self.weights_sq[winners, :n_inputs] @ xs)
+        return created
+
+    def _add_feature(self, g: int, xs: np.ndarray, norm: float) -> int:
+        """Stores the normalised group input as feature number `n_features` of group `g`."""
+        f = self.n_features
+        vector = xs * self.membership[g, : xs.size] / norm
+        self.weights[f, : xs.size] = vector
+        self.weights_sq[f, : xs.size] = vector * vector
+        self.feature_group[f] = g
+        k = int(self.group_size[g])
+        self.slots = grow(self.slots + 1, k + 1, axis=1) - 1
+        self.slots[g, k] = f
+        self.group_size[g] = k + 1
+        self.n_features = f + 1
+        return f
+
+    def state(self) -> dict[str, object]:
+        """Arrays and counters that restore this map exactly."""
+        return {
+            "n_groups": self.n_groups,
+            "n_features": self.n_features,
+            "weights": self.weights,
+            "feature_group": self.feature_group,
+            "membership": self.membership,
+            "slots": self.slots,
+            "group_size": self.group_size,
+        }
+
+    def load_state(self, state: dict[str, object]) -> None:
+        """Restores what `state()` returned."""
+        self.n_groups = int(state["n_groups"])  # type: ignore[arg-type]
+        self.n_features = int(state["n_features"])  # type: ignore[arg-type]
+        self.weights = np.array(state["weights"])
+        self.weights_sq = self.weights * self.weights
+        for name in ("feature_group", "membership", "slots", "group_size"):
+            setattr(self, name, np.array(state[name]))

@@ -1,0 +1,82 @@
+"""Small numeric helpers shared by every part of the agent: bounded sum, angle similarity, growth.
+
+The paper adds values in (-1, 1) "nonlinearly such that no actions are executed with a magnitude
+greater than one"; `bounded_sum` is that operation. Vector angles are the paper's distance between
+inputs and features and between states, so `angle_similarity` is shared too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["bounded_sum", "angle_similarity", "grow"]
+
+HALF_PI = np.pi / 2.0
+"""A right angle: the angle at which two non-negative vectors share nothing (similarity 0)."""
+
+
+def bounded_sum(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
+    """Adds values in [-1, 1] without leaving [-1, 1].
+
+    Each value x is mapped to t = x / (1 - |x|), the t's are added and mapped back with
+    t / (1 + |t|). Two values in [0, 1) give a value in [0, 1) larger than either; a value of
+    exactly 1 (a full-strength deliberate action) stays 1. Opposite saturated values cancel to 0.
+
+    Args:
+        a: Values in [-1, 1].
+        b: Values in [-1, 1], broadcastable against `a`.
+
+    Returns:
+        The bounded sum, elementwise, as a float64 array.
+    """
+    a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
+    b = np.clip(np.asarray(b, dtype=np.float64), -1.0, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = a / (1.0 - np.abs(a)) + b / (1.0 - np.abs(b))
+        out = np.where(np.isinf(t), np.sign(t), t / (1.0 + np.abs(t)))
+    return np.nan_to_num(out, nan=0.0)
+
+
+def angle_similarity(dots: np.ndarray, norms: np.ndarray) -> np.ndarray:
+    """Turns dot products into the paper's angle similarity, 1 - angle / (pi / 2).
+
+    Args:
+        dots: Dot products p . q.
+        norms: The products |p| |q|, same shape; a zero norm gives similarity 0.
+
+    Returns:
+        1 for the same direction, 0 for orthogonal (or empty) vectors, negative beyond.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos = np.where(norms > 0.0, dots / norms, 0.0)
+    return 1.0 - np.arccos(np.clip(cos, -1.0, 1.0)) / HALF_PI
+
+
+def grow(array: np.ndarray, needed: int, axis: int = 0, limit: int | None = None) -> np.ndarray:
+    """Returns `array` with at least `needed` slots along `axis`, doubling its capacity.
+
+    State lives in preallocated arrays used through `[:n]` views; doubling keeps the number of
+    reallocations logarithmic in the final size. New slots are zero.
+
+    Args:
+        array: The current storage.
+        needed: The number of slots required along `axis`.
+        axis: The axis to grow.
+        limit: Largest capacity to allocate (a bounded table never grows past its bound).
+
+    Returns:
+        `array` itself when it is large enough, else a larger zero-padded copy.
+    """
+    capacity = array.shape[axis]
+    if needed <= capacity:
+        return array
+    new_capacity = max(needed, 2 * capacity, 8)
+    if limit is not None:
+        new_capacity = max(needed, min(new_capacity, limit))
+    shape = list(array.shape)
+    shape[axis] = new_capacity
+    out = np.zeros(shape, dtype=array.dtype)
+    index = [slice(None)] * array.ndim
+    index[axis] = slice(0, capacity)
+    out[tuple(index)] = array
+    return out

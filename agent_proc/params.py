@@ -1,0 +1,135 @@
+"""The agent's parameters: one dataclass, each field with the paper's meaning.
+
+Feature-creator defaults are the paper's (and the 2012 code's) constants. Reinforcement-learner
+defaults start from the 2012 code and were tuned on grid1d; where a value differs from the 2012
+one, the comment gives both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["AgentParams"]
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """Algorithm parameters; every field can be overridden as a keyword of `Agent(...)`."""
+
+    # --- feature creator: grouping -------------------------------------------------------------
+    new_group_threshold: float = 0.3
+    """Co-activity a pair of inputs must pass to seed a new group (paper: 0.3)."""
+    min_coactivity: float = 0.05
+    """Mean co-activity with the group a candidate needs to join it (paper: 0.05)."""
+    plasticity_rate: float = 1e-3
+    """Rate at which co-activity plasticity recovers toward its maximum (paper: 1e-3)."""
+    max_plasticity: float = 0.1
+    """Largest learning rate of the co-activity estimate (paper: 0.1)."""
+    group_discount: float = 0.5
+    """Each group an input is already in scales its activity by exp(-discount) (paper: 0.5)."""
+    max_group_size: int = 100
+    """Most inputs one group may hold (2012 code: 100)."""
+    max_features: int = 128
+    """Budget of created features over all groups; grouping stops near it (2012 code: 700)."""
+    # --- feature creator: features -------------------------------------------------------------
+    new_feature_margin: float = 0.3
+    """Angle, as a fraction of a right angle, beyond which an input makes a new feature (0.3)."""
+    min_input_size: float = 0.2
+    """Norm a group's input needs before it can make a new feature (paper: 0.2)."""
+    # --- reinforcement learner: attention and working memory -----------------------------------
+    salience_noise: float = 0.1
+    """Scale of the uniform noise added to salience, so ties and near-ties vary (2012: 0.1)."""
+    working_memory_decay: float = 0.4
+    """Fraction of working memory lost per step in the leaky integration (2012: 0.4)."""
+    working_memory_floor: float = 0.02
+    """Working-memory values below this are dropped, keeping the vector sparse and fast."""
+    # --- reinforcement learner: model ----------------------------------------------------------
+    context_match: float = 0.9
+    """Angle similarity of contexts above which an experience updates an entry (2012: 0.9)."""
+    reward_trace_length: int = 10
+    """Steps of later reward credited to a transition (2012: 10)."""
+    reward_trace_decay: float = 0.8
+    """Weight of each later step's reward relative to the one before (2012: 0.8)."""
+    max_entries: int = 4096
+    """Bound on model entries; reaching it triggers cleaning (2012: 1e4)."""
+    clean_interval: int = 100_000
+    """Steps between routine cleanings of rarely used entries (2012: 1e5)."""
+    clean_fraction: float = 0.75
+    """Cleaning repeats until the model holds at most this fraction of `max_entries`."""
+    # --- reinforcement learner: deliberation and reaction --------------------------------------
+    goal_decay: float = 0.05
+    """Fraction of each goal lost per step (2012: 0.05)."""
+    goal_gain: float = 0.5
+    """Share of a chosen transition's value added to the goal on its cause (2012: 0.5)."""
+    goal_distance_power: float = 4.0
+    """Power of (1 - goal) that keeps deliberation from re-choosing a goal (2012: 4)."""
+    deliberation: bool = True
+    """Whether deliberative action selection runs (the paper runs both)."""
+    reaction: bool = True
+    """Whether reactive action selection runs (the paper runs both; the Jan 2012 release not)."""
+    # --- exploration ---------------------------------------------------------------------------
+    explore_probability: float = 0.1
+    """Chance per step of one random action at full strength instead of deliberation (2012: 0.1)."""
+    observe_probability: float = 0.0
+    """Chance per step of acting not at all, only observing (2012: 0.5)."""
+
+    def __post_init__(self) -> None:
+        unit = {
+            "new_group_threshold": self.new_group_threshold,
+            "min_coactivity": self.min_coactivity,
+            "plasticity_rate": self.plasticity_rate,
+            "max_plasticity": self.max_plasticity,
+            "new_feature_margin": self.new_feature_margin,
+            "working_memory_decay": self.working_memory_decay,
+            "working_memory_floor": self.working_memory_floor,
+            "context_match": self.context_match,
+            "reward_trace_decay": self.reward_trace_decay,
+            "clean_fraction": self.clean_fraction,
+            "goal_decay": self.goal_decay,
+            "goal_gain": self.goal_gain,
+            "explore_probability": self.explore_probability,
+            "observe_probability": self.observe_probability,
+        }
+        for name, value in unit.items():
+            if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
+                raise ValueError(f"AgentParams.{name} must lie in [0, 1], got {value!r}")
+        for name in ("group_discount", "min_input_size", "salience_noise", "goal_distance_power"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"AgentParams.{name} must be finite and >= 0, got {value!r}")
+        for name, low in (
+            ("max_group_size", 2),
+            ("max_features", 0),
+            ("reward_trace_length", 1),
+            ("max_entries", 16),
+            ("clean_interval", 1),
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
+                raise ValueError(f"AgentParams.{name} must be an integer >= {low}, got {value!r}")
+        if self.explore_probability + self.observe_probability > 1.0:
+            raise ValueError(
+                "AgentParams.explore_probability + observe_probability must not exceed 1, got "
+                f"{self.explore_probability} + {self.observe_probability}"
+            )
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> AgentParams:
+        """Builds parameters from a mapping, naming any unknown key with the closest known one."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            hints = []
+            for key in unknown:
+                close = difflib.get_close_matches(key, known, n=1)
+                hints.append(f"{key!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+            raise ValueError(f"unknown agent parameter(s): {', '.join(hints)}")
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a plain dict (for checkpoints and logs)."""
+        return dataclasses.asdict(self)
