@@ -29,7 +29,6 @@ from .checkpoint import CheckpointError, Interface, InterfaceMismatch
 from .deliberation import Deliberation
 from .exploration import Exploration, Mode
 from .feature_creator import FeatureCreator
-from .mathops import bounded_sum
 from .model import Model
 from .params import AgentParams
 from .reaction import Reaction
@@ -139,7 +138,9 @@ class Agent:
         x[ns:nb] = self._action
         n = self.features.n_inputs
         x[nb:n] = f[nb:n]
-        self.features.step(x, f)
+        if self.features.step(x, f):
+            for q in range(n, self.features.n_inputs):
+                self.attention.set_level(q, int(self.features.grouper.level[q]))
         n = self.features.n_inputs
         if self._cause != NO_CAUSE:
             self.model.train(self._context, self._cause, f, r, n)
@@ -147,14 +148,17 @@ class Agent:
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
         mode, channel = self.exploration.draw(self.rng)
-        action = np.zeros(self.n_actions)
         if mode is Mode.DELIBERATE and self.params.deliberation:
-            chosen = self.deliberation.choose(self.memory.vector, n, r, self.model)
+            chosen = self.deliberation.choose(self.memory.vector, attended, n, r, self.model)
             channel = -1 if chosen is None else chosen
-        if channel >= 0:
-            action[channel] = 1.0
         if mode is not Mode.OBSERVE and self.params.reaction:
-            action = bounded_sum(self.reaction.react(f, n, self.model), action)
+            action = self.reaction.react(f, attended, n, r, self.model)
+        else:
+            action = np.zeros(self.n_actions)
+        if channel >= 0:
+            # bounded_sum(reactive, deliberate) where the deliberate action is one channel at 1:
+            # that channel becomes 1 and the others keep their reactive value.
+            action[channel] = 1.0
         self._context[:n] = self.memory.vector[:n]
         if channel >= 0:
             self._cause = ns + channel
@@ -341,6 +345,8 @@ class Agent:
         """Restores every part from a decoded checkpoint's `state` map."""
         self.features.grouper.load_state(state["grouper"])
         self.features.feature_map.load_state(state["feature_map"])
+        for q in range(self.n_base, self.features.n_inputs):
+            self.attention.set_level(q, int(self.features.grouper.level[q]))
         self.model.load_state(state["model"])
         cap = self.features.capacity
         for name, target in (

@@ -10,7 +10,11 @@ __all__ = ["Attention"]
 
 
 class Attention:
-    """Salience = activity x (1 + goal) + small uniform noise; the arg-max is attended.
+    """Salience = activity x (1 + goal) x level scale + small uniform noise; the arg-max wins.
+
+    A created feature is active whenever the features it is built from are; scaling salience
+    down per level keeps attention on the general feature unless the specific one is clearly
+    more active, so the contexts the model learns from stay few and reusable.
 
     Action channels are left out: an action reaches working memory when it is executed (the
     paper feeds the deliberate action back), so attending to the previous action as well would
@@ -20,8 +24,15 @@ class Attention:
     def __init__(self, action_slice: slice, capacity: int, params: AgentParams) -> None:
         """Prepares a salience buffer of `capacity` features."""
         self.noise = params.salience_noise
+        self.level_salience = params.level_salience
         self.action_slice = action_slice
+        self.scale = np.ones(capacity)
+        """Salience scale of each feature: level_salience ** level."""
         self._salience = np.zeros(capacity)
+
+    def set_level(self, index: int, level: int) -> None:
+        """Records the level of a newly created feature."""
+        self.scale[index] = self.level_salience**level
 
     def attend(
         self, features: np.ndarray, goals: np.ndarray, n: int, rng: np.random.Generator
@@ -36,6 +47,7 @@ class Attention:
         """
         salience = self._salience[:n]
         np.multiply(features[:n], 1.0 + goals[:n], out=salience)
+        salience *= self.scale[:n]
         salience += self.noise * rng.random(n)
         salience[self.action_slice] = -np.inf
         return int(np.argmax(salience))

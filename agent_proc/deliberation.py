@@ -1,6 +1,7 @@
 """Prediction and deliberative action selection (the paper's planning), with goals.
 
-Working memory seeds predictions: every entry's context is matched against it (`Model.match`).
+Working memory seeds predictions: the contexts of the entries that share its head (the
+attended feature) are matched against it (`Model.candidates`, `Model.match`).
 Each entry's value is what its effect would bring: the goals it reaches (bounded at 1) summed
 boundedly with how much better its reward value is than the current reward. One transition,
 chosen for both similarity and value, wins: its cause becomes a goal, and a goal on an action
@@ -35,11 +36,14 @@ class Deliberation:
         goals = self.goals[:n]
         goals *= (1.0 - features[:n]) * (1.0 - self.params.goal_decay)
 
-    def choose(self, memory: np.ndarray, n: int, reward: float, model: Model) -> int | None:
+    def choose(
+        self, memory: np.ndarray, attended: int, n: int, reward: float, model: Model
+    ) -> int | None:
         """Picks the best transition for working memory `memory`; returns an action or None.
 
         Args:
             memory: Current working memory.
+            attended: The feature attended this step (the head of `memory`).
             n: Features in use.
             reward: The reward just received (an entry must promise better than this).
             model: The transition table.
@@ -48,18 +52,18 @@ class Deliberation:
             The index of the action channel to execute at magnitude 1, or None.
         """
         self.chosen = -1
-        E = model.size
-        if E == 0:
+        entries = model.candidates(attended)
+        if entries.size == 0:
             return None
         p = self.params
-        similarity = model.match(memory, n)
-        improvement = model.value[:E] - reward
+        similarity = model.match(memory, n, entries)
+        improvement = model.value[entries] - reward
         goals = self.goals
-        goal_nz = np.flatnonzero(goals[:n])
+        goal_nz = goals[:n].nonzero()[0]
         if goal_nz.size:
-            reached = np.minimum(goals[goal_nz] @ model.effects[goal_nz, :E], 1.0)
+            reached = np.minimum(goals[goal_nz] @ model.effects[goal_nz][:, entries], 1.0)
             value = bounded_sum(reached, improvement)
-            distance = (1.0 - goals[model.cause[:E]]) ** p.goal_distance_power
+            distance = (1.0 - goals[model.cause[entries]]) ** p.goal_distance_power
             votes = value * similarity * distance
         else:
             value = improvement
@@ -67,8 +71,8 @@ class Deliberation:
         best = int(np.argmax(votes))
         if votes[best] <= 0.0:
             return None
-        self.chosen = best
-        cause = int(model.cause[best])
+        self.chosen = int(entries[best])
+        cause = int(model.cause[self.chosen])
         start, stop = self.action_slice.start, self.action_slice.stop
         if start <= cause < stop:
             goals[cause] = 0.0

@@ -15,12 +15,18 @@ HALF_PI = np.pi / 2.0
 """A right angle: the angle at which two non-negative vectors share nothing (similarity 0)."""
 
 
+SATURATION = 1.0 - 1e-12
+"""Largest magnitude mapped through x / (1 - |x|); keeps a full-strength 1 finite (about 1e12)."""
+TINY = 1e-300
+"""Added to norms so that an empty vector gives similarity 0 instead of a division by zero."""
+
+
 def bounded_sum(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
     """Adds values in [-1, 1] without leaving [-1, 1].
 
     Each value x is mapped to t = x / (1 - |x|), the t's are added and mapped back with
-    t / (1 + |t|). Two values in [0, 1) give a value in [0, 1) larger than either; a value of
-    exactly 1 (a full-strength deliberate action) stays 1. Opposite saturated values cancel to 0.
+    t / (1 + |t|). Two values in [0, 1) give a value in [0, 1) larger than either; a value of 1
+    (a full-strength deliberate action) stays 1 to within 1e-12, and opposite values cancel.
 
     Args:
         a: Values in [-1, 1].
@@ -29,12 +35,10 @@ def bounded_sum(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
     Returns:
         The bounded sum, elementwise, as a float64 array.
     """
-    a = np.clip(np.asarray(a, dtype=np.float64), -1.0, 1.0)
-    b = np.clip(np.asarray(b, dtype=np.float64), -1.0, 1.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = a / (1.0 - np.abs(a)) + b / (1.0 - np.abs(b))
-        out = np.where(np.isinf(t), np.sign(t), t / (1.0 + np.abs(t)))
-    return np.nan_to_num(out, nan=0.0)
+    a = np.clip(a, -SATURATION, SATURATION)
+    b = np.clip(b, -SATURATION, SATURATION)
+    t = a / (1.0 - np.abs(a)) + b / (1.0 - np.abs(b))
+    return t / (1.0 + np.abs(t))
 
 
 def angle_similarity(dots: np.ndarray, norms: np.ndarray) -> np.ndarray:
@@ -47,9 +51,8 @@ def angle_similarity(dots: np.ndarray, norms: np.ndarray) -> np.ndarray:
     Returns:
         1 for the same direction, 0 for orthogonal (or empty) vectors, negative beyond.
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cos = np.where(norms > 0.0, dots / norms, 0.0)
-    return 1.0 - np.arccos(np.clip(cos, -1.0, 1.0)) / HALF_PI
+    cos = np.clip(dots / (norms + TINY), -1.0, 1.0)
+    return 1.0 - np.arccos(cos) * (1.0 / HALF_PI)
 
 
 def grow(array: np.ndarray, needed: int, axis: int = 0, limit: int | None = None) -> np.ndarray:

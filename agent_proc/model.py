@@ -37,6 +37,8 @@ class Model:
         self.effects = np.zeros((n_capacity, cap))
         self.context_norm = np.zeros(cap)
         self.cause = np.zeros(cap, dtype=np.int64)
+        self.head = np.zeros(cap, dtype=np.int64)
+        """The strongest feature of each context: the feature attended when it was recorded."""
         self.count = np.zeros(cap)
         self.value = np.zeros(cap)
         length = params.reward_trace_length
@@ -48,21 +50,31 @@ class Model:
         self.trace_rewards = np.zeros(length)
         self.steps_since_clean = 0
 
-    def match(self, state: np.ndarray, n: int) -> np.ndarray:
-        """Angle similarity of `state` to every entry's context: the strength of each prediction.
+    def candidates(self, head: int) -> np.ndarray:
+        """Entries whose context is headed by feature `head`, the ones a prediction can use.
+
+        A context holds the feature attended at its time at full strength and older ones
+        faded, so contexts headed by another feature lie far off in angle. Matching only the
+        entries that share the current head keeps each step's cost proportional to the entries
+        relevant to it, not to the whole table.
+        """
+        return (self.head[: self.size] == head).nonzero()[0]
+
+    def match(self, state: np.ndarray, n: int, entries: np.ndarray) -> np.ndarray:
+        """Angle similarity of `state` to the contexts of `entries`: each prediction's strength.
 
         Args:
             state: A vector over the first `n` features (working memory or feature activity).
             n: Features in use.
+            entries: Indices of the entries to match (see `candidates`).
 
         Returns:
             One similarity in [0, 1] per entry.
         """
-        E = self.size
-        nz = np.flatnonzero(state[:n])
+        nz = state[:n].nonzero()[0]
         values = state[nz]
-        dots = values @ self.contexts[nz, :E]
-        return angle_similarity(dots, np.sqrt(values @ values) * self.context_norm[:E])
+        dots = values @ self.contexts[nz][:, entries]
+        return angle_similarity(dots, np.sqrt(values @ values) * self.context_norm[entries])
 
     def train(
         self, context: np.ndarray, cause: int, effect: np.ndarray, reward: float, n: int
@@ -81,12 +93,13 @@ class Model:
         """
         p = self.params
         E = self.size
-        nz = np.flatnonzero(context[:n])
+        nz = context[:n].nonzero()[0]
         values = context[nz]
         norm = float(np.sqrt(values @ values))
         entry = -1
         if E:
-            same = np.flatnonzero(self.cause[:E] == cause)
+            head = int(nz[np.argmax(values)]) if nz.size else 0
+            same = ((self.cause[:E] == cause) & (self.head[:E] == head)).nonzero()[0]
             if same.size:
                 dots = values @ self.contexts[nz][:, same]
                 sims = angle_similarity(dots, norm * self.context_norm[same])
@@ -113,9 +126,10 @@ class Model:
         if e >= self.cause.shape[0]:
             self.contexts = grow(self.contexts, e + 1, axis=1, limit=limit)
             self.effects = grow(self.effects, e + 1, axis=1, limit=limit)
-            for name in ("context_norm", "cause", "count", "value"):
+            for name in ("context_norm", "cause", "head", "count", "value"):
                 setattr(self, name, grow(getattr(self, name), e + 1, limit=limit))
         self.contexts[:n, e] = context[:n]
+        self.head[e] = int(np.argmax(context[:n]))
         self.effects[:n, e] = effect[:n]
         self.context_norm[e] = norm
         self.cause[e] = cause
@@ -166,7 +180,7 @@ class Model:
         self.effects[:, :k] = self.effects[:, kept]
         self.contexts[:, k:E] = 0.0
         self.effects[:, k:E] = 0.0
-        for name in ("context_norm", "cause", "count", "value"):
+        for name in ("context_norm", "cause", "head", "count", "value"):
             array = getattr(self, name)
             array[:k] = array[kept]
             array[k:E] = 0
@@ -185,6 +199,7 @@ class Model:
             "effects": self.effects[:, :E],
             "context_norm": self.context_norm[:E],
             "cause": self.cause[:E],
+            "head": self.head[:E],
             "count": self.count[:E],
             "value": self.value[:E],
             "trace_entries": self.trace_entries,
@@ -205,6 +220,7 @@ class Model:
         for name, dtype in (
             ("context_norm", np.float64),
             ("cause", np.int64),
+            ("head", np.int64),
             ("count", np.float64),
             ("value", np.float64),
         ):

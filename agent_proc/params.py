@@ -41,6 +41,9 @@ class AgentParams:
     min_input_size: float = 0.2
     """Norm a group's input needs before it can make a new feature (paper: 0.2)."""
     # --- reinforcement learner: attention and working memory -----------------------------------
+    level_salience: float = 0.8
+    """Salience scale per feature level: a feature must be clearly more active than the general
+    features it is built from to be attended (ours; the 2012 code breaks such ties by noise)."""
     salience_noise: float = 0.1
     """Scale of the uniform noise added to salience, so ties and near-ties vary (2012: 0.1)."""
     working_memory_decay: float = 0.4
@@ -84,6 +87,7 @@ class AgentParams:
             "plasticity_rate": self.plasticity_rate,
             "max_plasticity": self.max_plasticity,
             "new_feature_margin": self.new_feature_margin,
+            "level_salience": self.level_salience,
             "working_memory_decay": self.working_memory_decay,
             "working_memory_floor": self.working_memory_floor,
             "context_match": self.context_match,

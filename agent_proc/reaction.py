@@ -1,8 +1,10 @@
 """Reactive action selection: the whole feature activity seeds predictions of rewarded actions.
 
 Every transition whose cause is an action votes for that action with weight
-log(count + 1) x reward value x similarity(feature activity, context): frequent, rewarding,
-well-matched transitions push their action, punished ones push against it. The action is the
+log(count + 1) x (reward value - current reward) x similarity(feature activity, context):
+frequent, well-matched transitions that paid better than the present push their action, worse
+ones push against it (the 2012 code used the reward value alone, which makes the agent act, and
+leave, even where it is already rewarded). The action is the
 weighted mean of the positive votes minus that of the negative ones, floored at 0, so each
 magnitude follows the quality of the match (it reaches 1 only when every vote agrees).
 """
@@ -24,20 +26,28 @@ class Reaction:
         self.action_slice = action_slice
         self.n_actions = action_slice.stop - action_slice.start
 
-    def react(self, features: np.ndarray, n: int, model: Model) -> np.ndarray:
-        """Returns reactive action magnitudes in [0, 1] for the current feature activity."""
-        E = model.size
+    def react(
+        self, features: np.ndarray, attended: int, n: int, reward: float, model: Model
+    ) -> np.ndarray:
+        """Returns reactive action magnitudes in [0, 1] for the current feature activity.
+
+        Args:
+            features: Current feature activity.
+            attended: The attended feature: only entries headed by it are matched.
+            n: Features in use.
+            reward: The reward just received; as in deliberation, a transition pushes its
+                action only by how much better than this it has paid.
+            model: The transition table.
+        """
         out = np.zeros(self.n_actions)
-        if E == 0:
-            return out
-        channel = model.cause[:E] - self.action_slice.start
+        entries = model.candidates(attended)
+        channel = model.cause[entries] - self.action_slice.start
         is_action = (channel >= 0) & (channel < self.n_actions)
-        if not is_action.any():
+        entries, channel = entries[is_action], channel[is_action]
+        if entries.size == 0:
             return out
-        idx = np.flatnonzero(is_action)
-        similarity = model.match(features, n)[idx]
-        weight = np.log1p(model.count[idx]) * model.value[idx] * similarity
-        channel = channel[idx]
+        similarity = model.match(features, n, entries)
+        weight = np.log1p(model.count[entries]) * (model.value[entries] - reward) * similarity
         positive = np.maximum(weight, 0.0)
         negative = np.maximum(-weight, 0.0)
         total_pos, total_neg = positive.sum(), negative.sum()
@@ -45,4 +55,4 @@ class Reaction:
             out += np.bincount(channel, weights=positive, minlength=self.n_actions) / total_pos
         if total_neg > 0.0:
             out -= np.bincount(channel, weights=negative, minlength=self.n_actions) / total_neg
-        return np.maximum(out, 0.0, out=out)
+        return np.clip(out, 0.0, 1.0, out=out)  # floored at 0; rounding may pass 1

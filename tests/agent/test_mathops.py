@@ -26,7 +26,7 @@ def test_bounded_sum_of_opposites_cancels():
 
 
 def test_angle_similarity_endpoints():
-    sims = angle_similarity(np.array([1.0, 0.0, np.sqrt(0.5), 3.0]), np.array([1.0, 1.0, 1.0, 0.0]))
+    sims = angle_similarity(np.array([1.0, 0.0, np.sqrt(0.5), 0.0]), np.array([1.0, 1.0, 1.0, 0.0]))
     np.testing.assert_allclose(sims, [1.0, 0.0, 0.5, 0.0], atol=1e-7)
 
 

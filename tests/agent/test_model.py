@@ -71,5 +71,6 @@ def test_match_ranks_by_angle():
     model = Model(N, AgentParams())
     model.train(_vec((0, 1.0)), 4, np.zeros(N), 0.0, N)
     model.train(_vec((1, 1.0)), 4, np.zeros(N), 0.0, N)
-    sims = model.match(_vec((0, 1.0), (1, 0.2)), N)
+    assert model.candidates(0).tolist() == [0] and model.candidates(1).tolist() == [1]
+    sims = model.match(_vec((0, 1.0), (1, 0.2)), N, np.array([0, 1]))
     assert sims[0] > 0.8 > 0.2 > sims[1] > 0.0
