@@ -48,9 +48,10 @@ class FeatureCreator:
             The number of features created this step.
         """
         fmap = self.feature_map
-        group = self.grouper.update(x, allow_new_group=fmap.budget_left > 0)
-        if group is not None:
-            fmap.add_group(group)
+        if fmap.budget_left > 0:  # with the budget spent, co-activity has no further use
+            group = self.grouper.update(x, allow_new_group=True)
+            if group is not None:
+                fmap.add_group(group)
         created = fmap.step(x, self.n_inputs, features[self.n_base :])
         for _, g in created:
             self.grouper.add_input(self.grouper.groups[g], self._siblings(g))

@@ -39,6 +39,9 @@ class Model:
         self.cause = np.zeros(cap, dtype=np.int64)
         self.head = np.zeros(cap, dtype=np.int64)
         """The strongest feature of each context: the feature attended when it was recorded."""
+        self.key_base = n_capacity
+        self.key = np.zeros(cap, dtype=np.int64)
+        """cause * key_base + head: one comparison finds the entries an experience can update."""
         self.count = np.zeros(cap)
         self.value = np.zeros(cap)
         length = params.reward_trace_length
@@ -73,7 +76,7 @@ class Model:
         """
         nz = state[:n].nonzero()[0]
         values = state[nz]
-        dots = values @ self.contexts[nz][:, entries]
+        dots = values @ self.contexts[nz[:, None], entries]
         return angle_similarity(dots, np.sqrt(values @ values) * self.context_norm[entries])
 
     def train(
@@ -99,9 +102,9 @@ class Model:
         entry = -1
         if E:
             head = int(nz[np.argmax(values)]) if nz.size else 0
-            same = ((self.cause[:E] == cause) & (self.head[:E] == head)).nonzero()[0]
+            same = (self.key[:E] == cause * self.key_base + head).nonzero()[0]
             if same.size:
-                dots = values @ self.contexts[nz][:, same]
+                dots = values @ self.contexts[nz[:, None], same]
                 sims = angle_similarity(dots, norm * self.context_norm[same])
                 best = int(np.argmax(sims))
                 if sims[best] > p.context_match:
@@ -126,10 +129,11 @@ class Model:
         if e >= self.cause.shape[0]:
             self.contexts = grow(self.contexts, e + 1, axis=1, limit=limit)
             self.effects = grow(self.effects, e + 1, axis=1, limit=limit)
-            for name in ("context_norm", "cause", "head", "count", "value"):
+            for name in ("context_norm", "cause", "head", "key", "count", "value"):
                 setattr(self, name, grow(getattr(self, name), e + 1, limit=limit))
         self.contexts[:n, e] = context[:n]
         self.head[e] = int(np.argmax(context[:n]))
+        self.key[e] = cause * self.key_base + self.head[e]
         self.effects[:n, e] = effect[:n]
         self.context_norm[e] = norm
         self.cause[e] = cause
@@ -180,7 +184,7 @@ class Model:
         self.effects[:, :k] = self.effects[:, kept]
         self.contexts[:, k:E] = 0.0
         self.effects[:, k:E] = 0.0
-        for name in ("context_norm", "cause", "head", "count", "value"):
+        for name in ("context_norm", "cause", "head", "key", "count", "value"):
             array = getattr(self, name)
             array[:k] = array[kept]
             array[k:E] = 0
@@ -227,6 +231,7 @@ class Model:
             full = np.zeros(cap, dtype=dtype)
             full[:E] = state[name]
             setattr(self, name, full)
+        self.key = self.cause * self.key_base + self.head
         self.trace_entries = np.array(state["trace_entries"], dtype=np.int64)
         self.trace_rewards = np.array(state["trace_rewards"], dtype=np.float64)
         self.steps_since_clean = int(state["steps_since_clean"])  # type: ignore[arg-type]

@@ -72,11 +72,14 @@ class AgentParams:
     """Power of (1 - goal) that keeps deliberation from re-choosing a goal (2012: 4)."""
     deliberation: bool = True
     """Whether deliberative action selection runs (the paper runs both)."""
-    reaction: bool = True
-    """Whether reactive action selection runs (the paper runs both; the Jan 2012 release not)."""
+    reaction: bool = False
+    """Whether reactive action selection runs. The paper runs both; off by default as in the
+    January 2012 release, because on grid1d it lowered the last-quarter reward (0.47 vs 0.84
+    over 3 seeds): its soft actions move the agent off a rewarded cell. See bench_agent."""
     # --- exploration ---------------------------------------------------------------------------
-    explore_probability: float = 0.1
-    """Chance per step of one random action at full strength instead of deliberation (2012: 0.1)."""
+    explore_probability: float = 0.05
+    """Chance per step of one random action at full strength instead of deliberation (2012: 0.1;
+    0.05 scored higher on grid1d, where each random step can leave the rewarded cell)."""
     observe_probability: float = 0.0
     """Chance per step of acting not at all, only observing (2012: 0.5)."""
 
