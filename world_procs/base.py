@@ -15,12 +15,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
 __all__ = ["Arrays", "World", "Preprocess", "RewardCalc", "Task"]
 
 Arrays = dict[str, np.ndarray]
 """Named arrays: the payload of an observation or a command."""
+_NO_BASIC = np.zeros(0)
 
 
 class World(abc.ABC):
@@ -73,6 +75,10 @@ class Preprocess(abc.ABC):
     def sensors(self, obs: Arrays) -> np.ndarray:
         """Returns a float64 vector of `n_sensors` values in [0, 1]."""
 
+    def basic(self, obs: Arrays) -> np.ndarray:
+        """Basic features in [0, 1] engineered from the observation; none by default."""
+        return _NO_BASIC
+
     @abc.abstractmethod
     def command(self, action: np.ndarray) -> Arrays:
         """Turns an action vector of `n_actions` values in [0, 1] into a world command."""
@@ -94,3 +100,15 @@ class Task:
     world: World
     preprocess: Preprocess
     reward: RewardCalc
+
+    def interface(self) -> Interface:
+        """The sizes and specs every message of a run on this task must match."""
+        return Interface(
+            n_sensors=self.preprocess.n_sensors,
+            n_actions=self.preprocess.n_actions,
+            obs_spec=dict(self.world.obs_spec),
+            command_spec=dict(self.world.command_spec),
+            sensor_names=self.preprocess.sensor_names,
+            action_names=self.preprocess.action_names,
+            family=self.world.family,
+        )

@@ -1,0 +1,150 @@
+"""Agent process: pairs sensors(k) with reward(k), steps the agent once, publishes action(k).
+
+A repeated input for the step just acted on is answered with the same action (the lockstep
+protocol's re-send rule), so the agent never steps twice for one step. A learning agent also
+answers queries for its checkpoint, can start from a checkpoint file, saves one every N steps
+and at exit, and publishes its internals (groups, features, model size) for plots.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+import zenoh
+
+from launch.node import Node, NodeConfig, configure_logging
+from schemas.messages import Action, Control, Reward, Sensors, Stats
+from world_procs.registry import make
+
+from .agents import agent_class
+
+
+@dataclass
+class AgentConfig(NodeConfig):
+    """Agent process of a run."""
+
+    task: str = "grid1d"
+    """Registered task: gives the sensor and action counts the agent faces."""
+    agent: str = "becca"
+    """Agent to run: becca (the paper's agent) or random (the chance baseline)."""
+    seed: int = 0
+    """Seed of the agent's random generator."""
+    checkpoint: Path | None = None
+    """Start from this checkpoint file instead of a fresh agent."""
+    save_to: Path | None = None
+    """Write the agent's checkpoint here every `save_every` steps and at exit."""
+    save_every: int = 0
+    """Steps between checkpoint saves (0: only at exit)."""
+    internals_every: int = 1
+    """Publish the agent's internals every this many steps (0: never)."""
+
+
+class AgentProcess:
+    """The agent's side of the lockstep protocol."""
+
+    def __init__(self, node: Node, cfg: AgentConfig) -> None:
+        self.node = node
+        self.cfg = cfg
+        iface = node.iface
+        assert iface is not None
+        cls = agent_class(cfg.agent)
+        if cfg.checkpoint is not None:
+            if not hasattr(cls, "load"):
+                raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
+            self.agent = cls.load(cfg.checkpoint)
+            self.agent.check_interface(iface.n_sensors, iface.n_actions, iface.sensor_names, iface.action_names, iface.family)
+            node.log.info("resumed from %s at agent step %d", cfg.checkpoint, self.agent.step_count)
+        elif cfg.agent == "becca":
+            self.agent = cls(iface.n_sensors, iface.n_actions, seed=cfg.seed, sensor_names=iface.sensor_names, action_names=iface.action_names, family=iface.family)
+        else:
+            self.agent = cls(iface.n_sensors, iface.n_actions, seed=cfg.seed)
+        self.learns = hasattr(self.agent, "to_bytes")
+        self.action_out = node.stream(node.keys.action)
+        self.internals_out = node.stream(node.keys.stream(node.name, "internals")) if self.learns else None
+        self.next_step = 0
+        self.sensors: Sensors | None = None
+        self.reward: Reward | None = None
+        self.acted: tuple[int, bytes] | None = None
+        node.subscribe(node.keys.sensors, Sensors, self.on_sensors)
+        node.subscribe(node.keys.reward, Reward, self.on_reward)
+        node.subscribe(node.keys.control, Control, self.on_control)
+        if self.learns:
+            self.queryable = node.session.declare_queryable(node.keys.checkpoint, self.on_checkpoint_query)
+
+    def on_sensors(self, msg: Sensors) -> None:
+        """Holds sensors(k) until reward(k) is here too."""
+        if self._fresh(msg.step):
+            self.sensors = msg
+            self._maybe_act()
+
+    def on_reward(self, msg: Reward) -> None:
+        """Holds reward(k) until sensors(k) is here too."""
+        if self._fresh(msg.step):
+            self.reward = msg
+            self._maybe_act()
+
+    def _fresh(self, step: int) -> bool:
+        if self.acted is not None and step == self.acted[0]:
+            self.action_out.put_raw(self.acted[1])  # the sender re-sent: answer again
+        return step == self.next_step
+
+    def _maybe_act(self) -> None:
+        s, r = self.sensors, self.reward
+        if s is None or r is None or s.step != self.next_step or r.step != self.next_step:
+            return
+        k = self.next_step
+        action = self.agent.step(s.values, r.value)
+        self.acted = (k, self.action_out.send(Action, k, values=action))
+        self.node.last_step = k
+        self.next_step = k + 1
+        if self.internals_out is not None and self.cfg.internals_every and k % self.cfg.internals_every == 0:
+            self.internals_out.send(Stats, k, values=self.agent.stats())
+        if self.cfg.save_every and self.cfg.save_to and (k + 1) % self.cfg.save_every == 0:
+            self.save()
+
+    def on_control(self, msg: Control) -> None:
+        """Stops on `stop`."""
+        if msg.kind == "stop":
+            self.node.stopping.set()
+
+    def on_checkpoint_query(self, query: zenoh.Query) -> None:
+        """Replies with the current checkpoint bytes, taken between two steps."""
+        with self.node.lock:
+            data = self.agent.to_bytes()
+        query.reply(self.node.keys.checkpoint, data)
+        self.node.log.info("served checkpoint (%d bytes) at step %d", len(data), self.next_step)
+
+    def save(self) -> None:
+        """Writes the checkpoint atomically to `save_to`."""
+        assert self.cfg.save_to is not None
+        t0 = time.perf_counter()
+        self.agent.save(self.cfg.save_to)
+        self.node.log.info("saved checkpoint %s at step %d in %.0f ms", self.cfg.save_to, self.next_step, 1e3 * (time.perf_counter() - t0))
+
+    def extra_stats(self) -> dict[str, Any]:
+        """The agent's model size in the 1 Hz stats."""
+        return {"agent": self.cfg.agent} | ({"model_entries": self.agent.stats()["model_entries"]} if self.learns else {})
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `python -m agent_proc.node`."""
+    cfg = tyro.cli(AgentConfig, args=argv)
+    configure_logging("agent", cfg.log_level)
+    iface = make(cfg.task).interface()
+    with Node("agent", cfg, iface) as node:
+        proc = AgentProcess(node, cfg)
+        node.extra_stats = proc.extra_stats
+        node.announce()
+        code = node.run_forever()
+        if proc.learns and cfg.save_to is not None:
+            proc.save()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

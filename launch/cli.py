@@ -1,0 +1,209 @@
+"""The `becca` command line: run, launch, bench, checkpoint.
+
+Each subcommand is a dataclass whose field docstrings are its `--help`. Heavy modules are
+imported inside the command that needs them, so `becca --help` stays instant.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from schemas.errors import BeccaError
+
+from .zenoh_config import ZenohSettings
+
+
+@dataclass
+class Run:
+    """Run a task end to end: world, preprocessing, reward and agent, each its own process.
+
+    Uses the embedded default bus (Zenoh peers on loopback, no router, no config) unless a Zenoh
+    config file is given. Prints a summary; with --json the last line of stdout is JSON.
+    """
+
+    world: tyro.conf.Positional[str] = "grid1d"
+    """Registered task to run (see `becca tasks`)."""
+    agent: str = "becca"
+    """Agent: becca (the paper's agent) or random (the chance baseline)."""
+    steps: int = 10_000
+    """Steps to run."""
+    seed: int = 0
+    """Seed of the world and the agent: the same seed gives the same run."""
+    run: str | None = None
+    """Run id (key prefix becca/<run>); default: a fresh one."""
+    json: bool = False
+    """Print the summary as one JSON object on the last line of stdout."""
+    zenoh_config: Path | None = None
+    """Zenoh JSON5 config file used by every process instead of the loopback default."""
+    checkpoint: Path | None = None
+    """Start the agent from this checkpoint file."""
+    save: Path | None = None
+    """Save the agent's checkpoint here at the end of the run."""
+    progress: bool = True
+    """Show a progress bar on stderr."""
+    quiet: bool = False
+    """Do not echo the processes' log lines."""
+
+
+@dataclass
+class Launch:
+    """Run the processes listed in a TOML launch file (see launch/launchfile.py for the format)."""
+
+    file: tyro.conf.Positional[Path]
+    """The launch file."""
+    steps: int | None = None
+    """Override the file's step count."""
+    seed: int | None = None
+    """Override the file's seed."""
+    json: bool = False
+    """Print the summary as one JSON object on the last line of stdout."""
+    zenoh_config: Path | None = None
+    """Zenoh JSON5 config file used by every process instead of the loopback default."""
+    progress: bool = True
+    """Show a progress bar on stderr."""
+    quiet: bool = False
+    """Do not echo the processes' log lines."""
+
+
+@dataclass
+class BenchLoop:
+    """Steps/s of grid1d with the random agent: in one process, over Zenoh, and a raw Zenoh ping-pong."""
+
+    steps: int = 5_000
+    """Steps of each measurement."""
+    json: bool = False
+    """Print the numbers as JSON on the last line."""
+
+
+@dataclass
+class BenchAgent:
+    """In-process agent speed, learning over seeds, and memory flatness on long runs."""
+
+    seeds: int = 5
+    """Seeds averaged per learning score."""
+    steps: int = 30_000
+    """Steps per learning run."""
+    memory: bool = True
+    """Measure memory at step 100,000 and 1,000,000 of one long run (takes minutes)."""
+    modes: bool = True
+    """Also score grid1d with reactive and deliberative selection switched on and off."""
+
+
+@dataclass
+class CheckpointInspect:
+    """Print a checkpoint's metadata and model sizes."""
+
+    file: tyro.conf.Positional[Path]
+    """The checkpoint file."""
+
+
+@dataclass
+class Tasks:
+    """List the registered tasks."""
+
+
+Command = (
+    Annotated[Run, tyro.conf.subcommand("run")]
+    | Annotated[Launch, tyro.conf.subcommand("launch")]
+    | Annotated[BenchLoop, tyro.conf.subcommand("bench-loop")]
+    | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
+    | Annotated[CheckpointInspect, tyro.conf.subcommand("checkpoint-inspect")]
+    | Annotated[Tasks, tyro.conf.subcommand("tasks")]
+)
+
+_TWO_WORD = {"bench", "checkpoint"}
+
+
+def _supervise(spec, zenoh_config: Path | None, progress: bool, quiet: bool, as_json: bool) -> int:
+    from .supervisor import RunFailed, Supervisor, SupervisorConfig
+
+    zs = ZenohSettings(config_file=zenoh_config) if zenoh_config else None
+    sup = Supervisor(spec, SupervisorConfig(zenoh=zs, progress=progress, echo_logs=not quiet))
+    try:
+        summary = sup.run()
+    except RunFailed as e:
+        logging.getLogger("supervisor").error("run failed: %s", e)
+        return 1
+    except KeyboardInterrupt:
+        logging.getLogger("supervisor").warning("interrupted; every process was stopped")
+        return 130
+    if as_json:
+        print(json.dumps(summary))
+    else:
+        print(_format_summary(summary))
+    return 0
+
+
+def _format_summary(s: dict) -> str:
+    score = "n/a" if s["score"] is None else f"{s['score']:+.4f}"
+    procs = ", ".join(f"{p['name']}={p['pid']}" for p in s["processes"])
+    rejected = {n: sum(c.values()) for n, c in s["rejected"].items() if c}
+    return (
+        f"run {s['run']}: {s['world']} with agent {s['agent']}, {s['steps']} steps, seed {s['seed']}\n"
+        f"  score (mean reward, last quarter) {score}   mean reward {s['mean_reward']:+.4f}\n"
+        f"  {s['steps_per_s']:.0f} steps/s, first step {s['first_step_s']:.2f} s after launch, {s['wall_s']:.1f} s in all\n"
+        f"  processes: {procs}\n"
+        f"  rejected messages: {rejected or 'none'}"
+    )
+
+
+def dispatch(cmd: object) -> int:
+    """Runs one parsed subcommand; returns the exit code."""
+    from .launchfile import default_spec, load
+
+    if isinstance(cmd, Run):
+        agent_args = {}
+        if cmd.checkpoint:
+            agent_args["checkpoint"] = str(cmd.checkpoint)
+        if cmd.save:
+            agent_args["save_to"] = str(cmd.save)
+        spec = default_spec(cmd.world, cmd.agent, cmd.steps, cmd.seed, cmd.run, agent_args)
+        return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
+    if isinstance(cmd, Launch):
+        spec = load(cmd.file, {"steps": cmd.steps, "seed": cmd.seed})
+        return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
+    if isinstance(cmd, BenchLoop):
+        from .bench_loop import bench_loop
+
+        result = bench_loop(cmd.steps)
+        if cmd.json:
+            print(json.dumps(result))
+        return 0
+    if isinstance(cmd, BenchAgent):
+        from agent_proc.bench import bench_agent
+
+        bench_agent(seeds=cmd.seeds, steps=cmd.steps, memory_steps=None if not cmd.memory else (100_000, 1_000_000), compare_modes=cmd.modes)
+        return 0
+    if isinstance(cmd, CheckpointInspect):
+        from agent_proc import format_inspection, inspect_checkpoint
+
+        print(format_inspection(inspect_checkpoint(cmd.file)))
+        return 0
+    if isinstance(cmd, Tasks):
+        from world_procs.registry import names
+
+        print("\n".join(names()))
+        return 0
+    raise AssertionError(f"unhandled command {cmd!r}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the `becca` command."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) >= 2 and args[0] in _TWO_WORD and not args[1].startswith("-"):
+        args = [f"{args[0]}-{args[1]}", *args[2:]]  # `becca bench loop` reads as `bench-loop`
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s.%(msecs)03d %(name)s %(levelname)s %(message)s", datefmt="%H:%M:%S")
+    cmd = tyro.cli(Command, args=args, prog="becca", description=__doc__)
+    try:
+        code = dispatch(cmd)
+    except BeccaError as e:
+        print(f"becca: error: {e}", file=sys.stderr)
+        code = 2
+    sys.exit(code)

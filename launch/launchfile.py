@@ -1,0 +1,159 @@
+"""Launch files: a declarative TOML list of a run's processes; `becca run` builds one in code.
+
+    # becca launch file
+    [run]
+    name = "demo"        # key prefix becca/demo
+    task = "grid1d"      # registered task; every process gets it
+    steps = 10000
+    seed = 0
+
+    [process.world]      # steps the world in lockstep
+    [process.preprocess] # obs -> sensors, action -> command
+    [process.reward]     # obs -> reward
+    [process.agent]      # sensors + reward -> action
+    agent = "random"     # any other key becomes a flag of the process: --agent random
+
+A process table may name its `module` (run as `python -m MODULE`); the four roles of a
+lockstep run have default modules. `validate` checks the wiring before anything spawns.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import secrets
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from schemas.errors import BeccaError
+from schemas.keys import validate_name
+from world_procs.registry import TASKS
+
+__all__ = ["LaunchError", "ProcessSpec", "RunSpec", "load", "default_spec", "ROLE_MODULES"]
+
+ROLE_MODULES: dict[str, str] = {
+    "world": "world_procs.world_node",
+    "preprocess": "world_procs.preprocess_node",
+    "reward": "world_procs.reward_node",
+    "agent": "agent_proc.node",
+}
+"""The processes every lockstep run needs, and the module each runs by default."""
+
+
+class LaunchError(BeccaError, ValueError):
+    """A launch file or run description is malformed or inconsistent."""
+
+
+@dataclass
+class ProcessSpec:
+    """One process of the run."""
+
+    name: str
+    module: str
+    args: dict[str, Any] = field(default_factory=dict)
+
+    def argv(self) -> list[str]:
+        """The process's own flags, from its table."""
+        out: list[str] = []
+        for key, value in self.args.items():
+            flag = "--" + key.replace("_", "-")
+            if isinstance(value, bool):
+                out.append(flag if value else "--no-" + key.replace("_", "-"))
+            elif isinstance(value, list):
+                out += [flag, *map(str, value)]
+            else:
+                out += [flag, str(value)]
+        return out
+
+
+@dataclass
+class RunSpec:
+    """A whole run: its id, task, length, seed and processes."""
+
+    run: str
+    task: str
+    steps: int
+    seed: int
+    processes: list[ProcessSpec]
+    source: str = "built-in"
+
+    def process(self, name: str) -> ProcessSpec:
+        """The process called `name`."""
+        for p in self.processes:
+            if p.name == name:
+                return p
+        raise LaunchError(f"run has no process {name!r}")
+
+    def validate(self) -> RunSpec:
+        """Checks names, roles, modules and the task; raises `LaunchError` naming the problem."""
+        where = f"{self.source}:"
+        try:
+            validate_name("run", self.run)
+            for p in self.processes:
+                validate_name("process", p.name)
+        except ValueError as e:
+            raise LaunchError(f"{where} {e}") from None
+        if self.task not in TASKS:
+            raise LaunchError(f"{where} unknown task {self.task!r} (known: {', '.join(sorted(TASKS))})")
+        if self.steps < 1:
+            raise LaunchError(f"{where} steps must be ≥ 1, got {self.steps}")
+        names = [p.name for p in self.processes]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise LaunchError(f"{where} process names must be unique, repeated: {dupes}")
+        missing = [r for r in ROLE_MODULES if r not in names]
+        if missing:
+            raise LaunchError(f"{where} a lockstep run needs processes {sorted(ROLE_MODULES)}; missing {missing}")
+        for p in self.processes:
+            if importlib.util.find_spec(p.module) is None:
+                raise LaunchError(f"{where} process {p.name!r}: module {p.module!r} not found")
+        return self
+
+
+def new_run_id(task: str) -> str:
+    """A fresh run id, so two runs on one machine never share keys."""
+    return f"{task}-{secrets.token_hex(3)}"
+
+
+def default_spec(task: str = "grid1d", agent: str = "becca", steps: int = 10_000, seed: int = 0, run: str | None = None, agent_args: dict[str, Any] | None = None) -> RunSpec:
+    """The built-in launch of `becca run`: one process per role."""
+    procs = [ProcessSpec(name, module) for name, module in ROLE_MODULES.items()]
+    procs[-1].args = {"agent": agent, **(agent_args or {})}
+    return RunSpec(run or new_run_id(task), task, steps, seed, procs).validate()
+
+
+def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
+    """Reads a TOML launch file; `overrides` (steps, seed, run) replace the file's values."""
+    try:
+        doc = tomllib.loads(path.read_text())
+    except OSError as e:
+        raise LaunchError(f"cannot read launch file {path}: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise LaunchError(f"{path}: not valid TOML: {e}") from None
+    unknown = set(doc) - {"run", "process"}
+    if unknown:
+        raise LaunchError(f"{path}: unknown top-level tables {sorted(unknown)} (expected [run] and [process.NAME])")
+    run = dict(doc.get("run", {}))
+    run.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    task = run.pop("task", "grid1d")
+    procs = []
+    for name, table in doc.get("process", {}).items():
+        if not isinstance(table, dict):
+            raise LaunchError(f"{path}: [process.{name}] must be a table")
+        table = dict(table)
+        module = table.pop("module", ROLE_MODULES.get(name))
+        if module is None:
+            raise LaunchError(f"{path}: [process.{name}] needs a module (not one of the roles {sorted(ROLE_MODULES)})")
+        procs.append(ProcessSpec(name, module, table))
+    spec = RunSpec(
+        run=str(run.pop("name", None) or new_run_id(task)),
+        task=task,
+        steps=int(run.pop("steps", 10_000)),
+        seed=int(run.pop("seed", 0)),
+        processes=procs,
+        source=str(path),
+    )
+    if run:
+        raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
+    return spec.validate()

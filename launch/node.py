@@ -1,0 +1,227 @@
+"""The per-process node runtime every process of a run is built on.
+
+A `Node` opens the Zenoh session, declares reliable publishers (blocking congestion control, so
+a slow reader slows the writer instead of losing steps), decodes and validates every incoming
+message (a bad one is logged, counted by reason and dropped; the process keeps running),
+serialises handlers under one lock, announces the process with a liveliness token once it is
+ready, publishes its stats once a second and at exit, and stops cleanly on SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+import zenoh
+
+from schemas.errors import MessageRejected
+from schemas.interface import Interface
+from schemas.keys import RunKeys
+from schemas.messages import Message, Stats, decode, encode
+
+from .zenoh_config import ZenohSettings, build_config
+
+__all__ = ["Node", "NodeConfig", "Stream", "configure_logging"]
+
+M = TypeVar("M", bound=Message)
+
+STATS_PERIOD_S = 1.0
+"""How often a process reports its health on the bus."""
+REJECT_LOG_FIRST = 5
+"""Rejections of one reason on one key logged in full before logging every REJECT_LOG_EVERY-th."""
+REJECT_LOG_EVERY = 1000
+
+
+def configure_logging(process: str, level: str = "INFO") -> logging.Logger:
+    """One line per event, on stderr, named after the process."""
+    logging.basicConfig(
+        level=level.upper(),
+        format=f"%(asctime)s.%(msecs)03d {process} %(levelname)s %(message)s",
+        datefmt="%H:%M:%S",
+    )
+    return logging.getLogger(process)
+
+
+@dataclass
+class NodeConfig:
+    """What every process of a run needs to join it."""
+
+    run: str = "demo"
+    """Run id: the key prefix `becca/<run>` that isolates this run's traffic."""
+    zenoh: ZenohSettings = field(default_factory=ZenohSettings)
+    """How to join the bus."""
+    log_level: str = "INFO"
+    """Logging level: DEBUG, INFO, WARNING or ERROR."""
+
+
+class Stream:
+    """A reliable publisher of one message type that fills in the envelope."""
+
+    def __init__(self, node: Node, key: str, *, reliable: bool = True) -> None:
+        cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
+        self.key = key
+        self._node = node
+        self._pub = node.session.declare_publisher(key, congestion_control=cc)
+        self.seq = 0
+
+    def send(self, cls: type[Message], step: int, **body: Any) -> bytes:
+        """Builds, encodes and publishes one message; returns the bytes, to re-send if asked."""
+        msg = cls(run=self._node.keys.run, step=step, sender=self._node.name, seq=self.seq, **body)
+        self.seq += 1
+        data = encode(msg)
+        self._pub.put(data)
+        return data
+
+    def put_raw(self, data: bytes) -> None:
+        """Publishes already-encoded bytes (a cached message sent again)."""
+        self._pub.put(data)
+
+
+class Node:
+    """One process on the bus; use as a context manager."""
+
+    def __init__(self, name: str, cfg: NodeConfig, iface: Interface | None = None) -> None:
+        self.name = name
+        self.cfg = cfg
+        self.keys = RunKeys(cfg.run)
+        self.iface = iface
+        self.log = logging.getLogger(name)
+        self.lock = threading.RLock()
+        self.stopping = threading.Event()
+        self.rejected: collections.Counter[str] = collections.Counter()
+        self._reject_by_key: collections.Counter[tuple[str, str]] = collections.Counter()
+        self.failure: str | None = None
+        self.last_step = -1
+        self.extra_stats: Callable[[], dict[str, Any]] | None = None
+        self._subs: list[Any] = []
+        self._token: Any = None
+        self._t0 = time.monotonic()
+        self._steps_at_last_stats = (self._t0, 0)
+        self._next_stats = 0.0
+        self.session: zenoh.Session = None  # type: ignore[assignment]
+        self._stats_stream: Stream | None = None
+
+    def __enter__(self) -> Node:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+        self.session = zenoh.open(build_config(self.cfg.zenoh))
+        self._stats_stream = self.stream(self.keys.stats(self.name))
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def _on_signal(self, signum: int, _frame: Any) -> None:
+        self.log.info("received %s, stopping", signal.Signals(signum).name)
+        self.stopping.set()
+
+    def stream(self, key: str, *, reliable: bool = True) -> Stream:
+        """A publisher on `key`; reliable streams block rather than drop under load."""
+        return Stream(self, key, reliable=reliable)
+
+    def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
+        """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                msg = decode(sample.payload.to_bytes(), cls, self.iface)
+            except MessageRejected as e:
+                self._count_rejection(key, e)
+                return
+            if msg.run != self.keys.run:
+                self._count_rejection(key, MessageRejected("wrong_run", f"run {msg.run!r} on {key}"))
+                return
+            with self.lock:
+                if self.stopping.is_set():
+                    return
+                try:
+                    handler(msg)
+                except Exception:
+                    self.fail(f"handler for {key} raised:\n{traceback.format_exc()}")
+
+        self._subs.append(self.session.declare_subscriber(key, on_sample))
+
+    def _count_rejection(self, key: str, err: MessageRejected) -> None:
+        with self.lock:
+            self.rejected[err.reason] += 1
+            self._reject_by_key[key, err.reason] += 1
+            n = self._reject_by_key[key, err.reason]
+        if n <= REJECT_LOG_FIRST or n % REJECT_LOG_EVERY == 0:
+            self.log.warning("rejected message #%d on %s: %s", n, key, err)
+
+    def fail(self, why: str) -> None:
+        """Records a fatal error and stops the node; `run_forever` then returns exit code 1."""
+        if self.failure is None:
+            self.failure = why
+            self.log.error("%s", why)
+        self.stopping.set()
+
+    def announce(self) -> None:
+        """Declares the liveliness token: call once every subscriber and publisher exists."""
+        self._token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+        self.log.info("ready on %s (pid %d)", self.keys.alive(self.name), os.getpid())
+
+    def stats(self) -> dict[str, Any]:
+        """Health numbers shared by every process, plus the process's own."""
+        now = time.monotonic()
+        t_prev, k_prev = self._steps_at_last_stats
+        rate = (self.last_step - k_prev) / (now - t_prev) if now > t_prev else 0.0
+        self._steps_at_last_stats = (now, self.last_step)
+        values: dict[str, Any] = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "last_step": self.last_step,
+            "steps_per_s": round(max(rate, 0.0), 1),
+            "rejected": dict(self.rejected),
+            "uptime_s": round(now - self._t0, 3),
+        }
+        if self.extra_stats is not None:
+            values.update(self.extra_stats())
+        return values
+
+    def publish_stats(self, final: bool = False) -> None:
+        """Publishes the stats message (`final` marks the last one, sent at exit)."""
+        assert self._stats_stream is not None
+        with self.lock:
+            values = self.stats() | {"final": final}
+            self._stats_stream.send(Stats, max(self.last_step, 0), values=values)
+
+    def run_forever(self, tick: Callable[[], None] | None = None, period_s: float = 0.05) -> int:
+        """Waits for stop, calling `tick` (under the lock) every `period_s`; returns an exit code."""
+        while not self.stopping.wait(period_s):
+            now = time.monotonic()
+            if tick is not None:
+                with self.lock:
+                    try:
+                        tick()
+                    except Exception:
+                        self.fail(f"tick raised:\n{traceback.format_exc()}")
+            if now >= self._next_stats:
+                self._next_stats = now + STATS_PERIOD_S
+                self.publish_stats()
+        return 1 if self.failure else 0
+
+    def close(self) -> None:
+        """Sends the final stats, withdraws the token and closes the session; idempotent."""
+        if self.session is None or self.session.is_closed():
+            return
+        self.stopping.set()
+        try:
+            self.publish_stats(final=True)
+        except Exception as e:  # the session may already be going down
+            self.log.warning("could not send final stats: %s", e)
+        if self._token is not None:
+            self._token.undeclare()
+        for sub in self._subs:
+            sub.undeclare()
+        self.session.close()
+        self.log.info("stopped (rejected %d messages: %s)", sum(self.rejected.values()), dict(self.rejected))

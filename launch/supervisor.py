@@ -1,0 +1,337 @@
+"""The supervisor: starts every process of a run, gates the start on their liveliness, watches
+them while the run steps, and stops them all at the end.
+
+It is a Zenoh peer too: it listens on a loopback port and every child connects there, so the
+children find each other by gossip with no router and no multicast. If any child dies before
+the run is done, or the run stops making progress, the supervisor names the process and the
+reason, stops the rest and raises `RunFailed`.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from schemas.errors import BeccaError, MessageRejected
+from schemas.keys import RunKeys
+from schemas.messages import Control, Reward, Stats, decode, encode
+
+from .launchfile import RunSpec
+from .zenoh_config import ZenohSettings, build_config
+
+__all__ = ["Supervisor", "RunFailed", "SupervisorConfig"]
+
+log = logging.getLogger("supervisor")
+
+START_RESEND_S = 0.25
+"""Re-send period of `start` until the first reward shows the loop is closed."""
+TAIL_LINES = 20
+"""Lines of a child's stderr kept to explain its death."""
+
+
+class RunFailed(BeccaError, RuntimeError):
+    """A process of the run died, never came up, or the run stalled."""
+
+
+@dataclass
+class SupervisorConfig:
+    """How the supervisor runs a spec."""
+
+    zenoh: ZenohSettings | None = None
+    """Bus settings for every process; None: the embedded loopback default."""
+    ready_timeout_s: float = 30.0
+    """Longest wait for every process's liveliness token."""
+    stall_timeout_s: float = 15.0
+    """Longest time without a new reward before the run is declared stalled."""
+    stop_timeout_s: float = 10.0
+    """Grace after `stop` before a process is terminated."""
+    progress: bool = True
+    """Show a progress bar on stderr."""
+    echo_logs: bool = True
+    """Forward the children's log lines to stderr."""
+
+
+@dataclass
+class Child:
+    """A spawned process and what it said."""
+
+    name: str
+    proc: subprocess.Popen[bytes]
+    tail: collections.deque[str] = field(default_factory=lambda: collections.deque(maxlen=TAIL_LINES))
+
+
+def free_port() -> int:
+    """A TCP port on loopback that is free right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _exit_text(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with code {code}"
+
+
+class Supervisor:
+    """Runs one `RunSpec` to completion; use `run()`."""
+
+    def __init__(self, spec: RunSpec, cfg: SupervisorConfig | None = None) -> None:
+        self.spec = spec
+        self.cfg = cfg or SupervisorConfig()
+        self.keys = RunKeys(spec.run)
+        self.children: list[Child] = []
+        self.alive: set[str] = set()
+        self.rewards = np.full(spec.steps, np.nan)
+        self.n_rewards = 0
+        self.final_stats: dict[str, dict[str, Any]] = {}
+        self.latest_stats: dict[str, dict[str, Any]] = {}
+        self.rejected: collections.Counter[str] = collections.Counter()
+        self.done = threading.Event()
+        self.interrupted = threading.Event()
+        self._lock = threading.Lock()
+        self._echo_lock = threading.Lock()
+
+    # --- bus ----------------------------------------------------------------------------------
+
+    def _settings(self) -> tuple[ZenohSettings, ZenohSettings]:
+        """Settings for the supervisor's own session and for the children's."""
+        if self.cfg.zenoh is not None:
+            return self.cfg.zenoh, self.cfg.zenoh
+        port = free_port()
+        own = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
+        kids = ZenohSettings(connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False)
+        return own, kids
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        name = self.keys.process_of_alive(str(sample.key_expr))
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(name)
+            else:
+                self.alive.discard(name)
+
+    def _on_reward(self, sample: zenoh.Sample) -> None:
+        try:
+            msg = decode(sample.payload.to_bytes(), Reward)
+        except MessageRejected as e:
+            self.rejected[e.reason] += 1
+            return
+        if msg.run == self.spec.run and 0 <= msg.step < self.spec.steps and np.isnan(self.rewards[msg.step]):
+            self.rewards[msg.step] = msg.value
+            self.n_rewards += 1
+
+    def _on_stats(self, sample: zenoh.Sample) -> None:
+        try:
+            msg = decode(sample.payload.to_bytes(), Stats)
+        except MessageRejected as e:
+            self.rejected[e.reason] += 1
+            return
+        if msg.run != self.spec.run:
+            return
+        with self._lock:
+            self.latest_stats[msg.sender] = msg.values
+            if msg.values.get("final"):
+                self.final_stats[msg.sender] = msg.values
+
+    def _on_control(self, sample: zenoh.Sample) -> None:
+        try:
+            msg = decode(sample.payload.to_bytes(), Control)
+        except MessageRejected as e:
+            self.rejected[e.reason] += 1
+            return
+        if msg.run == self.spec.run and msg.kind == "done" and msg.sender == "world":
+            self.done.set()
+
+    # --- children -----------------------------------------------------------------------------
+
+    def _spawn(self, kids: ZenohSettings) -> None:
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        for p in self.spec.processes:
+            extra = {"task": self.spec.task}
+            if p.name == "agent":
+                extra["seed"] = self.spec.seed
+            args = {**extra, **p.args}
+            spec = replace(p, args=args)
+            cmd = [sys.executable, "-m", p.module, "--run", self.spec.run, *kids.to_args(), *spec.argv()]
+            log.debug("spawning %s: %s", p.name, " ".join(cmd))
+            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, start_new_session=True)
+            child = Child(p.name, proc)
+            self.children.append(child)
+            threading.Thread(target=self._pump, args=(child,), daemon=True).start()
+
+    def _pump(self, child: Child) -> None:
+        assert child.proc.stderr is not None
+        for raw in child.proc.stderr:
+            line = raw.decode(errors="replace").rstrip()
+            child.tail.append(line)
+            if self.cfg.echo_logs:
+                with self._echo_lock:
+                    _write_line(line)
+
+    def _dead(self) -> Child | None:
+        for c in self.children:
+            if c.proc.poll() is not None:
+                return c
+        return None
+
+    def _death_report(self, c: Child, when: str) -> str:
+        code = c.proc.wait()
+        tail = "\n".join(f"    {line}" for line in list(c.tail)[-8:])
+        return f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}" + (f"; its last lines:\n{tail}" if tail else "")
+
+    def _stop_children(self) -> None:
+        deadline = time.monotonic() + self.cfg.stop_timeout_s
+        for c in self.children:
+            if c.proc.poll() is None:
+                try:
+                    c.proc.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    log.warning("process %r did not stop within %.0f s, terminating", c.name, self.cfg.stop_timeout_s)
+                    c.proc.terminate()
+                    try:
+                        c.proc.wait(3)
+                    except subprocess.TimeoutExpired:
+                        c.proc.kill()
+                        c.proc.wait()
+
+    # --- the run ------------------------------------------------------------------------------
+
+    def _stall_diagnosis(self) -> str:
+        with self._lock:
+            steps = {n: s.get("last_step") for n, s in self.latest_stats.items()}
+        return f"no new reward for {self.cfg.stall_timeout_s:g} s after step {self.n_rewards - 1}; last step seen per process: {steps}"
+
+    def run(self) -> dict[str, Any]:
+        """Runs the spec; returns the summary, or raises `RunFailed` (KeyboardInterrupt on SIGINT)."""
+        t_launch = time.monotonic()
+        own, kids = self._settings()
+        with zenoh.open(build_config(own)) as session:
+            session.liveliness().declare_subscriber(self.keys.all_alive, self._on_alive, history=True)
+            session.declare_subscriber(self.keys.reward, self._on_reward)
+            session.declare_subscriber(self.keys.all_stats, self._on_stats)
+            session.declare_subscriber(self.keys.control, self._on_control)
+            control = session.declare_publisher(self.keys.control, congestion_control=zenoh.CongestionControl.BLOCK)
+            seq = iter(range(1 << 62))
+
+            def send(kind: str, **body: Any) -> None:
+                msg = Control(run=self.spec.run, step=0, sender="supervisor", seq=next(seq), kind=kind, **body)
+                control.put(encode(msg))
+
+            try:
+                self._spawn(kids)
+                self._wait_ready()
+                t_ready = time.monotonic()
+                log.info("all %d processes alive after %.2f s; starting %d steps", len(self.children), t_ready - t_launch, self.spec.steps)
+                t_first, t_done = self._step_loop(send, t_launch)
+                send("stop", reason="end of run")
+            except BaseException as e:
+                send("stop", reason=f"supervisor stopping: {type(e).__name__}")
+                self._stop_children()
+                raise
+            self._stop_children()
+            time.sleep(0.05)  # final stats in flight
+        return self._summary(t_launch, t_ready, t_first, t_done)
+
+    def _wait_ready(self) -> None:
+        names = {c.name for c in self.children}
+        deadline = time.monotonic() + self.cfg.ready_timeout_s
+        while True:
+            with self._lock:
+                missing = names - self.alive
+            if not missing:
+                return
+            dead = self._dead()
+            if dead is not None:
+                raise RunFailed(self._death_report(dead, "before the run started"))
+            if time.monotonic() > deadline:
+                raise RunFailed(f"processes {sorted(missing)} never came up within {self.cfg.ready_timeout_s:g} s")
+            time.sleep(0.005)
+
+    def _step_loop(self, send: Any, t_launch: float) -> tuple[float, float]:
+        bar = _progress(self.spec.steps, self.cfg.progress)
+        last_sent = 0.0
+        last_n, last_change = 0, time.monotonic()
+        t_first: float | None = None
+        try:
+            while not self.done.wait(0.02):
+                now = time.monotonic()
+                n = self.n_rewards
+                if n == 0 and now - last_sent > START_RESEND_S:
+                    send("start", seed=self.spec.seed, steps=self.spec.steps)
+                    last_sent = now
+                if n and t_first is None:
+                    t_first = now
+                    log.info("first step %.2f s after launch", now - t_launch)
+                if n != last_n:
+                    last_n, last_change = n, now
+                    if bar is not None:
+                        bar.update(n - bar.n)
+                        done = self.rewards[:n]
+                        bar.set_postfix_str(f"mean reward {np.nanmean(done[-max(1, n // 4):]):+.3f}", refresh=False)
+                elif now - last_change > self.cfg.stall_timeout_s:
+                    raise RunFailed(self._stall_diagnosis())
+                dead = self._dead()
+                if dead is not None and not self.done.is_set():
+                    raise RunFailed(self._death_report(dead, f"at step {n}"))
+            if bar is not None:
+                bar.update(self.spec.steps - bar.n)
+        finally:
+            if bar is not None:
+                bar.close()
+        return (t_first if t_first is not None else time.monotonic()), time.monotonic()
+
+    def _summary(self, t_launch: float, t_ready: float, t_first: float, t_done: float) -> dict[str, Any]:
+        steps = self.spec.steps
+        got = self.rewards[~np.isnan(self.rewards)]
+        quarter = self.rewards[steps - max(1, steps // 4):]
+        agent = self.spec.process("agent").args.get("agent", "becca")
+        return {
+            "run": self.spec.run,
+            "world": self.spec.task,
+            "agent": agent,
+            "steps": steps,
+            "seed": self.spec.seed,
+            "score": float(np.nanmean(quarter)) if np.isfinite(quarter).any() else None,
+            "mean_reward": float(got.mean()) if got.size else None,
+            "rewards_received": int(got.size),
+            "steps_per_s": round(steps / max(t_done - t_first, 1e-9), 1),
+            "startup_s": round(t_ready - t_launch, 3),
+            "first_step_s": round(t_first - t_launch, 3),
+            "wall_s": round(t_done - t_launch, 3),
+            "processes": [{"name": c.name, "pid": c.proc.pid, "exit_code": c.proc.returncode} for c in self.children],
+            "rejected": {n: s.get("rejected", {}) for n, s in sorted(self.final_stats.items())},
+            "supervisor": {"pid": os.getpid(), "rejected": dict(self.rejected)},
+        }
+
+
+def _write_line(line: str) -> None:
+    try:
+        from tqdm import tqdm
+
+        tqdm.write(line, file=sys.stderr)
+    except Exception:
+        print(line, file=sys.stderr)
+
+
+def _progress(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", file=sys.stderr, dynamic_ncols=True, mininterval=0.2)

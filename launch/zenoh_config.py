@@ -1,0 +1,85 @@
+"""One place that builds every process's Zenoh configuration.
+
+Layered like zenoh's own examples: an optional JSON5 file, then the flags, then `--cfg KEY:VALUE`
+overrides. With no file and no endpoints it is the embedded default: peer mode, listening on
+loopback only. When endpoints are given, multicast scouting is off (it costs ~0.5 s per session
+and is often unavailable on real networks); gossip over the given endpoints finds the other peers.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import zenoh
+
+__all__ = ["ZenohSettings", "build_config", "LOOPBACK_ANY"]
+
+LOOPBACK_ANY = "tcp/127.0.0.1:0"
+"""Listen on loopback, on a port the OS picks."""
+CONNECT_RETRY_MS = 50
+"""First retry of a failed connect: peers start in parallel, so the first try may be early."""
+
+
+@dataclass
+class ZenohSettings:
+    """How a process joins the bus."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    """Zenoh session mode; peers find each other, clients need a router."""
+    connect: tuple[str, ...] = ()
+    """Endpoints to connect to, e.g. tcp/192.168.1.10:7447."""
+    listen: tuple[str, ...] = ()
+    """Endpoints to listen on (default: loopback, any port)."""
+    multicast: bool | None = None
+    """Multicast scouting; default on only when no endpoint is given."""
+    config_file: Path | None = None
+    """A Zenoh JSON5 config file, applied first."""
+    cfg: tuple[str, ...] = ()
+    """Overrides as KEY:VALUE with a JSON5 value, applied last, e.g. transport/unicast/qos/enabled:false."""
+
+    def to_args(self) -> list[str]:
+        """The same settings as command-line flags of a child process."""
+        args = ["--zenoh.mode", self.mode]
+        if self.connect:
+            args += ["--zenoh.connect", *self.connect]
+        if self.listen:
+            args += ["--zenoh.listen", *self.listen]
+        if self.multicast is not None:
+            args += ["--zenoh.multicast", str(self.multicast)]
+        if self.config_file is not None:
+            args += ["--zenoh.config-file", str(self.config_file)]
+        if self.cfg:
+            args += ["--zenoh.cfg", *self.cfg]
+        return args
+
+
+def build_config(settings: ZenohSettings) -> zenoh.Config:
+    """The `zenoh.Config` for `settings`; raises `ValueError` with the offending item on bad input."""
+    if settings.config_file is not None:
+        if not settings.config_file.is_file():
+            raise ValueError(f"Zenoh config file {settings.config_file} does not exist")
+        conf = zenoh.Config.from_file(str(settings.config_file))
+    else:
+        conf = zenoh.Config()
+        conf.insert_json5("mode", json.dumps(settings.mode))
+        listen = list(settings.listen) or ([LOOPBACK_ANY] if settings.mode == "peer" else [])
+        if listen:
+            conf.insert_json5("listen/endpoints", json.dumps(listen))
+    if settings.connect:
+        conf.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
+        conf.insert_json5("connect/retry", json.dumps({"period_init_ms": CONNECT_RETRY_MS, "period_max_ms": 1000, "period_increase_factor": 2}))
+    if settings.config_file is None or settings.multicast is not None:
+        multicast = settings.multicast if settings.multicast is not None else not settings.connect
+        conf.insert_json5("scouting/multicast/enabled", json.dumps(multicast))
+    for item in settings.cfg:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"--cfg expects KEY:VALUE, got {item!r}")
+        try:
+            conf.insert_json5(key, value)
+        except zenoh.ZError as e:
+            raise ValueError(f"--cfg {item!r} rejected by Zenoh: {e}") from None
+    return conf

@@ -1,0 +1,97 @@
+"""Key expressions of a run: `becca/<run>/<process>/<stream>`, plus liveliness and services."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+__all__ = ["ROOT", "RunKeys", "validate_name"]
+
+ROOT = "becca"
+"""First chunk of every key this project uses."""
+_NAME = re.compile(r"^[A-Za-z0-9_\-.]+$")
+
+
+def validate_name(kind: str, name: str) -> str:
+    """Returns `name` if it is a single key chunk (no `/`, `*`, `$`, `#` or `?`), else raises."""
+    if not _NAME.match(name):
+        raise ValueError(
+            f"{kind} name {name!r} must be letters, digits, '_', '-' or '.' (it becomes a key chunk)"
+        )
+    return name
+
+
+@dataclass(frozen=True)
+class RunKeys:
+    """Every key of one run, so no process builds a key string by hand."""
+
+    run: str
+
+    def __post_init__(self) -> None:
+        validate_name("run", self.run)
+
+    @property
+    def prefix(self) -> str:
+        """`becca/<run>`: everything of the run lies below it."""
+        return f"{ROOT}/{self.run}"
+
+    def stream(self, process: str, stream: str) -> str:
+        """`becca/<run>/<process>/<stream>`."""
+        return f"{self.prefix}/{validate_name('process', process)}/{validate_name('stream', stream)}"
+
+    @property
+    def obs(self) -> str:
+        """World → preprocessing and reward: raw observations."""
+        return self.stream("world", "obs")
+
+    @property
+    def sensors(self) -> str:
+        """Preprocessing → agent: sensors in [0, 1]."""
+        return self.stream("preprocess", "sensors")
+
+    @property
+    def reward(self) -> str:
+        """Reward calculator → agent: reward in [-1, 1]."""
+        return self.stream("reward", "reward")
+
+    @property
+    def action(self) -> str:
+        """Agent → preprocessing: actions in [0, 1]."""
+        return self.stream("agent", "action")
+
+    @property
+    def command(self) -> str:
+        """Preprocessing → world: commands in the world's own units."""
+        return self.stream("preprocess", "command")
+
+    @property
+    def control(self) -> str:
+        """Supervisor → everyone: start, stop, reset."""
+        return self.stream("supervisor", "control")
+
+    def stats(self, process: str) -> str:
+        """A process's periodic stats (step rate, rejected messages)."""
+        return self.stream(process, "stats")
+
+    @property
+    def all_stats(self) -> str:
+        """Selector of every process's stats."""
+        return f"{self.prefix}/*/stats"
+
+    def alive(self, process: str) -> str:
+        """Liveliness token of one process."""
+        return f"{self.prefix}/@alive/{validate_name('process', process)}"
+
+    @property
+    def all_alive(self) -> str:
+        """Selector of every liveliness token of the run."""
+        return f"{self.prefix}/@alive/*"
+
+    @property
+    def checkpoint(self) -> str:
+        """Queryable: the agent's current checkpoint."""
+        return self.stream("agent", "checkpoint")
+
+    def process_of_alive(self, key: str) -> str:
+        """The process name in a liveliness key."""
+        return key.rsplit("/", 1)[-1]

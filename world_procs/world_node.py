@@ -1,0 +1,114 @@
+"""World process: steps a world in lockstep with the run.
+
+On `start` it resets the world from the seed and publishes obs(0); each command(k) steps it
+and publishes obs(k+1), until the run's step count is reached, when it announces `done`.
+Until the first command arrives it re-sends obs(0) (every stage answers a repeated step with
+the same output), so a peer whose routes are still forming cannot lose the first step. After
+that a missing command is a timeout error naming the step, never a hang.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+
+import tyro
+
+from launch.node import Node, NodeConfig, Stream, configure_logging
+from schemas.messages import Command, Control, Observation
+
+from .registry import make
+
+FIRST_STEP_RESEND_S = 0.2
+"""Re-send period of obs(0) while no command(0) has come back."""
+
+
+@dataclass
+class WorldConfig(NodeConfig):
+    """World process of a lockstep run."""
+
+    task: str = "grid1d"
+    """Registered task whose world this process steps."""
+    step_timeout_s: float = 10.0
+    """Longest wait for a command before the run is declared stalled."""
+
+
+class WorldProcess:
+    """The world's side of the lockstep protocol."""
+
+    def __init__(self, node: Node, cfg: WorldConfig) -> None:
+        self.node = node
+        self.cfg = cfg
+        self.world = make(cfg.task).world
+        self.obs_out: Stream = node.stream(node.keys.obs)
+        self.control_out: Stream = node.stream(node.keys.control)
+        self.step: int | None = None
+        self.steps = 0
+        self.last_obs = b""
+        self.last_sent = 0.0
+        self.last_progress = 0.0
+        self.done = False
+        node.subscribe(node.keys.control, Control, self.on_control)
+        node.subscribe(node.keys.command, Command, self.on_command)
+
+    def _publish(self, obs: dict) -> None:
+        assert self.step is not None
+        self.last_obs = self.obs_out.send(Observation, self.step, arrays=obs)
+        self.last_sent = self.last_progress = time.monotonic()
+
+    def on_control(self, msg: Control) -> None:
+        """Starts once (later starts are re-sends), stops on `stop`."""
+        if msg.kind == "start" and self.step is None:
+            self.steps = msg.steps or 0
+            self.step = msg.step
+            self.node.log.info("start: seed %s, %d steps", msg.seed, self.steps)
+            self._publish(self.world.reset(seed=msg.seed))
+        elif msg.kind == "stop":
+            self.node.log.info("stop requested: %s", msg.reason or "end of run")
+            self.node.stopping.set()
+
+    def on_command(self, msg: Command) -> None:
+        """Applies command(k) for the current step; older steps are re-sends and ignored."""
+        if self.step is None or self.done or msg.step != self.step:
+            return
+        obs = self.world.step(msg.arrays)
+        self.node.last_step = self.step
+        self.step += 1
+        if self.steps and self.step >= self.steps:
+            self.done = True
+            self.control_out.send(Control, self.step, kind="done")
+            self.node.log.info("done after %d steps", self.step)
+        else:
+            self._publish(obs)
+
+    def tick(self) -> None:
+        """Re-sends obs(0) while unanswered; fails the run on a stalled step."""
+        if self.step is None or self.done:
+            return
+        now = time.monotonic()
+        if self.node.last_step < 0 and now - self.last_sent > FIRST_STEP_RESEND_S:
+            self.obs_out.put_raw(self.last_obs)
+            self.last_sent = now
+        elif now - self.last_progress > self.cfg.step_timeout_s:
+            self.node.fail(
+                f"timed out after {self.cfg.step_timeout_s:g} s waiting for command({self.step}) "
+                f"on {self.node.keys.command}"
+            )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `python -m world_procs.world_node`."""
+    cfg = tyro.cli(WorldConfig, args=argv)
+    configure_logging("world", cfg.log_level)
+    iface = make(cfg.task).interface()
+    with Node("world", cfg, iface) as node:
+        proc = WorldProcess(node, cfg)
+        node.announce()
+        code = node.run_forever(proc.tick)
+        proc.world.close()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
