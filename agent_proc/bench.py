@@ -151,9 +151,9 @@ def _memory(steps: Sequence[int], params: dict[str, Any]) -> dict[str, Any]:
 
 
 MODES = {
-    "reactive + deliberative": {},
-    "deliberative only": {"reaction": False},
-    "reactive only": {"deliberation": False},
+    "reactive + deliberative": {"reaction": True, "deliberation": True},
+    "deliberative only": {"reaction": False, "deliberation": True},
+    "reactive only": {"reaction": True, "deliberation": False},
     "exploration only": {"reaction": False, "deliberation": False},
 }
 """Action-selection variants compared on grid1d."""
