@@ -34,8 +34,8 @@ __all__ = ["Node", "NodeConfig", "Stream", "configure_logging"]
 
 M = TypeVar("M", bound=Message)
 
-STATS_PERIOD_S = 1.0
-"""How often a process reports its health on the bus."""
+STATS_PERIOD_S = 0.5
+"""How often a process reports its health on the bus (the progress bar follows it)."""
 REJECT_LOG_FIRST = 5
 """Rejections of one reason on one key logged in full before logging every REJECT_LOG_EVERY-th."""
 REJECT_LOG_EVERY = 1000
@@ -148,7 +148,9 @@ class Node:
                 except Exception:
                     self.fail(f"handler for {key} raised:\n{traceback.format_exc()}")
 
-        self._subs.append(self.session.declare_subscriber(key, on_sample))
+        # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step time.
+        callback = zenoh.handlers.Callback(on_sample, indirect=False)
+        self._subs.append(self.session.declare_subscriber(key, callback))
 
     def _count_rejection(self, key: str, err: MessageRejected) -> None:
         with self.lock:

@@ -37,6 +37,9 @@ log = logging.getLogger("supervisor")
 
 START_RESEND_S = 0.25
 """Re-send period of `start` until the first reward shows the loop is closed."""
+ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worker_threads: 1), rx: (worker_threads: 1), net: (worker_threads: 1))"
+"""One Zenoh worker thread per pool in each child: fewer thread hand-offs per message (~10% more
+steps/s on 2 cores); a user's own ZENOH_RUNTIME wins."""
 TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
 
@@ -97,8 +100,7 @@ class Supervisor:
         self.keys = RunKeys(spec.run)
         self.children: list[Child] = []
         self.alive: set[str] = set()
-        self.rewards = np.full(spec.steps, np.nan)
-        self.n_rewards = 0
+        self.first_reward = threading.Event()
         self.final_stats: dict[str, dict[str, Any]] = {}
         self.latest_stats: dict[str, dict[str, Any]] = {}
         self.rejected: collections.Counter[str] = collections.Counter()
@@ -127,14 +129,14 @@ class Supervisor:
                 self.alive.discard(name)
 
     def _on_reward(self, sample: zenoh.Sample) -> None:
+        """Only the first reward matters here: it shows the loop is closed."""
         try:
             msg = decode(sample.payload.to_bytes(), Reward)
         except MessageRejected as e:
             self.rejected[e.reason] += 1
             return
-        if msg.run == self.spec.run and 0 <= msg.step < self.spec.steps and np.isnan(self.rewards[msg.step]):
-            self.rewards[msg.step] = msg.value
-            self.n_rewards += 1
+        if msg.run == self.spec.run:
+            self.first_reward.set()
 
     def _on_stats(self, sample: zenoh.Sample) -> None:
         try:
@@ -162,6 +164,7 @@ class Supervisor:
 
     def _spawn(self, kids: ZenohSettings) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
         for p in self.spec.processes:
             extra = {"task": self.spec.task}
             if p.name == "agent":
@@ -215,7 +218,7 @@ class Supervisor:
     def _stall_diagnosis(self) -> str:
         with self._lock:
             steps = {n: s.get("last_step") for n, s in self.latest_stats.items()}
-        return f"no new reward for {self.cfg.stall_timeout_s:g} s after step {self.n_rewards - 1}; last step seen per process: {steps}"
+        return f"no progress for {self.cfg.stall_timeout_s:g} s; last step seen per process: {steps}"
 
     def run(self) -> dict[str, Any]:
         """Runs the spec; returns the summary, or raises `RunFailed` (KeyboardInterrupt on SIGINT)."""
@@ -223,7 +226,7 @@ class Supervisor:
         own, kids = self._settings()
         with zenoh.open(build_config(own)) as session:
             session.liveliness().declare_subscriber(self.keys.all_alive, self._on_alive, history=True)
-            session.declare_subscriber(self.keys.reward, self._on_reward)
+            reward_sub = session.declare_subscriber(self.keys.reward, self._on_reward)
             session.declare_subscriber(self.keys.all_stats, self._on_stats)
             session.declare_subscriber(self.keys.control, self._on_control)
             control = session.declare_publisher(self.keys.control, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -238,14 +241,14 @@ class Supervisor:
                 self._wait_ready()
                 t_ready = time.monotonic()
                 log.info("all %d processes alive after %.2f s; starting %d steps", len(self.children), t_ready - t_launch, self.spec.steps)
-                t_first, t_done = self._step_loop(send, t_launch)
+                t_first, t_done = self._step_loop(send, t_launch, reward_sub)
                 send("stop", reason="end of run")
             except BaseException as e:
                 send("stop", reason=f"supervisor stopping: {type(e).__name__}")
                 self._stop_children()
                 raise
             self._stop_children()
-            time.sleep(0.05)  # final stats in flight
+            self._wait_final_stats()
         return self._summary(t_launch, t_ready, t_first, t_done)
 
     def _wait_ready(self) -> None:
@@ -263,7 +266,14 @@ class Supervisor:
                 raise RunFailed(f"processes {sorted(missing)} never came up within {self.cfg.ready_timeout_s:g} s")
             time.sleep(0.005)
 
-    def _step_loop(self, send: Any, t_launch: float) -> tuple[float, float]:
+    def _progress_numbers(self) -> tuple[int, float | None]:
+        """Steps done and the recent mean reward, from the processes' stats."""
+        with self._lock:
+            world = self.latest_stats.get("world", {})
+            reward = self.latest_stats.get("reward", {})
+        return int(world.get("last_step", -1)) + 1, reward.get("recent_mean_reward")
+
+    def _step_loop(self, send: Any, t_launch: float, reward_sub: Any) -> tuple[float, float]:
         bar = _progress(self.spec.steps, self.cfg.progress)
         last_sent = 0.0
         last_n, last_change = 0, time.monotonic()
@@ -271,19 +281,21 @@ class Supervisor:
         try:
             while not self.done.wait(0.02):
                 now = time.monotonic()
-                n = self.n_rewards
-                if n == 0 and now - last_sent > START_RESEND_S:
-                    send("start", seed=self.spec.seed, steps=self.spec.steps)
-                    last_sent = now
-                if n and t_first is None:
-                    t_first = now
-                    log.info("first step %.2f s after launch", now - t_launch)
+                if t_first is None:
+                    if self.first_reward.is_set():
+                        t_first = now
+                        reward_sub.undeclare()  # the supervisor stays off the per-step path
+                        log.info("first step %.2f s after launch", now - t_launch)
+                    elif now - last_sent > START_RESEND_S:
+                        send("start", seed=self.spec.seed, steps=self.spec.steps)
+                        last_sent = now
+                n, recent = self._progress_numbers()
                 if n != last_n:
                     last_n, last_change = n, now
                     if bar is not None:
                         bar.update(n - bar.n)
-                        done = self.rewards[:n]
-                        bar.set_postfix_str(f"mean reward {np.nanmean(done[-max(1, n // 4):]):+.3f}", refresh=False)
+                        if recent is not None:
+                            bar.set_postfix_str(f"mean reward (last 100) {recent:+.3f}", refresh=False)
                 elif now - last_change > self.cfg.stall_timeout_s:
                     raise RunFailed(self._stall_diagnosis())
                 dead = self._dead()
@@ -296,10 +308,20 @@ class Supervisor:
                 bar.close()
         return (t_first if t_first is not None else time.monotonic()), time.monotonic()
 
+    def _wait_final_stats(self, timeout_s: float = 2.0) -> None:
+        deadline = time.monotonic() + timeout_s
+        names = {c.name for c in self.children}
+        while time.monotonic() < deadline:
+            with self._lock:
+                if names <= self.final_stats.keys():
+                    return
+            time.sleep(0.01)
+        log.warning("no final stats from %s", sorted(names - self.final_stats.keys()))
+
     def _summary(self, t_launch: float, t_ready: float, t_first: float, t_done: float) -> dict[str, Any]:
         steps = self.spec.steps
-        got = self.rewards[~np.isnan(self.rewards)]
-        quarter = self.rewards[steps - max(1, steps // 4):]
+        ledger = self.final_stats.get("reward", {})
+        n = ledger.get("rewards", 0)
         agent = self.spec.process("agent").args.get("agent", "becca")
         return {
             "run": self.spec.run,
@@ -307,15 +329,16 @@ class Supervisor:
             "agent": agent,
             "steps": steps,
             "seed": self.spec.seed,
-            "score": float(np.nanmean(quarter)) if np.isfinite(quarter).any() else None,
-            "mean_reward": float(got.mean()) if got.size else None,
-            "rewards_received": int(got.size),
+            "score": ledger.get("score"),
+            "mean_reward": ledger["reward_sum"] / n if n else None,
+            "rewards_received": n,
+            "reward_digest": ledger.get("reward_digest"),
             "steps_per_s": round(steps / max(t_done - t_first, 1e-9), 1),
             "startup_s": round(t_ready - t_launch, 3),
             "first_step_s": round(t_first - t_launch, 3),
             "wall_s": round(t_done - t_launch, 3),
             "processes": [{"name": c.name, "pid": c.proc.pid, "exit_code": c.proc.returncode} for c in self.children],
-            "rejected": {n: s.get("rejected", {}) for n, s in sorted(self.final_stats.items())},
+            "rejected": {name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())},
             "supervisor": {"pid": os.getpid(), "rejected": dict(self.rejected)},
         }
 

@@ -1,0 +1,126 @@
+"""`becca bench loop`: what the transport costs per step.
+
+Measures, in one invocation, grid1d with the random agent (a) in one process with no
+transport, (b) as separate processes over Zenoh, and (c) a raw Zenoh ping-pong over the same
+four hops as the loop's critical path, and prints steps/s for each and the per-step transport
+overhead of (b) over (a) against the raw floor (c).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+import zenoh
+
+from agent_proc.random_agent import RandomAgent
+from world_procs.inprocess import run_inprocess
+from world_procs.registry import make
+
+from .launchfile import default_spec
+from .supervisor import Supervisor, SupervisorConfig, free_port
+from .zenoh_config import ZenohSettings, build_config
+
+PING_BYTES = 160
+"""About the size of a grid1d observation message."""
+HOPS = ("obs", "sensors", "action", "command")
+"""The loop's critical path: world → preprocess → agent → preprocess → world."""
+
+
+def _inprocess(steps: int) -> float:
+    task = make("grid1d")
+    agent = RandomAgent(task.preprocess.n_sensors, task.preprocess.n_actions, seed=0)
+    t0 = time.perf_counter()
+    run_inprocess(task, agent, steps, seed=0)
+    return steps / (time.perf_counter() - t0)
+
+
+def _distributed(steps: int) -> tuple[float, dict[str, Any]]:
+    spec = default_spec("grid1d", "random", steps, seed=0)
+    summary = Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False)).run()
+    return summary["steps_per_s"], summary
+
+
+def _pingpong(steps: int) -> float:
+    port = free_port()
+    own = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
+    kids = ZenohSettings(connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False)
+    k = [f"bench/pp/{h}" for h in HOPS]
+    relays = {  # preprocess relays two hops, the agent one, as in the loop
+        "preprocess": (k[0:3:2], k[1:4:2]),
+        "agent": ((k[1],), (k[2],)),
+    }
+    procs = []
+    with zenoh.open(build_config(own)) as session:
+        alive: set[str] = set()
+        session.liveliness().declare_subscriber("bench/pp/@alive/*", lambda s: alive.add(str(s.key_expr)), history=True)
+        for name, (subs, pubs) in relays.items():
+            cmd = [sys.executable, "-m", "launch.pingpong", "--sub", *subs, "--pub", *pubs, "--alive", f"bench/pp/@alive/{name}", *kids.to_args()]
+            procs.append(subprocess.Popen(cmd, stdin=subprocess.DEVNULL))
+        try:
+            deadline = time.monotonic() + 30
+            while len(alive) < len(relays):
+                if time.monotonic() > deadline:
+                    raise RuntimeError("ping-pong relays never came up")
+                time.sleep(0.01)
+            pub = session.declare_publisher(k[0], congestion_control=zenoh.CongestionControl.BLOCK)
+            count = [0]
+            done = threading.Event()
+            started = threading.Event()
+            payload = bytes(PING_BYTES)
+
+            def on_back(_sample: zenoh.Sample) -> None:
+                started.set()
+                count[0] += 1
+                if count[0] >= steps:
+                    done.set()
+                else:
+                    pub.put(payload)
+
+            session.declare_subscriber(k[3], on_back)
+            while not started.is_set():  # routes may still be forming: ping until one returns
+                pub.put(payload)
+                started.wait(0.2)
+            count[0] = 0
+            t0 = time.perf_counter()
+            pub.put(payload)
+            if not done.wait(120):
+                raise RuntimeError("ping-pong stalled")
+            return steps / (time.perf_counter() - t0)
+        finally:
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.wait()
+
+
+def bench_loop(steps: int = 5_000, verbose: bool = True) -> dict[str, Any]:
+    """Runs the three measurements and returns (and prints) steps/s and overheads in µs."""
+    inproc = _inprocess(steps)
+    dist, summary = _distributed(steps)
+    raw = _pingpong(steps)
+    overhead_us = 1e6 / dist - 1e6 / inproc
+    floor_us = 1e6 / raw
+    result = {
+        "steps": steps,
+        "inprocess_steps_per_s": round(inproc, 1),
+        "distributed_steps_per_s": round(dist, 1),
+        "raw_pingpong_steps_per_s": round(raw, 1),
+        "overhead_us_per_step": round(overhead_us, 1),
+        "raw_floor_us_per_step": round(floor_us, 1),
+        "overhead_over_floor": round(overhead_us / floor_us, 2),
+        "first_step_s": summary["first_step_s"],
+    }
+    if verbose:
+        print(
+            f"grid1d + random agent, {steps} steps each, 4 hops on the critical path\n"
+            f"  (a) one process, no transport   {inproc:10.0f} steps/s\n"
+            f"  (b) processes over Zenoh        {dist:10.0f} steps/s   first step {summary['first_step_s']:.2f} s after launch\n"
+            f"  (c) raw Zenoh ping-pong, 4 hops {raw:10.0f} round trips/s\n"
+            f"  transport overhead {overhead_us:.1f} µs/step vs raw floor {floor_us:.1f} µs/step "
+            f"({overhead_us / floor_us:.2f}× the floor)"
+        )
+    return result
