@@ -30,7 +30,9 @@ def agent_class(name: str) -> Any:
     except KeyError:
         close = difflib.get_close_matches(name, AGENTS, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise AgentNotFound(f"no agent {name!r}{hint} (known: {', '.join(sorted(AGENTS))})") from None
+        raise AgentNotFound(
+            f"no agent {name!r}{hint} (known: {', '.join(sorted(AGENTS))})"
+        ) from None
     module, cls = entry.split(":")
     return getattr(importlib.import_module(module), cls)
 

@@ -57,15 +57,30 @@ class AgentProcess:
             if not hasattr(cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
             self.agent = cls.load(cfg.checkpoint)
-            self.agent.check_interface(iface.n_sensors, iface.n_actions, iface.sensor_names, iface.action_names, iface.family)
+            self.agent.check_interface(
+                iface.n_sensors,
+                iface.n_actions,
+                iface.sensor_names,
+                iface.action_names,
+                iface.family,
+            )
             node.log.info("resumed from %s at agent step %d", cfg.checkpoint, self.agent.step_count)
         elif cfg.agent == "becca":
-            self.agent = cls(iface.n_sensors, iface.n_actions, seed=cfg.seed, sensor_names=iface.sensor_names, action_names=iface.action_names, family=iface.family)
+            self.agent = cls(
+                iface.n_sensors,
+                iface.n_actions,
+                seed=cfg.seed,
+                sensor_names=iface.sensor_names,
+                action_names=iface.action_names,
+                family=iface.family,
+            )
         else:
             self.agent = cls(iface.n_sensors, iface.n_actions, seed=cfg.seed)
         self.learns = hasattr(self.agent, "to_bytes")
         self.action_out = node.stream(node.keys.action)
-        self.internals_out = node.stream(node.keys.stream(node.name, "internals")) if self.learns else None
+        self.internals_out = (
+            node.stream(node.keys.stream(node.name, "internals")) if self.learns else None
+        )
         self.next_step = 0
         self.sensors: Sensors | None = None
         self.reward: Reward | None = None
@@ -74,7 +89,9 @@ class AgentProcess:
         node.subscribe(node.keys.reward, Reward, self.on_reward)
         node.subscribe(node.keys.control, Control, self.on_control)
         if self.learns:
-            self.queryable = node.session.declare_queryable(node.keys.checkpoint, self.on_checkpoint_query)
+            self.queryable = node.session.declare_queryable(
+                node.keys.checkpoint, self.on_checkpoint_query
+            )
 
     def on_sensors(self, msg: Sensors) -> None:
         """Holds sensors(k) until reward(k) is here too."""
@@ -102,7 +119,11 @@ class AgentProcess:
         self.acted = (k, self.action_out.send(Action, k, values=action))
         self.node.last_step = k
         self.next_step = k + 1
-        if self.internals_out is not None and self.cfg.internals_every and k % self.cfg.internals_every == 0:
+        if (
+            self.internals_out is not None
+            and self.cfg.internals_every
+            and k % self.cfg.internals_every == 0
+        ):
             self.internals_out.send(Stats, k, values=self.agent.stats())
         if self.cfg.save_every and self.cfg.save_to and (k + 1) % self.cfg.save_every == 0:
             self.save()
@@ -124,11 +145,18 @@ class AgentProcess:
         assert self.cfg.save_to is not None
         t0 = time.perf_counter()
         self.agent.save(self.cfg.save_to)
-        self.node.log.info("saved checkpoint %s at step %d in %.0f ms", self.cfg.save_to, self.next_step, 1e3 * (time.perf_counter() - t0))
+        self.node.log.info(
+            "saved checkpoint %s at step %d in %.0f ms",
+            self.cfg.save_to,
+            self.next_step,
+            1e3 * (time.perf_counter() - t0),
+        )
 
     def extra_stats(self) -> dict[str, Any]:
         """The agent's model size in the 1 Hz stats."""
-        return {"agent": self.cfg.agent} | ({"model_entries": self.agent.stats()["model_entries"]} if self.learns else {})
+        return {"agent": self.cfg.agent} | (
+            {"model_entries": self.agent.stats()["model_entries"]} if self.learns else {}
+        )
 
 
 def main(argv: list[str] | None = None) -> int:

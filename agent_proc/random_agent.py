@@ -10,9 +10,13 @@ __all__ = ["RandomAgent"]
 class RandomAgent:
     """Ignores what it senses; its score is what a task gives by chance."""
 
-    def __init__(self, n_sensors: int, n_actions: int, seed: int | None = None, **_: object) -> None:
+    def __init__(
+        self, n_sensors: int, n_actions: int, seed: int | None = None, **_: object
+    ) -> None:
         if n_actions < 1:
-            raise ValueError(f"RandomAgent needs at least one action channel, got n_actions={n_actions}")
+            raise ValueError(
+                f"RandomAgent needs at least one action channel, got n_actions={n_actions}"
+            )
         self.n_sensors = n_sensors
         self.n_actions = n_actions
         self._rng = np.random.default_rng(seed)

@@ -1,0 +1,1 @@
+"""MAVLink link to a vehicle (pymavlink); filled by the MAVLink issue."""

@@ -47,7 +47,9 @@ def _distributed(steps: int) -> tuple[float, dict[str, Any]]:
 def _pingpong(steps: int) -> float:
     port = free_port()
     own = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
-    kids = ZenohSettings(connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False)
+    kids = ZenohSettings(
+        connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False
+    )
     k = [f"bench/pp/{h}" for h in HOPS]
     relays = {  # preprocess relays two hops, the agent one, as in the loop
         "preprocess": (k[0:3:2], k[1:4:2]),
@@ -56,9 +58,22 @@ def _pingpong(steps: int) -> float:
     procs = []
     with zenoh.open(build_config(own)) as session:
         alive: set[str] = set()
-        session.liveliness().declare_subscriber("bench/pp/@alive/*", lambda s: alive.add(str(s.key_expr)), history=True)
+        session.liveliness().declare_subscriber(
+            "bench/pp/@alive/*", lambda s: alive.add(str(s.key_expr)), history=True
+        )
         for name, (subs, pubs) in relays.items():
-            cmd = [sys.executable, "-m", "launch.pingpong", "--sub", *subs, "--pub", *pubs, "--alive", f"bench/pp/@alive/{name}", *kids.to_args()]
+            cmd = [
+                sys.executable,
+                "-m",
+                "launch.pingpong",
+                "--sub",
+                *subs,
+                "--pub",
+                *pubs,
+                "--alive",
+                f"bench/pp/@alive/{name}",
+                *kids.to_args(),
+            ]
             procs.append(subprocess.Popen(cmd, stdin=subprocess.DEVNULL))
         try:
             deadline = time.monotonic() + 30

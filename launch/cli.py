@@ -179,7 +179,12 @@ def dispatch(cmd: object) -> int:
     if isinstance(cmd, BenchAgent):
         from agent_proc.bench import bench_agent
 
-        bench_agent(seeds=cmd.seeds, steps=cmd.steps, memory_steps=None if not cmd.memory else (100_000, 1_000_000), compare_modes=cmd.modes)
+        bench_agent(
+            seeds=cmd.seeds,
+            steps=cmd.steps,
+            memory_steps=None if not cmd.memory else (100_000, 1_000_000),
+            compare_modes=cmd.modes,
+        )
         return 0
     if isinstance(cmd, CheckpointInspect):
         from agent_proc import format_inspection, inspect_checkpoint
@@ -199,7 +204,11 @@ def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) >= 2 and args[0] in _TWO_WORD and not args[1].startswith("-"):
         args = [f"{args[0]}-{args[1]}", *args[2:]]  # `becca bench loop` reads as `bench-loop`
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s.%(msecs)03d %(name)s %(levelname)s %(message)s", datefmt="%H:%M:%S")
+    logging.basicConfig(
+        level=logging.INFO,
+        format="%(asctime)s.%(msecs)03d %(name)s %(levelname)s %(message)s",
+        datefmt="%H:%M:%S",
+    )
     cmd = tyro.cli(Command, args=args, prog="becca", description=__doc__)
     try:
         code = dispatch(cmd)

@@ -95,7 +95,9 @@ class RunSpec:
         except ValueError as e:
             raise LaunchError(f"{where} {e}") from None
         if self.task not in TASKS:
-            raise LaunchError(f"{where} unknown task {self.task!r} (known: {', '.join(sorted(TASKS))})")
+            raise LaunchError(
+                f"{where} unknown task {self.task!r} (known: {', '.join(sorted(TASKS))})"
+            )
         if self.steps < 1:
             raise LaunchError(f"{where} steps must be ≥ 1, got {self.steps}")
         names = [p.name for p in self.processes]
@@ -104,7 +106,9 @@ class RunSpec:
             raise LaunchError(f"{where} process names must be unique, repeated: {dupes}")
         missing = [r for r in ROLE_MODULES if r not in names]
         if missing:
-            raise LaunchError(f"{where} a lockstep run needs processes {sorted(ROLE_MODULES)}; missing {missing}")
+            raise LaunchError(
+                f"{where} a lockstep run needs processes {sorted(ROLE_MODULES)}; missing {missing}"
+            )
         for p in self.processes:
             if importlib.util.find_spec(p.module) is None:
                 raise LaunchError(f"{where} process {p.name!r}: module {p.module!r} not found")
@@ -116,7 +120,14 @@ def new_run_id(task: str) -> str:
     return f"{task}-{secrets.token_hex(3)}"
 
 
-def default_spec(task: str = "grid1d", agent: str = "becca", steps: int = 10_000, seed: int = 0, run: str | None = None, agent_args: dict[str, Any] | None = None) -> RunSpec:
+def default_spec(
+    task: str = "grid1d",
+    agent: str = "becca",
+    steps: int = 10_000,
+    seed: int = 0,
+    run: str | None = None,
+    agent_args: dict[str, Any] | None = None,
+) -> RunSpec:
     """The built-in launch of `becca run`: one process per role."""
     procs = [ProcessSpec(name, module) for name, module in ROLE_MODULES.items()]
     procs[-1].args = {"agent": agent, **(agent_args or {})}
@@ -133,7 +144,9 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         raise LaunchError(f"{path}: not valid TOML: {e}") from None
     unknown = set(doc) - {"run", "process"}
     if unknown:
-        raise LaunchError(f"{path}: unknown top-level tables {sorted(unknown)} (expected [run] and [process.NAME])")
+        raise LaunchError(
+            f"{path}: unknown top-level tables {sorted(unknown)} (expected [run] and [process.NAME])"
+        )
     run = dict(doc.get("run", {}))
     run.update({k: v for k, v in (overrides or {}).items() if v is not None})
     task = run.pop("task", "grid1d")
@@ -144,7 +157,9 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         table = dict(table)
         module = table.pop("module", ROLE_MODULES.get(name))
         if module is None:
-            raise LaunchError(f"{path}: [process.{name}] needs a module (not one of the roles {sorted(ROLE_MODULES)})")
+            raise LaunchError(
+                f"{path}: [process.{name}] needs a module (not one of the roles {sorted(ROLE_MODULES)})"
+            )
         procs.append(ProcessSpec(name, module, table))
     spec = RunSpec(
         run=str(run.pop("name", None) or new_run_id(task)),

@@ -138,7 +138,9 @@ class Node:
                 self._count_rejection(key, e)
                 return
             if msg.run != self.keys.run:
-                self._count_rejection(key, MessageRejected("wrong_run", f"run {msg.run!r} on {key}"))
+                self._count_rejection(
+                    key, MessageRejected("wrong_run", f"run {msg.run!r} on {key}")
+                )
                 return
             with self.lock:
                 if self.stopping.is_set():
@@ -226,4 +228,6 @@ class Node:
         for sub in self._subs:
             sub.undeclare()
         self.session.close()
-        self.log.info("stopped (rejected %d messages: %s)", sum(self.rejected.values()), dict(self.rejected))
+        self.log.info(
+            "stopped (rejected %d messages: %s)", sum(self.rejected.values()), dict(self.rejected)
+        )

@@ -1,5 +1,6 @@
-"""The supervisor: starts every process of a run, gates the start on their liveliness, watches
-them while the run steps, and stops them all at the end.
+"""The supervisor: starts a run's processes, watches them, and stops them all at the end.
+
+It gates the start on every process's liveliness token, and follows the run from stats.
 
 It is a Zenoh peer too: it listens on a loopback port and every child connects there, so the
 children find each other by gossip with no router and no multicast. If any child dies before
@@ -21,7 +22,6 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import numpy as np
 import zenoh
 
 from schemas.errors import BeccaError, MessageRejected
@@ -72,7 +72,9 @@ class Child:
 
     name: str
     proc: subprocess.Popen[bytes]
-    tail: collections.deque[str] = field(default_factory=lambda: collections.deque(maxlen=TAIL_LINES))
+    tail: collections.deque[str] = field(
+        default_factory=lambda: collections.deque(maxlen=TAIL_LINES)
+    )
 
 
 def free_port() -> int:
@@ -117,7 +119,9 @@ class Supervisor:
             return self.cfg.zenoh, self.cfg.zenoh
         port = free_port()
         own = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
-        kids = ZenohSettings(connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False)
+        kids = ZenohSettings(
+            connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False
+        )
         return own, kids
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
@@ -171,9 +175,24 @@ class Supervisor:
                 extra["seed"] = self.spec.seed
             args = {**extra, **p.args}
             spec = replace(p, args=args)
-            cmd = [sys.executable, "-m", p.module, "--run", self.spec.run, *kids.to_args(), *spec.argv()]
+            cmd = [
+                sys.executable,
+                "-m",
+                p.module,
+                "--run",
+                self.spec.run,
+                *kids.to_args(),
+                *spec.argv(),
+            ]
             log.debug("spawning %s: %s", p.name, " ".join(cmd))
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, start_new_session=True)
+            proc = subprocess.Popen(
+                cmd,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                env=env,
+                start_new_session=True,
+            )
             child = Child(p.name, proc)
             self.children.append(child)
             threading.Thread(target=self._pump, args=(child,), daemon=True).start()
@@ -196,7 +215,9 @@ class Supervisor:
     def _death_report(self, c: Child, when: str) -> str:
         code = c.proc.wait()
         tail = "\n".join(f"    {line}" for line in list(c.tail)[-8:])
-        return f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}" + (f"; its last lines:\n{tail}" if tail else "")
+        return f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}" + (
+            f"; its last lines:\n{tail}" if tail else ""
+        )
 
     def _stop_children(self) -> None:
         deadline = time.monotonic() + self.cfg.stop_timeout_s
@@ -205,7 +226,11 @@ class Supervisor:
                 try:
                     c.proc.wait(max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
-                    log.warning("process %r did not stop within %.0f s, terminating", c.name, self.cfg.stop_timeout_s)
+                    log.warning(
+                        "process %r did not stop within %.0f s, terminating",
+                        c.name,
+                        self.cfg.stop_timeout_s,
+                    )
                     c.proc.terminate()
                     try:
                         c.proc.wait(3)
@@ -218,29 +243,42 @@ class Supervisor:
     def _stall_diagnosis(self) -> str:
         with self._lock:
             steps = {n: s.get("last_step") for n, s in self.latest_stats.items()}
-        return f"no progress for {self.cfg.stall_timeout_s:g} s; last step seen per process: {steps}"
+        return (
+            f"no progress for {self.cfg.stall_timeout_s:g} s; last step seen per process: {steps}"
+        )
 
     def run(self) -> dict[str, Any]:
         """Runs the spec; returns the summary, or raises `RunFailed` (KeyboardInterrupt on SIGINT)."""
         t_launch = time.monotonic()
         own, kids = self._settings()
         with zenoh.open(build_config(own)) as session:
-            session.liveliness().declare_subscriber(self.keys.all_alive, self._on_alive, history=True)
+            session.liveliness().declare_subscriber(
+                self.keys.all_alive, self._on_alive, history=True
+            )
             reward_sub = session.declare_subscriber(self.keys.reward, self._on_reward)
             session.declare_subscriber(self.keys.all_stats, self._on_stats)
             session.declare_subscriber(self.keys.control, self._on_control)
-            control = session.declare_publisher(self.keys.control, congestion_control=zenoh.CongestionControl.BLOCK)
+            control = session.declare_publisher(
+                self.keys.control, congestion_control=zenoh.CongestionControl.BLOCK
+            )
             seq = iter(range(1 << 62))
 
             def send(kind: str, **body: Any) -> None:
-                msg = Control(run=self.spec.run, step=0, sender="supervisor", seq=next(seq), kind=kind, **body)
+                msg = Control(
+                    run=self.spec.run, step=0, sender="supervisor", seq=next(seq), kind=kind, **body
+                )
                 control.put(encode(msg))
 
             try:
                 self._spawn(kids)
                 self._wait_ready()
                 t_ready = time.monotonic()
-                log.info("all %d processes alive after %.2f s; starting %d steps", len(self.children), t_ready - t_launch, self.spec.steps)
+                log.info(
+                    "all %d processes alive after %.2f s; starting %d steps",
+                    len(self.children),
+                    t_ready - t_launch,
+                    self.spec.steps,
+                )
                 t_first, t_done = self._step_loop(send, t_launch, reward_sub)
                 send("stop", reason="end of run")
             except BaseException as e:
@@ -263,7 +301,9 @@ class Supervisor:
             if dead is not None:
                 raise RunFailed(self._death_report(dead, "before the run started"))
             if time.monotonic() > deadline:
-                raise RunFailed(f"processes {sorted(missing)} never came up within {self.cfg.ready_timeout_s:g} s")
+                raise RunFailed(
+                    f"processes {sorted(missing)} never came up within {self.cfg.ready_timeout_s:g} s"
+                )
             time.sleep(0.005)
 
     def _progress_numbers(self) -> tuple[int, float | None]:
@@ -295,7 +335,9 @@ class Supervisor:
                     if bar is not None:
                         bar.update(n - bar.n)
                         if recent is not None:
-                            bar.set_postfix_str(f"mean reward (last 100) {recent:+.3f}", refresh=False)
+                            bar.set_postfix_str(
+                                f"mean reward (last 100) {recent:+.3f}", refresh=False
+                            )
                 elif now - last_change > self.cfg.stall_timeout_s:
                     raise RunFailed(self._stall_diagnosis())
                 dead = self._dead()
@@ -318,7 +360,9 @@ class Supervisor:
             time.sleep(0.01)
         log.warning("no final stats from %s", sorted(names - self.final_stats.keys()))
 
-    def _summary(self, t_launch: float, t_ready: float, t_first: float, t_done: float) -> dict[str, Any]:
+    def _summary(
+        self, t_launch: float, t_ready: float, t_first: float, t_done: float
+    ) -> dict[str, Any]:
         steps = self.spec.steps
         ledger = self.final_stats.get("reward", {})
         n = ledger.get("rewards", 0)
@@ -337,8 +381,13 @@ class Supervisor:
             "startup_s": round(t_ready - t_launch, 3),
             "first_step_s": round(t_first - t_launch, 3),
             "wall_s": round(t_done - t_launch, 3),
-            "processes": [{"name": c.name, "pid": c.proc.pid, "exit_code": c.proc.returncode} for c in self.children],
-            "rejected": {name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())},
+            "processes": [
+                {"name": c.name, "pid": c.proc.pid, "exit_code": c.proc.returncode}
+                for c in self.children
+            ],
+            "rejected": {
+                name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())
+            },
             "supervisor": {"pid": os.getpid(), "rejected": dict(self.rejected)},
         }
 

@@ -70,7 +70,16 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
             conf.insert_json5("listen/endpoints", json.dumps(listen))
     if settings.connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
-        conf.insert_json5("connect/retry", json.dumps({"period_init_ms": CONNECT_RETRY_MS, "period_max_ms": 1000, "period_increase_factor": 2}))
+        conf.insert_json5(
+            "connect/retry",
+            json.dumps(
+                {
+                    "period_init_ms": CONNECT_RETRY_MS,
+                    "period_max_ms": 1000,
+                    "period_increase_factor": 2,
+                }
+            ),
+        )
     if settings.config_file is None or settings.multicast is not None:
         multicast = settings.multicast if settings.multicast is not None else not settings.connect
         conf.insert_json5("scouting/multicast/enabled", json.dumps(multicast))

@@ -1,0 +1,1 @@
+"""MCAP recorder, reader, replay and Rerun conversion; filled by the recorder issue."""

@@ -30,6 +30,9 @@ class Interface:
         for name in ("n_sensors", "n_actions", "n_basic"):
             if getattr(self, name) < 0:
                 raise ValueError(f"Interface.{name} must be ≥ 0, got {getattr(self, name)}")
-        for names, n, what in ((self.sensor_names, self.n_sensors, "sensor"), (self.action_names, self.n_actions, "action")):
+        for names, n, what in (
+            (self.sensor_names, self.n_sensors, "sensor"),
+            (self.action_names, self.n_actions, "action"),
+        ):
             if names and len(names) != n:
                 raise ValueError(f"Interface has {n} {what}s but {len(names)} {what} names")

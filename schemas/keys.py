@@ -37,7 +37,9 @@ class RunKeys:
 
     def stream(self, process: str, stream: str) -> str:
         """`becca/<run>/<process>/<stream>`."""
-        return f"{self.prefix}/{validate_name('process', process)}/{validate_name('stream', stream)}"
+        return (
+            f"{self.prefix}/{validate_name('process', process)}/{validate_name('stream', stream)}"
+        )
 
     @property
     def obs(self) -> str:

@@ -56,8 +56,20 @@ def _pack_array(arr: np.ndarray) -> dict[str, Any]:
 
 _ALLOWED_DTYPES = frozenset(
     np.dtype(t).newbyteorder("<").str
-    for t in ("bool", "int8", "int16", "int32", "int64", "uint8", "uint16", "uint32", "uint64",
-              "float16", "float32", "float64")
+    for t in (
+        "bool",
+        "int8",
+        "int16",
+        "int32",
+        "int64",
+        "uint8",
+        "uint16",
+        "uint32",
+        "uint64",
+        "float16",
+        "float32",
+        "float64",
+    )
 )
 
 
@@ -66,7 +78,9 @@ def _unpack_array(name: str, obj: Any) -> np.ndarray:
         raise MessageRejected("bad_field", f"{name}: expected an array map with dtype, shape, data")
     dtype, shape, data = obj["dtype"], obj["shape"], obj["data"]
     if dtype not in _ALLOWED_DTYPES:
-        raise MessageRejected("bad_field", f"{name}: dtype {dtype!r} is not an allowed numeric dtype")
+        raise MessageRejected(
+            "bad_field", f"{name}: dtype {dtype!r} is not an allowed numeric dtype"
+        )
     if not isinstance(shape, list) or not all(isinstance(d, int) and d >= 0 for d in shape):
         raise MessageRejected("bad_field", f"{name}: shape must be a list of sizes, got {shape!r}")
     if not isinstance(data, bytes):
@@ -74,12 +88,15 @@ def _unpack_array(name: str, obj: Any) -> np.ndarray:
     expected = math.prod(shape) * np.dtype(dtype).itemsize
     if len(data) != expected:
         raise MessageRejected(
-            "wrong_length", f"{name}: shape {shape} of {dtype} needs {expected} bytes, got {len(data)}"
+            "wrong_length",
+            f"{name}: shape {shape} of {dtype} needs {expected} bytes, got {len(data)}",
         )
     return np.frombuffer(data, dtype=dtype).reshape(shape).astype(np.dtype(dtype).newbyteorder("="))
 
 
-def _check_values(name: str, arr: np.ndarray, lo: float, hi: float, length: int | None) -> np.ndarray:
+def _check_values(
+    name: str, arr: np.ndarray, lo: float, hi: float, length: int | None
+) -> np.ndarray:
     if arr.ndim != 1:
         raise MessageRejected("wrong_length", f"{name}: expected a vector, got shape {arr.shape}")
     if length is not None and arr.shape[0] != length:
@@ -134,7 +151,9 @@ class Message:
         return {}
 
     @classmethod
-    def from_body(cls: type[M], head: dict[str, Any], body: dict[str, Any], iface: Interface | None) -> M:
+    def from_body(
+        cls: type[M], head: dict[str, Any], body: dict[str, Any], iface: Interface | None
+    ) -> M:
         """Builds the message from a decoded body, validating it against `iface` when given."""
         return cls(**head)
 
@@ -256,11 +275,15 @@ class Control(Message):
     def from_body(cls, head, body, iface):  # noqa: D102
         kind = _field(body, "kind")
         if kind not in CONTROL_KINDS:
-            raise MessageRejected("bad_field", f"control: kind must be one of {CONTROL_KINDS}, got {kind!r}")
+            raise MessageRejected(
+                "bad_field", f"control: kind must be one of {CONTROL_KINDS}, got {kind!r}"
+            )
         seed, steps, reason = body.get("seed"), body.get("steps"), body.get("reason", "")
         for name, v in (("seed", seed), ("steps", steps)):
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 0):
-                raise MessageRejected("bad_field", f"control: {name} must be a whole number ≥ 0, got {v!r}")
+                raise MessageRejected(
+                    "bad_field", f"control: {name} must be a whole number ≥ 0, got {v!r}"
+                )
         if not isinstance(reason, str):
             raise MessageRejected("bad_field", f"control: reason must be text, got {reason!r}")
         return cls(**head, kind=kind, seed=seed, steps=steps, reason=reason)
@@ -294,7 +317,9 @@ class Stats(Message):
             return False
 
         if not isinstance(values, dict) or not ok(values, 0):
-            raise MessageRejected("bad_field", "stats: expected a map of finite scalars, nested at most twice")
+            raise MessageRejected(
+                "bad_field", "stats: expected a map of finite scalars, nested at most twice"
+            )
         return cls(**head, values=values)
 
 
@@ -352,17 +377,30 @@ def decode(data: bytes, expect: type[M] | None = None, iface: Interface | None =
     schema = _field(obj, "schema")
     cls = MESSAGE_TYPES.get(schema) if isinstance(schema, str) else None
     if cls is None:
-        raise MessageRejected("unknown_schema", f"schema {schema!r} is not one of {sorted(MESSAGE_TYPES)}")
+        raise MessageRejected(
+            "unknown_schema", f"schema {schema!r} is not one of {sorted(MESSAGE_TYPES)}"
+        )
     if expect is not None and cls is not expect:
         raise MessageRejected("wrong_schema", f"expected {expect.SCHEMA}, got {schema}")
     version = _field(obj, "version")
     if version != cls.VERSION:
-        raise MessageRejected("wrong_version", f"{schema} version {version!r}, this build speaks {cls.VERSION}")
+        raise MessageRejected(
+            "wrong_version", f"{schema} version {version!r}, this build speaks {cls.VERSION}"
+        )
     head = {name: _field(obj, name) for name in _HEAD}
-    for name, want in (("run", str), ("sender", str), ("step", int), ("stamp_ns", int), ("seq", int)):
+    for name, want in (
+        ("run", str),
+        ("sender", str),
+        ("step", int),
+        ("stamp_ns", int),
+        ("seq", int),
+    ):
         v = head[name]
         if not isinstance(v, want) or isinstance(v, bool) or (want is int and v < 0):
-            raise MessageRejected("bad_field", f"{name} must be {'a whole number ≥ 0' if want is int else 'text'}, got {v!r}")
+            raise MessageRejected(
+                "bad_field",
+                f"{name} must be {'a whole number ≥ 0' if want is int else 'text'}, got {v!r}",
+            )
     body = _field(obj, "body")
     if not isinstance(body, dict):
         raise MessageRejected("bad_field", f"body must be a map, got {type(body).__name__}")

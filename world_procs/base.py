@@ -45,7 +45,7 @@ class World(abc.ABC):
     def step(self, command: Arrays) -> Arrays:
         """Applies one command and returns the next observation."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - most worlds hold nothing to release
         """Releases resources; safe to call more than once."""
 
     def __enter__(self) -> World:

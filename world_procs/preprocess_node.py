@@ -35,7 +35,9 @@ def main(argv: list[str] | None = None) -> int:
         command_out = node.stream(node.keys.command)
 
         def on_obs(msg: Observation) -> None:
-            sensors_out.send(Sensors, msg.step, values=pre.sensors(msg.arrays), basic=pre.basic(msg.arrays))
+            sensors_out.send(
+                Sensors, msg.step, values=pre.sensors(msg.arrays), basic=pre.basic(msg.arrays)
+            )
             node.last_step = msg.step
 
         def on_action(msg: Action) -> None:

@@ -39,8 +39,6 @@ def make(name: str) -> Task:
     except KeyError:
         close = difflib.get_close_matches(name, TASKS, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise TaskNotFound(
-            f"no task {name!r}{hint} (known: {', '.join(names())})"
-        ) from None
+        raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(names())})") from None
     module, func = entry.split(":")
     return getattr(importlib.import_module(module), func)()

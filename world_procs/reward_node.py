@@ -59,7 +59,9 @@ class RewardLedger:
             "rewards": self.count,
             "reward_sum": self.total,
             "recent_mean_reward": sum(self.recent) / len(self.recent) if self.recent else 0.0,
-            "score": self.last_quarter / n_quarter if self.steps and self.count >= self.steps else None,
+            "score": self.last_quarter / n_quarter
+            if self.steps and self.count >= self.steps
+            else None,
             "reward_digest": self._digest.hexdigest(),
         }
 

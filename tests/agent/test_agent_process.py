@@ -26,11 +26,24 @@ def bus():
     """A test peer listening on a free loopback port, and an agent process connected to it."""
     port = free_port()
     run = f"agenttest{port}"
-    cfg = NodeConfig(run=run, zenoh=ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False))
+    cfg = NodeConfig(
+        run=run, zenoh=ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
+    )
     iface = make("grid1d").interface()
     with Node("tester", cfg, iface) as node:
-        kids = ZenohSettings(connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False)
-        cmd = [sys.executable, "-m", "agent_proc.node", "--run", run, "--seed", "3", *kids.to_args()]
+        kids = ZenohSettings(
+            connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False
+        )
+        cmd = [
+            sys.executable,
+            "-m",
+            "agent_proc.node",
+            "--run",
+            run,
+            "--seed",
+            "3",
+            *kids.to_args(),
+        ]
         proc = subprocess.Popen(cmd, stderr=subprocess.PIPE)
         try:
             alive = threading.Event()
@@ -78,7 +91,7 @@ def test_agent_process_steps_like_the_in_process_agent_and_serves_its_checkpoint
         expected = twin.step(sensors, reward)
         np.testing.assert_array_equal(got[0], expected)
     # every answer to a re-sent step is the same action: the agent stepped once per step
-    for k, answers in actions.items():
+    for answers in actions.values():
         for a in answers[1:]:
             np.testing.assert_array_equal(a, answers[0])
 
@@ -96,7 +109,9 @@ def test_agent_process_rejects_bad_sensors_and_keeps_running(bus):
     node.session.declare_subscriber(
         node.keys.stats("agent"), lambda s: stats.append(decode(s.payload.to_bytes()).values)
     )
-    pub = node.session.declare_publisher(node.keys.sensors, congestion_control=zenoh.CongestionControl.BLOCK)
+    pub = node.session.declare_publisher(
+        node.keys.sensors, congestion_control=zenoh.CongestionControl.BLOCK
+    )
     pub.put(b"\xc1 not msgpack")
     bad = Sensors(run=node.keys.run, step=0, sender="tester", values=np.full(9, 2.0))
     from schemas.messages import encode
