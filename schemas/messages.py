@@ -54,8 +54,8 @@ def _pack_array(arr: np.ndarray) -> dict[str, Any]:
     return {"dtype": little.str, "shape": list(arr.shape), "data": arr.astype(little).tobytes()}
 
 
-_ALLOWED_DTYPES = frozenset(
-    np.dtype(t).newbyteorder("<").str
+_DTYPES: dict[str, np.dtype] = {
+    np.dtype(t).newbyteorder("<").str: np.dtype(t).newbyteorder("<")
     for t in (
         "bool",
         "int8",
@@ -70,28 +70,32 @@ _ALLOWED_DTYPES = frozenset(
         "float32",
         "float64",
     )
-)
+}
+"""The numeric dtypes allowed on the bus, by their little-endian wire name."""
 
 
 def _unpack_array(name: str, obj: Any) -> np.ndarray:
     if not isinstance(obj, dict) or not {"dtype", "shape", "data"} <= obj.keys():
         raise MessageRejected("bad_field", f"{name}: expected an array map with dtype, shape, data")
-    dtype, shape, data = obj["dtype"], obj["shape"], obj["data"]
-    if dtype not in _ALLOWED_DTYPES:
+    dtype, shape, data = _DTYPES.get(obj["dtype"]), obj["shape"], obj["data"]
+    if dtype is None:
         raise MessageRejected(
-            "bad_field", f"{name}: dtype {dtype!r} is not an allowed numeric dtype"
+            "bad_field", f"{name}: dtype {obj['dtype']!r} is not an allowed numeric dtype"
         )
     if not isinstance(shape, list) or not all(isinstance(d, int) and d >= 0 for d in shape):
         raise MessageRejected("bad_field", f"{name}: shape must be a list of sizes, got {shape!r}")
     if not isinstance(data, bytes):
         raise MessageRejected("bad_field", f"{name}: data must be bytes, got {type(data).__name__}")
-    expected = math.prod(shape) * np.dtype(dtype).itemsize
+    expected = math.prod(shape) * dtype.itemsize
     if len(data) != expected:
         raise MessageRejected(
             "wrong_length",
-            f"{name}: shape {shape} of {dtype} needs {expected} bytes, got {len(data)}",
+            f"{name}: shape {shape} of {dtype.str} needs {expected} bytes, got {len(data)}",
         )
-    return np.frombuffer(data, dtype=dtype).reshape(shape).astype(np.dtype(dtype).newbyteorder("="))
+    arr = np.frombuffer(data, dtype=dtype)  # read-only view of the message bytes
+    if len(shape) != 1:
+        arr = arr.reshape(shape)
+    return arr if dtype.isnative else arr.astype(dtype.newbyteorder("="))
 
 
 def _check_values(
@@ -103,14 +107,17 @@ def _check_values(
         raise MessageRejected(
             "wrong_length", f"{name}: this run's interface has {length} values, got {arr.shape[0]}"
         )
-    arr = arr.astype(np.float64, copy=False)
-    if not np.isfinite(arr).all():
-        raise MessageRejected("nonfinite", f"{name}: contains NaN or inf")
-    if arr.size and (arr.min() < lo or arr.max() > hi):
-        raise MessageRejected(
-            "out_of_range",
-            f"{name}: values must lie in [{lo:g}, {hi:g}], got min {arr.min():g}, max {arr.max():g}",
-        )
+    if arr.dtype != np.float64:
+        arr = arr.astype(np.float64)
+    if arr.size:
+        low, high = arr.min(), arr.max()
+        if not (low >= lo and high <= hi):  # also true for NaN, which compares false
+            if not np.isfinite(arr).all():
+                raise MessageRejected("nonfinite", f"{name}: contains NaN or inf")
+            raise MessageRejected(
+                "out_of_range",
+                f"{name}: values must lie in [{lo:g}, {hi:g}], got min {low:g}, max {high:g}",
+            )
     return arr
 
 
