@@ -41,11 +41,14 @@ class Run:
     json: bool = False
     """Print the summary as one JSON object on the last line of stdout."""
     zenoh_config: Path | None = None
-    """Zenoh JSON5 config file used by every process instead of the loopback default."""
+    """Zenoh JSON5 config file used as-is by every process instead of the loopback default
+    (so it should not name fixed listen ports); e.g. client mode to a router."""
     checkpoint: Path | None = None
     """Start the agent from this checkpoint file."""
     save: Path | None = None
-    """Save the agent's checkpoint here at the end of the run."""
+    """Where the BECCA agent saves its checkpoint at the end of the run (default: runs/<run>/agent.becca)."""
+    save_every: int = 0
+    """Also save the checkpoint every this many steps (0: only at the end)."""
     progress: bool = True
     """Show a progress bar on stderr."""
     quiet: bool = False
@@ -151,6 +154,7 @@ def _format_summary(s: dict) -> str:
         f"  {s['steps_per_s']:.0f} steps/s, first step {s['first_step_s']:.2f} s after launch, {s['wall_s']:.1f} s in all\n"
         f"  processes: {procs}\n"
         f"  rejected messages: {rejected or 'none'}"
+        + (f"\n  agent checkpoint: {s['checkpoint']}" if s.get("checkpoint") else "")
     )
 
 
@@ -162,9 +166,11 @@ def dispatch(cmd: object) -> int:
         agent_args = {}
         if cmd.checkpoint:
             agent_args["checkpoint"] = str(cmd.checkpoint)
-        if cmd.save:
-            agent_args["save_to"] = str(cmd.save)
         spec = default_spec(cmd.world, cmd.agent, cmd.steps, cmd.seed, cmd.run, agent_args)
+        if cmd.agent == "becca":
+            save = cmd.save or Path("runs") / spec.run / "agent.becca"
+            save.parent.mkdir(parents=True, exist_ok=True)
+            spec.process("agent").args |= {"save_to": str(save), "save_every": cmd.save_every}
         return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
     if isinstance(cmd, Launch):
         spec = load(cmd.file, {"steps": cmd.steps, "seed": cmd.seed})
