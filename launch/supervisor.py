@@ -388,6 +388,7 @@ class Supervisor:
             "rejected": {
                 name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())
             },
+            "checkpoint": self.spec.process("agent").args.get("save_to"),
             "supervisor": {"pid": os.getpid(), "rejected": dict(self.rejected)},
         }
 
