@@ -40,6 +40,8 @@ START_RESEND_S = 0.25
 ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worker_threads: 1), rx: (worker_threads: 1), net: (worker_threads: 1))"
 """One Zenoh worker thread per pool in each child: fewer thread hand-offs per message (~10% more
 steps/s on 2 cores); a user's own ZENOH_RUNTIME wins."""
+FAILURE_GRACE_S = 2.0
+"""After a failure, how long the other processes get to stop before they are terminated."""
 TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
 
@@ -215,21 +217,24 @@ class Supervisor:
     def _death_report(self, c: Child, when: str) -> str:
         code = c.proc.wait()
         tail = "\n".join(f"    {line}" for line in list(c.tail)[-8:])
-        return f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}" + (
-            f"; its last lines:\n{tail}" if tail else ""
+        with self._lock:
+            steps = {n: st.get("last_step") for n, st in self.latest_stats.items()}
+        return (
+            f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}"
+            + f"; last step seen per process: {steps}"
+            + (f"; its last lines:\n{tail}" if tail else "")
         )
 
-    def _stop_children(self) -> None:
-        deadline = time.monotonic() + self.cfg.stop_timeout_s
+    def _stop_children(self, grace_s: float | None = None) -> None:
+        grace_s = self.cfg.stop_timeout_s if grace_s is None else grace_s
+        deadline = time.monotonic() + grace_s
         for c in self.children:
             if c.proc.poll() is None:
                 try:
                     c.proc.wait(max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     log.warning(
-                        "process %r did not stop within %.0f s, terminating",
-                        c.name,
-                        self.cfg.stop_timeout_s,
+                        "process %r did not stop within %.0f s, terminating", c.name, grace_s
                     )
                     c.proc.terminate()
                     try:
@@ -283,7 +288,7 @@ class Supervisor:
                 send("stop", reason="end of run")
             except BaseException as e:
                 send("stop", reason=f"supervisor stopping: {type(e).__name__}")
-                self._stop_children()
+                self._stop_children(FAILURE_GRACE_S)
                 raise
             self._stop_children()
             self._wait_final_stats()
