@@ -29,7 +29,7 @@ from .checkpoint import CheckpointError, Interface, InterfaceMismatch
 from .deliberation import Deliberation
 from .exploration import Exploration, Mode
 from .feature_creator import FeatureCreator
-from .model import Model
+from .model import Model, Prediction
 from .params import AgentParams
 from .reaction import Reaction
 from .working_memory import WorkingMemory
@@ -110,6 +110,8 @@ class Agent:
         self._context = np.zeros(cap)
         """Working memory when the pending transition's cause happened."""
         self._cause = NO_CAUSE
+        self._prediction: Prediction | None = None
+        """The context matched against the model this step (None when not deliberating)."""
         self._action = np.zeros(na)
         self._attended = -1
         self._mode = Mode.OBSERVE
@@ -143,13 +145,15 @@ class Agent:
                 self.attention.set_level(q, int(self.features.grouper.level[q]))
         n = self.features.n_inputs
         if self._cause != NO_CAUSE:
-            self.model.train(self._context, self._cause, f, r, n)
+            self.model.train(self._context, self._cause, f, r, n, self._prediction)
         self.deliberation.decay_goals(f, n)
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
         mode, channel = self.exploration.draw(self.rng)
+        prediction = None
         if mode is Mode.DELIBERATE and self.params.deliberation:
-            chosen = self.deliberation.choose(self.memory.vector, attended, n, r, self.model)
+            prediction = self.model.predict(self.memory.vector, n, attended)
+            chosen = self.deliberation.choose(prediction, n, r, self.model)
             channel = -1 if chosen is None else chosen
         if mode is not Mode.OBSERVE and self.params.reaction:
             action = self.reaction.react(f, attended, n, r, self.model)
@@ -160,6 +164,7 @@ class Agent:
             # that channel becomes 1 and the others keep their reactive value.
             action[channel] = 1.0
         self._context[:n] = self.memory.vector[:n]
+        self._prediction = prediction  # matched the context; the next training step reuses it
         if channel >= 0:
             self._cause = ns + channel
             self.memory.feed_back(self._cause)

@@ -1,7 +1,7 @@
 """Prediction and deliberative action selection (the paper's planning), with goals.
 
 Working memory seeds predictions: the contexts of the entries that share its head (the
-attended feature) are matched against it (`Model.candidates`, `Model.match`).
+attended feature) are matched against it (`Model.predict`).
 Each entry's value is what its effect would bring: the goals it reaches (bounded at 1) summed
 boundedly with how much better its reward value is than the current reward. One transition,
 chosen for both similarity and value, wins: its cause becomes a goal, and a goal on an action
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mathops import bounded_sum
-from .model import Model
+from .mathops import bounded_sum, bounded_sum_scalar
+from .model import Model, Prediction
 from .params import AgentParams
 
 __all__ = ["Deliberation"]
@@ -36,14 +36,12 @@ class Deliberation:
         goals = self.goals[:n]
         goals *= (1.0 - features[:n]) * (1.0 - self.params.goal_decay)
 
-    def choose(
-        self, memory: np.ndarray, attended: int, n: int, reward: float, model: Model
-    ) -> int | None:
-        """Picks the best transition for working memory `memory`; returns an action or None.
+    def choose(self, prediction: Prediction, n: int, reward: float, model: Model) -> int | None:
+        """Picks the best transition for working memory; returns an action or None.
 
         Args:
-            memory: Current working memory.
-            attended: The feature attended this step (the head of `memory`).
+            prediction: Working memory matched against the entries headed by the attended
+                feature (`Model.predict`).
             n: Features in use.
             reward: The reward just received (an entry must promise better than this).
             model: The transition table.
@@ -52,11 +50,10 @@ class Deliberation:
             The index of the action channel to execute at magnitude 1, or None.
         """
         self.chosen = -1
-        entries = model.candidates(attended)
+        entries = prediction.entries
         if entries.size == 0:
             return None
         p = self.params
-        similarity = model.match(memory, n, entries)
         improvement = model.value[entries] - reward
         goals = self.goals
         goal_nz = goals[:n].nonzero()[0]
@@ -64,11 +61,12 @@ class Deliberation:
             reached = np.minimum(goals[goal_nz] @ model.effects[goal_nz[:, None], entries], 1.0)
             value = bounded_sum(reached, improvement)
             distance = (1.0 - goals[model.cause[entries]]) ** p.goal_distance_power
-            votes = value * similarity * distance
+            votes = value * prediction.similarity
+            votes *= distance
         else:
             value = improvement
-            votes = value * similarity
-        best = int(np.argmax(votes))
+            votes = value * prediction.similarity
+        best = int(votes.argmax())
         if votes[best] <= 0.0:
             return None
         self.chosen = int(entries[best])
@@ -77,5 +75,6 @@ class Deliberation:
         if start <= cause < stop:
             goals[cause] = 0.0
             return cause - start
-        goals[cause] = float(bounded_sum(goals[cause], min(float(value[best]), 1.0) * p.goal_gain))
+        gain = min(float(value[best]), 1.0) * p.goal_gain
+        goals[cause] = bounded_sum_scalar(float(goals[cause]), gain)
         return None

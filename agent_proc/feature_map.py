@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mathops import HALF_PI, grow
+from .mathops import HALF_PI, TINY, grow
 from .params import AgentParams
 
 __all__ = ["FeatureMap"]
@@ -46,6 +46,10 @@ class FeatureMap:
         """Number of features in each group."""
         self._buffer = np.full(budget + 1, -np.inf)
         """Per-feature scratch values; its last element stays -inf for empty slots."""
+        self._group_index = np.zeros(0, dtype=np.int64)
+        """0..n_groups-1, for picking each group's winning slot."""
+        self._norm_floor = max(params.min_input_size, TINY)
+        """Smallest group-input norm divided by (smaller inputs never make features)."""
 
     @property
     def budget_left(self) -> int:
@@ -58,6 +62,7 @@ class FeatureMap:
         self.membership = grow(self.membership, g + 1)
         self.slots = grow(self.slots + 1, g + 1) - 1  # new rows are NO_FEATURE
         self.group_size = grow(self.group_size, g + 1)
+        self._group_index = np.arange(self.slots.shape[0])
         self.membership[g, members] = 1.0
         self.n_groups = g + 1
 
@@ -81,29 +86,33 @@ class FeatureMap:
         G = self.n_groups
         if G == 0:
             return []
+        p = self.params
         xs = x[:n_inputs]
         projection = self._buffer
-        projection[: self.n_features] = self.weights[: self.n_features, :n_inputs] @ xs
+        F = self.n_features
+        np.matmul(self.weights[:F, :n_inputs], xs, out=projection[:F])
+        slots = self.slots[:G]
         created = []
-        if self.n_features < self.params.max_features:
+        if F < p.max_features:
             norms = np.sqrt(self.membership[:G, :n_inputs] @ (xs * xs))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                nearest = projection[self.slots[:G]].max(axis=1) / norms
-            nearest = np.clip(np.nan_to_num(nearest, nan=-1.0), -1.0, 1.0)
-            margin = np.arccos(nearest) / HALF_PI
-            candidates = np.flatnonzero(
-                (margin > self.params.new_feature_margin) & (norms > self.params.min_input_size)
-            )
+            # Cosine to the nearest feature (-inf: none yet). Groups at or below the minimum
+            # input size never make a feature, so their norm is floored to avoid dividing by 0.
+            nearest = projection[slots].max(axis=1)
+            nearest /= np.maximum(norms, self._norm_floor)
+            np.maximum(np.minimum(nearest, 1.0, out=nearest), -1.0, out=nearest)
+            margin = np.arccos(nearest, out=nearest)
+            margin /= HALF_PI
+            candidates = ((margin > p.new_feature_margin) & (norms > p.min_input_size)).nonzero()[0]
             for g in candidates[: self.budget_left]:
                 created.append((self._add_feature(int(g), xs, float(norms[g])), int(g)))
             if created:
-                projection[: self.n_features] = self.weights[: self.n_features, :n_inputs] @ xs
-        F = self.n_features
+                F = self.n_features
+                slots = self.slots[:G]
+                np.matmul(self.weights[:F, :n_inputs], xs, out=projection[:F])
         out[:F] = 0.0
         if F == 0:
             return created
-        slots = self.slots[:G]
-        winners = slots[np.arange(G), np.argmax(projection[slots], axis=1)]
+        winners = slots[self._group_index[:G], projection[slots].argmax(axis=1)]
         winners = winners[winners != NO_FEATURE]
         out[winners] = np.sqrt(self.weights_sq[winners, :n_inputs] @ xs)
         return created
@@ -142,3 +151,4 @@ class FeatureMap:
         self.weights_sq = self.weights * self.weights
         for name in ("feature_group", "membership", "slots", "group_size"):
             setattr(self, name, np.array(state[name]))
+        self._group_index = np.arange(self.slots.shape[0])

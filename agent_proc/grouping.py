@@ -37,6 +37,8 @@ class Grouper:
         """Step at which each row's plasticity was last brought up to date."""
         self.memberships = np.zeros(capacity)
         """Number of groups each input already belongs to (each discounts its activity)."""
+        self.discount = np.ones(capacity)
+        """exp(-group_discount * memberships): the factor on each input's activity."""
         self.blocked = np.zeros((capacity, capacity), dtype=bool)
         """Pairs that may not seed or join a group together: self, same group, or ancestry."""
         self.ancestors = np.zeros((capacity, capacity), dtype=bool)
@@ -59,26 +61,35 @@ class Grouper:
         p = self.params
         n = self.n_inputs
         self.step_count += 1
-        active = np.flatnonzero(x[:n])
+        xs = x[:n]
+        active = xs.nonzero()[0]
         if active.size == 0:
             return None
-        weights = np.exp(-p.group_discount * self.memberships[:n]) * x[:n]
-        rows = (active, slice(0, n))
-        elapsed = self.step_count - self.last_update[active]
-        recovery = (1.0 - p.plasticity_rate) ** elapsed
-        plasticity = (
-            p.max_plasticity - (p.max_plasticity - self.plasticity[rows]) * recovery[:, None]
-        )
+        weights = self.discount[:n] * xs
+        # Rows of the active inputs only (gathered copies, written back at the end).
+        coactivity = self.coactivity[active, :n]
+        plasticity = self.plasticity[active, :n]
+        # plasticity = max - (max - plasticity) * (1 - rate) ** elapsed, in place.
+        recovery = (1.0 - p.plasticity_rate) ** (self.step_count - self.last_update[active])
+        np.subtract(p.max_plasticity, plasticity, out=plasticity)
+        plasticity *= recovery[:, None]
+        np.subtract(p.max_plasticity, plasticity, out=plasticity)
+        # delta = w_i (w_i w_j - C[i, j]); C += plasticity * delta; plasticity -= |delta|.
         w_active = weights[active][:, None]
-        delta = w_active * (w_active * weights[None, :] - self.coactivity[rows])
-        coactivity = self.coactivity[rows] + plasticity * delta
-        coactivity[self.blocked[rows]] = 0.0
-        self.coactivity[rows] = coactivity
-        self.plasticity[rows] = np.maximum(plasticity - np.abs(delta), 0.0)
+        delta = w_active * weights
+        delta -= coactivity
+        delta *= w_active
+        coactivity += plasticity * delta
+        coactivity[self.blocked[active, :n]] = 0.0
+        np.abs(delta, out=delta)
+        plasticity -= delta
+        np.maximum(plasticity, 0.0, out=plasticity)
+        self.coactivity[active, :n] = coactivity
+        self.plasticity[active, :n] = plasticity
         self.last_update[active] = self.step_count
         if not allow_new_group:
             return None
-        best = int(np.argmax(coactivity))
+        best = int(coactivity.argmax())
         if coactivity.flat[best] <= p.new_group_threshold:
             return None
         seed_row, seed_col = divmod(best, n)
@@ -98,12 +109,17 @@ class Grouper:
                 break
             members.append(candidate)
         group = np.asarray(sorted(members), dtype=np.int64)
-        self.memberships[group] += 1.0
+        self.add_membership(group)
         pairs = np.ix_(group, group)
         self.blocked[pairs] = True
         self.coactivity[pairs] = 0.0
         self.groups.append(group)
         return group
+
+    def add_membership(self, inputs: np.ndarray) -> None:
+        """Counts one more group for each of `inputs`, discounting their activity further."""
+        self.memberships[inputs] += 1.0
+        self.discount[inputs] = np.exp(-self.params.group_discount * self.memberships[inputs])
 
     def add_input(self, group: np.ndarray, siblings: np.ndarray) -> int:
         """Adds a created feature of `group` as a new input and returns its index.
@@ -152,6 +168,7 @@ class Grouper:
         self.step_count = int(state["step_count"])  # type: ignore[arg-type]
         for name in ("coactivity", "plasticity", "last_update", "memberships"):
             setattr(self, name, np.array(state[name]))
+        self.discount = np.exp(-self.params.group_discount * self.memberships)
         for name in ("blocked", "ancestors", "level"):
             setattr(self, name, np.array(state[name]))
         self.groups = [np.asarray(g, dtype=np.int64) for g in state["groups"]]  # type: ignore[attr-defined]

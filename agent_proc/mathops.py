@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["bounded_sum", "angle_similarity", "grow"]
+__all__ = ["bounded_sum", "bounded_sum_scalar", "angle_similarity", "grow"]
 
 HALF_PI = np.pi / 2.0
 """A right angle: the angle at which two non-negative vectors share nothing (similarity 0)."""
@@ -35,10 +35,20 @@ def bounded_sum(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
     Returns:
         The bounded sum, elementwise, as a float64 array.
     """
-    a = np.clip(a, -SATURATION, SATURATION)
-    b = np.clip(b, -SATURATION, SATURATION)
+    # np.minimum/np.maximum rather than np.clip: the same values, without np.clip's overhead,
+    # which dominates on the few-element arrays of one step.
+    a = np.maximum(np.minimum(a, SATURATION), -SATURATION)
+    b = np.maximum(np.minimum(b, SATURATION), -SATURATION)
     t = a / (1.0 - np.abs(a)) + b / (1.0 - np.abs(b))
     return t / (1.0 + np.abs(t))
+
+
+def bounded_sum_scalar(a: float, b: float) -> float:
+    """`bounded_sum` of two Python floats, in plain float arithmetic (the same IEEE result)."""
+    a = max(min(a, SATURATION), -SATURATION)
+    b = max(min(b, SATURATION), -SATURATION)
+    t = a / (1.0 - abs(a)) + b / (1.0 - abs(b))
+    return t / (1.0 + abs(t))
 
 
 def angle_similarity(dots: np.ndarray, norms: np.ndarray) -> np.ndarray:
@@ -51,8 +61,13 @@ def angle_similarity(dots: np.ndarray, norms: np.ndarray) -> np.ndarray:
     Returns:
         1 for the same direction, 0 for orthogonal (or empty) vectors, negative beyond.
     """
-    cos = np.clip(dots / (norms + TINY), -1.0, 1.0)
-    return 1.0 - np.arccos(cos) * (1.0 / HALF_PI)
+    cos = dots / (norms + TINY)
+    np.minimum(cos, 1.0, out=cos)  # rounding can pass 1; np.clip is slower on small arrays
+    np.maximum(cos, -1.0, out=cos)
+    angle = np.arccos(cos, out=cos)
+    angle *= -1.0 / HALF_PI
+    angle += 1.0
+    return angle
 
 
 def grow(array: np.ndarray, needed: int, axis: int = 0, limit: int | None = None) -> np.ndarray:

@@ -12,17 +12,53 @@ entry gathers only the state's non-zero rows. Capacity doubles up to `max_entrie
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .mathops import angle_similarity, grow
 from .params import AgentParams
 
-__all__ = ["Model"]
+__all__ = ["Model", "Prediction"]
 
 INITIAL_CAPACITY = 64
 """Entries allocated at first; the table doubles from here."""
 RATE_FLOOR = 0.1
 """Long-run learning rate of effects and reward values (2012: rate = 0.9 / count + 0.1)."""
+
+
+def _sparse(state: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The non-zero features of the first `n` of `state` and their values."""
+    nz = state[:n].nonzero()[0]
+    return nz, state[nz]
+
+
+def _head(nz: np.ndarray, values: np.ndarray) -> int:
+    """The strongest feature of a sparse state (`values` at `nz`); 0 for an empty state."""
+    return int(nz[values.argmax()]) if nz.size else 0
+
+
+class Prediction(NamedTuple):
+    """A working-memory state matched against the entries headed by its strongest feature.
+
+    Deliberation chooses from it; the next step's `Model.train`, whose context is that same
+    state, reuses it to find the entry to update instead of matching the context again.
+    """
+
+    version: int
+    """`Model.version` when it was made: valid only while the table is unchanged."""
+    head: int
+    """The feature whose entries were matched (the attended feature)."""
+    active: np.ndarray
+    """Indices of the state's non-zero features."""
+    values: np.ndarray
+    """The state's values there."""
+    norm: float
+    """The state's Euclidean norm."""
+    entries: np.ndarray
+    """Entries headed by `head` (see `Model.candidates`)."""
+    similarity: np.ndarray
+    """Angle similarity of the state to each entry's context."""
 
 
 class Model:
@@ -52,6 +88,8 @@ class Model:
         """The last `length` trained entries, oldest first (-1: none or cleaned away)."""
         self.trace_rewards = np.zeros(length)
         self.steps_since_clean = 0
+        self.version = 0
+        """Counts changes to the table, so a stale `Prediction` is never reused."""
 
     def candidates(self, head: int) -> np.ndarray:
         """Entries whose context is headed by feature `head`, the ones a prediction can use.
@@ -74,13 +112,37 @@ class Model:
         Returns:
             One similarity in [0, 1] per entry.
         """
-        nz = state[:n].nonzero()[0]
-        values = state[nz]
+        nz, values = _sparse(state, n)
+        return self._similarity(nz, values, float(np.sqrt(values @ values)), entries)
+
+    def predict(self, state: np.ndarray, n: int, head: int | None = None) -> Prediction:
+        """Matches `state` against every entry headed by `head` (see `Prediction`).
+
+        `head` defaults to the state's strongest feature (for working memory, the attended one).
+        """
+        nz, values = _sparse(state, n)
+        if head is None:
+            head = _head(nz, values)
+        norm = float(np.sqrt(values @ values))
+        entries = self.candidates(head)
+        similarity = self._similarity(nz, values, norm, entries)
+        return Prediction(self.version, head, nz, values, norm, entries, similarity)
+
+    def _similarity(
+        self, nz: np.ndarray, values: np.ndarray, norm: float, entries: np.ndarray
+    ) -> np.ndarray:
+        """Angle similarity of the sparse state (`values` at `nz`, norm `norm`) to `entries`."""
         dots = values @ self.contexts[nz[:, None], entries]
-        return angle_similarity(dots, np.sqrt(values @ values) * self.context_norm[entries])
+        return angle_similarity(dots, norm * self.context_norm[entries])
 
     def train(
-        self, context: np.ndarray, cause: int, effect: np.ndarray, reward: float, n: int
+        self,
+        context: np.ndarray,
+        cause: int,
+        effect: np.ndarray,
+        reward: float,
+        n: int,
+        prediction: Prediction | None = None,
     ) -> int:
         """Records one experience and credits reward along the trace.
 
@@ -90,25 +152,27 @@ class Model:
             effect: The feature activity that followed.
             reward: The reward that came with `effect`.
             n: Features in use.
+            prediction: Optionally, `predict(context, ...)` made since the table last changed;
+                it spares matching the context again.
 
         Returns:
             The index of the entry that was updated or created.
         """
         p = self.params
-        E = self.size
-        nz = context[:n].nonzero()[0]
-        values = context[nz]
-        norm = float(np.sqrt(values @ values))
+        if (
+            prediction is None
+            or prediction.version != self.version
+            or _head(prediction.active, prediction.values) != prediction.head
+        ):
+            prediction = self.predict(context, n)
+        norm = prediction.norm
         entry = -1
-        if E:
-            head = int(nz[np.argmax(values)]) if nz.size else 0
-            same = (self.key[:E] == cause * self.key_base + head).nonzero()[0]
-            if same.size:
-                dots = values @ self.contexts[nz[:, None], same]
-                sims = angle_similarity(dots, norm * self.context_norm[same])
-                best = int(np.argmax(sims))
-                if sims[best] > p.context_match:
-                    entry = int(same[best])
+        entries = prediction.entries
+        same = (self.cause[entries] == cause).nonzero()[0]
+        if same.size:
+            best = int(same[np.argmax(prediction.similarity[same])])
+            if prediction.similarity[best] > p.context_match:
+                entry = int(entries[best])
         if entry < 0:
             entry = self._add(context, norm, cause, effect, n)
         else:
@@ -117,6 +181,7 @@ class Model:
             column = self.effects[:n, entry]
             column += rate * (effect[:n] - column)
         self._credit(entry, reward)
+        self.version += 1
         self.steps_since_clean += 1
         if self.size >= p.max_entries or self.steps_since_clean >= p.clean_interval:
             self.clean()
@@ -191,6 +256,7 @@ class Model:
         valid = self.trace_entries >= 0
         self.trace_entries[valid] = remap[self.trace_entries[valid]]
         self.size = k
+        self.version += 1
         self.steps_since_clean = 0
 
     def state(self) -> dict[str, object]:
@@ -235,3 +301,4 @@ class Model:
         self.trace_entries = np.array(state["trace_entries"], dtype=np.int64)
         self.trace_rewards = np.array(state["trace_rewards"], dtype=np.float64)
         self.steps_since_clean = int(state["steps_since_clean"])  # type: ignore[arg-type]
+        self.version += 1

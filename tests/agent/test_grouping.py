@@ -46,7 +46,8 @@ def test_coactivity_is_asymmetric_and_ignores_coinactivity():
 
 def test_group_discount_makes_later_groups_harder():
     grouper = Grouper(4, 6, AgentParams())
-    grouper.memberships[0] = 3.0
+    for _ in range(3):
+        grouper.add_membership(np.array([0]))
     always = np.array([1.0, 1.0, 1.0, 0.0])
     for _ in range(20000):
         grouper.update(always, allow_new_group=False)
