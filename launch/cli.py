@@ -53,6 +53,8 @@ class Run:
     """Show a progress bar on stderr."""
     quiet: bool = False
     """Do not echo the processes' log lines."""
+    record: Path | None = None
+    """Record every message of the run to this MCAP file (starts the recorder process)."""
 
 
 @dataclass
@@ -73,6 +75,8 @@ class Launch:
     """Show a progress bar on stderr."""
     quiet: bool = False
     """Do not echo the processes' log lines."""
+    record: Path | None = None
+    """Record every message of the run to this MCAP file (starts the recorder process)."""
 
 
 @dataclass
@@ -112,6 +116,72 @@ class Tasks:
     """List the registered tasks."""
 
 
+@dataclass
+class LogInfo:
+    """Print an MCAP log's channels, message counts, duration, gaps, metadata and attachments."""
+
+    file: tyro.conf.Positional[Path]
+    """The MCAP log (a truncated or damaged one is read as far as it goes)."""
+    json: bool = False
+    """Print the information as one JSON object."""
+
+
+@dataclass
+class LogEcho:
+    """Print the decoded messages of an MCAP log, one per line."""
+
+    file: tyro.conf.Positional[Path]
+    """The MCAP log."""
+    key: str = "**"
+    """Key expression of the channels to print, e.g. becca/demo/reward/reward or **/reward."""
+    limit: int = 0
+    """Print at most this many messages (0: all)."""
+    arrays: bool = False
+    """Print array values in full (default: dtype, shape and the first values)."""
+
+
+@dataclass
+class LogRepair:
+    """Write a complete copy of a truncated or damaged MCAP log: every readable chunk."""
+
+    file: tyro.conf.Positional[Path]
+    """The damaged log."""
+    out: Path | None = None
+    """Where to write the copy (default: FILE.repaired.mcap beside FILE)."""
+
+
+@dataclass
+class Replay:
+    """Replay an MCAP log onto the bus (--bus), or convert it to a Rerun recording (--rrd)."""
+
+    file: tyro.conf.Positional[Path]
+    """The MCAP log."""
+    bus: bool = False
+    """Republish the messages onto Zenoh with their original timing scaled by --rate."""
+    rrd: Path | None = None
+    """Convert the log into this Rerun .rrd file."""
+    rate: float = 1.0
+    """Playback speed factor (2: twice as fast); 0: as fast as possible, nothing dropped."""
+    loop: bool = False
+    """Start again from the beginning at the end (until interrupted)."""
+    start: float = 0.0
+    """Skip the first S seconds of the log."""
+    duration: float = 0.0
+    """Replay only D seconds from --start (0: to the end)."""
+    keys: str = "**"
+    """Key expression of the channels to replay."""
+    remap: tuple[str, ...] = ()
+    """Key prefix rewrites FROM=TO, e.g. becca/old/world=becca/new/world."""
+    run: str | None = None
+    """Replay as run ID: rewrites becca/<old>/ keys and the messages' run field."""
+    wait_subscribers_s: float = 0.0
+    """Before replaying, wait up to this long until every key has a subscriber."""
+    zenoh_config: Path | None = None
+    """Zenoh JSON5 config file for the replay session (default: peer on loopback)."""
+    connect: tuple[str, ...] = ()
+    """Zenoh endpoints to connect to, e.g. tcp/127.0.0.1:7447."""
+
+
 Command = (
     Annotated[Run, tyro.conf.subcommand("run")]
     | Annotated[Launch, tyro.conf.subcommand("launch")]
@@ -119,9 +189,13 @@ Command = (
     | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
     | Annotated[CheckpointInspect, tyro.conf.subcommand("checkpoint-inspect")]
     | Annotated[Tasks, tyro.conf.subcommand("tasks")]
+    | Annotated[LogInfo, tyro.conf.subcommand("log-info")]
+    | Annotated[LogEcho, tyro.conf.subcommand("log-echo")]
+    | Annotated[LogRepair, tyro.conf.subcommand("log-repair")]
+    | Annotated[Replay, tyro.conf.subcommand("replay")]
 )
 
-_TWO_WORD = {"bench", "checkpoint"}
+_TWO_WORD = {"bench", "checkpoint", "log"}
 
 
 def _supervise(spec, zenoh_config: Path | None, progress: bool, quiet: bool, as_json: bool) -> int:
@@ -160,13 +234,17 @@ def _format_summary(s: dict) -> str:
 
 def dispatch(cmd: object) -> int:
     """Runs one parsed subcommand; returns the exit code."""
-    from .launchfile import default_spec, load
+    from .launchfile import ProcessSpec, default_spec, load
 
     if isinstance(cmd, Run):
         agent_args = {}
         if cmd.checkpoint:
             agent_args["checkpoint"] = str(cmd.checkpoint)
         spec = default_spec(cmd.world, cmd.agent, cmd.steps, cmd.seed, cmd.run, agent_args)
+        if cmd.record is not None:
+            spec.processes.append(
+                ProcessSpec("recorder", "recorder.node", {"out": str(cmd.record)})
+            )
         if cmd.agent == "becca":
             save = cmd.save or Path("runs") / spec.run / "agent.becca"
             save.parent.mkdir(parents=True, exist_ok=True)
@@ -174,6 +252,13 @@ def dispatch(cmd: object) -> int:
         return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
     if isinstance(cmd, Launch):
         spec = load(cmd.file, {"steps": cmd.steps, "seed": cmd.seed})
+        if cmd.record is not None:
+            spec.processes.append(
+                ProcessSpec("recorder", "recorder.node", {"out": str(cmd.record)})
+            )
+        for p in spec.processes:
+            if p.module == "recorder.node":
+                p.args.setdefault("launch_file", str(cmd.file))
         return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
     if isinstance(cmd, BenchLoop):
         from .bench_loop import bench_loop
@@ -202,6 +287,10 @@ def dispatch(cmd: object) -> int:
 
         print("\n".join(names()))
         return 0
+    if isinstance(cmd, LogInfo | LogEcho | LogRepair | Replay):
+        from recorder.commands import run_command
+
+        return run_command(cmd)
     raise AssertionError(f"unhandled command {cmd!r}")
 
 
