@@ -10,6 +10,7 @@ a reward in [-1, 1]. Observations and commands are dicts of named numpy arrays d
 from __future__ import annotations
 
 import abc
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -18,11 +19,17 @@ import numpy as np
 from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
-__all__ = ["Arrays", "World", "Preprocess", "RewardCalc", "Task"]
+__all__ = ["Arrays", "Oracle", "World", "Preprocess", "RewardCalc", "Task"]
 
 Arrays = dict[str, np.ndarray]
 """Named arrays: the payload of an observation or a command."""
 _NO_BASIC = np.zeros(0)
+
+Oracle = Callable[[Arrays], np.ndarray]
+"""A policy that knows the task's rules: maps an observation (not sensors) to actions in [0, 1].
+
+It sees the world's raw observation, so it runs only in-process; the suite uses its score as the
+best achievable one when it normalises an agent's score."""
 
 
 class World(abc.ABC):
@@ -100,6 +107,8 @@ class Task:
     world: World
     preprocess: Preprocess
     reward: RewardCalc
+    oracle: Oracle | None = None
+    """Optional rule-knowing policy for this task (used only to normalise benchmark scores)."""
 
     def interface(self) -> Interface:
         """The sizes and specs every message of a run on this task must match."""

@@ -11,13 +11,25 @@ import importlib
 
 from schemas.errors import BeccaError
 
-from .base import Task
+from .base import Oracle, Task
 
-__all__ = ["TASKS", "TaskNotFound", "make", "names"]
+__all__ = ["TASKS", "ORACLES", "TaskNotFound", "make", "names", "oracle_for"]
 
 TASKS: dict[str, str] = {
     "grid1d": "world_procs.grid1d:make_task",
+    "grid1d_ms": "world_procs.grid1d_ms:make_task",
+    "grid1d_noise": "world_procs.grid1d_noise:make_task",
+    "grid2d": "world_procs.grid2d:make_task",
+    "grid2d_dc": "world_procs.grid2d_dc:make_task",
+    "image1d": "world_procs.image1d:make_task",
+    "image2d": "world_procs.image2d:make_task",
 }
+
+ORACLES: dict[str, str] = {
+    "grid1d": "world_procs.lattice:grid1d_oracle",
+}
+"""Oracles of tasks whose factory does not attach one to `Task.oracle`: id → `module:function`
+returning the oracle. A task's own `Task.oracle` wins over an entry here."""
 
 
 class TaskNotFound(BeccaError, KeyError):
@@ -40,5 +52,22 @@ def make(name: str) -> Task:
         close = difflib.get_close_matches(name, TASKS, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(names())})") from None
+    module, func = entry.split(":")
+    return getattr(importlib.import_module(module), func)()
+
+
+def oracle_for(name: str, task: Task | None = None) -> Oracle | None:
+    """The rule-knowing policy of task `name` (its `Task.oracle`, else `ORACLES`), or None.
+
+    Args:
+        name: Registered task id.
+        task: The task already made for `name` (made afresh when omitted).
+    """
+    task = make(name) if task is None else task
+    if task.oracle is not None:
+        return task.oracle
+    entry = ORACLES.get(name)
+    if entry is None:
+        return None
     module, func = entry.split(":")
     return getattr(importlib.import_module(module), func)()

@@ -1,0 +1,297 @@
+"""Shared machinery of the grid and image worlds: a point on a lattice of cells, and its oracle.
+
+Every grid and image task of the suite is the same kind of world: a position on a lattice of
+cells (a ring, a line, a torus or a rectangle), moved each step by the sum of the signed steps of
+the active action channels, with an energy cost per unit of step asked for and, with a small
+probability, a random jump so that a policy must keep correcting. The tasks differ in the
+lattice's shape, whether it wraps, the step sizes, which cells pay or cost, and what the agent
+sees (one-hot cells, rows and columns, or pixels). Each task module states its own rules in its
+datasheet and builds them from the parts here:
+
+- `LatticeWorld`: the position, the moves, the jumps and optional random distractor bits.
+- `LatticePreprocess`: actions in [0, 1] to an integer step per axis and an effort.
+- `LatticeReward`: a value per cell minus the energy cost of the effort.
+- `TabularOracle`: the best action in every cell, found by value iteration over the known
+  rules (moves, rewards, energy cost, jump probability).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+from typing import ClassVar
+
+import numpy as np
+
+from schemas.specs import ArraySpec
+
+from .base import Arrays, Preprocess, RewardCalc, World
+
+__all__ = [
+    "LatticeWorld",
+    "LatticePreprocess",
+    "LatticeReward",
+    "TabularOracle",
+    "lattice_specs",
+    "lattice_oracle",
+    "one_hot",
+    "grid1d_oracle",
+]
+
+ORACLE_DISCOUNT = 0.99
+"""Discount of the oracle's value iteration on top of the jump probability: close to 1 so the
+oracle plans for the long run, below 1 so the iteration converges when nothing ever jumps."""
+ORACLE_ITERATIONS = 1000
+"""Most sweeps of value iteration (the lattices are tiny: a few dozen cells)."""
+ORACLE_MAX_CHANNELS = 12
+"""Most action channels the oracle enumerates every on/off combination of (2**12 candidates)."""
+
+
+def lattice_specs(ndim: int, n_noise: int = 0) -> tuple[dict[str, ArraySpec], dict[str, ArraySpec]]:
+    """The observation and command specs of a lattice world with `ndim` axes.
+
+    Args:
+        ndim: Number of axes of the lattice.
+        n_noise: Number of random distractor bits in each observation (0: none).
+
+    Returns:
+        (obs_spec, command_spec).
+    """
+    obs = {
+        "position": ArraySpec("position", (ndim,), "int64"),
+        "effort": ArraySpec("effort", (1,), "float64"),
+    }
+    if n_noise:
+        obs["noise"] = ArraySpec("noise", (n_noise,), "float64")
+    command = {
+        "step": ArraySpec("step", (ndim,), "int64"),
+        "effort": ArraySpec("effort", (1,), "float64"),
+    }
+    return obs, command
+
+
+class LatticeWorld(World):
+    """A position on a lattice moved by integer steps; subclasses set the class constants.
+
+    Step: the position moves by the commanded step (wrapping around on a ring or torus, stopping
+    at the edge otherwise); then, with probability `JUMP_PROBABILITY`, it jumps to a cell drawn
+    uniformly; then the distractor bits (if any) are drawn. All randomness comes from the one
+    generator seeded by `reset(seed=)`.
+    """
+
+    SHAPE: ClassVar[tuple[int, ...]]
+    """Cells along each axis."""
+    WRAP: ClassVar[bool]
+    """True: a ring or torus (moving off one edge enters the other); False: edges stop moves."""
+    JUMP_PROBABILITY: ClassVar[float] = 0.1
+    """Chance per step of a jump to a random cell (the paper's worlds all have it)."""
+    N_NOISE: ClassVar[int] = 0
+    """Random binary distractor values in each observation."""
+
+    def __init__(self) -> None:
+        self._shape = np.array(self.SHAPE, dtype=np.int64)
+        self._rng = np.random.default_rng()
+        self._position = np.zeros(len(self.SHAPE), dtype=np.int64)
+
+    def move(self, position: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """Where a step from `position` lands, before any jump (the deterministic rule)."""
+        target = np.asarray(position, dtype=np.int64) + np.asarray(step, dtype=np.int64)
+        if self.WRAP:
+            return target % self._shape
+        return np.clip(target, 0, self._shape - 1)
+
+    def _extra_obs(self) -> Arrays:
+        """Further observation fields of a subclass (an image world's view); none here."""
+        return {}
+
+    def _obs(self, effort: float) -> Arrays:
+        obs = {
+            "position": self._position.copy(),
+            "effort": np.array([effort], dtype=np.float64),
+        }
+        if self.N_NOISE:
+            obs["noise"] = self._rng.integers(0, 2, self.N_NOISE).astype(np.float64)
+        obs.update(self._extra_obs())
+        return obs
+
+    def reset(self, *, seed: int | None = None) -> Arrays:
+        """Places the point at a cell drawn from the seed."""
+        self._rng = np.random.default_rng(seed)
+        self._position = self._rng.integers(self._shape).astype(np.int64)
+        return self._obs(0.0)
+
+    def step(self, command: Arrays) -> Arrays:
+        """Moves by the commanded step, then maybe jumps."""
+        self._position = self.move(self._position, command["step"])
+        if self._rng.random() < self.JUMP_PROBABILITY:
+            self._position = self._rng.integers(self._shape).astype(np.int64)
+        return self._obs(float(command["effort"][0]))
+
+
+class LatticePreprocess(Preprocess):
+    """Actions to commands for a lattice world; subclasses set `STEPS` and the sensors.
+
+    Several active channels add up: the step per axis is the rounded weighted sum of the
+    channels' step vectors, and the effort is the weighted sum of their sizes (|dx| + |dy|).
+    """
+
+    STEPS: ClassVar[np.ndarray]
+    """Step vector of each action channel, shape (n_actions, ndim), integers."""
+
+    def command(self, action: np.ndarray) -> Arrays:
+        """Net step per axis and the total step size asked for."""
+        steps = np.asarray(self.STEPS, dtype=np.float64)
+        return {
+            "step": np.rint(action @ steps).astype(np.int64),
+            "effort": np.array([float(action @ np.abs(steps).sum(axis=1))]),
+        }
+
+
+class LatticeReward(RewardCalc):
+    """The value of the occupied cell minus `energy_cost` per unit of effort, clipped to [-1, 1]."""
+
+    def __init__(self, cell_values: np.ndarray, energy_cost: float) -> None:
+        self.cell_values = np.asarray(cell_values, dtype=np.float64)
+        if not np.all(np.abs(self.cell_values) <= 1.0):
+            raise ValueError(
+                f"LatticeReward: cell values must lie in [-1, 1], got min "
+                f"{self.cell_values.min():g} and max {self.cell_values.max():g}"
+            )
+        if energy_cost < 0.0:
+            raise ValueError(f"LatticeReward: energy_cost must be >= 0, got {energy_cost}")
+        self.energy_cost = energy_cost
+
+    def reward(self, obs: Arrays) -> float:
+        """Reward for being where the observation says, after the effort it reports."""
+        value = self.cell_values[tuple(int(i) for i in obs["position"])]
+        return float(np.clip(value - self.energy_cost * float(obs["effort"][0]), -1.0, 1.0))
+
+
+def one_hot(index: int, size: int) -> np.ndarray:
+    """A float vector of `size` zeros with a one at `index`."""
+    out = np.zeros(size)
+    out[index] = 1.0
+    return out
+
+
+class TabularOracle:
+    """The best action in every cell of a small lattice, under rules known in advance.
+
+    Built by value iteration: the reward of an action in a cell is its expected next reward
+    (the landing cell's value minus the energy cost, averaged over the jump), and a jump,
+    which no action can influence, discounts the future by `1 - jump_probability`. Among
+    equally good actions it prefers the cheapest, then the one with fewer channels on.
+    Call it with an observation; it returns a new action vector.
+    """
+
+    def __init__(
+        self,
+        cells: Sequence[tuple[int, ...]],
+        candidates: np.ndarray,
+        move: Callable[[tuple[int, ...], np.ndarray], tuple[int, ...]],
+        reward: Callable[[tuple[int, ...], np.ndarray], float],
+        jump_probability: float,
+    ) -> None:
+        """Plans the policy.
+
+        Args:
+            cells: Every position the world can be in.
+            candidates: Action vectors to choose from, shape (n_candidates, n_actions), in
+                order of preference among ties.
+            move: Landing cell of an action from a cell, before any jump.
+            reward: Reward on landing in a cell after an action (value minus energy cost).
+            jump_probability: Chance per step of a jump to a uniformly drawn cell.
+        """
+        self.cells = [tuple(int(i) for i in c) for c in cells]
+        index = {c: i for i, c in enumerate(self.cells)}
+        n, m = len(self.cells), len(candidates)
+        nxt = np.empty((m, n), dtype=np.int64)
+        gain = np.empty((m, n))
+        for a, action in enumerate(candidates):
+            for s, cell in enumerate(self.cells):
+                nxt[a, s] = index[tuple(int(i) for i in move(cell, action))]
+            landing = np.array([reward(cell, action) for cell in self.cells])
+            gain[a] = (1 - jump_probability) * landing[nxt[a]] + jump_probability * landing.mean()
+        gamma = (1 - jump_probability) * ORACLE_DISCOUNT
+        value = np.zeros(n)
+        for _ in range(ORACLE_ITERATIONS):
+            q = gain + gamma * value[nxt]
+            new = q.max(axis=0)
+            if np.max(np.abs(new - value)) < 1e-12:
+                value = new
+                break
+            value = new
+        q = gain + gamma * value[nxt]
+        best = np.argmax(q >= q.max(axis=0) - 1e-9, axis=0)  # first candidate within tolerance
+        self.value = value
+        self._table = {
+            cell: np.array(candidates[best[s]], dtype=np.float64)
+            for s, cell in enumerate(self.cells)
+        }
+
+    def action_for(self, position: Sequence[int]) -> np.ndarray:
+        """The planned action in a cell."""
+        return self._table[tuple(int(i) for i in position)].copy()
+
+    def __call__(self, obs: Arrays) -> np.ndarray:
+        """The planned action for the observation's position."""
+        return self.action_for(obs["position"])
+
+
+def _candidates(steps: np.ndarray) -> np.ndarray:
+    """Every on/off combination of the channels, cheapest first, then fewest channels on."""
+    n = len(steps)
+    if n > ORACLE_MAX_CHANNELS:
+        raise ValueError(
+            f"TabularOracle: {n} action channels give 2**{n} combinations; at most "
+            f"{ORACLE_MAX_CHANNELS} channels are supported"
+        )
+    combos = np.array(list(itertools.product((0.0, 1.0), repeat=n)))
+    effort = combos @ np.abs(np.asarray(steps, dtype=np.float64)).reshape(n, -1).sum(axis=1)
+    order = np.lexsort((combos.sum(axis=1), effort))
+    return combos[order]
+
+
+def lattice_oracle(
+    world: LatticeWorld, preprocess: LatticePreprocess, reward: RewardCalc
+) -> TabularOracle:
+    """The oracle of a lattice task, planned from its own world, preprocessing and reward."""
+
+    def move(cell: tuple[int, ...], action: np.ndarray) -> tuple[int, ...]:
+        return tuple(world.move(np.array(cell), preprocess.command(action)["step"]))
+
+    def landing(cell: tuple[int, ...], action: np.ndarray) -> float:
+        effort = preprocess.command(action)["effort"]
+        return reward.reward({"position": np.array(cell), "effort": effort})
+
+    cells = list(itertools.product(*(range(n) for n in world.SHAPE)))
+    return TabularOracle(
+        cells, _candidates(preprocess.STEPS), move, landing, world.JUMP_PROBABILITY
+    )
+
+
+def grid1d_oracle(
+    preprocess: Preprocess | None = None, steps: np.ndarray | None = None
+) -> TabularOracle:
+    """The oracle of a task on the foundation's grid1d ring (its world and reward calculator).
+
+    Args:
+        preprocess: The task's preprocessing (default: grid1d's, 8 channels of +-1..4).
+        steps: The signed step of each of its channels (default: grid1d's `STEP_SIZES`).
+    """
+    from . import grid1d
+
+    pre = preprocess if preprocess is not None else grid1d.Grid1DPreprocess()
+    sizes = grid1d.STEP_SIZES if steps is None else np.asarray(steps)
+    calc = grid1d.Grid1DReward()
+
+    def move(cell: tuple[int, ...], action: np.ndarray) -> tuple[int, ...]:
+        return ((cell[0] + int(pre.command(action)["step"][0])) % grid1d.N_POSITIONS,)
+
+    def landing(cell: tuple[int, ...], action: np.ndarray) -> float:
+        obs = {"position": np.array(cell), "effort": pre.command(action)["effort"]}
+        return calc.reward(obs)
+
+    cells = [(i,) for i in range(grid1d.N_POSITIONS)]
+    candidates = _candidates(sizes.reshape(len(sizes), -1))
+    return TabularOracle(cells, candidates, move, landing, grid1d.JUMP_PROBABILITY)
