@@ -104,6 +104,26 @@ class BenchAgent:
 
 
 @dataclass
+class BenchSuite:
+    """Every reward task with the BECCA agent, the random agent and the oracle; the breadth score.
+
+    Prints the table (agent, random and oracle scores, normalised score, adequate) and writes
+    suite.json, suite.md and curves.png under --out. See launch/bench_suite.py.
+    """
+
+    steps: int = 30_000
+    """Steps per run."""
+    seeds: int = 1
+    """Seeds per task and agent."""
+    worlds: tuple[str, ...] = ()
+    """Tasks to run (default: every registered task)."""
+    in_process: bool = False
+    """Run without the bus (fast); by default the BECCA and random runs go over the bus."""
+    out: Path = Path("runs/suite")
+    """Folder for suite.json, suite.md and curves.png."""
+
+
+@dataclass
 class CheckpointInspect:
     """Print a checkpoint's metadata and model sizes."""
 
@@ -187,6 +207,7 @@ Command = (
     | Annotated[Launch, tyro.conf.subcommand("launch")]
     | Annotated[BenchLoop, tyro.conf.subcommand("bench-loop")]
     | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
+    | Annotated[BenchSuite, tyro.conf.subcommand("bench-suite")]
     | Annotated[CheckpointInspect, tyro.conf.subcommand("checkpoint-inspect")]
     | Annotated[Tasks, tyro.conf.subcommand("tasks")]
     | Annotated[LogInfo, tyro.conf.subcommand("log-info")]
@@ -277,6 +298,11 @@ def dispatch(cmd: object) -> int:
             compare_modes=cmd.modes,
         )
         return 0
+    if isinstance(cmd, BenchSuite):
+        from .bench_suite import bench_suite
+
+        result = bench_suite(cmd.steps, cmd.seeds, cmd.worlds, cmd.in_process, cmd.out)
+        return 1 if result["failures"] else 0
     if isinstance(cmd, CheckpointInspect):
         from agent_proc import format_inspection, inspect_checkpoint
 
