@@ -203,7 +203,9 @@ class Recorder:
                     self._handle(*item)
                 except Exception as e:  # a bad sample must not stop the recording
                     self.node.fail(f"recorder could not write a sample on {item[0]}: {e!r}")
-            if writer.tick():
+            n_files = len(writer.files)
+            writer.tick()
+            if len(writer.files) != n_files:
                 self.node.log.info("split: now writing %s", writer.current)
 
     def _handle(self, key: str, data: bytes | bool, log_time: int) -> None:

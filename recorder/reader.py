@@ -102,6 +102,8 @@ class LogReader:
     metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
     attachments: list[Attachment] = field(default_factory=list)
     statistics: Statistics | None = None
+    finished: bool = False
+    """The walk went as far as it could (it was not stopped early by its consumer)."""
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
@@ -118,6 +120,10 @@ class LogReader:
 
     def records(self) -> Iterator[Any]:
         """Every schema, channel, message, metadata and attachment record, in file order."""
+        yield from self._walk()
+        self.finished = True
+
+    def _walk(self) -> Iterator[Any]:
         with self.path.open("rb") as f:
             f.seek(len(MAGIC))
             offset = len(MAGIC)
@@ -226,8 +232,8 @@ class LogReader:
         return None
 
     def warn_if_damaged(self) -> None:
-        """Logs a warning saying what could not be read, if anything."""
-        if self.complete and not self.bad_chunks:
+        """Logs a warning saying what could not be read, if anything (after a full walk)."""
+        if not self.finished or (self.complete and not self.bad_chunks):
             return
         what = self.problem or "damaged chunks"
         bad = f", {len(self.bad_chunks)} damaged chunks skipped" if self.bad_chunks else ""

@@ -196,6 +196,8 @@ class LogWriter:
         self._channels: dict[tuple[str, str], int] = {}
         self._pending_since: float | None = None
         self._opened_at = 0.0
+        self._in_file = 0
+        self._split_due = False
         self._open(0)
 
     @property
@@ -217,6 +219,7 @@ class LogWriter:
         self._channels.clear()
         self.files.append(path)
         self._opened_at = time.monotonic()
+        self._in_file = 0
         self._writer.add_metadata(
             "becca.recording", self.metadata | {"split_index": str(index), "file": path.name}
         )
@@ -236,8 +239,15 @@ class LogWriter:
         self._channels[(key, schema)] = cid
         return cid
 
+    def _maybe_split(self) -> None:
+        if self._split_due:
+            self._split_due = False
+            self._finish_file()
+            self._open(len(self.files))
+
     def write(self, key: str, data: bytes, log_time_ns: int, env: Envelope | None) -> None:
         """Adds one message; `env` None files it on the key's undecodable channel."""
+        self._maybe_split()
         assert self._writer is not None
         if env is None:
             cid = self._channel(key, "", UNDECODABLE_ENCODING)
@@ -246,6 +256,7 @@ class LogWriter:
             cid = self._channel(key, env.schema, MESSAGE_ENCODING)
             publish, seq = env.stamp_ns, env.seq & 0xFFFFFFFF  # MCAP's sequence is 32 bits
         self._writer.add_message(cid, log_time_ns, data, publish, seq)
+        self._in_file += 1
         self.messages += 1
         self.bytes += len(data)
         if self._pending_since is None:
@@ -253,10 +264,12 @@ class LogWriter:
 
     def write_liveliness(self, key: str, process: str, alive: bool, log_time_ns: int) -> None:
         """Records a liveliness token appearing or going away (JSON on the token's key)."""
+        self._maybe_split()
         assert self._writer is not None
         cid = self._channel(key, LIVELINESS_SCHEMA, "json")
         data = json.dumps({"process": process, "alive": alive}).encode()
         self._writer.add_message(cid, log_time_ns, data, log_time_ns, 0)
+        self._in_file += 1
         if self._pending_since is None:
             self._pending_since = time.monotonic()
 
@@ -277,8 +290,8 @@ class LogWriter:
         self._writer.flush()
         self._pending_since = None
 
-    def tick(self) -> bool:
-        """Flushes if a message has waited `flush_interval_s`; splits when due. True on a split."""
+    def tick(self) -> None:
+        """Flushes if a message has waited `flush_interval_s`; marks a split as due."""
         now = time.monotonic()
         if self._pending_since is not None and now - self._pending_since >= self.flush_interval_s:
             self.flush()
@@ -286,11 +299,8 @@ class LogWriter:
         due = (self.split_size and self._file.tell() >= self.split_size) or (
             self.split_duration_s and now - self._opened_at >= self.split_duration_s
         )
-        if due and self.messages:
-            self._finish_file()
-            self._open(len(self.files))
-            return True
-        return False
+        if due and self._in_file:
+            self._split_due = True  # split on the next message: no empty file at the end
 
     def _finish_file(self) -> None:
         assert self._writer is not None and self._file is not None

@@ -1,0 +1,183 @@
+"""A real `becca run --record`: counts per channel, metadata, log info/echo, Rerun, replay."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from recorder.reader import LogReader, info
+
+ROOT = Path(__file__).resolve().parents[2]
+BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
+
+pytestmark = pytest.mark.slow
+STEPS = 300
+LOCKSTEP = (
+    "world/obs",
+    "preprocess/sensors",
+    "reward/reward",
+    "agent/action",
+    "preprocess/command",
+)
+
+
+def test_recorded_run_has_one_message_per_step_on_every_lockstep_channel(recorded_run):
+    path, summary, _ = recorded_run
+    assert {p["name"] for p in summary["processes"]} >= {"recorder", "world", "agent"}
+    assert all(p["exit_code"] == 0 for p in summary["processes"])
+    i = info(path)
+    assert i["complete"] and not i["bad_chunks"]
+    counts = {c["topic"]: c["messages"] for c in i["channels"]}
+    run = summary["run"]
+    for stream in LOCKSTEP:
+        assert counts[f"becca/{run}/{stream}"] == STEPS, stream
+    assert i["gaps"]["recorded"]["complete"] == "true"
+    assert i["gaps"]["in_file"]["gap_count"] == 0
+    meta = i["metadata"]
+    assert meta["becca.recording"]["run"] == run
+    assert meta["becca.recording"]["task"] == "grid1d"
+    assert meta["becca.recording"]["git_revision"]
+    assert "eclipse-zenoh" in json.loads(meta["becca.recording"]["versions"])
+    assert meta["becca.start"]["seed"] == "3"
+    assert meta["becca.start"]["steps"] == str(STEPS)
+
+
+def test_recorded_times_and_sequences_come_from_the_envelope(recorded_run):
+    path, summary, _ = recorded_run
+    reader = LogReader(path)
+    rewards = [m for m in reader.messages() if m.topic.endswith("/reward/reward")]
+    assert [m.sequence for m in rewards] == list(range(STEPS))
+    assert all(m.publish_time <= m.log_time for m in rewards)  # sent before it was received
+    schemas = {s.name: s for s in reader.schemas.values()}
+    assert schemas["becca.reward"].encoding == "jsonschema"
+    assert json.loads(schemas["becca.reward"].data)["title"] == "becca.reward"
+    encodings = {c.message_encoding for c in reader.channels.values()}
+    assert encodings == {"msgpack", "json"}  # json: liveliness records
+
+
+def test_log_info_and_echo_commands(recorded_run):
+    path, summary, _ = recorded_run
+    out = subprocess.run(
+        [*BECCA, "log", "info", str(path)], cwd=ROOT, capture_output=True, text=True, timeout=30
+    )
+    assert out.returncode == 0, out.stderr
+    assert "state:      complete" in out.stdout and "gaps:       none" in out.stdout
+    assert f"becca/{summary['run']}/reward/reward" in out.stdout
+    echo = subprocess.run(
+        [*BECCA, "log", "echo", str(path), "--key", "**/reward/reward", "--limit", "3"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert echo.returncode == 0, echo.stderr
+    lines = echo.stdout.strip().splitlines()
+    assert len(lines) == 3 and all("becca.reward" in line for line in lines)
+    assert '"step": 2' in lines[2]
+
+
+def test_rrd_holds_the_reward_series_and_verifies(recorded_run, tmp_path):
+    from rerun.chunk import RrdReader
+
+    path, summary, _ = recorded_run
+    rrd = tmp_path / "run.rrd"
+    out = subprocess.run(
+        [*BECCA, "replay", str(path), "--rrd", str(rrd)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    rows: dict[str, int] = {}
+    timelines: dict[str, set[str]] = {}
+    for chunk in RrdReader(rrd).stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+        timelines.setdefault(chunk.entity_path, set()).update(chunk.timeline_names)
+    for entity in ("/reward/value", "/reward/mean", "/sensors/values", "/actions/values"):
+        assert rows[entity] == STEPS, entity
+        assert timelines[entity] == {"step", "log_time"}
+    assert rows["/logs/control"] >= 3  # start, done, stop
+    rerun = Path(sys.executable).with_name("rerun")  # the CLI that rerun-sdk installs
+    verify = subprocess.run(
+        [str(rerun), "rrd", "verify", str(rrd)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "CI": "1"},  # no first-run analytics banner
+    )
+    assert verify.returncode == 0, verify.stdout + verify.stderr
+
+
+def test_replay_at_rate_0_delivers_every_message_in_order(recorded_run, bus):
+    path, summary, _ = recorded_run
+    expected = [m.data for m in LogReader(path).messages() if m.encoding == "msgpack"]
+    got: list[bytes] = []
+    lock = threading.Lock()
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        with lock:
+            got.append(sample.payload.to_bytes())
+
+    sub = bus.session.declare_subscriber(f"becca/{summary['run']}/**", on_sample)
+    out = subprocess.run(
+        [
+            *BECCA,
+            "replay",
+            str(path),
+            "--bus",
+            "--rate",
+            "0",
+            "--connect",
+            bus.endpoint,
+            "--wait-subscribers-s",
+            "10",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["messages"] == len(expected)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        with lock:
+            if len(got) >= len(expected):
+                break
+        time.sleep(0.02)
+    sub.undeclare()
+    assert got == expected
+
+
+def test_launch_file_recorder_entry_attaches_the_launch_file(tmp_path):
+    out = tmp_path / "launch.mcap"
+    launch = tmp_path / "demo.toml"
+    launch.write_text(
+        "[run]\ntask = 'grid1d'\nsteps = 50\nseed = 2\n\n"
+        "[process.world]\n[process.preprocess]\n[process.reward]\n"
+        "[process.agent]\nagent = 'random'\n\n"
+        f"[process.recorder]  # records the run\nmodule = 'recorder.node'\nout = '{out}'\n"
+    )
+    proc = subprocess.run(
+        [*BECCA, "launch", str(launch), "--no-progress", "--json", "--quiet"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    i = info(out)
+    counts = {c["topic"].split("/", 2)[2]: c["messages"] for c in i["channels"]}
+    assert all(counts[s] == 50 for s in LOCKSTEP)
+    assert i["metadata"]["becca.recording"]["launch_file"] == str(launch)
+    assert {a["name"] for a in i["attachments"]} == {"demo.toml"}
