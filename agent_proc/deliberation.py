@@ -58,8 +58,7 @@ class Deliberation:
         goals = self.goals
         goal_nz = goals[:n].nonzero()[0]
         if goal_nz.size:
-            reached = model.effects[entries[:, None], goal_nz] @ goals[goal_nz]
-            np.minimum(reached, 1.0, out=reached)
+            reached = np.minimum(goals[goal_nz] @ model.effects[goal_nz[:, None], entries], 1.0)
             value = bounded_sum(reached, improvement)
             distance = (1.0 - goals[model.cause[entries]]) ** p.goal_distance_power
             votes = value * prediction.similarity

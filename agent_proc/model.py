@@ -5,10 +5,9 @@ the feature activity *effect*. Matching is by angle between contexts and exact f
 count says how often the transition was seen; the reward value is the trace-discounted reward
 that followed it, learned at a rate that starts at 1 and settles at 0.1.
 
-Storage is row-per-entry (entries x features): training and adding touch one contiguous row,
-and matching gathers just the state's non-zero features of the candidate entries. Capacity
-doubles up to `max_entries`; cleaning (count -= 1/count, drop what reaches zero) keeps the
-table, and memory, bounded on long runs. Checkpoints keep the features x entries layout.
+Storage is column-per-entry (features x entries), so matching a sparse state against every
+entry gathers only the state's non-zero rows. Capacity doubles up to `max_entries`; cleaning
+(count -= 1/count, drop what reaches zero) keeps the table, and memory, bounded on long runs.
 """
 
 from __future__ import annotations
@@ -70,10 +69,8 @@ class Model:
         self.params = params
         self.size = 0
         cap = min(INITIAL_CAPACITY, params.max_entries)
-        self.contexts = np.zeros((cap, n_capacity))
-        """Row e: the working memory in which entry e's cause happened."""
-        self.effects = np.zeros((cap, n_capacity))
-        """Row e: the feature activity that followed (a running mean)."""
+        self.contexts = np.zeros((n_capacity, cap))
+        self.effects = np.zeros((n_capacity, cap))
         self.context_norm = np.zeros(cap)
         self.cause = np.zeros(cap, dtype=np.int64)
         self.head = np.zeros(cap, dtype=np.int64)
@@ -135,7 +132,7 @@ class Model:
         self, nz: np.ndarray, values: np.ndarray, norm: float, entries: np.ndarray
     ) -> np.ndarray:
         """Angle similarity of the sparse state (`values` at `nz`, norm `norm`) to `entries`."""
-        dots = self.contexts[entries[:, None], nz] @ values
+        dots = values @ self.contexts[nz[:, None], entries]
         return angle_similarity(dots, norm * self.context_norm[entries])
 
     def train(
@@ -173,7 +170,7 @@ class Model:
         entries = prediction.entries
         same = (self.cause[entries] == cause).nonzero()[0]
         if same.size:
-            best = int(same[prediction.similarity[same].argmax()])
+            best = int(same[np.argmax(prediction.similarity[same])])
             if prediction.similarity[best] > p.context_match:
                 entry = int(entries[best])
         if entry < 0:
@@ -181,8 +178,8 @@ class Model:
         else:
             self.count[entry] += 1.0
             rate = (1.0 - RATE_FLOOR) / self.count[entry] + RATE_FLOOR
-            row = self.effects[entry, :n]
-            row += rate * (effect[:n] - row)
+            column = self.effects[:n, entry]
+            column += rate * (effect[:n] - column)
         self._credit(entry, reward)
         self.version += 1
         self.steps_since_clean += 1
@@ -195,14 +192,14 @@ class Model:
         e = self.size
         limit = self.params.max_entries
         if e >= self.cause.shape[0]:
-            self.contexts = grow(self.contexts, e + 1, limit=limit)
-            self.effects = grow(self.effects, e + 1, limit=limit)
+            self.contexts = grow(self.contexts, e + 1, axis=1, limit=limit)
+            self.effects = grow(self.effects, e + 1, axis=1, limit=limit)
             for name in ("context_norm", "cause", "head", "key", "count", "value"):
                 setattr(self, name, grow(getattr(self, name), e + 1, limit=limit))
-        self.contexts[e, :n] = context[:n]
+        self.contexts[:n, e] = context[:n]
         self.head[e] = int(np.argmax(context[:n]))
         self.key[e] = cause * self.key_base + self.head[e]
-        self.effects[e, :n] = effect[:n]
+        self.effects[:n, e] = effect[:n]
         self.context_norm[e] = norm
         self.cause[e] = cause
         self.count[e] = 1.0
@@ -248,10 +245,10 @@ class Model:
         remap = np.full(E, -1, dtype=np.int64)
         remap[kept] = np.arange(kept.size)
         k = kept.size
-        self.contexts[:k] = self.contexts[kept]
-        self.effects[:k] = self.effects[kept]
-        self.contexts[k:E] = 0.0
-        self.effects[k:E] = 0.0
+        self.contexts[:, :k] = self.contexts[:, kept]
+        self.effects[:, :k] = self.effects[:, kept]
+        self.contexts[:, k:E] = 0.0
+        self.effects[:, k:E] = 0.0
         for name in ("context_norm", "cause", "head", "key", "count", "value"):
             array = getattr(self, name)
             array[:k] = array[kept]
@@ -268,8 +265,8 @@ class Model:
         return {
             "size": E,
             "capacity": int(self.cause.shape[0]),
-            "contexts": self.contexts[:E].T,  # features x entries, the checkpoint layout
-            "effects": self.effects[:E].T,
+            "contexts": self.contexts[:, :E],
+            "effects": self.effects[:, :E],
             "context_norm": self.context_norm[:E],
             "cause": self.cause[:E],
             "head": self.head[:E],
@@ -284,11 +281,11 @@ class Model:
         """Restores what `state()` returned, at the same capacity."""
         E = int(state["size"])  # type: ignore[arg-type]
         cap = int(state["capacity"])  # type: ignore[arg-type]
-        n_cap = self.contexts.shape[1]
+        n_cap = self.contexts.shape[0]
         self.size = E
         for name in ("contexts", "effects"):
-            full = np.zeros((cap, n_cap))
-            full[:E] = np.asarray(state[name]).T
+            full = np.zeros((n_cap, cap))
+            full[:, :E] = state[name]
             setattr(self, name, full)
         for name, dtype in (
             ("context_norm", np.float64),

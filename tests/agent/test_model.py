@@ -30,7 +30,7 @@ def test_effect_moves_toward_observation_at_decreasing_rate():
     model.train(context, 4, _vec((2, 1.0)), 0.0, N)
     model.train(context, 4, _vec((3, 1.0)), 0.0, N)
     rate = 0.9 / 2 + 0.1
-    np.testing.assert_allclose(model.effects[0, 2:4], [1 - rate, rate])
+    np.testing.assert_allclose(model.effects[2:4, 0], [1 - rate, rate])
 
 
 def test_reward_value_is_trace_discounted_credit():
