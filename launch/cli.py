@@ -137,6 +137,18 @@ class Tasks:
 
 
 @dataclass
+class BenchRecord:
+    """Messages/s and MB/s the recorder keeps and loses at grid1d's loop rate, with a camera."""
+
+    steps: int = 5_000
+    """Steps of each run."""
+    fps: float = 30.0
+    """Frame rate of the 320×240 RGB camera-like stream beside the loop (0: no camera run)."""
+    keep: Path | None = None
+    """Keep the logs in this folder (default: removed after)."""
+
+
+@dataclass
 class LogInfo:
     """Print an MCAP log's channels, message counts, duration, gaps, metadata and attachments."""
 
@@ -210,6 +222,7 @@ Command = (
     | Annotated[BenchSuite, tyro.conf.subcommand("bench-suite")]
     | Annotated[CheckpointInspect, tyro.conf.subcommand("checkpoint-inspect")]
     | Annotated[Tasks, tyro.conf.subcommand("tasks")]
+    | Annotated[BenchRecord, tyro.conf.subcommand("bench-record")]
     | Annotated[LogInfo, tyro.conf.subcommand("log-info")]
     | Annotated[LogEcho, tyro.conf.subcommand("log-echo")]
     | Annotated[LogRepair, tyro.conf.subcommand("log-repair")]
@@ -312,6 +325,11 @@ def dispatch(cmd: object) -> int:
         from world_procs.registry import names
 
         print("\n".join(names()))
+        return 0
+    if isinstance(cmd, BenchRecord):
+        from recorder.bench import bench_record
+
+        bench_record(cmd.steps, cmd.fps, cmd.keep)
         return 0
     if isinstance(cmd, LogInfo | LogEcho | LogRepair | Replay):
         from recorder.commands import run_command

@@ -1,0 +1,115 @@
+"""`becca bench record`: does the recorder keep everything at full loop rate, with a camera?
+
+Three runs of grid1d with the random agent, each its own set of processes on loopback: no
+recorder (the loop's own rate), the recorder, and the recorder with a 320×240 RGB 30 Hz
+camera-like process beside the loop. For each recorded run it prints messages/s and MB/s
+kept, and what was lost: lockstep messages missing from the log (steps × 5 expected), camera
+frames sent but not in the log, and the gaps the recorder itself found.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import logging
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from .reader import LogReader
+
+__all__ = ["bench_record"]
+
+log = logging.getLogger("bench")
+
+LOCKSTEP = (
+    "world/obs",
+    "preprocess/sensors",
+    "reward/reward",
+    "agent/action",
+    "preprocess/command",
+)
+"""The five messages of every step."""
+
+
+def _one(steps: int, out: Path | None, camera_fps: float, seed: int = 0) -> dict[str, Any]:
+    from launch.launchfile import ProcessSpec, default_spec
+    from launch.supervisor import Supervisor, SupervisorConfig
+
+    spec = default_spec("grid1d", "random", steps, seed)
+    if out is not None:
+        spec.processes.append(ProcessSpec("recorder", "recorder.node", {"out": str(out)}))
+    if camera_fps:
+        spec.processes.append(ProcessSpec("camera", "recorder.bench_camera", {"fps": camera_fps}))
+    sup = Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False))
+    summary = sup.run()
+    result: dict[str, Any] = {"steps": steps, "steps_per_s": summary["steps_per_s"]}
+    if out is None:
+        return result
+    reader = LogReader(out)
+    counts: collections.Counter[str] = collections.Counter()
+    nbytes = 0
+    first = last = None
+    for m in reader.messages():
+        counts[m.topic.split("/", 2)[2]] += 1
+        nbytes += len(m.data)
+        first = m.log_time if first is None else first
+        last = m.log_time
+    duration = max((last or 0) - (first or 0), 1) / 1e9
+    kept = sum(counts.values())
+    lost_loop = sum(max(0, steps - counts[s]) for s in LOCKSTEP)
+    gaps = reader.metadata_named("becca.gaps") or {}
+    result |= {
+        "complete": reader.complete,
+        "duration_s": round(duration, 3),
+        "kept_messages": kept,
+        "kept_bytes": nbytes,
+        "messages_per_s": round(kept / duration, 1),
+        "mb_per_s": round(nbytes / duration / 1e6, 2),
+        "lost_lockstep": lost_loop,
+        "recorder_gaps": int(gaps.get("gap_count", -1)),
+        "recorder_missing": int(gaps.get("missing_messages", -1)),
+        "file_bytes": out.stat().st_size,
+    }
+    if camera_fps:
+        sent = sup.final_stats.get("camera", {}).get("frames_sent")
+        result |= {
+            "camera_sent": sent,
+            "camera_kept": counts["camera/image"],
+            "camera_lost": None if sent is None else sent - counts["camera/image"],
+        }
+    return result
+
+
+def bench_record(steps: int = 5000, fps: float = 30.0, keep: Path | None = None) -> dict[str, Any]:
+    """Runs the three measurements and prints them; returns the numbers.
+
+    Args:
+        steps: Steps of each run.
+        fps: Camera frame rate of the third run (0: no camera run).
+        keep: Folder to keep the logs in (default: a temporary one, removed after).
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(keep) if keep is not None else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        t0 = time.monotonic()
+        results = {"no_recorder": _one(steps, None, 0.0)}
+        results["recorder"] = _one(steps, folder / "loop.mcap", 0.0)
+        if fps:
+            results["recorder_camera"] = _one(steps, folder / "loop_camera.mcap", fps)
+        results["wall_s"] = round(time.monotonic() - t0, 1)
+    for name, r in results.items():
+        if not isinstance(r, dict):
+            continue
+        line = f"{name:<16} {r['steps_per_s']:>8.0f} steps/s"
+        if "kept_messages" in r:
+            line += (
+                f"  kept {r['messages_per_s']:>8.0f} msg/s {r['mb_per_s']:>6.2f} MB/s"
+                f"  lost {r['lost_lockstep']} lockstep, recorder gaps {r['recorder_gaps']}"
+            )
+        if "camera_sent" in r:
+            line += f"  camera {r['camera_kept']}/{r['camera_sent']} frames kept"
+        print(line)
+    print(json.dumps(results))
+    return results
