@@ -2,8 +2,8 @@
 
 The paper measures an agent by how many tasks it does adequately. For each task this runs the
 BECCA agent (`agent_proc.Agent`), the chance baseline (`agent_proc.random_agent.RandomAgent`)
-and the task's oracle (a policy that knows the rules, `Task.oracle` or
-`world_procs.registry.ORACLES`) for the same number of steps and seeds, and reports:
+and the task's oracle (`Task.oracle`, a policy that knows the rules) for the same number of
+steps and seeds, and reports:
 
 - score: mean reward per step over the last quarter of the run, averaged over seeds;
 - normalised = (agent - random) / (oracle - random): 0 is chance, 1 is the oracle;

@@ -112,5 +112,7 @@ class Grid1DReward(RewardCalc):
 
 
 def make_task() -> Task:
-    """The grid1d task with its default rules."""
-    return Task("grid1d", Grid1DWorld(), Grid1DPreprocess(), Grid1DReward())
+    """The grid1d task with its default rules and its rule-knowing oracle."""
+    from .lattice import grid1d_oracle
+
+    return Task("grid1d", Grid1DWorld(), Grid1DPreprocess(), Grid1DReward(), grid1d_oracle())

@@ -192,7 +192,7 @@ class TabularOracle:
         reward: Callable[[tuple[int, ...], np.ndarray], float],
         jump_probability: float,
     ) -> None:
-        """Plans the policy.
+        """Stores the rules; the plan is made on first use, so making a task stays cheap.
 
         Args:
             cells: Every position the world can be in.
@@ -203,6 +203,14 @@ class TabularOracle:
             jump_probability: Chance per step of a jump to a uniformly drawn cell.
         """
         self.cells = [tuple(int(i) for i in c) for c in cells]
+        self._rules = (candidates, move, reward, jump_probability)
+        self._plan: tuple[np.ndarray, dict[tuple[int, ...], np.ndarray]] | None = None
+
+    def _planned(self) -> tuple[np.ndarray, dict[tuple[int, ...], np.ndarray]]:
+        """Value iteration over the rules: the value of each cell and its best action."""
+        if self._plan is not None:
+            return self._plan
+        candidates, move, reward, jump_probability = self._rules
         index = {c: i for i, c in enumerate(self.cells)}
         n, m = len(self.cells), len(candidates)
         nxt = np.empty((m, n), dtype=np.int64)
@@ -223,15 +231,21 @@ class TabularOracle:
             value = new
         q = gain + gamma * value[nxt]
         best = np.argmax(q >= q.max(axis=0) - 1e-9, axis=0)  # first candidate within tolerance
-        self.value = value
-        self._table = {
+        table = {
             cell: np.array(candidates[best[s]], dtype=np.float64)
             for s, cell in enumerate(self.cells)
         }
+        self._plan = (value, table)
+        return self._plan
+
+    @property
+    def value(self) -> np.ndarray:
+        """The planned value of each cell, in the order of `cells`."""
+        return self._planned()[0]
 
     def action_for(self, position: Sequence[int]) -> np.ndarray:
         """The planned action in a cell."""
-        return self._table[tuple(int(i) for i in position)].copy()
+        return self._planned()[1][tuple(int(i) for i in position)].copy()
 
     def __call__(self, obs: Arrays) -> np.ndarray:
         """The planned action for the observation's position."""

@@ -13,7 +13,7 @@ from schemas.errors import BeccaError
 
 from .base import Oracle, Task
 
-__all__ = ["TASKS", "ORACLES", "TaskNotFound", "make", "names", "oracle_for"]
+__all__ = ["TASKS", "TaskNotFound", "make", "names", "oracle_for"]
 
 TASKS: dict[str, str] = {
     "grid1d": "world_procs.grid1d:make_task",
@@ -24,12 +24,6 @@ TASKS: dict[str, str] = {
     "image1d": "world_procs.image1d:make_task",
     "image2d": "world_procs.image2d:make_task",
 }
-
-ORACLES: dict[str, str] = {
-    "grid1d": "world_procs.lattice:grid1d_oracle",
-}
-"""Oracles of tasks whose factory does not attach one to `Task.oracle`: id → `module:function`
-returning the oracle. A task's own `Task.oracle` wins over an entry here."""
 
 
 class TaskNotFound(BeccaError, KeyError):
@@ -57,17 +51,10 @@ def make(name: str) -> Task:
 
 
 def oracle_for(name: str, task: Task | None = None) -> Oracle | None:
-    """The rule-knowing policy of task `name` (its `Task.oracle`, else `ORACLES`), or None.
+    """The rule-knowing policy of task `name`, or None if it has none.
 
     Args:
         name: Registered task id.
         task: The task already made for `name` (made afresh when omitted).
     """
-    task = make(name) if task is None else task
-    if task.oracle is not None:
-        return task.oracle
-    entry = ORACLES.get(name)
-    if entry is None:
-        return None
-    module, func = entry.split(":")
-    return getattr(importlib.import_module(module), func)()
+    return (make(name) if task is None else task).oracle

@@ -18,7 +18,7 @@ from world_procs.base import Task
 from world_procs.grid1d import Grid1DReward, Grid1DWorld
 from world_procs.grid1d_ms import Grid1DMSPreprocess
 from world_procs.inprocess import run_inprocess
-from world_procs.registry import ORACLES, TASKS, make, oracle_for
+from world_procs.registry import TASKS, make, oracle_for
 from world_procs.retina import CS_GAIN, FOV, center_surround
 
 SUITE = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
@@ -78,7 +78,6 @@ def test_every_suite_world_is_registered_with_an_oracle():
         task = make(name)
         assert task.name == name
         assert oracle_for(name, task) is not None, f"{name} has no oracle"
-    assert make("grid1d").oracle is None and "grid1d" in ORACLES  # grid1d's comes from ORACLES
 
 
 @pytest.mark.parametrize("name", SUITE[1:], ids=SUITE[1:])
