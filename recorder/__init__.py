@@ -1,1 +1,7 @@
-"""MCAP recorder, reader, replay and Rerun conversion; filled by the recorder issue."""
+"""MCAP recorder, log reader and repair, replay onto the bus, and conversion to Rerun.
+
+Modules: `node` (the recorder process), `writer` (MCAP writing, splits, sequence checks),
+`reader` (damage-tolerant reading, `info`, `repair`), `replay` (onto Zenoh), `rerun_export`
+(to .rrd), `commands` (`becca log ...`, `becca replay`), `bench` (`becca bench record`).
+Nothing heavy is imported here.
+"""
