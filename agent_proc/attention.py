@@ -29,6 +29,7 @@ class Attention:
         self.scale = np.ones(capacity)
         """Salience scale of each feature: level_salience ** level."""
         self._salience = np.zeros(capacity)
+        self._noise = np.zeros(capacity)
 
     def set_level(self, index: int, level: int) -> None:
         """Records the level of a newly created feature."""
@@ -45,9 +46,11 @@ class Attention:
             n: Features in use.
             rng: The agent's random generator (noise breaks ties between equal activities).
         """
-        salience = self._salience[:n]
-        np.multiply(features[:n], 1.0 + goals[:n], out=salience)
+        salience = np.add(goals[:n], 1.0, out=self._salience[:n])
+        salience *= features[:n]
         salience *= self.scale[:n]
-        salience += self.noise * rng.random(n)
+        noise = rng.random(out=self._noise[:n])
+        noise *= self.noise
+        salience += noise
         salience[self.action_slice] = -np.inf
-        return int(np.argmax(salience))
+        return int(salience.argmax())

@@ -28,13 +28,17 @@ class Deliberation:
         self.params = params
         self.action_slice = action_slice
         self.goals = np.zeros(capacity)
+        self.keep = 1.0 - params.goal_decay
+        """Fraction of a goal kept per step while its feature is inactive."""
+        self._kept = np.zeros(capacity)
         self.chosen = -1
         """Entry chosen at the last deliberation (-1: none), for stats."""
 
     def decay_goals(self, features: np.ndarray, n: int) -> None:
         """Goals fade, and are cleared in proportion as their features become active."""
-        goals = self.goals[:n]
-        goals *= (1.0 - features[:n]) * (1.0 - self.params.goal_decay)
+        kept = np.subtract(1.0, features[:n], out=self._kept[:n])
+        kept *= self.keep
+        self.goals[:n] *= kept
 
     def choose(self, prediction: Prediction, n: int, reward: float, model: Model) -> int | None:
         """Picks the best transition for working memory; returns an action or None.
@@ -58,7 +62,8 @@ class Deliberation:
         goals = self.goals
         goal_nz = goals[:n].nonzero()[0]
         if goal_nz.size:
-            reached = np.minimum(goals[goal_nz] @ model.effects[goal_nz[:, None], entries], 1.0)
+            reached = goals[goal_nz] @ model.effects[goal_nz[:, None], entries]
+            np.minimum(reached, 1.0, out=reached)
             value = bounded_sum(reached, improvement)
             distance = (1.0 - goals[model.cause[entries]]) ** p.goal_distance_power
             votes = value * prediction.similarity

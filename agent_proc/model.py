@@ -170,7 +170,7 @@ class Model:
         entries = prediction.entries
         same = (self.cause[entries] == cause).nonzero()[0]
         if same.size:
-            best = int(same[np.argmax(prediction.similarity[same])])
+            best = int(same[prediction.similarity[same].argmax()])
             if prediction.similarity[best] > p.context_match:
                 entry = int(entries[best])
         if entry < 0:

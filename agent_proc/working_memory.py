@@ -27,7 +27,7 @@ class WorkingMemory:
         """Fades the memory of the first `n` features and integrates the attended one."""
         v = self.vector[:n]
         v *= self.keep
-        v[v < self.floor] = 0.0
+        np.multiply(v, v >= self.floor, out=v)
         v[attended] = 1.0
 
     def feed_back(self, index: int) -> None:
