@@ -55,6 +55,8 @@ class Run:
     """Do not echo the processes' log lines."""
     record: Path | None = None
     """Record every message of the run to this MCAP file (starts the recorder process)."""
+    rerun: bool = False
+    """Stream the run live to a spawned Rerun viewer (starts the rerun process)."""
 
 
 @dataclass
@@ -279,6 +281,8 @@ def dispatch(cmd: object) -> int:
             spec.processes.append(
                 ProcessSpec("recorder", "recorder.node", {"out": str(cmd.record)})
             )
+        if cmd.rerun:
+            spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
         if cmd.agent == "becca":
             save = cmd.save or Path("runs") / spec.run / "agent.becca"
             save.parent.mkdir(parents=True, exist_ok=True)

@@ -13,8 +13,10 @@ it). Entities:
 | `stats/<process>/<stat>` | each process's stats | Scalars: steps/s, last step, ... |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
-Scalars go in with `send_columns` (one call per series); per-step bar charts and images are
-logged one by one.
+`RerunSink` turns messages into these entities; `to_rrd` feeds it a log, and the live viewer
+process (`recorder.rerun_node`, `becca run --rerun`) feeds it the bus. Converting, scalars go in
+with `send_columns` (one call per series) at the end; live, each is logged as it comes.
+Per-step bar charts and images are logged one by one.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from schemas.messages import Action, Command, Control, Observation, Reward, Sens
 
 from .reader import LogReader
 
-__all__ = ["to_rrd", "APPLICATION_ID"]
+__all__ = ["to_rrd", "RerunSink", "APPLICATION_ID"]
 
 log = logging.getLogger("replay")
 
@@ -79,6 +81,127 @@ def _is_image(arr: np.ndarray) -> bool:
     return arr.ndim == 2 and min(arr.shape) > 1 or (arr.ndim == 3 and arr.shape[2] in (1, 3, 4))
 
 
+class RerunSink:
+    """Logs becca messages to a Rerun recording stream.
+
+    Args:
+        rec: The recording stream (saving to a file, or connected to a viewer).
+        live: Log scalars as they come (a live viewer) instead of in columns at `finish`.
+    """
+
+    def __init__(self, rec: Any, live: bool = False) -> None:
+        import rerun as rr
+
+        self.rr = rr
+        self.rec = rec
+        self.live = live
+        self.series: dict[str, _Series] = collections.defaultdict(_Series)
+        self.counts: collections.Counter[str] = collections.Counter()
+        self.run: str | None = None
+        self.last_t = 0
+        self._reward_sum = 0.0
+        self._n_reward = 0
+        self._recent: collections.deque[float] = collections.deque(maxlen=RECENT)
+
+    def _at(self, step: int, t: int) -> None:
+        self.rec.set_time("step", sequence=step)
+        self.rec.set_time("log_time", timestamp=np.datetime64(t, "ns"))
+
+    def text(self, entity: str, step: int, t: int, msg: str, level: str = "INFO") -> None:
+        """A text log line."""
+        self._at(step, t)
+        self.rec.log(entity, self.rr.TextLog(msg, level=level))
+        self.counts[entity] += 1
+
+    def _scalars(self, step: int, t: int, batch: dict[str, _Series]) -> None:
+        if not self.live:
+            for entity, s in batch.items():
+                self.series[entity].steps += s.steps
+                self.series[entity].times += s.times
+                self.series[entity].values += s.values
+            return
+        self._at(step, t)
+        for entity, s in batch.items():
+            for v in s.values:
+                self.rec.log(entity, self.rr.Scalars(v))
+                self.counts[entity] += 1
+
+    def add(self, topic: str, t: int, data: bytes, encoding: str = "msgpack") -> None:
+        """One message (bytes as on the bus) received at `t` ns on `topic`."""
+        rr = self.rr
+        self.last_t = t
+        if encoding == "json":
+            self.text("logs/liveliness", 0, t, f"{topic}: {data.decode(errors='replace')}")
+            return
+        try:
+            msg = decode(data)
+        except MessageRejected as e:
+            self.text("logs/recorder", 0, t, f"undecodable message on {topic}: {e}", "WARN")
+            return
+        self.run = self.run or msg.run
+        k = msg.step
+        batch: dict[str, _Series] = collections.defaultdict(_Series)
+        if isinstance(msg, Reward):
+            self._n_reward += 1
+            self._reward_sum += msg.value
+            self._recent.append(msg.value)
+            batch["reward/value"].add(k, t, msg.value)
+            batch["reward/mean"].add(k, t, self._reward_sum / self._n_reward)
+            batch[f"reward/mean_{RECENT}"].add(k, t, sum(self._recent) / len(self._recent))
+        elif isinstance(msg, Sensors):
+            self._at(k, t)
+            self.rec.log("sensors/values", rr.BarChart(msg.values))
+            self.counts["sensors/values"] += 1
+            if msg.basic.size:
+                self.rec.log("sensors/basic", rr.BarChart(msg.basic))
+        elif isinstance(msg, Action):
+            self._at(k, t)
+            self.rec.log("actions/values", rr.BarChart(msg.values))
+            self.counts["actions/values"] += 1
+        elif isinstance(msg, Observation | Command):
+            root = "obs" if isinstance(msg, Observation) else "command"
+            for name, arr in msg.arrays.items():
+                if _is_image(arr):
+                    self._at(k, t)
+                    self.rec.log(f"{root}/{name}", rr.Image(arr))
+                    self.counts[f"{root}/{name}"] += 1
+                elif arr.size == 1:
+                    batch[f"{root}/{name}"].add(k, t, float(arr.ravel()[0]))
+                elif arr.size <= MAX_SERIES_PER_ARRAY:
+                    for j, x in enumerate(arr.ravel()):
+                        batch[f"{root}/{name}/{j}"].add(k, t, float(x))
+        elif isinstance(msg, Stats):
+            if topic.endswith("/agent/internals"):
+                _scalar_stats("agent", msg.values, batch, k, t)
+            else:
+                _scalar_stats(f"stats/{msg.sender}", msg.values, batch, k, t)
+        elif isinstance(msg, Control):
+            detail = f" ({msg.reason})" if msg.reason else ""
+            extra = "" if msg.seed is None else f" seed={msg.seed} steps={msg.steps}"
+            self.text("logs/control", k, t, f"{msg.sender}: {msg.kind}{extra}{detail}")
+        if batch:
+            self._scalars(k, t, batch)
+
+    def finish(self) -> dict[str, int]:
+        """Sends the collected scalar columns and flushes; returns rows per entity."""
+        rr = self.rr
+        for entity, s in self.series.items():
+            self.rec.send_columns(
+                entity,
+                indexes=[
+                    rr.TimeColumn("step", sequence=np.asarray(s.steps, dtype=np.int64)),
+                    rr.TimeColumn(
+                        "log_time", timestamp=np.asarray(s.times, dtype="datetime64[ns]")
+                    ),
+                ],
+                columns=rr.Scalars.columns(scalars=np.asarray(s.values, dtype=np.float64)),
+            )
+            self.counts[entity] += len(s.values)
+        self.series.clear()
+        self.rec.flush()
+        return dict(sorted(self.counts.items()))
+
+
 def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, Any]:
     """Converts the log at `path` into the Rerun recording `out`; returns what it wrote.
 
@@ -87,103 +210,30 @@ def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, 
     """
     import rerun as rr
 
-    path = Path(path)
+    path, out = Path(path), Path(out)
     reader = LogReader(path)
-    series: dict[str, _Series] = collections.defaultdict(_Series)
-    counts: collections.Counter[str] = collections.Counter()
-    run_id = recording_id
-    out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or path.stem)
     rec.save(str(out))
-    reward_sum, recent = 0.0, collections.deque(maxlen=RECENT)
-    n_reward = 0
-
-    def at(step: int, t: int) -> None:
-        rec.set_time("step", sequence=step)
-        rec.set_time("log_time", timestamp=np.datetime64(t, "ns"))
-
-    def text(entity: str, step: int, t: int, msg: str, level: str = "INFO") -> None:
-        at(step, t)
-        rec.log(entity, rr.TextLog(msg, level=level))
-        counts[entity] += 1
-
-    last_t = 0
+    sink = RerunSink(rec)
     for m in reader.messages():
-        t = last_t = m.log_time
-        if m.encoding == "json":
-            text("logs/liveliness", 0, t, f"{m.topic}: {m.data.decode(errors='replace')}")
-            continue
-        try:
-            msg = decode(m.data)
-        except MessageRejected as e:
-            text("logs/recorder", 0, t, f"undecodable message on {m.topic}: {e}", "WARN")
-            continue
-        run_id = run_id or msg.run
-        k = msg.step
-        if isinstance(msg, Reward):
-            n_reward += 1
-            reward_sum += msg.value
-            recent.append(msg.value)
-            series["reward/value"].add(k, t, msg.value)
-            series["reward/mean"].add(k, t, reward_sum / n_reward)
-            series[f"reward/mean_{RECENT}"].add(k, t, sum(recent) / len(recent))
-        elif isinstance(msg, Sensors):
-            at(k, t)
-            rec.log("sensors/values", rr.BarChart(msg.values))
-            counts["sensors/values"] += 1
-            if msg.basic.size:
-                rec.log("sensors/basic", rr.BarChart(msg.basic))
-        elif isinstance(msg, Action):
-            at(k, t)
-            rec.log("actions/values", rr.BarChart(msg.values))
-            counts["actions/values"] += 1
-        elif isinstance(msg, Observation | Command):
-            root = "obs" if isinstance(msg, Observation) else "command"
-            for name, arr in msg.arrays.items():
-                if _is_image(arr):
-                    at(k, t)
-                    rec.log(f"{root}/{name}", rr.Image(arr))
-                    counts[f"{root}/{name}"] += 1
-                elif arr.size == 1:
-                    series[f"{root}/{name}"].add(k, t, float(arr.ravel()[0]))
-                elif arr.size <= MAX_SERIES_PER_ARRAY:
-                    for j, x in enumerate(arr.ravel()):
-                        series[f"{root}/{name}/{j}"].add(k, t, float(x))
-        elif isinstance(msg, Stats):
-            if m.topic.endswith("/agent/internals"):
-                _scalar_stats("agent", msg.values, series, k, t)
-            else:
-                _scalar_stats(f"stats/{msg.sender}", msg.values, series, k, t)
-        elif isinstance(msg, Control):
-            detail = f" ({msg.reason})" if msg.reason else ""
-            extra = "" if msg.seed is None else f" seed={msg.seed} steps={msg.steps}"
-            text("logs/control", k, t, f"{msg.sender}: {msg.kind}{extra}{detail}")
+        sink.add(m.topic, m.log_time, m.data, m.encoding)
     gaps = reader.metadata_named("becca.gaps")
     if gaps and gaps.get("complete") == "false":
-        text(
+        sink.text(
             "logs/recorder",
             0,
-            last_t,
-            f"the recorder saw {gaps.get('gap_count')} gaps, {gaps.get('missing_messages')} messages missing",
+            sink.last_t,
+            f"the recorder saw {gaps.get('gap_count')} gaps, "
+            f"{gaps.get('missing_messages')} messages missing",
             "WARN",
         )
-    for entity, s in series.items():
-        rec.send_columns(
-            entity,
-            indexes=[
-                rr.TimeColumn("step", sequence=np.asarray(s.steps, dtype=np.int64)),
-                rr.TimeColumn("log_time", timestamp=np.asarray(s.times, dtype="datetime64[ns]")),
-            ],
-            columns=rr.Scalars.columns(scalars=np.asarray(s.values, dtype=np.float64)),
-        )
-        counts[entity] += len(s.values)
-    rec.flush()
+    counts = sink.finish()
     rec.disconnect()
     reader.warn_if_damaged()
     return {
         "rrd": str(out),
-        "run": run_id,
-        "entities": dict(sorted(counts.items())),
+        "run": recording_id or sink.run,
+        "entities": counts,
         "log_complete": reader.complete,
     }

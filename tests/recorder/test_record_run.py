@@ -181,3 +181,28 @@ def test_launch_file_recorder_entry_attaches_the_launch_file(tmp_path):
     assert all(counts[s] == 50 for s in LOCKSTEP)
     assert i["metadata"]["becca.recording"]["launch_file"] == str(launch)
     assert {a["name"] for a in i["attachments"]} == {"demo.toml"}
+
+
+def test_live_rerun_process_streams_the_run(tmp_path):
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "live.rrd"
+    launch = tmp_path / "live.toml"
+    launch.write_text(
+        "[run]\ntask = 'grid1d'\nsteps = 40\n\n"
+        "[process.world]\n[process.preprocess]\n[process.reward]\n"
+        "[process.agent]\nagent = 'random'\n\n"
+        f"[process.rerun]  # the live view, saved: no viewer here\nmodule = 'recorder.rerun_node'\nsave = '{rrd}'\n"
+    )
+    proc = subprocess.run(
+        [*BECCA, "launch", str(launch), "--no-progress", "--json", "--quiet"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows: dict[str, int] = {}
+    for chunk in RrdReader(rrd).stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    assert rows["/reward/value"] == 40 and rows["/sensors/values"] == 40

@@ -1,0 +1,109 @@
+"""Live Rerun process: the same views as `becca replay --rrd`, streamed during a run.
+
+It subscribes to `becca/<run>/**` and the liveliness tokens like the recorder (Zenoh's thread
+only queues the bytes, a worker thread logs them) and sends them to a Rerun viewer: a spawned
+one (the default), one at `--connect URL`, or a `.rrd` file (`--save`, for headless machines).
+It stops on the run's `stop` control, or SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import queue
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+import zenoh
+
+from launch.node import Node, NodeConfig, configure_logging
+
+from .envelope import peek
+from .rerun_export import APPLICATION_ID, RerunSink
+
+_STOP = object()
+
+
+@dataclass
+class RerunNodeConfig(NodeConfig):
+    """Live Rerun viewer feed of a run."""
+
+    task: str = ""
+    """The run's task (passed to every process; unused)."""
+    connect: str | None = None
+    """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) instead of spawning one."""
+    save: Path | None = None
+    """Write a .rrd file instead of streaming to a viewer."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `python -m recorder.rerun_node`."""
+    cfg = tyro.cli(RerunNodeConfig, args=argv)
+    configure_logging("rerun", cfg.log_level)
+    import rerun as rr
+
+    with Node("rerun", cfg) as node:
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=node.keys.run)
+        if cfg.save is not None:
+            rec.save(str(cfg.save))
+        elif cfg.connect is not None:
+            rec.connect_grpc(cfg.connect)
+        else:
+            rec.spawn()
+        sink = RerunSink(rec, live=True)
+        q: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        control = node.keys.control
+        stop_at: list[float] = []
+
+        def work() -> None:
+            while (item := q.get()) is not _STOP:
+                key, data, t = item
+                if isinstance(data, bool):
+                    sink.text("logs/liveliness", 0, t, f"{key}: {'up' if data else 'gone'}")
+                    continue
+                sink.add(key, t, data)
+                if key == control:
+                    env = peek(data)
+                    if env and isinstance(env.body, dict) and env.body.get("kind") == "stop":
+                        stop_at.append(time.monotonic())
+
+        worker = threading.Thread(target=work, name="rerun", daemon=True)
+        worker.start()
+
+        def on_put(sample: zenoh.Sample) -> None:
+            q.put((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
+
+        def on_alive(sample: zenoh.Sample) -> None:
+            q.put((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT, time.time_ns()))
+
+        cb = zenoh.handlers.Callback(on_put, indirect=False)
+        subs = [
+            node.session.declare_subscriber(f"{node.keys.prefix}/**", cb),
+            node.session.liveliness().declare_subscriber(
+                node.keys.all_alive, on_alive, history=True
+            ),
+        ]
+        node.announce()
+
+        def tick() -> None:
+            if stop_at and time.monotonic() - stop_at[0] > 0.5:  # the others' final stats
+                node.stopping.set()
+
+        try:
+            code = node.run_forever(tick)
+        finally:
+            for sub in subs:
+                sub.undeclare()
+            q.put(_STOP)
+            worker.join()
+            counts = sink.finish()
+            rec.disconnect()
+            node.log.info("sent %d rows to Rerun", sum(counts.values()))
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
