@@ -206,3 +206,38 @@ def test_live_rerun_process_streams_the_run(tmp_path):
     for chunk in RrdReader(rrd).stream():
         rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
     assert rows["/reward/value"] == 40 and rows["/sensors/values"] == 40
+
+
+def test_replay_selects_keys_and_window_and_renames_the_run(recorded_run, bus):
+    from recorder.envelope import peek
+    from recorder.replay import ReplayOptions, parse_remaps, replay, selected
+
+    path, summary, _ = recorded_run
+    everything = list(selected(path, ReplayOptions()))
+    assert len(everything) == len(
+        [m for m in LogReader(path).messages() if m.encoding == "msgpack"]
+    )
+    t0 = everything[0].log_time
+    rewards = [m for m in everything if m.topic.endswith("/reward/reward")]
+    start, end = rewards[100].log_time, rewards[199].log_time
+    window = ReplayOptions(start_s=(start - t0) / 1e9, duration_s=(end - start) / 1e9)
+    picked = list(selected(path, window))
+    assert all(start <= m.log_time <= end for m in picked)
+    assert 95 <= sum(m.topic.endswith("/reward/reward") for m in picked) <= 100
+    got: list[bytes] = []
+    sub = bus.session.declare_subscriber(
+        "becca/renamed/**", lambda s: got.append(s.payload.to_bytes())
+    )
+    opts = ReplayOptions(rate=0, keys="**/reward/reward", run="renamed")
+    result = replay(bus.session, path, opts)
+    assert result["messages"] == STEPS
+    deadline = time.monotonic() + 5
+    while len(got) < STEPS and time.monotonic() < deadline:
+        time.sleep(0.02)
+    sub.undeclare()
+    envs = [peek(d) for d in got]
+    assert [e.step for e in envs] == list(range(STEPS))
+    assert {e.run for e in envs} == {"renamed"}
+    assert parse_remaps(["becca/a/world=becca/b/world"]) == (("becca/a/world", "becca/b/world"),)
+    with pytest.raises(ValueError, match="FROM=TO"):
+        parse_remaps(["nonsense"])
