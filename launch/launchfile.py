@@ -20,6 +20,7 @@ lockstep run have default modules. `validate` checks the wiring before anything 
 from __future__ import annotations
 
 import importlib.util
+import re
 import secrets
 import tomllib
 from dataclasses import dataclass, field
@@ -28,7 +29,7 @@ from typing import Any
 
 from schemas.errors import BeccaError
 from schemas.keys import validate_name
-from world_procs.registry import TASKS
+from world_procs.registry import GYM_PREFIX, TASKS
 
 __all__ = ["LaunchError", "ProcessSpec", "RunSpec", "load", "default_spec", "ROLE_MODULES"]
 
@@ -94,7 +95,9 @@ class RunSpec:
                 validate_name("process", p.name)
         except ValueError as e:
             raise LaunchError(f"{where} {e}") from None
-        if self.task not in TASKS:
+        if self.task.startswith(GYM_PREFIX):
+            self._validate_gym(where)
+        elif self.task not in TASKS:
             raise LaunchError(
                 f"{where} unknown task {self.task!r} (known: {', '.join(sorted(TASKS))})"
             )
@@ -114,10 +117,27 @@ class RunSpec:
                 raise LaunchError(f"{where} process {p.name!r}: module {p.module!r} not found")
         return self
 
+    def _validate_gym(self, where: str) -> None:
+        """A `gym:<EnvId>` task: the id is in Gymnasium's registry and its spaces map."""
+        from world_procs.registry import make
+
+        try:
+            make(self.task).world.close()
+        except BeccaError as e:
+            raise LaunchError(f"{where} {e}") from None
+        except ImportError as e:
+            raise LaunchError(
+                f"{where} task {self.task!r} needs a package that is not installed: {e}"
+            ) from None
+
 
 def new_run_id(task: str) -> str:
-    """A fresh run id, so two runs on one machine never share keys."""
-    return f"{task}-{secrets.token_hex(3)}"
+    """A fresh run id, so two runs on one machine never share keys.
+
+    The task id is made key-safe: anything but letters, digits, `_`, `-` and `.` becomes `-`
+    (`gym:CartPole-v1` → `gym-CartPole-v1-1a2b3c`).
+    """
+    return f"{re.sub(r'[^A-Za-z0-9_.-]', '-', task)}-{secrets.token_hex(3)}"
 
 
 def default_spec(
