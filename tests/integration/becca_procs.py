@@ -1,0 +1,172 @@
+"""Helpers that run `becca` as a subprocess and watch what it starts."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+"""The repository root: subprocesses run here so `python -m <module>` finds the packages."""
+_CONSOLE_SCRIPT = Path(sys.executable).with_name("becca")
+BECCA: list[str] = (
+    [str(_CONSOLE_SCRIPT)]
+    if _CONSOLE_SCRIPT.is_file()
+    else [sys.executable, "-c", "from launch.cli import main; main()"]
+)
+"""How to invoke the `becca` console script (the one `[project.scripts]` installs in the venv)."""
+READY = re.compile(r"ready on becca/(?P<run>[^/]+)/@alive/(?P<name>\w+) \(pid (?P<pid>\d+)\)")
+"""The log line every process writes once it is on the bus."""
+ROLES = ("world", "preprocess", "reward", "agent")
+PROCESS_MODULES = dict(
+    zip(
+        ROLES,
+        (
+            "world_procs.world_node",
+            "world_procs.preprocess_node",
+            "world_procs.reward_node",
+            "agent_proc.node",
+        ),
+        strict=True,
+    )
+)
+"""Role → module of the four processes of a lockstep run."""
+
+
+def pid_running(pid: int, module: str | None = None) -> bool:
+    """True if `pid` is a live (not zombie) process, and, when given, one running `module`."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        cmdline = (
+            Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        )
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    state = stat.rsplit(")", 1)[1].split()[0]
+    if state in ("Z", "X"):
+        return False
+    return module is None or module in cmdline
+
+
+def wait_gone(pids: dict[int, str], timeout_s: float = 10.0) -> list[int]:
+    """Waits until none of `pids` (pid → module) is running; returns those still running."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left = [p for p, m in pids.items() if pid_running(p, m)]
+        if not left or time.monotonic() > deadline:
+            return left
+        time.sleep(0.05)
+
+
+class BeccaProcess:
+    """A `becca` subprocess whose stderr is read line by line as it comes."""
+
+    def __init__(self, args: list[str], env: dict[str, str] | None = None) -> None:
+        self.args = args
+        self.proc = subprocess.Popen(
+            [*BECCA, *args],
+            cwd=ROOT,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})},
+        )
+        self.stderr_lines: list[str] = []
+        self.children: dict[str, int] = {}
+        """Process name → pid, from the children's `ready on ...` lines."""
+        self._cond = threading.Condition()
+        self._stdout = b""
+        self._readers = [
+            threading.Thread(target=self._read_stderr, daemon=True),
+            threading.Thread(target=self._read_stdout, daemon=True),
+        ]
+        for t in self._readers:
+            t.start()
+
+    def _read_stderr(self) -> None:
+        assert self.proc.stderr is not None
+        for raw in self.proc.stderr:
+            line = raw.decode(errors="replace").rstrip("\n")
+            with self._cond:
+                self.stderr_lines.append(line)
+                m = READY.search(line)
+                if m:
+                    self.children[m["name"]] = int(m["pid"])
+                self._cond.notify_all()
+
+    def _read_stdout(self) -> None:
+        assert self.proc.stdout is not None
+        self._stdout = self.proc.stdout.read()
+
+    @property
+    def stderr(self) -> str:
+        with self._cond:
+            return "\n".join(self.stderr_lines)
+
+    def wait_for_line(self, pattern: str, timeout_s: float = 30.0) -> str:
+        """Waits for a stderr line matching `pattern`; fails the test with the log if none comes."""
+        rx = re.compile(pattern)
+        deadline = time.monotonic() + timeout_s
+        seen = 0
+        with self._cond:
+            while True:
+                for line in self.stderr_lines[seen:]:
+                    if rx.search(line):
+                        return line
+                seen = len(self.stderr_lines)
+                left = deadline - time.monotonic()
+                if left <= 0 or (
+                    self.proc.poll() is not None
+                    and not any(t.is_alive() for t in self._readers[:1])
+                ):
+                    pytest.fail(
+                        f"no stderr line matching {pattern!r} (exit {self.proc.poll()}); stderr:\n{self.stderr}"
+                    )
+                self._cond.wait(min(left, 0.2))
+
+    def wait(self, timeout_s: float = 60.0) -> int:
+        """Waits for exit; returns the exit code (fails the test on timeout)."""
+        try:
+            code = self.proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            pytest.fail(
+                f"becca {' '.join(self.args)} still running after {timeout_s:g} s; stderr:\n{self.stderr}"
+            )
+        for t in self._readers:
+            t.join(5)
+        return code
+
+    @property
+    def stdout(self) -> str:
+        return self._stdout.decode(errors="replace")
+
+    def summary(self) -> dict:
+        """The JSON summary on the last line of stdout."""
+        lines = self.stdout.strip().splitlines()
+        assert lines, f"no stdout; stderr:\n{self.stderr}"
+        return json.loads(lines[-1])
+
+    def child_modules(self) -> dict[int, str]:
+        """pid → module of every child seen so far."""
+        with self._cond:
+            return {pid: PROCESS_MODULES.get(name, "") for name, pid in self.children.items()}
+
+    def cleanup(self) -> None:
+        """Kills what is left of this run: the supervisor and the children it reported."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        for pid, module in self.child_modules().items():
+            if pid_running(pid, module):
+                os.kill(pid, signal.SIGKILL)
+        for stream in (self.proc.stdout, self.proc.stderr):
+            if stream is not None:
+                stream.close()

@@ -1,0 +1,72 @@
+"""Every entry point starts: `--help` of each process module and of `becca`, and clear errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+from becca_procs import BECCA, PROCESS_MODULES, ROOT
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def _run(cmd: list[str], timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        cmd, cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout
+    )
+
+
+@pytest.mark.parametrize("module", [*PROCESS_MODULES.values(), "launch.pingpong"])
+def test_process_module_help(module):
+    r = _run([sys.executable, "-m", module, "--help"])
+    assert r.returncode == 0, r.stderr
+    assert "--zenoh.connect" in r.stdout and "--zenoh.mode" in r.stdout
+    if module != "launch.pingpong":
+        assert "--run" in r.stdout and "--task" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args", [["--help"], ["run", "--help"], ["launch", "--help"], ["tasks", "--help"]], ids=" ".join
+)
+def test_becca_help(args):
+    r = _run([*BECCA, *args])
+    assert r.returncode == 0, r.stderr
+    assert "usage: becca" in r.stdout
+
+
+def test_becca_help_lists_the_subcommands():
+    out = _run([*BECCA, "--help"]).stdout
+    for sub in ("run", "launch", "tasks"):
+        assert sub in out
+
+
+def test_becca_tasks_lists_the_registry():
+    from world_procs.registry import names
+
+    r = _run([*BECCA, "tasks"])
+    assert r.returncode == 0 and r.stdout.split() == names()
+
+
+def test_unknown_task_is_a_clear_error():
+    r = _run([*BECCA, "run", "nosuchtask", "--steps", "10"])
+    assert r.returncode == 2
+    assert "becca: error:" in r.stderr and "unknown task 'nosuchtask'" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_bad_launch_file_is_a_clear_error(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[run]\nname = 'x'\n[process.world]\n")
+    r = _run([*BECCA, "launch", str(path)])
+    assert r.returncode == 2
+    assert "becca: error:" in r.stderr and "missing ['preprocess', 'reward', 'agent']" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+def test_unknown_agent_fails_the_run_naming_the_process():
+    r = _run([*BECCA, "run", "--agent", "nosuch", "--steps", "10", "--no-progress"])
+    assert r.returncode == 1
+    assert "process 'agent'" in r.stderr and "before the run started" in r.stderr
+    assert "no agent 'nosuch'" in r.stderr

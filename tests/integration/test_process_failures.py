@@ -1,0 +1,49 @@
+"""A process killed mid-run, and SIGINT to the supervisor: the run stops, says why, leaks nothing."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+from becca_procs import ROLES, wait_gone
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+
+LONG = ["run", "--agent", "random", "--steps", "200000", "--no-progress"]
+"""A run far longer than any test waits for."""
+
+
+def _running(becca):
+    run = becca(LONG)
+    run.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    assert set(run.children) == set(ROLES), run.stderr
+    assert run.proc.poll() is None
+    return run
+
+
+@pytest.mark.parametrize("victim", ["agent", "preprocess"])
+def test_killed_process_fails_the_run_and_is_named(becca, victim):
+    run = _running(becca)
+    children = run.child_modules()
+    os.kill(run.children[victim], signal.SIGKILL)
+    code = run.wait(30)
+    assert code == 1, run.stderr
+    failure = run.wait_for_line(r"run failed", timeout_s=1)
+    assert f"process {victim!r} (pid {run.children[victim]}) killed by SIGKILL" in failure, (
+        run.stderr
+    )
+    left = wait_gone(children, 15)
+    assert not left, f"children left running after the run failed: {left}\n{run.stderr}"
+    assert run.stdout.strip() == ""  # no summary for a failed run
+
+
+def test_sigint_stops_every_process(becca):
+    run = _running(becca)
+    children = run.child_modules()
+    run.proc.send_signal(signal.SIGINT)
+    code = run.wait(30)
+    assert code == 130, run.stderr
+    assert "interrupted" in run.stderr
+    left = wait_gone(children, 15)
+    assert not left, f"children left running after SIGINT: {left}\n{run.stderr}"

@@ -1,0 +1,50 @@
+import pytest
+
+from schemas.errors import BeccaError
+from world_procs import Task, TaskNotFound, make, names
+from world_procs.registry import TASKS
+
+
+def test_names_sorted_and_include_grid1d():
+    assert names() == sorted(TASKS)
+    assert "grid1d" in names()
+
+
+def test_entry_points_are_lazy_strings():
+    for name, entry in TASKS.items():
+        module, sep, func = entry.partition(":")
+        assert sep and module and func, name
+
+
+def test_make_builds_a_fresh_task_each_time():
+    a, b = make("grid1d"), make("grid1d")
+    assert isinstance(a, Task) and a.name == "grid1d"
+    assert a.world is not b.world
+
+
+@pytest.mark.parametrize("typo", ["grid1", "grid1dd", "Grid1d", "grid1D"])
+def test_unknown_id_suggests_the_closest(typo):
+    with pytest.raises(TaskNotFound) as e:
+        make(typo)
+    msg = str(e.value)
+    assert f"no task {typo!r}" in msg
+    assert "did you mean 'grid1d'?" in msg
+    assert "known: " in msg and "grid1d" in msg.split("known: ")[1]
+
+
+def test_unknown_id_without_a_close_match():
+    with pytest.raises(TaskNotFound) as e:
+        make("mujoco-humanoid-xyz")
+    assert "did you mean" not in str(e.value)
+    assert "known: " in str(e.value)
+
+
+def test_task_not_found_is_a_becca_key_error_with_a_readable_message():
+    with pytest.raises(BeccaError):
+        make("nope")
+    with pytest.raises(KeyError):
+        make("nope")
+    try:
+        make("nope")
+    except TaskNotFound as e:
+        assert str(e).startswith("no task 'nope'")  # not KeyError's quoted repr
