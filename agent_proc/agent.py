@@ -187,7 +187,7 @@ class Agent:
                 f"Agent.step: expected {self.n_sensors} sensors (shape ({self.n_sensors},)), "
                 f"got shape {s.shape}"
             )
-        lo, hi = s.min(), s.max()
+        lo, hi = s[s.argmin()], s[s.argmax()]  # faster than min()/max(); NaN is found too
         if not (lo >= 0.0 and hi <= 1.0):
             bad = np.flatnonzero(~((s >= 0.0) & (s <= 1.0)))[:5]
             raise ValueError(

@@ -65,21 +65,26 @@ class Deliberation:
             reached = goals[goal_nz] @ model.effects[goal_nz[:, None], entries]
             np.minimum(reached, 1.0, out=reached)
             value = bounded_sum(reached, improvement)
-            distance = (1.0 - goals[model.cause[entries]]) ** p.goal_distance_power
-            votes = value * prediction.similarity
-            votes *= distance
         else:
             value = improvement
-            votes = value * prediction.similarity
+        # Similarity and distance are never negative, so only entries of positive value can
+        # win; matching just those gives the same choice at a fraction of the cost.
+        promising = (value > 0.0).nonzero()[0]
+        if promising.size == 0:
+            return None
+        chances = entries[promising]
+        votes = value[promising] * model.similarity(prediction, chances)
+        if goal_nz.size:
+            votes *= (1.0 - goals[model.cause[chances]]) ** p.goal_distance_power
         best = int(votes.argmax())
         if votes[best] <= 0.0:
             return None
-        self.chosen = int(entries[best])
+        self.chosen = int(chances[best])
         cause = int(model.cause[self.chosen])
         start, stop = self.action_slice.start, self.action_slice.stop
         if start <= cause < stop:
             goals[cause] = 0.0
             return cause - start
-        gain = min(float(value[best]), 1.0) * p.goal_gain
+        gain = min(float(value[promising[best]]), 1.0) * p.goal_gain
         goals[cause] = bounded_sum_scalar(float(goals[cause]), gain)
         return None

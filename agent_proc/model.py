@@ -39,10 +39,11 @@ def _head(nz: np.ndarray, values: np.ndarray) -> int:
 
 
 class Prediction(NamedTuple):
-    """A working-memory state matched against the entries headed by its strongest feature.
+    """A working-memory state, in sparse form, with the entries headed by its strongest feature.
 
-    Deliberation chooses from it; the next step's `Model.train`, whose context is that same
-    state, reuses it to find the entry to update instead of matching the context again.
+    Deliberation matches it (`Model.similarity`) against the candidates that could win; the next
+    step's `Model.train`, whose context is that same state, reuses it to find the entry to
+    update without scanning the table again.
     """
 
     version: int
@@ -57,8 +58,6 @@ class Prediction(NamedTuple):
     """The state's Euclidean norm."""
     entries: np.ndarray
     """Entries headed by `head` (see `Model.candidates`)."""
-    similarity: np.ndarray
-    """Angle similarity of the state to each entry's context."""
 
 
 class Model:
@@ -116,7 +115,7 @@ class Model:
         return self._similarity(nz, values, float(np.sqrt(values @ values)), entries)
 
     def predict(self, state: np.ndarray, n: int, head: int | None = None) -> Prediction:
-        """Matches `state` against every entry headed by `head` (see `Prediction`).
+        """`state` and the entries headed by `head`, ready to match (see `Prediction`).
 
         `head` defaults to the state's strongest feature (for working memory, the attended one).
         """
@@ -124,9 +123,11 @@ class Model:
         if head is None:
             head = _head(nz, values)
         norm = float(np.sqrt(values @ values))
-        entries = self.candidates(head)
-        similarity = self._similarity(nz, values, norm, entries)
-        return Prediction(self.version, head, nz, values, norm, entries, similarity)
+        return Prediction(self.version, head, nz, values, norm, self.candidates(head))
+
+    def similarity(self, prediction: Prediction, entries: np.ndarray) -> np.ndarray:
+        """Angle similarity of the prediction's state to the contexts of `entries`."""
+        return self._similarity(prediction.active, prediction.values, prediction.norm, entries)
 
     def _similarity(
         self, nz: np.ndarray, values: np.ndarray, norm: float, entries: np.ndarray
@@ -168,11 +169,12 @@ class Model:
         norm = prediction.norm
         entry = -1
         entries = prediction.entries
-        same = (self.cause[entries] == cause).nonzero()[0]
+        same = entries[self.cause[entries] == cause]
         if same.size:
-            best = int(same[prediction.similarity[same].argmax()])
-            if prediction.similarity[best] > p.context_match:
-                entry = int(entries[best])
+            similarity = self.similarity(prediction, same)
+            best = int(similarity.argmax())
+            if similarity[best] > p.context_match:
+                entry = int(same[best])
         if entry < 0:
             entry = self._add(context, norm, cause, effect, n)
         else:

@@ -74,3 +74,29 @@ def test_match_ranks_by_angle():
     assert model.candidates(0).tolist() == [0] and model.candidates(1).tolist() == [1]
     sims = model.match(_vec((0, 1.0), (1, 0.2)), N, np.array([0, 1]))
     assert sims[0] > 0.8 > 0.2 > sims[1] > 0.0
+
+
+def test_training_with_a_prediction_matches_training_without():
+    rng = np.random.default_rng(1)
+    n = N + 10
+    plain, reused = Model(n, AgentParams()), Model(n, AgentParams())
+    for _ in range(300):
+        context = rng.random(n) * (rng.random(n) < 0.4)
+        context[int(rng.integers(n))] = 1.0
+        cause, effect, reward = int(rng.integers(4)), rng.random(n), float(rng.uniform(-1, 1))
+        prediction = reused.predict(context, n)
+        assert prediction.head == int(np.argmax(context))
+        assert plain.train(context, cause, effect, reward, n) == reused.train(
+            context, cause, effect, reward, n, prediction
+        )
+    for name in ("contexts", "effects", "count", "value", "cause", "head"):
+        np.testing.assert_array_equal(getattr(plain, name), getattr(reused, name))
+
+
+def test_a_stale_prediction_is_not_reused():
+    model = Model(N, AgentParams())
+    context = _vec((0, 1.0))
+    stale = model.predict(context, N)  # made while the table is empty
+    model.train(context, 4, _vec((1, 1.0)), 0.0, N)
+    assert model.train(context, 4, _vec((1, 1.0)), 0.0, N, stale) == 0  # found, not re-added
+    assert model.size == 1
