@@ -19,6 +19,7 @@ import zenoh
 
 from launch.node import Node, NodeConfig, configure_logging
 from schemas.messages import Action, Control, Reward, Sensors, Stats
+from world_procs.base import agent_inputs
 from world_procs.registry import make
 
 from .agents import agent_class
@@ -52,30 +53,33 @@ class AgentProcess:
         self.cfg = cfg
         iface = node.iface
         assert iface is not None
+        # the paper's agent input: sensors, then the preprocessing's basic features
+        n_inputs = iface.n_sensors + iface.n_basic
+        input_names = iface.sensor_names + tuple(f"basic_{i}" for i in range(iface.n_basic))
         cls = agent_class(cfg.agent)
         if cfg.checkpoint is not None:
             if not hasattr(cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
             self.agent = cls.load(cfg.checkpoint)
             self.agent.check_interface(
-                iface.n_sensors,
+                n_inputs,
                 iface.n_actions,
-                iface.sensor_names,
+                input_names,
                 iface.action_names,
                 iface.family,
             )
             node.log.info("resumed from %s at agent step %d", cfg.checkpoint, self.agent.step_count)
         elif cfg.agent == "becca":
             self.agent = cls(
-                iface.n_sensors,
+                n_inputs,
                 iface.n_actions,
                 seed=cfg.seed,
-                sensor_names=iface.sensor_names,
+                sensor_names=input_names,
                 action_names=iface.action_names,
                 family=iface.family,
             )
         else:
-            self.agent = cls(iface.n_sensors, iface.n_actions, seed=cfg.seed)
+            self.agent = cls(n_inputs, iface.n_actions, seed=cfg.seed)
         self.learns = hasattr(self.agent, "to_bytes")
         self.action_out = node.stream(node.keys.action)
         self.internals_out = (
@@ -115,7 +119,7 @@ class AgentProcess:
         if s is None or r is None or s.step != self.next_step or r.step != self.next_step:
             return
         k = self.next_step
-        action = self.agent.step(s.values, r.value)
+        action = self.agent.step(agent_inputs(s.values, s.basic), r.value)
         self.acted = (k, self.action_out.send(Action, k, values=action))
         self.node.last_step = k
         self.next_step = k + 1

@@ -359,3 +359,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"becca: error: {e}", file=sys.stderr)
         code = 2
     sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -77,6 +77,8 @@ class Child:
     tail: collections.deque[str] = field(
         default_factory=lambda: collections.deque(maxlen=TAIL_LINES)
     )
+    pump: threading.Thread | None = None
+    """Copies the child's stderr into `tail` (and onto our stderr)."""
 
 
 def free_port() -> int:
@@ -196,8 +198,9 @@ class Supervisor:
                 start_new_session=True,
             )
             child = Child(p.name, proc)
+            child.pump = threading.Thread(target=self._pump, args=(child,), daemon=True)
+            child.pump.start()
             self.children.append(child)
-            threading.Thread(target=self._pump, args=(child,), daemon=True).start()
 
     def _pump(self, child: Child) -> None:
         assert child.proc.stderr is not None
@@ -216,6 +219,8 @@ class Supervisor:
 
     def _death_report(self, c: Child, when: str) -> str:
         code = c.proc.wait()
+        if c.pump is not None:
+            c.pump.join(1.0)  # its last lines (a traceback) may still be in the pipe
         tail = "\n".join(f"    {line}" for line in list(c.tail)[-8:])
         with self._lock:
             steps = {n: st.get("last_step") for n, st in self.latest_stats.items()}

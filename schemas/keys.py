@@ -14,7 +14,7 @@ _NAME = re.compile(r"^[A-Za-z0-9_\-.]+$")
 
 def validate_name(kind: str, name: str) -> str:
     """Returns `name` if it is a single key chunk (no `/`, `*`, `$`, `#` or `?`), else raises."""
-    if not _NAME.match(name):
+    if not _NAME.fullmatch(name):
         raise ValueError(
             f"{kind} name {name!r} must be letters, digits, '_', '-' or '.' (it becomes a key chunk)"
         )

@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import MessageRejected
 from .interface import Interface
+from .specs import SpecViolation
 
 __all__ = [
     "Message",
@@ -35,6 +36,8 @@ __all__ = [
     "now_ns",
 ]
 
+MAX_DIMS = 32
+"""Most dimensions an array on the bus may have (numpy's own limit is 64)."""
 CONTROL_KINDS = ("start", "stop", "reset", "done")
 """start: begin stepping; stop: finish and exit; reset: restart the world; done: world finished."""
 
@@ -47,7 +50,7 @@ def now_ns() -> int:
 
 
 def _pack_array(arr: np.ndarray) -> dict[str, Any]:
-    arr = np.ascontiguousarray(arr)
+    arr = np.asarray(arr)  # tobytes() writes C order; keeps 0-d arrays 0-d
     if arr.dtype.kind not in "biuf":
         raise TypeError(f"only numeric arrays travel on the bus, got dtype {arr.dtype}")
     little = arr.dtype.newbyteorder("<")
@@ -77,12 +80,17 @@ _DTYPES: dict[str, np.dtype] = {
 def _unpack_array(name: str, obj: Any) -> np.ndarray:
     if not isinstance(obj, dict) or not {"dtype", "shape", "data"} <= obj.keys():
         raise MessageRejected("bad_field", f"{name}: expected an array map with dtype, shape, data")
-    dtype, shape, data = _DTYPES.get(obj["dtype"]), obj["shape"], obj["data"]
+    wire_dtype, shape, data = obj["dtype"], obj["shape"], obj["data"]
+    dtype = _DTYPES.get(wire_dtype) if isinstance(wire_dtype, str) else None
     if dtype is None:
         raise MessageRejected(
             "bad_field", f"{name}: dtype {obj['dtype']!r} is not an allowed numeric dtype"
         )
-    if not isinstance(shape, list) or not all(isinstance(d, int) and d >= 0 for d in shape):
+    if (
+        not isinstance(shape, list)
+        or len(shape) > MAX_DIMS
+        or not all(type(d) is int and d >= 0 for d in shape)
+    ):
         raise MessageRejected("bad_field", f"{name}: shape must be a list of sizes, got {shape!r}")
     if not isinstance(data, bytes):
         raise MessageRejected("bad_field", f"{name}: data must be bytes, got {type(data).__name__}")
@@ -92,9 +100,12 @@ def _unpack_array(name: str, obj: Any) -> np.ndarray:
             "wrong_length",
             f"{name}: shape {shape} of {dtype.str} needs {expected} bytes, got {len(data)}",
         )
-    arr = np.frombuffer(data, dtype=dtype)  # read-only view of the message bytes
-    if len(shape) != 1:
-        arr = arr.reshape(shape)
+    try:
+        arr = np.frombuffer(data, dtype=dtype)  # read-only view of the message bytes
+        if len(shape) != 1:
+            arr = arr.reshape(shape)
+    except ValueError as e:  # a shape numpy cannot build (e.g. a dimension past 2**63)
+        raise MessageRejected("bad_field", f"{name}: shape {shape}: {e}") from None
     return arr if dtype.isnative else arr.astype(dtype.newbyteorder("="))
 
 
@@ -134,10 +145,8 @@ def _check_arrays(name: str, obj: Any, specs: dict[str, Any] | None) -> dict[str
         )
     try:
         return {k: specs[k].validate(v) for k, v in arrays.items()}
-    except ValueError as e:
-        reason = "nonfinite" if "non-finite" in str(e) else "wrong_length"
-        reason = "out_of_range" if "must lie in" in str(e) else reason
-        raise MessageRejected(reason, f"{name}.{e}") from None
+    except SpecViolation as e:
+        raise MessageRejected(e.reason, f"{name}.{e}") from None
 
 
 @dataclass(frozen=True, kw_only=True)

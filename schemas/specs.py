@@ -10,7 +10,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ArraySpec", "BoundedArraySpec"]
+__all__ = ["ArraySpec", "BoundedArraySpec", "SpecViolation"]
+
+
+class SpecViolation(ValueError):
+    """A value does not fit its spec; `reason` says how, as the wire contract counts it."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+        """One of wrong_length (shape), bad_field (dtype, whole numbers), nonfinite, out_of_range."""
 
 
 @dataclass(frozen=True)
@@ -26,17 +35,24 @@ class ArraySpec:
         """Returns `value` as an array of this spec's dtype, or raises `ValueError` naming the spec."""
         arr = np.asarray(value)
         if arr.shape != tuple(self.shape):
-            raise ValueError(
-                f"{self.name}: expected shape {tuple(self.shape)}, got shape {arr.shape}"
+            raise SpecViolation(
+                "wrong_length",
+                f"{self.name}: expected shape {tuple(self.shape)}, got shape {arr.shape}",
             )
         if arr.dtype.kind not in "biuf":
-            raise ValueError(f"{self.name}: expected a numeric array, got dtype {arr.dtype}")
+            raise SpecViolation(
+                "bad_field", f"{self.name}: expected a numeric array, got dtype {arr.dtype}"
+            )
         if not self.allow_nonfinite and arr.dtype.kind == "f" and not np.isfinite(arr).all():
             bad = np.flatnonzero(~np.isfinite(arr.ravel()))[:5].tolist()
-            raise ValueError(f"{self.name}: non-finite values (NaN or inf) at flat index {bad}")
+            raise SpecViolation(
+                "nonfinite", f"{self.name}: non-finite values (NaN or inf) at flat index {bad}"
+            )
         out = arr.astype(self.dtype, copy=False)
         if out.dtype.kind in "iu" and arr.dtype.kind == "f" and not np.array_equal(out, arr):
-            raise ValueError(f"{self.name}: expected whole numbers for dtype {self.dtype}")
+            raise SpecViolation(
+                "bad_field", f"{self.name}: expected whole numbers for dtype {self.dtype}"
+            )
         return out
 
     def generate_value(self) -> np.ndarray:
@@ -64,9 +80,10 @@ class BoundedArraySpec(ArraySpec):
             lo, hi = out.min(), out.max()
             if lo < self.minimum or hi > self.maximum:
                 idx = np.flatnonzero((out < self.minimum) | (out > self.maximum))[:5].tolist()
-                raise ValueError(
+                raise SpecViolation(
+                    "out_of_range",
                     f"{self.name}: values must lie in [{self.minimum}, {self.maximum}], "
-                    f"got min {lo:g} and max {hi:g} (bad flat index {idx})"
+                    f"got min {lo:g} and max {hi:g} (bad flat index {idx})",
                 )
         return out
 

@@ -19,7 +19,7 @@ import numpy as np
 from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
-__all__ = ["Arrays", "Oracle", "World", "Preprocess", "RewardCalc", "Task"]
+__all__ = ["agent_inputs", "Arrays", "Oracle", "World", "Preprocess", "RewardCalc", "Task"]
 
 Arrays = dict[str, np.ndarray]
 """Named arrays: the payload of an observation or a command."""
@@ -30,6 +30,11 @@ Oracle = Callable[[Arrays], np.ndarray]
 
 It sees the world's raw observation, so it runs only in-process; the suite uses its score as the
 best achievable one when it normalises an agent's score."""
+
+
+def agent_inputs(sensors: np.ndarray, basic: np.ndarray) -> np.ndarray:
+    """What the agent reads (the paper's figure 1): the sensors, then the basic features."""
+    return np.concatenate((sensors, basic)) if basic.size else sensors
 
 
 class World(abc.ABC):
@@ -67,6 +72,8 @@ class Preprocess(abc.ABC):
 
     sensor_names: ClassVar[tuple[str, ...]]
     action_names: ClassVar[tuple[str, ...]]
+    basic_names: ClassVar[tuple[str, ...]] = ()
+    """Names of the engineered basic features `basic()` returns (none by default)."""
 
     @property
     def n_sensors(self) -> int:
@@ -83,7 +90,7 @@ class Preprocess(abc.ABC):
         """Returns a float64 vector of `n_sensors` values in [0, 1]."""
 
     def basic(self, obs: Arrays) -> np.ndarray:
-        """Basic features in [0, 1] engineered from the observation; none by default."""
+        """Basic features in [0, 1] engineered from the observation, one per `basic_names`."""
         return _NO_BASIC
 
     @abc.abstractmethod
@@ -115,6 +122,7 @@ class Task:
         return Interface(
             n_sensors=self.preprocess.n_sensors,
             n_actions=self.preprocess.n_actions,
+            n_basic=len(self.preprocess.basic_names),
             obs_spec=dict(self.world.obs_spec),
             command_spec=dict(self.world.command_spec),
             sensor_names=self.preprocess.sensor_names,

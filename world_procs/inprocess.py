@@ -10,7 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .base import Task
+from .base import Task, agent_inputs
 
 __all__ = ["StepAgent", "run_inprocess"]
 
@@ -33,6 +33,7 @@ def run_inprocess(task: Task, agent: StepAgent, steps: int, seed: int | None = N
     for k in range(steps):
         reward = task.reward.reward(obs)
         rewards[k] = reward
-        action = agent.step(task.preprocess.sensors(obs), reward)
+        pre = task.preprocess
+        action = agent.step(agent_inputs(pre.sensors(obs), pre.basic(obs)), reward)
         obs = task.world.step(task.preprocess.command(action))
     return rewards

@@ -64,9 +64,8 @@ def test_bad_launch_file_is_a_clear_error(tmp_path):
     assert "Traceback" not in r.stderr
 
 
-@pytest.mark.slow
-def test_unknown_agent_fails_the_run_naming_the_process():
+def test_unknown_agent_is_refused_before_anything_spawns():
     r = _run([*BECCA, "run", "--agent", "nosuch", "--steps", "10", "--no-progress"])
-    assert r.returncode == 1
-    assert "process 'agent'" in r.stderr and "before the run started" in r.stderr
-    assert "no agent 'nosuch'" in r.stderr
+    assert r.returncode == 2
+    assert "process 'agent'" in r.stderr and "no agent 'nosuch'" in r.stderr
+    assert "ready on" not in r.stderr and "Traceback" not in r.stderr

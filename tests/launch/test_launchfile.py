@@ -135,10 +135,6 @@ def test_unknown_module(write):
     assert "'extra'" in msg and "module 'no_such_module' not found" in msg
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: RunSpec.validate's find_spec raises ModuleNotFoundError when the parent package is missing",
-)
 def test_unknown_module_in_an_unknown_package(write):
     msg = _error(write(ROLES + '\n[process.extra]\nmodule = "no_such_pkg.nowhere"\n'))
     assert "module 'no_such_pkg.nowhere' not found" in msg
@@ -197,10 +193,6 @@ BAD_TYPES = [
 
 
 @pytest.mark.parametrize("line,field", BAD_TYPES, ids=[b[0] for b in BAD_TYPES])
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: load() calls int() on [run] steps/seed: ValueError/TypeError, or 1.5 → 1",
-)
 def test_bad_value_types_in_run(write, line, field):
     assert field in _error(write(f"[run]\n{line}\n{ROLES}"))
 
@@ -208,18 +200,10 @@ def test_bad_value_types_in_run(write, line, field):
 @pytest.mark.parametrize(
     "text", ["run = 5\n" + ROLES, "process = 5\n"], ids=["run-not-a-table", "process-not-a-table"]
 )
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: load() assumes [run] and [process] are tables (TypeError/AttributeError)",
-)
 def test_top_level_tables_must_be_tables(write, text):
     _error(write(text))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: load()'s docstring offers a `run` override, but [run] calls the id `name`",
-)
 def test_run_id_override(write):
     assert load(write(VALID), {"run": "other"}).run == "other"
 

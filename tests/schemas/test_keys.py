@@ -66,10 +66,6 @@ def test_bad_run_names_rejected(name):
 
 
 @pytest.mark.parametrize("name", ["demo\n", "agent\n"])
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: schemas/keys.py uses _NAME.match with '$', which matches before a trailing newline",
-)
 def test_trailing_newline_rejected(name):
     with pytest.raises(ValueError):
         validate_name("run", name)

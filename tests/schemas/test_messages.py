@@ -10,7 +10,7 @@ from typing import Any
 import msgpack
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -178,11 +178,7 @@ def test_decoding_against_the_interface_converts_to_spec_dtypes():
     assert back.arrays["position"][0] == 4 and back.arrays["effort"][0] == 2.0
 
 
-@pytest.mark.xfail(
-    strict=True, reason="bug: _pack_array's np.ascontiguousarray turns a 0-d array into shape (1,)"
-)
 def test_zero_dimensional_arrays_keep_their_shape():
-    # min_dims=1 in NAMED_ARRAYS below because of this; set it to 0 once fixed
     msg = Observation(**HEAD, arrays={"temperature": np.array(21.5)})
     assert decode(encode(msg), Observation).arrays["temperature"].shape == ()
 
@@ -223,7 +219,7 @@ NAMED_ARRAYS = st.dictionaries(
     DTYPES.flatmap(
         lambda dt: hnp.arrays(
             dt,
-            hnp.array_shapes(min_dims=1, max_dims=3, min_side=0, max_side=4),
+            hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4),
             elements={"allow_nan": False} if dt.startswith("float") else None,
         )
     ),
@@ -451,10 +447,6 @@ def test_obs_missing_an_interface_field_is_bad_field():
     decode(tampered("obs", ("body", "arrays", "effort"), delete=True), Observation)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: _check_arrays maps every spec error but nonfinite/out_of_range to wrong_length",
-)
 def test_fractional_value_for_an_integer_field_is_bad_field_not_wrong_length():
     assert (
         reason_of(tampered("command", ("body", "arrays", "step"), array_map(np.array([1.5]))))
@@ -585,15 +577,6 @@ def test_corrupted_valid_messages_never_crash_decode(name, data):
     _decode_or_reject(bytes(raw))
 
 
-def _known_crash(path: tuple, value: Any) -> bool:
-    """Inputs of known decode crashes, each pinned by an xfail test below; drop each once fixed."""
-    if path[-1] == "dtype" and isinstance(value, list | dict):  # test_unhashable_dtype...
-        return True
-    if path[-1] == "shape" and isinstance(value, list) and any(isinstance(d, bool) for d in value):
-        return True  # test_boolean_shape...
-    return False
-
-
 JUNK = st.recursive(
     SCALARS | st.binary(max_size=16),
     lambda inner: (
@@ -614,16 +597,11 @@ def test_any_value_in_any_field_never_crashes_decode(name, data):
             paths += [("body", k, kk) for kk in v]
     path = data.draw(st.sampled_from(paths))
     value = data.draw(JUNK)
-    assume(not _known_crash(path, value))
     _decode_or_reject(tampered(name, path, value))
 
 
 @pytest.mark.parametrize(
     "shape", [[2**63, 0], [0] * 65, [1] * 65], ids=["huge-dim", "65-zero-dims", "65-unit-dims"]
-)
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: _unpack_array lets numpy's ValueError through for shapes numpy cannot make",
 )
 def test_impossible_shapes_are_rejected_not_crashing(shape):
     data = b"" if 0 in shape else bytes(8)
@@ -635,17 +613,10 @@ def test_impossible_shapes_are_rejected_not_crashing(shape):
 
 
 @pytest.mark.parametrize("dtype", [[], ["<f8"], {"a": 1}], ids=repr)
-@pytest.mark.xfail(
-    strict=True, reason="bug: _unpack_array looks an unhashable dtype up in _DTYPES (TypeError)"
-)
 def test_unhashable_dtype_is_rejected_not_crashing(dtype):
     assert reason_of(tampered("sensors", ("body", "values", "dtype"), dtype)) == "bad_field"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: _unpack_array takes bools as sizes (isinstance(True, int)); reshape raises TypeError",
-)
 def test_boolean_shape_is_rejected_not_crashing():
     value = {"dtype": "<f8", "shape": [False, False], "data": b""}
     assert reason_of(tampered("sensors", ("body", "basic"), value), iface=None) == "bad_field"
