@@ -113,8 +113,16 @@ class RunSpec:
                 f"{where} a lockstep run needs processes {sorted(ROLE_MODULES)}; missing {missing}"
             )
         for p in self.processes:
-            if importlib.util.find_spec(p.module) is None:
+            if not _module_exists(p.module):
                 raise LaunchError(f"{where} process {p.name!r}: module {p.module!r} not found")
+        agent = self.process("agent").args.get("agent")
+        if agent is not None:
+            from agent_proc.agents import agent_class
+
+            try:
+                agent_class(str(agent))
+            except KeyError as e:
+                raise LaunchError(f"{where} process 'agent': {e}") from None
         return self
 
     def _validate_gym(self, where: str) -> None:
@@ -154,8 +162,21 @@ def default_spec(
     return RunSpec(run or new_run_id(task), task, steps, seed, procs).validate()
 
 
+def _module_exists(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # a parent package that does not exist, or a bad name
+        return False
+
+
+def _whole(path: Path, key: str, value: Any) -> int:
+    if type(value) is not int:
+        raise LaunchError(f"{path}: [run] {key} must be a whole number, got {value!r}")
+    return value
+
+
 def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
-    """Reads a TOML launch file; `overrides` (steps, seed, run) replace the file's values."""
+    """Reads a TOML launch file; `overrides` (run, steps, seed) replace the file's values."""
     try:
         doc = tomllib.loads(path.read_text())
     except OSError as e:
@@ -167,8 +188,14 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         raise LaunchError(
             f"{path}: unknown top-level tables {sorted(unknown)} (expected [run] and [process.NAME])"
         )
+    for table in ("run", "process"):
+        if not isinstance(doc.get(table, {}), dict):
+            raise LaunchError(f"{path}: {table} must be a table ([{table}]), got {doc[table]!r}")
     run = dict(doc.get("run", {}))
-    run.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    given = {k: v for k, v in (overrides or {}).items() if v is not None}
+    if "run" in given:
+        given["name"] = given.pop("run")  # [run] calls the run id `name`
+    run.update(given)
     task = run.pop("task", "grid1d")
     procs = []
     for name, table in doc.get("process", {}).items():
@@ -184,8 +211,8 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
     spec = RunSpec(
         run=str(run.pop("name", None) or new_run_id(task)),
         task=task,
-        steps=int(run.pop("steps", 10_000)),
-        seed=int(run.pop("seed", 0)),
+        steps=_whole(path, "steps", run.pop("steps", 10_000)),
+        seed=_whole(path, "seed", run.pop("seed", 0)),
         processes=procs,
         source=str(path),
     )
