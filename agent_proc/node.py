@@ -18,7 +18,7 @@ import tyro
 import zenoh
 
 from launch.node import Node, NodeConfig, configure_logging
-from schemas.messages import Action, Control, Reward, Sensors, Stats
+from schemas.messages import Action, Reward, Sensors, Stats
 from world_procs.base import agent_inputs
 from world_procs.registry import make
 
@@ -91,7 +91,7 @@ class AgentProcess:
         self.acted: tuple[int, bytes] | None = None
         node.subscribe(node.keys.sensors, Sensors, self.on_sensors)
         node.subscribe(node.keys.reward, Reward, self.on_reward)
-        node.subscribe(node.keys.control, Control, self.on_control)
+        node.follow_control()
         if self.learns:
             self.queryable = node.session.declare_queryable(
                 node.keys.checkpoint, self.on_checkpoint_query
@@ -131,11 +131,6 @@ class AgentProcess:
             self.internals_out.send(Stats, k, values=self.agent.stats())
         if self.cfg.save_every and self.cfg.save_to and (k + 1) % self.cfg.save_every == 0:
             self.save()
-
-    def on_control(self, msg: Control) -> None:
-        """Stops on `stop`."""
-        if msg.kind == "stop":
-            self.node.stopping.set()
 
     def on_checkpoint_query(self, query: zenoh.Query) -> None:
         """Replies with the current checkpoint bytes, taken between two steps."""

@@ -26,7 +26,7 @@ import zenoh
 from schemas.errors import MessageRejected
 from schemas.interface import Interface
 from schemas.keys import RunKeys
-from schemas.messages import Message, Stats, decode, encode
+from schemas.messages import Control, Message, Stats, decode, encode
 
 from .zenoh_config import ZenohSettings, build_config
 
@@ -153,6 +153,18 @@ class Node:
         # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step time.
         callback = zenoh.handlers.Callback(on_sample, indirect=False)
         self._subs.append(self.session.declare_subscriber(key, callback))
+
+    def follow_control(self, on_control: Callable[[Control], None] | None = None) -> None:
+        """Subscribes to the run's control stream: `stop` stops the node, the rest go to `on_control`."""
+
+        def handle(msg: Control) -> None:
+            if msg.kind == "stop":
+                self.log.info("stop requested: %s", msg.reason or "end of run")
+                self.stopping.set()
+            elif on_control is not None:
+                on_control(msg)
+
+        self.subscribe(self.keys.control, Control, handle)
 
     def _count_rejection(self, key: str, err: MessageRejected) -> None:
         with self.lock:

@@ -48,8 +48,6 @@ def main(argv: list[str] | None = None) -> int:
         def on_control(msg: Control) -> None:
             if msg.kind == "start":
                 state["started"] = True
-            elif msg.kind == "stop":
-                node.stopping.set()
 
         def tick() -> None:
             now = time.monotonic()
@@ -61,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             state["sent"] = k + 1
             node.last_step = k
 
-        node.subscribe(node.keys.control, Control, on_control)
+        node.follow_control(on_control)
         node.announce()
         return node.run_forever(tick, period_s=min(0.005, 0.25 / cfg.fps))
 

@@ -175,10 +175,12 @@ class Message:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Observation(Message):
-    """World → preprocessing and reward: the world's raw state, in its own units."""
+class _NamedArrays(Message):
+    """A body of named arrays, checked against one of the interface's specs."""
 
-    SCHEMA = "becca.observation"
+    _SPEC: ClassVar[str]
+    """The `Interface` attribute holding this message's specs."""
+    _LABEL: ClassVar[str]
     arrays: dict[str, np.ndarray]
 
     def body(self) -> dict[str, Any]:
@@ -187,25 +189,26 @@ class Observation(Message):
 
     @classmethod
     def from_body(cls, head, body, iface):  # noqa: D102
-        specs = iface.obs_spec if iface else None
-        return cls(**head, arrays=_check_arrays("obs", _field(body, "arrays"), specs))
+        specs = getattr(iface, cls._SPEC) if iface else None
+        return cls(**head, arrays=_check_arrays(cls._LABEL, _field(body, "arrays"), specs))
 
 
 @dataclass(frozen=True, kw_only=True)
-class Command(Message):
+class Observation(_NamedArrays):
+    """World → preprocessing and reward: the world's raw state, in its own units."""
+
+    SCHEMA = "becca.observation"
+    _SPEC = "obs_spec"
+    _LABEL = "obs"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Command(_NamedArrays):
     """Preprocessing → world: the command for the world, in its own units."""
 
     SCHEMA = "becca.command"
-    arrays: dict[str, np.ndarray]
-
-    def body(self) -> dict[str, Any]:
-        """Named arrays."""
-        return {"arrays": {k: _pack_array(v) for k, v in self.arrays.items()}}
-
-    @classmethod
-    def from_body(cls, head, body, iface):  # noqa: D102
-        specs = iface.command_spec if iface else None
-        return cls(**head, arrays=_check_arrays("command", _field(body, "arrays"), specs))
+    _SPEC = "command_spec"
+    _LABEL = "command"
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import tyro
 
 from launch.node import Node, NodeConfig, configure_logging
-from schemas.messages import Action, Command, Control, Observation, Sensors
+from schemas.messages import Action, Command, Observation, Sensors
 
 from .registry import make
 
@@ -43,13 +43,9 @@ def main(argv: list[str] | None = None) -> int:
         def on_action(msg: Action) -> None:
             command_out.send(Command, msg.step, arrays=pre.command(msg.values))
 
-        def on_control(msg: Control) -> None:
-            if msg.kind == "stop":
-                node.stopping.set()
-
         node.subscribe(node.keys.obs, Observation, on_obs)
         node.subscribe(node.keys.action, Action, on_action)
-        node.subscribe(node.keys.control, Control, on_control)
+        node.follow_control()
         node.announce()
         return node.run_forever()
 

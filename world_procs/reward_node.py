@@ -91,11 +91,9 @@ def main(argv: list[str] | None = None) -> int:
         def on_control(msg: Control) -> None:
             if msg.kind == "start" and not ledger.steps:
                 ledger.steps = msg.steps or 0
-            elif msg.kind == "stop":
-                node.stopping.set()
 
         node.subscribe(node.keys.obs, Observation, on_obs)
-        node.subscribe(node.keys.control, Control, on_control)
+        node.follow_control(on_control)
         node.announce()
         return node.run_forever()
 

@@ -49,7 +49,7 @@ class WorldProcess:
         self.last_sent = 0.0
         self.last_progress = 0.0
         self.done = False
-        node.subscribe(node.keys.control, Control, self.on_control)
+        node.follow_control(self.on_control)
         node.subscribe(node.keys.command, Command, self.on_command)
 
     def _publish(self, obs: dict) -> None:
@@ -58,15 +58,12 @@ class WorldProcess:
         self.last_sent = self.last_progress = time.monotonic()
 
     def on_control(self, msg: Control) -> None:
-        """Starts once (later starts are re-sends), stops on `stop`."""
+        """Starts once: later starts are re-sends."""
         if msg.kind == "start" and self.step is None:
             self.steps = msg.steps or 0
             self.step = msg.step
             self.node.log.info("start: seed %s, %d steps", msg.seed, self.steps)
             self._publish(self.world.reset(seed=msg.seed))
-        elif msg.kind == "stop":
-            self.node.log.info("stop requested: %s", msg.reason or "end of run")
-            self.node.stopping.set()
 
     def on_command(self, msg: Command) -> None:
         """Applies command(k) for the current step; older steps are re-sends and ignored."""
