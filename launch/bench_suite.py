@@ -337,7 +337,8 @@ def bench_suite(
     Args:
         steps: Steps per run.
         seeds: Seeds per task and agent (seeds 0 .. seeds - 1).
-        worlds: Task ids to run; empty: every registered task.
+        worlds: Task ids to run (any `gym:<EnvId>` too); empty: every registered task, which
+            includes the Gymnasium set `world_procs.registry.GYM_SUITE`.
         in_process: Run every job in one process, without the bus.
         out: Folder for the outputs (created).
         workers: Worker processes (default: one per core).

@@ -11,7 +11,7 @@ import logging
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import tyro
 
@@ -126,6 +126,22 @@ class BenchSuite:
 
 
 @dataclass
+class BenchFeatures:
+    """Features the feature creator learns from natural photos (vision) and speech (audio).
+
+    Writes <task>_features.png under --out: the features per level, drawn in pixel or spectral
+    space. See launch/bench_features.py.
+    """
+
+    task: tuple[Literal["vision", "audio"], ...] = ("vision", "audio")
+    """Tasks to run."""
+    steps: int = 20_000
+    """Sensor vectors fed to the feature creator per task."""
+    out: Path = Path("runs/features")
+    """Folder for <task>_features.png."""
+
+
+@dataclass
 class CheckpointInspect:
     """Print a checkpoint's metadata and model sizes."""
 
@@ -222,6 +238,7 @@ Command = (
     | Annotated[BenchLoop, tyro.conf.subcommand("bench-loop")]
     | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
     | Annotated[BenchSuite, tyro.conf.subcommand("bench-suite")]
+    | Annotated[BenchFeatures, tyro.conf.subcommand("bench-features")]
     | Annotated[CheckpointInspect, tyro.conf.subcommand("checkpoint-inspect")]
     | Annotated[Tasks, tyro.conf.subcommand("tasks")]
     | Annotated[BenchRecord, tyro.conf.subcommand("bench-record")]
@@ -320,6 +337,11 @@ def dispatch(cmd: object) -> int:
 
         result = bench_suite(cmd.steps, cmd.seeds, cmd.worlds, cmd.in_process, cmd.out)
         return 1 if result["failures"] else 0
+    if isinstance(cmd, BenchFeatures):
+        from .bench_features import bench_features
+
+        bench_features(cmd.task, cmd.steps, cmd.out)
+        return 0
     if isinstance(cmd, CheckpointInspect):
         from agent_proc import format_inspection, inspect_checkpoint
 
