@@ -210,6 +210,12 @@ class Replay:
     """Republish the messages onto Zenoh with their original timing scaled by --rate."""
     rrd: Path | None = None
     """Convert the log into this Rerun .rrd file."""
+    spawn: bool = False
+    """Show the log in a spawned Rerun viewer (needs a display)."""
+    serve: bool = False
+    """Serve the log in the Rerun web viewer on --web-port until interrupted."""
+    web_port: int = 9090
+    """Port of the web viewer for --serve."""
     rate: float = 1.0
     """Playback speed factor (2: twice as fast); 0: as fast as possible, nothing dropped."""
     loop: bool = False

@@ -94,14 +94,27 @@ def run_command(cmd: Any) -> int:
 
 
 def _replay(cmd: Any) -> int:
-    if not cmd.bus and cmd.rrd is None:
-        log.error("replay needs --bus (onto Zenoh) or --rrd OUT.rrd (to a Rerun recording)")
+    if not (cmd.bus or cmd.spawn or cmd.serve) and cmd.rrd is None:
+        log.error(
+            "replay needs --bus (onto Zenoh), --rrd OUT.rrd (a Rerun recording), "
+            "--spawn (a Rerun viewer) or --serve (the Rerun web viewer)"
+        )
         return 2
     if cmd.rrd is not None:
         from .rerun_export import to_rrd
 
         result = to_rrd(cmd.file, cmd.rrd)
         print(json.dumps(result))
+    if cmd.spawn or cmd.serve:
+        from .rerun_export import to_viewer
+
+        stop = threading.Event()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.set())
+        print(json.dumps(to_viewer(cmd.file, serve=cmd.serve, web_port=cmd.web_port)), flush=True)
+        if cmd.serve:
+            log.info("serving the web viewer on port %d; Ctrl-C to stop", cmd.web_port)
+            stop.wait()
     if not cmd.bus:
         return 0
     from launch.zenoh_config import ZenohSettings, build_config

@@ -33,7 +33,7 @@ from schemas.messages import Action, Command, Control, Observation, Reward, Sens
 
 from .reader import LogReader
 
-__all__ = ["to_rrd", "RerunSink", "APPLICATION_ID"]
+__all__ = ["to_rrd", "to_viewer", "RerunSink", "APPLICATION_ID"]
 
 log = logging.getLogger("replay")
 
@@ -202,19 +202,9 @@ class RerunSink:
         return dict(sorted(self.counts.items()))
 
 
-def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, Any]:
-    """Converts the log at `path` into the Rerun recording `out`; returns what it wrote.
-
-    Raises:
-        LogError: `path` is not an MCAP log.
-    """
-    import rerun as rr
-
-    path, out = Path(path), Path(out)
+def _feed(path: Path, rec: Any, recording_id: str | None) -> dict[str, Any]:
+    """Logs every message of the log at `path` into `rec`; returns what it wrote."""
     reader = LogReader(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or path.stem)
-    rec.save(str(out))
     sink = RerunSink(rec)
     for m in reader.messages():
         sink.add(m.topic, m.log_time, m.data, m.encoding)
@@ -229,11 +219,44 @@ def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, 
             "WARN",
         )
     counts = sink.finish()
-    rec.disconnect()
     reader.warn_if_damaged()
-    return {
-        "rrd": str(out),
-        "run": recording_id or sink.run,
-        "entities": counts,
-        "log_complete": reader.complete,
-    }
+    return {"run": recording_id or sink.run, "entities": counts, "log_complete": reader.complete}
+
+
+def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, Any]:
+    """Converts the log at `path` into the Rerun recording `out`; returns what it wrote.
+
+    Raises:
+        LogError: `path` is not an MCAP log.
+    """
+    import rerun as rr
+
+    path, out = Path(path), Path(out)
+    LogReader(path)  # fail on a non-MCAP file before creating `out`
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or path.stem)
+    rec.save(str(out))
+    result = _feed(path, rec, recording_id)
+    rec.disconnect()
+    return {"rrd": str(out), **result}
+
+
+def to_viewer(path: Path, serve: bool = False, web_port: int | None = None) -> dict[str, Any]:
+    """Shows the log at `path` in a Rerun viewer: a spawned native one, or (`serve`) the web viewer.
+
+    With `serve` the recording is held by an in-process gRPC server and the web viewer is
+    served on `web_port`; the caller keeps the process alive while people look.
+    """
+    import rerun as rr
+
+    path = Path(path)
+    LogReader(path)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=path.stem)
+    if serve:
+        url = rec.serve_grpc()
+        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
+        where = {"grpc": url, "web_port": web_port or 9090}
+    else:
+        rec.spawn()
+        where = {"viewer": "spawned"}
+    return {**where, **_feed(path, rec, None)}
