@@ -28,6 +28,8 @@ N_POSITIONS = 9
 """Cells on the ring (the paper's nine discrete states)."""
 STEP_SIZES = np.array([1, 2, 3, 4, -1, -2, -3, -4], dtype=np.float64)
 """Signed step of each action channel."""
+STEP_MAGNITUDES = np.abs(STEP_SIZES)
+"""Step size of each action channel, for the energy cost."""
 REWARD_POSITION = 3
 """The cell that pays +1."""
 PUNISH_POSITION = 8
@@ -94,7 +96,7 @@ class Grid1DPreprocess(Preprocess):
         """Net step is the rounded weighted sum; effort is the total step size asked for."""
         return {
             "step": np.array([round(float(action @ STEP_SIZES))], dtype=np.int64),
-            "effort": np.array([float(action @ np.abs(STEP_SIZES))]),
+            "effort": np.array([float(action @ STEP_MAGNITUDES)]),
         }
 
 
@@ -108,7 +110,8 @@ class Grid1DReward(RewardCalc):
         """Reward for being where the observation says, after the effort it reports."""
         position = int(obs["position"][0])
         value = float(position == REWARD_POSITION) - float(position == PUNISH_POSITION)
-        return float(np.clip(value - self.energy_cost * float(obs["effort"][0]), -1.0, 1.0))
+        value -= self.energy_cost * float(obs["effort"][0])
+        return min(1.0, max(-1.0, value))  # np.clip on a scalar costs more than the rest
 
 
 def make_task() -> Task:

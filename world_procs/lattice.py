@@ -164,7 +164,8 @@ class LatticeReward(RewardCalc):
     def reward(self, obs: Arrays) -> float:
         """Reward for being where the observation says, after the effort it reports."""
         value = self.cell_values[tuple(int(i) for i in obs["position"])]
-        return float(np.clip(value - self.energy_cost * float(obs["effort"][0]), -1.0, 1.0))
+        value -= self.energy_cost * float(obs["effort"][0])
+        return min(1.0, max(-1.0, value))
 
 
 def one_hot(index: int, size: int) -> np.ndarray:
