@@ -47,6 +47,8 @@ TASKS: dict[str, str] = {
     "grid2d_dc": "world_procs.grid2d_dc:make_task",
     "image1d": "world_procs.image1d:make_task",
     "image2d": "world_procs.image2d:make_task",
+    "arm1d": "world_procs.arm1d:make_task",
+    "quad3d": "world_procs.quad3d:make_task",
     **dict.fromkeys(GYM_SUITE, "world_procs.gym_bridge:make_gym_task"),
 }
 
