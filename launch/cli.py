@@ -1,4 +1,4 @@
-"""The `becca` command line: run, launch, bench, checkpoint.
+"""The `becca` command line: run, launch, router, status, bench, checkpoint.
 
 Each subcommand is a dataclass whose field docstrings are its `--help`. Heavy modules are
 imported inside the command that needs them, so `becca --help` stays instant.
@@ -79,6 +79,47 @@ class Launch:
     """Do not echo the processes' log lines."""
     record: Path | None = None
     """Record every message of the run to this MCAP file (starts the recorder process)."""
+    machine: str | None = None
+    """Start only this machine's processes (a [machine.NAME] of the file), on its endpoints; run
+    it on every machine. Default: every process here, on the loopback default."""
+    ready_timeout_s: float | None = None
+    """Longest wait for every process to be alive (default: 30 s, or 120 s with --machine)."""
+
+
+@dataclass
+class Router:
+    """Run a Zenoh router: the meeting point of machines that cannot reach each other directly.
+
+    Stays up until SIGINT or SIGTERM and logs every session that connects or leaves, and every
+    process of a run that comes and goes. Name it in a launch file as `[run] router = [...]`.
+    """
+
+    listen: tuple[str, ...] = ("tcp/0.0.0.0:7447",)
+    """Endpoints to listen on."""
+    connect: tuple[str, ...] = ()
+    """Other routers to connect to."""
+    zenoh_config: Path | None = None
+    """Zenoh JSON5 config file applied first (e.g. TLS); the flags above replace its endpoints."""
+
+
+@dataclass
+class Status:
+    """List the live processes of runs on the bus, with their latest stats (like `dora top`).
+
+    Reads the liveliness tokens `becca/<run>/@alive/<process>` and each process's stats stream
+    for --wait seconds, then prints one row per process.
+    """
+
+    run: str | None = None
+    """Only this run (default: every run seen)."""
+    connect: tuple[str, ...] = ()
+    """Endpoints to connect to: a machine's `listen` endpoint of the launch file, or the router."""
+    mode: Literal["peer", "client"] = "peer"
+    """Zenoh mode of the status session (client: through a router)."""
+    wait: float = 1.5
+    """Seconds to listen for tokens and stats (processes send stats twice a second)."""
+    json: bool = False
+    """Print the processes as one JSON object instead of a table."""
 
 
 @dataclass
@@ -241,6 +282,8 @@ class Replay:
 Command = (
     Annotated[Run, tyro.conf.subcommand("run")]
     | Annotated[Launch, tyro.conf.subcommand("launch")]
+    | Annotated[Router, tyro.conf.subcommand("router")]
+    | Annotated[Status, tyro.conf.subcommand("status")]
     | Annotated[BenchLoop, tyro.conf.subcommand("bench-loop")]
     | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
     | Annotated[BenchSuite, tyro.conf.subcommand("bench-suite")]
@@ -255,13 +298,45 @@ Command = (
 )
 
 _TWO_WORD = {"bench", "checkpoint", "log"}
+MACHINES_READY_TIMEOUT_S = 120.0
+"""Default wait for every process across machines: people start the machines one by one."""
 
 
-def _supervise(spec, zenoh_config: Path | None, progress: bool, quiet: bool, as_json: bool) -> int:
+def _supervise(
+    spec,
+    zenoh_config: Path | None,
+    progress: bool,
+    quiet: bool,
+    as_json: bool,
+    machine: str | None = None,
+    ready_timeout_s: float | None = None,
+) -> int:
     from .supervisor import RunFailed, Supervisor, SupervisorConfig
 
     zs = ZenohSettings(config_file=zenoh_config) if zenoh_config else None
-    sup = Supervisor(spec, SupervisorConfig(zenoh=zs, progress=progress, echo_logs=not quiet))
+    cfg = SupervisorConfig(zenoh=zs, progress=progress, echo_logs=not quiet, machine=machine)
+    if ready_timeout_s is not None:
+        cfg.ready_timeout_s = ready_timeout_s
+    elif machine is not None:
+        cfg.ready_timeout_s = MACHINES_READY_TIMEOUT_S
+    if machine is not None and machine != spec.supervisor:
+        from .machine_agent import MachineAgent
+
+        agent = MachineAgent(spec, cfg)
+        try:
+            result = agent.run()
+        except RunFailed as e:
+            logging.getLogger("machine").error("%s", e)
+            return 1
+        except KeyboardInterrupt:
+            logging.getLogger("machine").warning("interrupted; this machine's processes stopped")
+            return 130
+        if as_json:
+            print(json.dumps(result))
+        else:
+            print(f"run {result['run']}: machine {result['machine']} done ({result['stop']})")
+        return 0
+    sup = Supervisor(spec, cfg)
     try:
         summary = sup.run()
     except RunFailed as e:
@@ -291,6 +366,24 @@ def _format_summary(s: dict) -> str:
     )
 
 
+def _check_machine(spec, cmd: Launch) -> None:
+    """Refuses `--machine` where the machines could not agree on the run."""
+    from .launchfile import LaunchError
+
+    spec.machine(cmd.machine)
+    if not spec.run_named:
+        raise LaunchError(
+            f"{cmd.file}: launching across machines needs a fixed run id, so every machine"
+            ' joins the same run: add `name = "..."` to [run]'
+        )
+    if cmd.record is not None and cmd.machine != spec.supervisor:
+        raise LaunchError(
+            f"--record starts the recorder on the supervisor's machine {spec.supervisor!r}:"
+            f" give it there, or add a [process.recorder] with machine = {cmd.machine!r}"
+            f" to {cmd.file}"
+        )
+
+
 def dispatch(cmd: object) -> int:
     """Runs one parsed subcommand; returns the exit code."""
     from .launchfile import ProcessSpec, default_spec, load
@@ -313,14 +406,37 @@ def dispatch(cmd: object) -> int:
         return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
     if isinstance(cmd, Launch):
         spec = load(cmd.file, {"steps": cmd.steps, "seed": cmd.seed})
+        if cmd.machine is not None:
+            _check_machine(spec, cmd)
         if cmd.record is not None:
             spec.processes.append(
-                ProcessSpec("recorder", "recorder.node", {"out": str(cmd.record)})
+                ProcessSpec("recorder", "recorder.node", {"out": str(cmd.record)}, spec.supervisor)
             )
         for p in spec.processes:
             if p.module == "recorder.node":
                 p.args.setdefault("launch_file", str(cmd.file))
-        return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
+        return _supervise(
+            spec,
+            cmd.zenoh_config,
+            cmd.progress,
+            cmd.quiet,
+            cmd.json,
+            cmd.machine,
+            cmd.ready_timeout_s,
+        )
+    if isinstance(cmd, Router):
+        from .router import run_router
+
+        return run_router(ZenohSettings("router", cmd.connect, cmd.listen, False, cmd.zenoh_config))
+    if isinstance(cmd, Status):
+        from .status import format_table, gather
+
+        settings = ZenohSettings(
+            cmd.mode, cmd.connect, multicast=None if not cmd.connect else False
+        )
+        rows = gather(settings, cmd.run, cmd.wait)
+        print(json.dumps({"processes": rows}) if cmd.json else format_table(rows))
+        return 0
     if isinstance(cmd, BenchLoop):
         from .bench_loop import bench_loop
 

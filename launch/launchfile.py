@@ -15,10 +15,30 @@
 
 A process table may name its `module` (run as `python -m MODULE`); the four roles of a
 lockstep run have default modules. `validate` checks the wiring before anything spawns.
+
+Across machines, each machine gets a table with its Zenoh endpoints and each process names its
+machine (default: the supervisor's machine); `becca launch FILE --machine NAME` then starts only
+NAME's processes:
+
+    [run]
+    name = "robot-demo"            # fixed: every machine must agree on the run id
+    supervisor = "workstation"     # the machine that gates the start (default: the first)
+    router = ["tcp/10.0.0.9:7447"] # optional: a `becca router` every machine connects to
+
+    [machine.workstation]
+    listen = ["tcp/10.0.0.1:7447"]
+    [machine.robot]
+    listen = ["tcp/10.0.0.2:7447"]
+    connect = ["tcp/10.0.0.1:7447"]
+    mode = "peer"                  # or "client": every process of the machine via the router
+
+    [process.world]
+    machine = "robot"
 """
 
 from __future__ import annotations
 
+import difflib
 import importlib.util
 import re
 import secrets
@@ -31,7 +51,16 @@ from schemas.errors import BeccaError
 from schemas.keys import validate_name
 from world_procs.registry import GYM_PREFIX, TASKS
 
-__all__ = ["LaunchError", "ProcessSpec", "RunSpec", "load", "default_spec", "ROLE_MODULES"]
+__all__ = [
+    "LaunchError",
+    "MachineSpec",
+    "ProcessSpec",
+    "RunSpec",
+    "load",
+    "default_spec",
+    "ROLE_MODULES",
+    "LOCAL",
+]
 
 ROLE_MODULES: dict[str, str] = {
     "world": "world_procs.world_node",
@@ -42,8 +71,28 @@ ROLE_MODULES: dict[str, str] = {
 """The processes every lockstep run needs, and the module each runs by default."""
 
 
+LOCAL = "local"
+"""The one machine of a launch file that names none: every process runs here."""
+MODES = ("peer", "client")
+"""Zenoh modes a machine's processes may use (a router is `becca router`, not a machine)."""
+
+
 class LaunchError(BeccaError, ValueError):
     """A launch file or run description is malformed or inconsistent."""
+
+
+@dataclass
+class MachineSpec:
+    """One machine of a run and how its processes join the bus."""
+
+    name: str
+    listen: tuple[str, ...] = ()
+    """Endpoints the machine's launcher listens on, e.g. tcp/10.0.0.1:7447 (its processes listen
+    on the same host, any port)."""
+    connect: tuple[str, ...] = ()
+    """Endpoints of other machines (or of the router) to connect to."""
+    mode: str = "peer"
+    """peer: the processes mesh directly; client: they all go through the router."""
 
 
 @dataclass
@@ -53,6 +102,8 @@ class ProcessSpec:
     name: str
     module: str
     args: dict[str, Any] = field(default_factory=dict)
+    machine: str = LOCAL
+    """The machine it runs on (a `[machine.NAME]` table)."""
 
     def argv(self) -> list[str]:
         """The process's own flags, from its table."""
@@ -78,6 +129,28 @@ class RunSpec:
     seed: int
     processes: list[ProcessSpec]
     source: str = "built-in"
+    machines: dict[str, MachineSpec] = field(default_factory=lambda: {LOCAL: MachineSpec(LOCAL)})
+    """Machines by name, in file order; one local machine unless the file names some."""
+    supervisor: str = LOCAL
+    """The machine whose launcher gates the start and follows the run."""
+    router: tuple[str, ...] = ()
+    """Endpoints of a router every machine connects to."""
+    run_named: bool = True
+    """False when the run id was made up here, so other machines would not share it."""
+
+    def on(self, machine: str) -> list[ProcessSpec]:
+        """The processes that run on `machine`."""
+        return [p for p in self.processes if p.machine == machine]
+
+    def machine(self, name: str) -> MachineSpec:
+        """The machine called `name`; raises `LaunchError` with the closest name."""
+        if name in self.machines:
+            return self.machines[name]
+        close = difflib.get_close_matches(name, self.machines, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise LaunchError(
+            f"{self.source}: no machine {name!r} (machines: {', '.join(self.machines)}){hint}"
+        )
 
     def process(self, name: str) -> ProcessSpec:
         """The process called `name`."""
@@ -112,6 +185,7 @@ class RunSpec:
             raise LaunchError(
                 f"{where} a lockstep run needs processes {sorted(ROLE_MODULES)}; missing {missing}"
             )
+        self._validate_machines(where)
         for p in self.processes:
             if not _module_exists(p.module):
                 raise LaunchError(f"{where} process {p.name!r}: module {p.module!r} not found")
@@ -124,6 +198,42 @@ class RunSpec:
             except KeyError as e:
                 raise LaunchError(f"{where} process 'agent': {e}") from None
         return self
+
+    def _validate_machines(self, where: str) -> None:
+        try:
+            for m in self.machines.values():
+                validate_name("machine", m.name)
+        except ValueError as e:
+            raise LaunchError(f"{where} {e}") from None
+        if self.supervisor not in self.machines:
+            raise LaunchError(
+                f"{where} [run] supervisor = {self.supervisor!r} is not a machine"
+                f" (machines: {', '.join(self.machines)})"
+            )
+        for m in self.machines.values():
+            if m.mode not in MODES:
+                raise LaunchError(
+                    f"{where} [machine.{m.name}] mode must be one of {list(MODES)}, got {m.mode!r}"
+                )
+            if m.mode == "client" and not (m.connect or self.router):
+                raise LaunchError(
+                    f"{where} [machine.{m.name}] is in client mode but connects to nothing;"
+                    " name a router ([run] router = [...]) or `connect`"
+                )
+            for ep in (*m.listen, *m.connect, *self.router):
+                if "/" not in ep:
+                    raise LaunchError(
+                        f"{where} [machine.{m.name}] endpoint {ep!r} needs a protocol,"
+                        " e.g. tcp/10.0.0.1:7447"
+                    )
+        for p in self.processes:
+            if p.machine not in self.machines:
+                close = difflib.get_close_matches(p.machine, self.machines, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise LaunchError(
+                    f"{where} process {p.name!r} runs on machine {p.machine!r}, which has no"
+                    f" [machine.{p.machine}] table (machines: {', '.join(self.machines)}){hint}"
+                )
 
     def _validate_gym(self, where: str) -> None:
         """A `gym:<EnvId>` task: the id is in Gymnasium's registry and its spaces map."""
@@ -183,12 +293,13 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         raise LaunchError(f"cannot read launch file {path}: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise LaunchError(f"{path}: not valid TOML: {e}") from None
-    unknown = set(doc) - {"run", "process"}
+    unknown = set(doc) - {"run", "process", "machine"}
     if unknown:
         raise LaunchError(
-            f"{path}: unknown top-level tables {sorted(unknown)} (expected [run] and [process.NAME])"
+            f"{path}: unknown top-level tables {sorted(unknown)}"
+            " (expected [run], [process.NAME] and [machine.NAME])"
         )
-    for table in ("run", "process"):
+    for table in ("run", "process", "machine"):
         if not isinstance(doc.get(table, {}), dict):
             raise LaunchError(f"{path}: {table} must be a table ([{table}]), got {doc[table]!r}")
     run = dict(doc.get("run", {}))
@@ -197,6 +308,9 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         given["name"] = given.pop("run")  # [run] calls the run id `name`
     run.update(given)
     task = run.pop("task", "grid1d")
+    machines = _machines(path, doc.get("machine", {}))
+    supervisor = str(run.pop("supervisor", next(iter(machines))))
+    router = _endpoints(path, "[run] router", run.pop("router", []))
     procs = []
     for name, table in doc.get("process", {}).items():
         if not isinstance(table, dict):
@@ -207,15 +321,56 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
             raise LaunchError(
                 f"{path}: [process.{name}] needs a module (not one of the roles {sorted(ROLE_MODULES)})"
             )
-        procs.append(ProcessSpec(name, module, table))
+        machine = table.pop("machine", supervisor)
+        if not isinstance(machine, str):
+            raise LaunchError(f"{path}: [process.{name}] machine must be a string, got {machine!r}")
+        procs.append(ProcessSpec(name, module, table, machine))
+    run_name = run.pop("name", None)
     spec = RunSpec(
-        run=str(run.pop("name", None) or new_run_id(task)),
+        run=str(run_name or new_run_id(task)),
         task=task,
         steps=_whole(path, "steps", run.pop("steps", 10_000)),
         seed=_whole(path, "seed", run.pop("seed", 0)),
         processes=procs,
         source=str(path),
+        machines=machines,
+        supervisor=supervisor,
+        router=router,
+        run_named=bool(run_name),
     )
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
     return spec.validate()
+
+
+def _endpoints(path: Path, where: str, value: Any) -> tuple[str, ...]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise LaunchError(
+            f'{path}: {where} must be a list of endpoints like ["tcp/10.0.0.1:7447"], got {value!r}'
+        )
+    return tuple(value)
+
+
+def _machines(path: Path, tables: dict[str, Any]) -> dict[str, MachineSpec]:
+    """The `[machine.NAME]` tables; one local machine when there are none."""
+    if not tables:
+        return {LOCAL: MachineSpec(LOCAL)}
+    out = {}
+    for name, table in tables.items():
+        if not isinstance(table, dict):
+            raise LaunchError(f"{path}: [machine.{name}] must be a table")
+        table = dict(table)
+        where = f"[machine.{name}]"
+        out[name] = MachineSpec(
+            name,
+            listen=_endpoints(path, f"{where} listen", table.pop("listen", [])),
+            connect=_endpoints(path, f"{where} connect", table.pop("connect", [])),
+            mode=str(table.pop("mode", "peer")),
+        )
+        if table:
+            raise LaunchError(
+                f"{path}: unknown keys in {where}: {sorted(table)} (expected listen, connect, mode)"
+            )
+    return out

@@ -6,6 +6,11 @@ It is a Zenoh peer too: it listens on a loopback port and every child connects t
 children find each other by gossip with no router and no multicast. If any child dies before
 the run is done, or the run stops making progress, the supervisor names the process and the
 reason, stops the rest and raises `RunFailed`.
+
+Across machines (`SupervisorConfig.machine`), it spawns only its own machine's processes, on
+that machine's endpoints from the launch file, and waits for the others' liveliness tokens as
+well: machine agents (`launch/machine_agent.py`) start and watch the processes elsewhere. A
+remote process whose token goes away mid-run fails the run like a local one that dies.
 """
 
 from __future__ import annotations
@@ -28,7 +33,8 @@ from schemas.errors import BeccaError, MessageRejected
 from schemas.keys import RunKeys
 from schemas.messages import Control, Reward, Stats, decode, encode
 
-from .launchfile import RunSpec
+from .launchfile import ProcessSpec, RunSpec
+from .machines import machine_key, machine_settings
 from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Supervisor", "RunFailed", "SupervisorConfig"]
@@ -66,6 +72,9 @@ class SupervisorConfig:
     """Show a progress bar on stderr."""
     echo_logs: bool = True
     """Forward the children's log lines to stderr."""
+    machine: str | None = None
+    """Start only this machine's processes, on its endpoints from the launch file, and wait for
+    the other machines' too; None: every process here, on the embedded loopback default."""
 
 
 @dataclass
@@ -105,7 +114,12 @@ class Supervisor:
         self.cfg = cfg or SupervisorConfig()
         self.keys = RunKeys(spec.run)
         self.children: list[Child] = []
+        self.local: list[ProcessSpec] = (
+            spec.processes if self.cfg.machine is None else spec.on(self.cfg.machine)
+        )
+        """The processes this launcher spawns; the rest run on other machines."""
         self.alive: set[str] = set()
+        self.ever_alive: set[str] = set()
         self.first_reward = threading.Event()
         self.final_stats: dict[str, dict[str, Any]] = {}
         self.latest_stats: dict[str, dict[str, Any]] = {}
@@ -119,6 +133,14 @@ class Supervisor:
 
     def _settings(self) -> tuple[ZenohSettings, ZenohSettings]:
         """Settings for the supervisor's own session and for the children's."""
+        if self.cfg.machine is not None:
+            own, kids = machine_settings(self.spec, self.cfg.machine)
+            if self.cfg.zenoh is not None and self.cfg.zenoh.config_file is not None:
+                file = (
+                    self.cfg.zenoh.config_file
+                )  # e.g. TLS settings, under the machine's endpoints
+                own, kids = replace(own, config_file=file), replace(kids, config_file=file)
+            return own, kids
         if self.cfg.zenoh is not None:
             return self.cfg.zenoh, self.cfg.zenoh
         port = free_port()
@@ -133,6 +155,7 @@ class Supervisor:
         with self._lock:
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(name)
+                self.ever_alive.add(name)
             else:
                 self.alive.discard(name)
 
@@ -173,7 +196,7 @@ class Supervisor:
     def _spawn(self, kids: ZenohSettings) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
-        for p in self.spec.processes:
+        for p in self.local:
             extra = {"task": self.spec.task}
             if p.name == "agent":
                 extra["seed"] = self.spec.seed
@@ -216,6 +239,28 @@ class Supervisor:
             if c.proc.poll() is not None:
                 return c
         return None
+
+    def _remote(self) -> list[ProcessSpec]:
+        local = {p.name for p in self.local}
+        return [p for p in self.spec.processes if p.name not in local]
+
+    def _vanished(self) -> ProcessSpec | None:
+        """A process of another machine whose liveliness token went away."""
+        with self._lock:
+            for p in self._remote():
+                if p.name in self.ever_alive and p.name not in self.alive:
+                    return p
+        return None
+
+    def _vanish_report(self, p: ProcessSpec, when: str) -> str:
+        with self._lock:
+            st = self.latest_stats.get(p.name, {})
+            steps = {n: s.get("last_step") for n, s in self.latest_stats.items()}
+        return (
+            f"process {p.name!r} on machine {p.machine!r} (pid {st.get('pid', '?')} on"
+            f" {st.get('host', '?')}) left the bus (liveliness token gone) {when}"
+            f"; last step seen per process: {steps}"
+        )
 
     def _death_report(self, c: Child, when: str) -> str:
         code = c.proc.wait()
@@ -262,6 +307,9 @@ class Supervisor:
         t_launch = time.monotonic()
         own, kids = self._settings()
         with zenoh.open(build_config(own)) as session:
+            token = None  # held: a dropped token is withdrawn
+            if self.cfg.machine is not None:
+                token = session.liveliness().declare_token(machine_key(self.keys, self.cfg.machine))
             session.liveliness().declare_subscriber(
                 self.keys.all_alive, self._on_alive, history=True
             )
@@ -285,7 +333,7 @@ class Supervisor:
                 t_ready = time.monotonic()
                 log.info(
                     "all %d processes alive after %.2f s; starting %d steps",
-                    len(self.children),
+                    len(self.spec.processes),
                     t_ready - t_launch,
                     self.spec.steps,
                 )
@@ -297,10 +345,11 @@ class Supervisor:
                 raise
             self._stop_children()
             self._wait_final_stats()
+            del token
         return self._summary(t_launch, t_ready, t_first, t_done)
 
     def _wait_ready(self) -> None:
-        names = {c.name for c in self.children}
+        names = {p.name for p in self.spec.processes}
         deadline = time.monotonic() + self.cfg.ready_timeout_s
         while True:
             with self._lock:
@@ -311,8 +360,16 @@ class Supervisor:
             if dead is not None:
                 raise RunFailed(self._death_report(dead, "before the run started"))
             if time.monotonic() > deadline:
+                where = {self.spec.process(n).machine for n in missing} - {self.cfg.machine}
+                hint = (
+                    f" (is `becca launch {self.spec.source} --machine NAME` running on"
+                    f" {', '.join(sorted(where))}, and can it reach this machine?)"
+                    if self.cfg.machine is not None and where
+                    else ""
+                )
                 raise RunFailed(
                     f"processes {sorted(missing)} never came up within {self.cfg.ready_timeout_s:g} s"
+                    + hint
                 )
             time.sleep(0.005)
 
@@ -353,6 +410,9 @@ class Supervisor:
                 dead = self._dead()
                 if dead is not None and not self.done.is_set():
                     raise RunFailed(self._death_report(dead, f"at step {n}"))
+                gone = self._vanished()
+                if gone is not None and not self.done.is_set():
+                    raise RunFailed(self._vanish_report(gone, f"at step {n}"))
             if bar is not None:
                 bar.update(self.spec.steps - bar.n)
         finally:
@@ -362,7 +422,7 @@ class Supervisor:
 
     def _wait_final_stats(self, timeout_s: float = 2.0) -> None:
         deadline = time.monotonic() + timeout_s
-        names = {c.name for c in self.children}
+        names = {p.name for p in self.spec.processes}
         while time.monotonic() < deadline:
             with self._lock:
                 if names <= self.final_stats.keys():
@@ -391,16 +451,36 @@ class Supervisor:
             "startup_s": round(t_ready - t_launch, 3),
             "first_step_s": round(t_first - t_launch, 3),
             "wall_s": round(t_done - t_launch, 3),
-            "processes": [
-                {"name": c.name, "pid": c.proc.pid, "exit_code": c.proc.returncode}
-                for c in self.children
-            ],
+            "processes": self._process_summary(),
             "rejected": {
                 name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())
             },
             "checkpoint": self.spec.process("agent").args.get("save_to"),
             "supervisor": {"pid": os.getpid(), "rejected": dict(self.rejected)},
         }
+
+    def _process_summary(self) -> list[dict[str, Any]]:
+        """Name, pid and exit code of every process (a remote one: its pid from its stats)."""
+        if self.cfg.machine is None:
+            return [
+                {"name": c.name, "pid": c.proc.pid, "exit_code": c.proc.returncode}
+                for c in self.children
+            ]
+        mine = {c.name: c for c in self.children}
+        out = []
+        for p in self.spec.processes:
+            c = mine.get(p.name)
+            stats = self.final_stats.get(p.name) or self.latest_stats.get(p.name, {})
+            out.append(
+                {
+                    "name": p.name,
+                    "machine": p.machine,
+                    "host": stats.get("host"),
+                    "pid": c.proc.pid if c else stats.get("pid"),
+                    "exit_code": c.proc.returncode if c else None,
+                }
+            )
+        return out
 
 
 def _write_line(line: str) -> None:

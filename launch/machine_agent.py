@@ -1,0 +1,141 @@
+"""The launcher of a machine that does not hold the supervisor role in a multi-machine run.
+
+`becca launch FILE --machine NAME` on such a machine starts a `MachineAgent`: it opens a session
+on the machine's endpoints, announces itself (`becca/<run>/@machine/<name>`), spawns the
+machine's processes and watches them. The supervisor on its own machine gates the start on every
+process's liveliness token and follows the run; when its `stop` arrives the agent lets its
+processes stop, and exits 0 if the run ended normally. If the supervisor's machine leaves the
+bus mid-run without a `stop`, the agent stops its processes and exits 1.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+
+import zenoh
+
+from schemas.errors import MessageRejected
+from schemas.messages import Control, decode
+
+from .machines import machine_key
+from .supervisor import FAILURE_GRACE_S, RunFailed, Supervisor, SupervisorConfig
+from .zenoh_config import build_config
+
+__all__ = ["MachineAgent"]
+
+log = logging.getLogger("machine")
+
+SUPERVISOR_GONE_GRACE_S = 1.0
+"""After the supervisor's machine leaves, how long a late `stop` still counts as a clean end."""
+SUPERVISOR_WAIT_S = 300.0
+"""Longest wait for the supervisor's machine to appear: a person may start it after this one."""
+
+
+class MachineAgent(Supervisor):
+    """Starts and watches one machine's processes until the run's `stop`; use `run()`."""
+
+    def __init__(self, spec, cfg: SupervisorConfig) -> None:  # noqa: D107
+        if cfg.machine is None or cfg.machine == spec.supervisor:
+            raise ValueError(
+                f"a machine agent runs a machine other than the supervisor's ({spec.supervisor!r}),"
+                f" got {cfg.machine!r}"
+            )
+        super().__init__(spec, cfg)
+        self.stop_reason: str | None = None
+        self.stopped = threading.Event()
+        self.supervisor_seen = threading.Event()
+        self.supervisor_gone = threading.Event()
+        self.reported: set[str] = set()
+        """Children whose death was already logged."""
+
+    def _on_control(self, sample: zenoh.Sample) -> None:
+        try:
+            msg = decode(sample.payload.to_bytes(), Control)
+        except MessageRejected as e:
+            self.rejected[e.reason] += 1
+            return
+        if msg.run == self.spec.run and msg.kind == "stop" and msg.sender == "supervisor":
+            self.stop_reason = msg.reason or "end of run"
+            self.stopped.set()
+
+    def _on_supervisor(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self.supervisor_seen.set()
+            self.supervisor_gone.clear()
+        else:
+            self.supervisor_gone.set()
+
+    def run(self) -> dict:  # type: ignore[override]
+        """Runs until `stop`; returns what happened, or raises `RunFailed` (KeyboardInterrupt on SIGINT)."""
+        machine = self.cfg.machine
+        assert machine is not None
+        own, kids = self._settings()
+        with zenoh.open(build_config(own)) as session:
+            token = session.liveliness().declare_token(machine_key(self.keys, machine))
+            session.liveliness().declare_subscriber(
+                machine_key(self.keys, self.spec.supervisor), self._on_supervisor, history=True
+            )
+            session.liveliness().declare_subscriber(
+                self.keys.all_alive, self._on_alive, history=True
+            )
+            session.declare_subscriber(self.keys.all_stats, self._on_stats)
+            session.declare_subscriber(self.keys.control, self._on_control)
+            log.info(
+                "machine %r of run %s: starting %s",
+                machine,
+                self.spec.run,
+                [p.name for p in self.local],
+            )
+            try:
+                self._spawn(kids)
+                self._watch()
+            except BaseException:
+                self._terminate_children()
+                raise
+            self._stop_children()
+            token.undeclare()
+        self._report_deaths("before the run's stop")
+        codes = {c.name: c.proc.returncode for c in self.children}
+        if self.stop_reason != "end of run":
+            raise RunFailed(f"run {self.spec.run} stopped: {self.stop_reason}")
+        bad = {n: code for n, code in codes.items() if code != 0}
+        if bad:
+            raise RunFailed(f"processes of machine {machine!r} did not exit cleanly: {bad}")
+        return {
+            "run": self.spec.run,
+            "machine": machine,
+            "processes": self._process_summary(),
+            "stop": self.stop_reason,
+        }
+
+    def _report_deaths(self, when: str) -> None:
+        """Logs each child that has exited with an error, once."""
+        for c in self.children:
+            code = c.proc.poll()
+            if c.name not in self.reported and code is not None and code != 0:
+                self.reported.add(c.name)
+                log.error("%s", self._death_report(c, when))
+
+    def _watch(self) -> None:
+        t0 = time.monotonic()
+        while not self.stopped.wait(0.05):
+            self._report_deaths("before the run's stop")
+            if self.supervisor_gone.is_set() and not self.stopped.wait(SUPERVISOR_GONE_GRACE_S):
+                raise RunFailed(
+                    f"the supervisor's machine {self.spec.supervisor!r} left the bus without"
+                    " stopping the run"
+                )
+            if not self.supervisor_seen.is_set() and time.monotonic() - t0 > SUPERVISOR_WAIT_S:
+                raise RunFailed(
+                    f"the supervisor's machine {self.spec.supervisor!r} never showed up within"
+                    f" {SUPERVISOR_WAIT_S:g} s (is `becca launch {self.spec.source} --machine"
+                    f" {self.spec.supervisor}` running, and can it reach this machine?)"
+                )
+
+    def _terminate_children(self) -> None:
+        for c in self.children:
+            if c.proc.poll() is None:
+                c.proc.terminate()
+        self._stop_children(FAILURE_GRACE_S)

@@ -1,0 +1,135 @@
+"""Launch files across machines: `[machine.NAME]` tables, each process's machine, and the
+Zenoh settings each machine's launcher and processes get."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from launch.launchfile import LOCAL, LaunchError, MachineSpec, load
+from launch.machines import machine_settings
+from launch.zenoh_config import LOOPBACK_ANY, build_config
+
+ROLES = """
+[process.world]
+machine = "robot"
+[process.preprocess]
+machine = "robot"
+[process.reward]
+[process.agent]
+agent = "random"
+"""
+
+TWO = (
+    """
+[run]
+name = "demo"
+router = ["tcp/10.0.0.9:7447"]
+
+[machine.workstation]
+listen = ["tcp/10.0.0.1:7447"]
+[machine.robot]
+listen = ["tcp/0.0.0.0:7447"]
+connect = ["tcp/10.0.0.1:7447"]
+"""
+    + ROLES
+)
+
+
+@pytest.fixture
+def write(tmp_path):
+    def write(text: str) -> Path:
+        path = tmp_path / "run.toml"
+        path.write_text(textwrap.dedent(text))
+        return path
+
+    return write
+
+
+def test_machines_and_where_each_process_runs(write):
+    spec = load(write(TWO))
+    assert list(spec.machines) == ["workstation", "robot"]
+    assert spec.supervisor == "workstation"  # the first machine
+    assert spec.machines["robot"] == MachineSpec(
+        "robot", ("tcp/0.0.0.0:7447",), ("tcp/10.0.0.1:7447",)
+    )
+    assert spec.router == ("tcp/10.0.0.9:7447",)
+    assert [p.name for p in spec.on("robot")] == ["world", "preprocess"]
+    assert [p.name for p in spec.on("workstation")] == ["reward", "agent"]  # the default
+    assert "machine" not in spec.process("world").args  # not a flag of the process
+    assert spec.run_named
+
+
+def test_no_machines_is_one_local_machine(write):
+    spec = load(write("[run]\n" + ROLES.replace('machine = "robot"', "")))
+    assert list(spec.machines) == [LOCAL] and spec.supervisor == LOCAL
+    assert spec.on(LOCAL) == spec.processes
+    assert not spec.run_named
+
+
+def test_supervisor_machine_is_chosen_in_run(write):
+    spec = load(write(TWO.replace('name = "demo"', 'name = "demo"\nsupervisor = "robot"')))
+    assert spec.supervisor == "robot"
+    assert [p.name for p in spec.on("robot")] == ["world", "preprocess", "reward", "agent"]
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (('machine = "robot"', 'machine = "robto"'), "did you mean 'robot'?"),
+        (('name = "demo"', 'name = "demo"\nsupervisor = "nobody"'), "supervisor = 'nobody'"),
+        (("[machine.robot]", "[machine.robot]\nmode = 'router'"), "mode must be one of"),
+        (("[machine.robot]", "[machine.robot]\nport = 1"), "unknown keys in [machine.robot]"),
+        (('listen = ["tcp/0.0.0.0:7447"]', 'listen = ["0.0.0.0:7447"]'), "needs a protocol"),
+        (('listen = ["tcp/0.0.0.0:7447"]', "listen = 7447"), "must be a list of endpoints"),
+    ],
+)
+def test_machine_mistakes_are_named(write, change, message):
+    with pytest.raises(LaunchError) as e:
+        load(write(TWO.replace(*change)))
+    assert message in str(e.value)
+
+
+def test_a_client_needs_something_to_connect_to(write):
+    text = TWO.replace('router = ["tcp/10.0.0.9:7447"]', "").replace(
+        '[machine.workstation]\nlisten = ["tcp/10.0.0.1:7447"]',
+        "[machine.workstation]\nmode = 'client'",
+    )
+    with pytest.raises(LaunchError, match="client mode but connects to nothing"):
+        load(write(text))
+
+
+def test_unknown_machine_lookup_suggests(write):
+    spec = load(write(TWO))
+    with pytest.raises(LaunchError, match="did you mean 'robot'"):
+        spec.machine("robt")
+
+
+def test_settings_of_a_peer_machine(write):
+    spec = load(write(TWO))
+    own, kids = machine_settings(spec, "robot")
+    assert own.mode == "peer" and own.multicast is False
+    assert own.listen == ("tcp/0.0.0.0:7447",)
+    assert own.connect == ("tcp/10.0.0.1:7447", "tcp/10.0.0.9:7447")
+    # processes listen on the launcher's host, any port, and reach the launcher on loopback
+    assert kids.listen == ("tcp/0.0.0.0:0",)
+    assert kids.connect == ("tcp/127.0.0.1:7447", "tcp/10.0.0.1:7447", "tcp/10.0.0.9:7447")
+    assert kids.multicast is False
+    own, kids = machine_settings(spec, "workstation")
+    assert own.listen == ("tcp/10.0.0.1:7447",) and kids.listen == ("tcp/10.0.0.1:0",)
+    assert kids.connect == ("tcp/10.0.0.1:7447", "tcp/10.0.0.9:7447")
+    for s in (own, kids):
+        build_config(s)  # Zenoh accepts them
+
+
+def test_settings_of_a_client_machine_and_of_one_without_endpoints(write):
+    text = TWO.replace("[machine.robot]", "[machine.robot]\nmode = 'client'")
+    own, kids = machine_settings(load(write(text)), "robot")
+    assert own == kids and own.mode == "client" and own.listen == ()
+    assert own.connect == ("tcp/10.0.0.1:7447", "tcp/10.0.0.9:7447")
+    text = TWO.replace('listen = ["tcp/10.0.0.1:7447"]', "")
+    own, kids = machine_settings(load(write(text)), "workstation")
+    assert own.listen == () and kids.listen == (LOOPBACK_ANY,)
+    assert kids.connect == ("tcp/10.0.0.9:7447",)
