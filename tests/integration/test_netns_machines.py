@@ -1,0 +1,114 @@
+"""A run across two network namespaces joined by a veth pair: two machines as far as Zenoh sees.
+
+The world side runs in one namespace and the agent side in the other; each namespace has only
+loopback and its end of the veth pair, with an address that exists nowhere else, so the
+processes can meet only through the launch file's endpoints. Needs root (`ip netns add`); the
+namespaces (and with them the veth pair) are deleted afterwards.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import subprocess
+import textwrap
+from collections.abc import Iterator
+
+import becca_procs
+import pytest
+from becca_procs import BECCA, wait_gone
+from test_becca_run import reference
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+
+STEPS = 300
+PORT = 7447
+
+
+def _ip(*args: str) -> None:
+    r = subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
+    if r.returncode != 0:
+        raise RuntimeError(f"`ip {' '.join(args)}` failed: {r.stderr.strip()}")
+
+
+@pytest.fixture
+def two_namespaces() -> Iterator[dict[str, tuple[str, str]]]:
+    """Machine name → (namespace, address): A and B on one veth link, 10.213.X.1 and .2."""
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root (`ip netns add`); CI runs as root")
+    if shutil.which("ip") is None:
+        pytest.skip("the `ip` command (iproute2) is not installed")
+    tag = secrets.token_hex(3)
+    subnet = f"10.213.{int(tag[:2], 16)}"
+    ns = {"A": f"becca-{tag}-a", "B": f"becca-{tag}-b"}
+    veth = {"A": f"bca{tag}", "B": f"bcb{tag}"}
+    made: list[str] = []
+    try:
+        for name in ("A", "B"):
+            _ip("netns", "add", ns[name])
+            made.append(ns[name])
+        peer = ["peer", "name", veth["B"], "netns", ns["B"]]
+        _ip("link", "add", veth["A"], "netns", ns["A"], "type", "veth", *peer)
+        for i, name in enumerate(("A", "B"), start=1):
+            _ip("-n", ns[name], "link", "set", "lo", "up")
+            _ip("-n", ns[name], "addr", "add", f"{subnet}.{i}/24", "dev", veth[name])
+            _ip("-n", ns[name], "link", "set", veth[name], "up")
+    except RuntimeError as e:
+        for n in made:
+            subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
+        pytest.skip(f"network namespaces can't be made here: {e}")
+    try:
+        yield {name: (ns[name], f"{subnet}.{i}") for i, name in enumerate(("A", "B"), start=1)}
+    finally:
+        for n in made:
+            subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
+
+
+def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_namespaces):
+    (ns_a, addr_a), (ns_b, addr_b) = two_namespaces["A"], two_namespaces["B"]
+    path = tmp_path / "netns.toml"
+    path.write_text(
+        textwrap.dedent(f"""\
+        [run]
+        name = "netns-run"
+        steps = {STEPS}
+
+        [machine.A]      # the workstation: supervisor, reward, agent
+        listen = ["tcp/{addr_a}:{PORT}"]
+        [machine.B]      # the robot: world and preprocessing
+        listen = ["tcp/{addr_b}:{PORT}"]
+        connect = ["tcp/{addr_a}:{PORT}"]
+
+        [process.world]
+        machine = "B"
+        [process.preprocess]
+        machine = "B"
+        [process.reward]
+        machine = "A"
+        [process.agent]
+        machine = "A"
+        agent = "random"
+        """)
+    )
+
+    def in_ns(ns: str, args: list[str]):
+        with monkeypatch.context() as m:
+            m.setattr(becca_procs, "BECCA", ["ip", "netns", "exec", ns, *BECCA])
+            return becca(args)
+
+    b = in_ns(ns_b, ["launch", str(path), "--machine", "B", "--json"])
+    a = in_ns(ns_a, ["launch", str(path), "--machine", "A", "--json", "--no-progress"])
+    assert a.wait(60) == 0, a.stderr
+    assert b.wait(30) == 0, b.stderr
+    s = a.summary()
+    assert s["rewards_received"] == STEPS
+    assert s["reward_digest"] == reference(STEPS, 0)[0]
+    assert {p["name"]: p["machine"] for p in s["processes"]} == {
+        "world": "B",
+        "preprocess": "B",
+        "reward": "A",
+        "agent": "A",
+    }
+    assert b.summary()["stop"] == "end of run"
+    assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
