@@ -42,6 +42,7 @@ from schemas.specs import ArraySpec
 from .base import Arrays, Task, World
 from .mujoco_util import import_mujoco, load_model, physics_steps
 from .quad_grid import (
+    FAMILY,
     SHAPE,
     QuadGridPreprocess,
     QuadGridReward,
@@ -106,7 +107,13 @@ class Quad3DPhysics:
         joint = m.joint(JOINT)
         self._qpos = int(joint.qposadr[0])
         self._qvel = int(joint.dofadr[0])
-        self._rotors = [int(m.actuator(r).id) for r in ROTORS]
+        ids = [int(m.actuator(r).id) for r in ROTORS]
+        if ids != list(range(ids[0], ids[0] + len(ids))):
+            raise ValueError(
+                f"{MODEL_FILE}: rotor actuators {ROTORS} must be consecutive, ids={ids}"
+            )
+        self._rotors = slice(ids[0], ids[0] + len(ids))
+        """The rotors' slice of `data.ctrl` (a slice assigns faster than an index list)."""
         self.mass = float(body.subtreemass[0])
         self.gravity = -float(m.opt.gravity[2])
         rot = np.zeros(9)
@@ -114,11 +121,11 @@ class Quad3DPhysics:
         rot = rot.reshape(3, 3)
         self.inertia = np.diag(rot @ np.diag(body.inertia) @ rot.T).copy()
         """Body-frame moments of inertia about x, y, z, kg m^2."""
-        self.max_thrust = np.array([m.actuator_ctrlrange[a, 1] for a in self._rotors])
+        self.max_thrust = m.actuator_ctrlrange[self._rotors, 1].copy()
         # Mixer: (collective thrust, body torques x, y, z) of each rotor's unit thrust.
         com = body.ipos
         columns = []
-        for name, a in zip(ROTORS, self._rotors, strict=True):
+        for name, a in zip(ROTORS, ids, strict=True):
             x, y, _ = m.site(name).pos - com
             columns.append((1.0, y, -x, float(m.actuator_gear[a, 5])))
         self.mix = np.array(columns).T
@@ -271,7 +278,7 @@ class CascadedPid:
 class Quad3DWorld(World):
     """The flying quad: a commanded cell moved by `QuadGridRules`, flown to by `CascadedPid`."""
 
-    family = "quad_grid"
+    family = FAMILY
     obs_spec: ClassVar[dict[str, ArraySpec]] = {
         "position": ArraySpec("position", (3,), "int64"),
         "target": ArraySpec("target", (3,), "int64"),

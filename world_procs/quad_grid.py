@@ -46,6 +46,7 @@ from .lattice import (
     LatticeWorld,
     TabularOracle,
     lattice_oracle,
+    lattice_specs,
     one_hot,
 )
 
@@ -53,6 +54,7 @@ __all__ = [
     "ACTION_NAMES",
     "CELL_SIZE",
     "ENERGY_COST",
+    "FAMILY",
     "ORIGIN",
     "SHAPE",
     "STEPS",
@@ -67,6 +69,9 @@ __all__ = [
     "position_to_cell",
 ]
 
+FAMILY = "quad_grid"
+"""World family of every world flying this grid: the same family, sensors and actions let a
+checkpoint trained on `quad3d` load into an agent facing the MAVLink world."""
 SHAPE = (3, 3, 2)
 """Cells along x, y and z: 18 cells, small enough to learn in tens of thousands of steps."""
 CELL_SIZE = 1.0
@@ -117,7 +122,8 @@ class QuadGridRules(LatticeWorld):
     can also run by itself as a lattice world (a vehicle that arrives instantly).
     """
 
-    family = "quad_grid"
+    family = FAMILY
+    obs_spec, command_spec = lattice_specs(len(SHAPE))
     SHAPE = SHAPE
     WRAP = False
     JUMP_PROBABILITY = 0.0

@@ -138,6 +138,14 @@ def test_grid_conversions():
     assert c["step"].tolist() == [0, 1, 0] and c["effort"][0] == 3.0
 
 
+def test_grid_rules_run_as_a_lattice_world_and_share_the_family():
+    rules = quad_grid.QuadGridRules()
+    obs = rules.reset(seed=0)
+    obs = rules.step(command([1, 1, 1], 3.0))
+    assert obs.keys() == rules.obs_spec.keys() and obs["position"].shape == (3,)
+    assert quad3d.Quad3DWorld.family == quad_grid.FAMILY == make("quad3d").interface().family
+
+
 def _score(task, policy, steps: int, seed: int) -> float:
     obs = task.world.reset(seed=seed)
     rewards = []
