@@ -34,6 +34,10 @@ NAME's processes:
 
     [process.world]
     machine = "robot"
+
+A process may also have a restart policy: `restart = "on-failure"` (or "always"; default
+"never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart). Its
+launcher (the supervisor, or the machine agent of its machine) starts it again when it dies.
 """
 
 from __future__ import annotations
@@ -73,6 +77,9 @@ ROLE_MODULES: dict[str, str] = {
 
 LOCAL = "local"
 """The one machine of a launch file that names none: every process runs here."""
+RESTART_POLICIES = ("never", "on-failure", "always")
+"""When a process that ends before the run does is started again: never, only when it failed
+(a non-zero exit or a signal), or whatever its exit."""
 MODES = ("peer", "client")
 """Zenoh modes a machine's processes may use (a router is `becca router`, not a machine)."""
 
@@ -104,6 +111,12 @@ class ProcessSpec:
     args: dict[str, Any] = field(default_factory=dict)
     machine: str = LOCAL
     """The machine it runs on (a `[machine.NAME]` table)."""
+    restart: str = "never"
+    """Restart policy: never, on-failure or always (see RESTART_POLICIES)."""
+    max_restarts: int = 3
+    """Most restarts before its death fails the run."""
+    backoff_s: float = 1.0
+    """Wait before the first restart; doubled for each further one."""
 
     def argv(self) -> list[str]:
         """The process's own flags, from its table."""
@@ -227,6 +240,21 @@ class RunSpec:
                         " e.g. tcp/10.0.0.1:7447"
                     )
         for p in self.processes:
+            if p.restart not in RESTART_POLICIES:
+                raise LaunchError(
+                    f"{where} process {p.name!r}: restart must be one of {list(RESTART_POLICIES)},"
+                    f" got {p.restart!r}"
+                )
+            if type(p.max_restarts) is not int or p.max_restarts < 0:
+                raise LaunchError(
+                    f"{where} process {p.name!r}: max_restarts must be a whole number ≥ 0,"
+                    f" got {p.max_restarts!r}"
+                )
+            if type(p.backoff_s) not in (int, float) or p.backoff_s < 0:
+                raise LaunchError(
+                    f"{where} process {p.name!r}: backoff_s must be a number of seconds ≥ 0,"
+                    f" got {p.backoff_s!r}"
+                )
             if p.machine not in self.machines:
                 close = difflib.get_close_matches(p.machine, self.machines, n=1)
                 hint = f"; did you mean {close[0]!r}?" if close else ""
@@ -324,7 +352,8 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         machine = table.pop("machine", supervisor)
         if not isinstance(machine, str):
             raise LaunchError(f"{path}: [process.{name}] machine must be a string, got {machine!r}")
-        procs.append(ProcessSpec(name, module, table, machine))
+        policy = {k: table.pop(k) for k in ("restart", "max_restarts", "backoff_s") if k in table}
+        procs.append(ProcessSpec(name, module, table, machine, **policy))
     run_name = run.pop("name", None)
     spec = RunSpec(
         run=str(run_name or new_run_id(task)),

@@ -107,13 +107,16 @@ class MachineAgent(Supervisor):
             "run": self.spec.run,
             "machine": machine,
             "processes": self._process_summary(),
+            "restarts": dict(self.restarts),
             "stop": self.stop_reason,
         }
 
     def _report_deaths(self, when: str) -> None:
-        """Logs each child that has exited with an error, once."""
+        """Logs each child that has exited with an error, once (a restartable one: `_dead` does)."""
         for c in self.children:
             code = c.proc.poll()
+            if self.spec.process(c.name).restart != "never":
+                continue
             if c.name not in self.reported and code is not None and code != 0:
                 self.reported.add(c.name)
                 log.error("%s", self._death_report(c, when))
@@ -121,6 +124,10 @@ class MachineAgent(Supervisor):
     def _watch(self) -> None:
         t0 = time.monotonic()
         while not self.stopped.wait(0.05):
+            dead = self._dead()  # restarts what its policy restarts
+            if dead is not None and self.spec.process(dead.name).restart != "never":
+                # the supervisor ignores the token of a process that may come back: say it won't
+                raise RunFailed(self._death_report(dead, "before the run's stop"))
             self._report_deaths("before the run's stop")
             if self.supervisor_gone.is_set() and not self.stopped.wait(SUPERVISOR_GONE_GRACE_S):
                 raise RunFailed(

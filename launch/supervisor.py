@@ -34,7 +34,7 @@ from schemas.keys import RunKeys
 from schemas.messages import Control, Reward, Stats, decode, encode
 
 from .launchfile import ProcessSpec, RunSpec
-from .machines import machine_key, machine_settings
+from .machines import all_machines_key, machine_key, machine_settings
 from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Supervisor", "RunFailed", "SupervisorConfig"]
@@ -48,6 +48,8 @@ ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worke
 steps/s on 2 cores); a user's own ZENOH_RUNTIME wins."""
 FAILURE_GRACE_S = 2.0
 """After a failure, how long the other processes get to stop before they are terminated."""
+MAX_BACKOFF_S = 30.0
+"""Longest wait before a restart, however many came before."""
 TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
 
@@ -88,6 +90,8 @@ class Child:
     )
     pump: threading.Thread | None = None
     """Copies the child's stderr into `tail` (and onto our stderr)."""
+    restart_at: float | None = None
+    """When its restart policy starts it again (monotonic time); None: not due for one."""
 
 
 def free_port() -> int:
@@ -120,6 +124,11 @@ class Supervisor:
         """The processes this launcher spawns; the rest run on other machines."""
         self.alive: set[str] = set()
         self.ever_alive: set[str] = set()
+        self.restarts: collections.Counter[str] = collections.Counter()
+        """Restarts so far per local process."""
+        self.machines_alive: set[str] = set()
+        self.machines_seen: set[str] = set()
+        self._kids = ZenohSettings()
         self.first_reward = threading.Event()
         self.final_stats: dict[str, dict[str, Any]] = {}
         self.latest_stats: dict[str, dict[str, Any]] = {}
@@ -159,6 +168,15 @@ class Supervisor:
             else:
                 self.alive.discard(name)
 
+    def _on_machine(self, sample: zenoh.Sample) -> None:
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.machines_alive.add(name)
+                self.machines_seen.add(name)
+            else:
+                self.machines_alive.discard(name)
+
     def _on_reward(self, sample: zenoh.Sample) -> None:
         """Only the first reward matters here: it shows the loop is closed."""
         try:
@@ -194,36 +212,40 @@ class Supervisor:
     # --- children -----------------------------------------------------------------------------
 
     def _spawn(self, kids: ZenohSettings) -> None:
+        self._kids = kids
+        for p in self.local:
+            self.children.append(self._start(p))
+
+    def _start(self, p: ProcessSpec) -> Child:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
-        for p in self.local:
-            extra = {"task": self.spec.task}
-            if p.name == "agent":
-                extra["seed"] = self.spec.seed
-            args = {**extra, **p.args}
-            spec = replace(p, args=args)
-            cmd = [
-                sys.executable,
-                "-m",
-                p.module,
-                "--run",
-                self.spec.run,
-                *kids.to_args(),
-                *spec.argv(),
-            ]
-            log.debug("spawning %s: %s", p.name, " ".join(cmd))
-            proc = subprocess.Popen(
-                cmd,
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE,
-                env=env,
-                start_new_session=True,
-            )
-            child = Child(p.name, proc)
-            child.pump = threading.Thread(target=self._pump, args=(child,), daemon=True)
-            child.pump.start()
-            self.children.append(child)
+        extra = {"task": self.spec.task}
+        if p.name == "agent":
+            extra["seed"] = self.spec.seed
+        args = {**extra, **p.args}
+        spec = replace(p, args=args)
+        cmd = [
+            sys.executable,
+            "-m",
+            p.module,
+            "--run",
+            self.spec.run,
+            *self._kids.to_args(),
+            *spec.argv(),
+        ]
+        log.debug("spawning %s: %s", p.name, " ".join(cmd))
+        proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            env=env,
+            start_new_session=True,
+        )
+        child = Child(p.name, proc)
+        child.pump = threading.Thread(target=self._pump, args=(child,), daemon=True)
+        child.pump.start()
+        return child
 
     def _pump(self, child: Child) -> None:
         assert child.proc.stderr is not None
@@ -235,9 +257,40 @@ class Supervisor:
                     _write_line(line)
 
     def _dead(self) -> Child | None:
-        for c in self.children:
-            if c.proc.poll() is not None:
+        """A child that died and that its restart policy does not start again.
+
+        Restarts the others, each once its backoff has passed.
+        """
+        for i, c in enumerate(self.children):
+            code = c.proc.poll()
+            if code is None:
+                continue
+            p = self.spec.process(c.name)
+            n = self.restarts[c.name]
+            wanted = p.restart == "always" or (p.restart == "on-failure" and code != 0)
+            if not wanted or n >= p.max_restarts:
                 return c
+            now = time.monotonic()
+            if c.restart_at is None:
+                c.restart_at = now + min(p.backoff_s * 2**n, MAX_BACKOFF_S)
+                if c.pump is not None:
+                    c.pump.join(1.0)
+                tail = "\n".join(f"    {line}" for line in list(c.tail)[-4:])
+                log.warning(
+                    "process %r (pid %d) %s; restarting it in %.1f s (restart %d of %d, policy %s)%s",
+                    c.name,
+                    c.proc.pid,
+                    _exit_text(code),
+                    c.restart_at - now,
+                    n + 1,
+                    p.max_restarts,
+                    p.restart,
+                    f"; its last lines:\n{tail}" if tail else "",
+                )
+            elif now >= c.restart_at:
+                self.restarts[c.name] += 1
+                self.children[i] = self._start(p)
+                log.info("restarted %r as pid %d", c.name, self.children[i].proc.pid)
         return None
 
     def _remote(self) -> list[ProcessSpec]:
@@ -248,9 +301,17 @@ class Supervisor:
         """A process of another machine whose liveliness token went away."""
         with self._lock:
             for p in self._remote():
+                if p.restart != "never":
+                    continue  # its machine restarts it, or leaves the bus when it gives up
                 if p.name in self.ever_alive and p.name not in self.alive:
                     return p
         return None
+
+    def _machine_gone(self) -> str | None:
+        """Another machine whose launcher left the bus."""
+        with self._lock:
+            gone = self.machines_seen - self.machines_alive - {self.cfg.machine}
+        return min(gone) if gone else None
 
     def _vanish_report(self, p: ProcessSpec, when: str) -> str:
         with self._lock:
@@ -269,8 +330,10 @@ class Supervisor:
         tail = "\n".join(f"    {line}" for line in list(c.tail)[-8:])
         with self._lock:
             steps = {n: st.get("last_step") for n, st in self.latest_stats.items()}
+        n = self.restarts[c.name]
+        again = f" after {n} restart{'s' if n > 1 else ''}" if n else ""
         return (
-            f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}"
+            f"process {c.name!r} (pid {c.proc.pid}) {_exit_text(code)} {when}{again}"
             + f"; last step seen per process: {steps}"
             + (f"; its last lines:\n{tail}" if tail else "")
         )
@@ -310,6 +373,9 @@ class Supervisor:
             token = None  # held: a dropped token is withdrawn
             if self.cfg.machine is not None:
                 token = session.liveliness().declare_token(machine_key(self.keys, self.cfg.machine))
+                session.liveliness().declare_subscriber(
+                    all_machines_key(self.keys), self._on_machine, history=True
+                )
             session.liveliness().declare_subscriber(
                 self.keys.all_alive, self._on_alive, history=True
             )
@@ -413,6 +479,12 @@ class Supervisor:
                 gone = self._vanished()
                 if gone is not None and not self.done.is_set():
                     raise RunFailed(self._vanish_report(gone, f"at step {n}"))
+                machine = self._machine_gone()
+                if machine is not None and not self.done.is_set():
+                    raise RunFailed(
+                        f"the launcher of machine {machine!r} left the bus at step {n}"
+                        " (see its log for why)"
+                    )
             if bar is not None:
                 bar.update(self.spec.steps - bar.n)
         finally:
@@ -452,6 +524,7 @@ class Supervisor:
             "first_step_s": round(t_first - t_launch, 3),
             "wall_s": round(t_done - t_launch, 3),
             "processes": self._process_summary(),
+            "restarts": dict(self.restarts),
             "rejected": {
                 name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())
             },

@@ -133,3 +133,31 @@ def test_settings_of_a_client_machine_and_of_one_without_endpoints(write):
     own, kids = machine_settings(load(write(text)), "workstation")
     assert own.listen == () and kids.listen == (LOOPBACK_ANY,)
     assert kids.connect == ("tcp/10.0.0.9:7447",)
+
+
+def test_restart_policy_of_a_process(write):
+    text = TWO.replace(
+        'agent = "random"',
+        'agent = "random"\nrestart = "on-failure"\nmax_restarts = 5\nbackoff_s = 0.5',
+    )
+    spec = load(write(text))
+    agent = spec.process("agent")
+    assert (agent.restart, agent.max_restarts, agent.backoff_s) == ("on-failure", 5, 0.5)
+    assert agent.args == {"agent": "random"}  # not flags of the process
+    world = spec.process("world")
+    assert (world.restart, world.max_restarts, world.backoff_s) == ("never", 3, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('restart = "sometimes"', "restart must be one of ['never', 'on-failure', 'always']"),
+        ("max_restarts = -1", "max_restarts must be a whole number ≥ 0"),
+        ("max_restarts = 1.5", "max_restarts must be a whole number ≥ 0"),
+        ('backoff_s = "1"', "backoff_s must be a number of seconds ≥ 0"),
+    ],
+)
+def test_restart_policy_mistakes(write, line, message):
+    with pytest.raises(LaunchError) as e:
+        load(write(TWO.replace('agent = "random"', f'agent = "random"\n{line}')))
+    assert "process 'agent'" in str(e.value) and message in str(e.value)
