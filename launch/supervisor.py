@@ -48,6 +48,9 @@ ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worke
 steps/s on 2 cores); a user's own ZENOH_RUNTIME wins."""
 FAILURE_GRACE_S = 2.0
 """After a failure, how long the other processes get to stop before they are terminated."""
+PAUSE_WARN_S = 2.0
+"""Time without a new step after which the supervisor says the run is paused (a cut link,
+a busy machine), long before it fails it on the stall timeout."""
 MAX_BACKOFF_S = 30.0
 """Longest wait before a restart, however many came before."""
 TAIL_LINES = 20
@@ -358,6 +361,17 @@ class Supervisor:
 
     # --- the run ------------------------------------------------------------------------------
 
+    def _pause_report(self, n: int, for_s: float) -> str:
+        with self._lock:
+            missing = sorted({p.name for p in self.spec.processes} - self.alive)
+            steps = {name: st.get("last_step") for name, st in self.latest_stats.items()}
+        return (
+            f"run paused at step {n}: no new step for {for_s:.1f} s"
+            + (f"; not on the bus: {missing}" if missing else "")
+            + f"; last step seen per process: {steps}; the run fails after"
+            f" {self.cfg.stall_timeout_s:g} s without progress"
+        )
+
     def _stall_diagnosis(self) -> str:
         with self._lock:
             steps = {n: s.get("last_step") for n, s in self.latest_stats.items()}
@@ -450,6 +464,7 @@ class Supervisor:
         bar = _progress(self.spec.steps, self.cfg.progress)
         last_sent = 0.0
         last_n, last_change = 0, time.monotonic()
+        paused = False
         t_first: float | None = None
         try:
             while not self.done.wait(0.02):
@@ -464,6 +479,9 @@ class Supervisor:
                         last_sent = now
                 n, recent = self._progress_numbers()
                 if n != last_n:
+                    if paused:
+                        paused = False
+                        log.info("run resumed at step %d after %.1f s", n, now - last_change)
                     last_n, last_change = n, now
                     if bar is not None:
                         bar.update(n - bar.n)
@@ -473,6 +491,9 @@ class Supervisor:
                             )
                 elif now - last_change > self.cfg.stall_timeout_s:
                     raise RunFailed(self._stall_diagnosis())
+                elif t_first is not None and not paused and now - last_change > PAUSE_WARN_S:
+                    paused = True
+                    log.warning("%s", self._pause_report(n, now - last_change))
                 dead = self._dead()
                 if dead is not None and not self.done.is_set():
                     raise RunFailed(self._death_report(dead, f"at step {n}"))

@@ -2,7 +2,8 @@
 
 The world side runs in one namespace and the agent side in the other; each namespace has only
 loopback and its end of the veth pair, with an address that exists nowhere else, so the
-processes can meet only through the launch file's endpoints. Needs root (`ip netns add`); the
+processes can meet only through the launch file's endpoints. Cutting the link for a few seconds
+pauses the run (the supervisor says so) and it resumes. Needs root (`ip netns add`); the
 namespaces (and with them the veth pair) are deleted afterwards.
 """
 
@@ -11,8 +12,10 @@ from __future__ import annotations
 import os
 import secrets
 import shutil
+import signal
 import subprocess
 import textwrap
+import time
 from collections.abc import Iterator
 
 import becca_procs
@@ -20,10 +23,15 @@ import pytest
 from becca_procs import BECCA, wait_gone
 from test_becca_run import reference
 
+from launch.supervisor import PAUSE_WARN_S
+
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 STEPS = 300
 PORT = 7447
+CUT_S = 3.0
+"""How long the link is down: past the pause warning, well inside Zenoh's 10 s lease and the
+world's 10 s step timeout (TCP retransmits within a few seconds of the link coming back)."""
 
 
 def _ip(*args: str) -> None:
@@ -33,8 +41,8 @@ def _ip(*args: str) -> None:
 
 
 @pytest.fixture
-def two_namespaces() -> Iterator[dict[str, tuple[str, str]]]:
-    """Machine name → (namespace, address): A and B on one veth link, 10.213.X.1 and .2."""
+def two_namespaces() -> Iterator[dict[str, tuple[str, str, str]]]:
+    """Machine name → (namespace, address, veth): A and B on one veth link, 10.213.X.1 and .2."""
     if os.geteuid() != 0:
         pytest.skip("network namespaces need root (`ip netns add`); CI runs as root")
     if shutil.which("ip") is None:
@@ -59,20 +67,22 @@ def two_namespaces() -> Iterator[dict[str, tuple[str, str]]]:
             subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
         pytest.skip(f"network namespaces can't be made here: {e}")
     try:
-        yield {name: (ns[name], f"{subnet}.{i}") for i, name in enumerate(("A", "B"), start=1)}
+        yield {
+            name: (ns[name], f"{subnet}.{i}", veth[name]) for i, name in enumerate(("A", "B"), 1)
+        }
     finally:
         for n in made:
             subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
 
 
-def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_namespaces):
-    (ns_a, addr_a), (ns_b, addr_b) = two_namespaces["A"], two_namespaces["B"]
+def _launch_file(tmp_path, two_namespaces, steps: int) -> str:
+    addr_a, addr_b = two_namespaces["A"][1], two_namespaces["B"][1]
     path = tmp_path / "netns.toml"
     path.write_text(
         textwrap.dedent(f"""\
         [run]
         name = "netns-run"
-        steps = {STEPS}
+        steps = {steps}
 
         [machine.A]      # the workstation: supervisor, reward, agent
         listen = ["tcp/{addr_a}:{PORT}"]
@@ -91,14 +101,25 @@ def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_n
         agent = "random"
         """)
     )
+    return str(path)
+
+
+def _start(becca, monkeypatch, two_namespaces, path: str):
+    """`becca launch PATH --machine B` in B's namespace, then A in A's; returns (a, b)."""
 
     def in_ns(ns: str, args: list[str]):
         with monkeypatch.context() as m:
             m.setattr(becca_procs, "BECCA", ["ip", "netns", "exec", ns, *BECCA])
             return becca(args)
 
-    b = in_ns(ns_b, ["launch", str(path), "--machine", "B", "--json"])
-    a = in_ns(ns_a, ["launch", str(path), "--machine", "A", "--json", "--no-progress"])
+    b = in_ns(two_namespaces["B"][0], ["launch", path, "--machine", "B", "--json"])
+    a = in_ns(two_namespaces["A"][0], ["launch", path, "--machine", "A", "--json", "--no-progress"])
+    return a, b
+
+
+def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_namespaces):
+    path = _launch_file(tmp_path, two_namespaces, STEPS)
+    a, b = _start(becca, monkeypatch, two_namespaces, path)
     assert a.wait(60) == 0, a.stderr
     assert b.wait(30) == 0, b.stderr
     s = a.summary()
@@ -112,3 +133,23 @@ def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_n
     }
     assert b.summary()["stop"] == "end of run"
     assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
+
+
+def test_a_cut_link_pauses_the_run_and_it_resumes(becca, tmp_path, monkeypatch, two_namespaces):
+    path = _launch_file(tmp_path, two_namespaces, 10_000_000)
+    a, b = _start(becca, monkeypatch, two_namespaces, path)
+    a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    ns_a, _, veth_a = two_namespaces["A"]
+    _ip("-n", ns_a, "link", "set", veth_a, "down")
+    try:
+        paused = a.wait_for_line(r"run paused at step \d+: no new step for", timeout_s=10)
+        time.sleep(max(0.0, CUT_S - PAUSE_WARN_S))
+    finally:
+        _ip("-n", ns_a, "link", "set", veth_a, "up")
+    assert "the run fails after 15 s without progress" in paused, paused
+    a.wait_for_line(r"run resumed at step \d+ after", timeout_s=20)
+    children = {**a.child_modules(), **b.child_modules()}
+    a.proc.send_signal(signal.SIGINT)
+    assert a.wait(30) == 130, a.stderr
+    assert b.wait(30) == 1, b.stderr
+    assert not wait_gone(children, 15)
