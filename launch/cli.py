@@ -120,6 +120,29 @@ class Status:
     """Seconds to listen for tokens and stats (processes send stats twice a second)."""
     json: bool = False
     """Print the processes as one JSON object instead of a table."""
+    launch: Path | None = None
+    """Join as a process of this launch file's --machine would (its endpoints, its TLS
+    certificates) instead of --connect; --run defaults to the file's run."""
+    machine: str | None = None
+    """With --launch: the machine to join as (default: the supervisor's)."""
+    cfg: tuple[str, ...] = ()
+    """Zenoh config overrides KEY:VALUE (JSON5 value), e.g. TLS certificate paths."""
+
+
+@dataclass
+class Certs:
+    """Make a CA and a certificate per machine for a TLS run (`[tls]` in the launch file).
+
+    Writes ca.pem, ca.key and NAME.pem, NAME.key per machine into OUT (an existing CA there is
+    kept). Copy ca.pem and a machine's own pair to each machine; keep ca.key private.
+    """
+
+    out: tyro.conf.Positional[Path]
+    """Folder for the certificates."""
+    machine: tuple[str, ...] = ()
+    """Machines as NAME or NAME=HOST,HOST (hosts the certificate names besides localhost)."""
+    launch: Path | None = None
+    """Take the machines, and the hosts of their listen endpoints, from this launch file."""
 
 
 @dataclass
@@ -284,6 +307,7 @@ Command = (
     | Annotated[Launch, tyro.conf.subcommand("launch")]
     | Annotated[Router, tyro.conf.subcommand("router")]
     | Annotated[Status, tyro.conf.subcommand("status")]
+    | Annotated[Certs, tyro.conf.subcommand("certs")]
     | Annotated[BenchLoop, tyro.conf.subcommand("bench-loop")]
     | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
     | Annotated[BenchSuite, tyro.conf.subcommand("bench-suite")]
@@ -386,7 +410,7 @@ def _check_machine(spec, cmd: Launch) -> None:
 
 def dispatch(cmd: object) -> int:
     """Runs one parsed subcommand; returns the exit code."""
-    from .launchfile import ProcessSpec, default_spec, load
+    from .launchfile import LaunchError, ProcessSpec, default_spec, load
 
     if isinstance(cmd, Run):
         agent_args = {}
@@ -431,11 +455,36 @@ def dispatch(cmd: object) -> int:
     if isinstance(cmd, Status):
         from .status import format_table, gather
 
-        settings = ZenohSettings(
-            cmd.mode, cmd.connect, multicast=None if not cmd.connect else False
-        )
-        rows = gather(settings, cmd.run, cmd.wait)
+        run = cmd.run
+        if cmd.launch is not None:
+            from .machines import machine_settings
+
+            spec = load(cmd.launch)
+            _, settings = machine_settings(spec, cmd.machine or spec.supervisor)
+            settings.cfg += cmd.cfg
+            run = run or spec.run
+        else:
+            settings = ZenohSettings(
+                cmd.mode, cmd.connect, multicast=None if not cmd.connect else False, cfg=cmd.cfg
+            )
+        rows = gather(settings, run, cmd.wait)
         print(json.dumps({"processes": rows}) if cmd.json else format_table(rows))
+        return 0
+    if isinstance(cmd, Certs):
+        from .certs import make_certs
+        from .machines import hosts_of
+
+        machines: dict[str, list[str]] = {}
+        if cmd.launch is not None:
+            spec = load(cmd.launch)
+            machines = {name: hosts_of(m.listen) for name, m in spec.machines.items()}
+        for item in cmd.machine:
+            name, _, hosts = item.partition("=")
+            machines[name] = [h for h in hosts.split(",") if h]
+        if not machines:
+            raise LaunchError("becca certs: name the machines (--machine NAME) or --launch FILE")
+        for path in make_certs(cmd.out, machines):
+            print(path)
         return 0
     if isinstance(cmd, BenchLoop):
         from .bench_loop import bench_loop

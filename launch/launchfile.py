@@ -32,6 +32,10 @@ NAME's processes:
     connect = ["tcp/10.0.0.1:7447"]
     mode = "peer"                  # or "client": every process of the machine via the router
 
+    [tls]                          # optional: mutual TLS; every endpoint is then tls/HOST:PORT
+    ca = "certs/ca.pem"            # from `becca certs`; machine NAME uses certs/NAME.pem and
+                                   # certs/NAME.key unless its table names `cert` and `key`
+
     [process.world]
     machine = "robot"
 
@@ -100,6 +104,10 @@ class MachineSpec:
     """Endpoints of other machines (or of the router) to connect to."""
     mode: str = "peer"
     """peer: the processes mesh directly; client: they all go through the router."""
+    cert: str | None = None
+    """With [tls]: the machine's certificate (default: NAME.pem beside the CA)."""
+    key: str | None = None
+    """With [tls]: the machine's private key (default: NAME.key beside the CA)."""
 
 
 @dataclass
@@ -150,6 +158,8 @@ class RunSpec:
     """Endpoints of a router every machine connects to."""
     run_named: bool = True
     """False when the run id was made up here, so other machines would not share it."""
+    tls_ca: str | None = None
+    """With a [tls] table: the CA every process's certificate must be signed by (mutual TLS)."""
 
     def on(self, machine: str) -> list[ProcessSpec]:
         """The processes that run on `machine`."""
@@ -239,6 +249,11 @@ class RunSpec:
                         f"{where} [machine.{m.name}] endpoint {ep!r} needs a protocol,"
                         " e.g. tcp/10.0.0.1:7447"
                     )
+                if self.tls_ca is not None and not ep.startswith("tls/"):
+                    raise LaunchError(
+                        f"{where} with [tls] every endpoint must be tls/HOST:PORT;"
+                        f" [machine.{m.name}] has {ep!r}"
+                    )
         for p in self.processes:
             if p.restart not in RESTART_POLICIES:
                 raise LaunchError(
@@ -321,13 +336,13 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         raise LaunchError(f"cannot read launch file {path}: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise LaunchError(f"{path}: not valid TOML: {e}") from None
-    unknown = set(doc) - {"run", "process", "machine"}
+    unknown = set(doc) - {"run", "process", "machine", "tls"}
     if unknown:
         raise LaunchError(
             f"{path}: unknown top-level tables {sorted(unknown)}"
-            " (expected [run], [process.NAME] and [machine.NAME])"
+            " (expected [run], [process.NAME], [machine.NAME] and [tls])"
         )
-    for table in ("run", "process", "machine"):
+    for table in ("run", "process", "machine", "tls"):
         if not isinstance(doc.get(table, {}), dict):
             raise LaunchError(f"{path}: {table} must be a table ([{table}]), got {doc[table]!r}")
     run = dict(doc.get("run", {}))
@@ -336,7 +351,8 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         given["name"] = given.pop("run")  # [run] calls the run id `name`
     run.update(given)
     task = run.pop("task", "grid1d")
-    machines = _machines(path, doc.get("machine", {}))
+    tls_ca = _tls(path, doc.get("tls"))
+    machines = _machines(path, doc.get("machine", {}), tls_ca)
     supervisor = str(run.pop("supervisor", next(iter(machines))))
     router = _endpoints(path, "[run] router", run.pop("router", []))
     procs = []
@@ -366,6 +382,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         supervisor=supervisor,
         router=router,
         run_named=bool(run_name),
+        tls_ca=tls_ca,
     )
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
@@ -382,7 +399,24 @@ def _endpoints(path: Path, where: str, value: Any) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _machines(path: Path, tables: dict[str, Any]) -> dict[str, MachineSpec]:
+def _tls(path: Path, table: dict[str, Any] | None) -> str | None:
+    """The CA of a `[tls]` table (a path relative to the launch file), or None."""
+    if table is None:
+        return None
+    table = dict(table)
+    ca = table.pop("ca", None)
+    if table:
+        raise LaunchError(f"{path}: unknown keys in [tls]: {sorted(table)} (expected ca)")
+    if not isinstance(ca, str):
+        raise LaunchError(
+            f'{path}: [tls] needs ca = "certs/ca.pem" (make one with `becca certs`), got {ca!r}'
+        )
+    return str(path.parent / ca)
+
+
+def _machines(
+    path: Path, tables: dict[str, Any], tls_ca: str | None = None
+) -> dict[str, MachineSpec]:
     """The `[machine.NAME]` tables; one local machine when there are none."""
     if not tables:
         return {LOCAL: MachineSpec(LOCAL)}
@@ -398,8 +432,16 @@ def _machines(path: Path, tables: dict[str, Any]) -> dict[str, MachineSpec]:
             connect=_endpoints(path, f"{where} connect", table.pop("connect", [])),
             mode=str(table.pop("mode", "peer")),
         )
+        for attr in ("cert", "key"):
+            value = table.pop(attr, None)
+            if value is not None:
+                setattr(out[name], attr, str(path.parent / str(value)))
+            elif tls_ca is not None:
+                ext = "pem" if attr == "cert" else "key"
+                setattr(out[name], attr, str(Path(tls_ca).parent / f"{name}.{ext}"))
         if table:
             raise LaunchError(
-                f"{path}: unknown keys in {where}: {sorted(table)} (expected listen, connect, mode)"
+                f"{path}: unknown keys in {where}: {sorted(table)}"
+                " (expected listen, connect, mode, cert, key)"
             )
     return out

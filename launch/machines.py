@@ -9,14 +9,16 @@ process goes through the router. Multicast scouting is always off across machine
 
 from __future__ import annotations
 
+import json
 import re
+from pathlib import Path
 
 from schemas.keys import RunKeys
 
-from .launchfile import RunSpec
+from .launchfile import LaunchError, RunSpec
 from .zenoh_config import LOOPBACK_ANY, ZenohSettings
 
-__all__ = ["machine_settings", "machine_key", "all_machines_key"]
+__all__ = ["machine_settings", "machine_key", "all_machines_key", "hosts_of"]
 
 _ENDPOINT = re.compile(r"^(?P<proto>[a-z0-9]+)/(?P<host>\[[^\]]*\]|[^:\[\]]*):(?P<port>[^?#]*)")
 """`proto/host:port`, an IPv6 host in brackets, optional `?metadata` or `#config` after."""
@@ -41,24 +43,56 @@ def _split(endpoint: str) -> tuple[str, str, str]:
     return m["proto"], m["host"], m["port"]
 
 
+def hosts_of(endpoints: tuple[str, ...]) -> list[str]:
+    """The hosts of `endpoints` (what a machine's certificate must name)."""
+    return [_split(ep)[1] for ep in endpoints]
+
+
 def machine_settings(spec: RunSpec, machine: str) -> tuple[ZenohSettings, ZenohSettings]:
     """Settings of `machine`'s launcher session and of the processes it starts."""
     m = spec.machine(machine)
     upstream = (*m.connect, *(r for r in spec.router if r not in m.connect))
+    tls = _tls_cfg(spec, machine)
     if m.mode == "client":
-        own = ZenohSettings(mode="client", connect=upstream, multicast=False)
+        own = ZenohSettings(mode="client", connect=upstream, multicast=False, cfg=tls)
         return own, own
-    own = ZenohSettings(mode="peer", listen=m.listen, connect=upstream, multicast=False)
+    own = ZenohSettings(mode="peer", listen=m.listen, connect=upstream, multicast=False, cfg=tls)
     kid_listen: list[str] = []
     to_launcher: list[str] = []
     for ep in m.listen:
         proto, host, _ = _split(ep)
         kid_listen.append(f"{proto}/{host}:0")
         to_launcher.append(f"{proto}/{_WILDCARD.get(host, host)}:{_split(ep)[2]}")
+    default_listen = "tls/127.0.0.1:0" if tls else LOOPBACK_ANY
     kids = ZenohSettings(
         mode="peer",
-        listen=tuple(dict.fromkeys(kid_listen)) or (LOOPBACK_ANY,),
+        listen=tuple(dict.fromkeys(kid_listen)) or (default_listen,),
         connect=(*to_launcher, *upstream),
         multicast=False,
+        cfg=tls,
     )
     return own, kids
+
+
+def _tls_cfg(spec: RunSpec, machine: str) -> tuple[str, ...]:
+    """`--cfg` items for mutual TLS with `machine`'s certificate; () without [tls]."""
+    if spec.tls_ca is None:
+        return ()
+    m = spec.machine(machine)
+    files = {"CA": spec.tls_ca, "certificate": m.cert, "key": m.key}
+    for what, file in files.items():
+        if file is None or not Path(file).is_file():
+            raise LaunchError(
+                f"{spec.source}: machine {machine!r} needs its TLS {what} {file}; make the"
+                f" certificates with `becca certs DIR --launch {spec.source}` and copy ca.pem,"
+                f" {machine}.pem and {machine}.key to this machine"
+            )
+    values = {
+        "root_ca_certificate": spec.tls_ca,
+        "listen_certificate": m.cert,
+        "listen_private_key": m.key,
+        "connect_certificate": m.cert,
+        "connect_private_key": m.key,
+        "enable_mtls": True,
+    }
+    return tuple(f"transport/link/tls/{k}:{json.dumps(v)}" for k, v in values.items())

@@ -196,7 +196,7 @@ def test_machine_launch_mistakes_are_clear_errors(tmp_path, edit, args, message)
     assert "ready on" not in r.stderr
 
 
-@pytest.mark.parametrize("sub", ["router", "status"])
+@pytest.mark.parametrize("sub", ["router", "status", "certs"])
 def test_help_of_the_machine_commands(sub):
     r = subprocess.run(
         [*BECCA, sub, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60

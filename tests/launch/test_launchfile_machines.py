@@ -161,3 +161,45 @@ def test_restart_policy_mistakes(write, line, message):
     with pytest.raises(LaunchError) as e:
         load(write(TWO.replace('agent = "random"', f'agent = "random"\n{line}')))
     assert "process 'agent'" in str(e.value) and message in str(e.value)
+
+
+TLS = (
+    TWO.replace("tcp/", "tls/").replace("[machine.robot]", '[machine.robot]\ncert = "robot/me.pem"')
+    + '\n[tls]\nca = "certs/ca.pem"\n'
+)
+
+
+def test_tls_paths_are_relative_to_the_launch_file(write):
+    path = write(TLS)
+    spec = load(path)
+    assert spec.tls_ca == str(path.parent / "certs/ca.pem")
+    ws, robot = spec.machines["workstation"], spec.machines["robot"]
+    assert (ws.cert, ws.key) == (
+        str(path.parent / "certs/workstation.pem"),
+        str(path.parent / "certs/workstation.key"),
+    )
+    assert robot.cert == str(path.parent / "robot/me.pem")
+    assert robot.key == str(path.parent / "certs/robot.key")
+
+
+def test_tls_needs_tls_endpoints_and_a_ca(write):
+    with pytest.raises(LaunchError, match="every endpoint must be tls/HOST:PORT"):
+        load(write(TWO + '\n[tls]\nca = "certs/ca.pem"\n'))
+    with pytest.raises(LaunchError, match=r"\[tls\] needs ca = "):
+        load(write(TLS.replace('ca = "certs/ca.pem"', "ca = 1")))
+    with pytest.raises(LaunchError, match=r"unknown keys in \[tls\]: \['cert'\]"):
+        load(write(TLS.replace('ca = "certs/ca.pem"', 'ca = "x"\ncert = "y"')))
+
+
+def test_tls_settings_name_the_machines_certificate(write, tmp_path):
+    spec = load(write(TLS))
+    with pytest.raises(LaunchError, match="becca certs DIR --launch"):
+        machine_settings(spec, "workstation")  # no files yet
+    for f in (spec.tls_ca, spec.machines["workstation"].cert, spec.machines["workstation"].key):
+        Path(f).parent.mkdir(parents=True, exist_ok=True)
+        Path(f).write_text("x")
+    own, kids = machine_settings(spec, "workstation")
+    assert own.cfg == kids.cfg
+    assert f'transport/link/tls/root_ca_certificate:"{spec.tls_ca}"' in own.cfg
+    assert "transport/link/tls/enable_mtls:true" in own.cfg
+    assert kids.listen == ("tls/10.0.0.1:0",)
