@@ -113,6 +113,8 @@ from a lot, coarse enough that each bin is visited often in a few thousand steps
 ACTION_LEVELS = 5
 """Action channels per Box action element: low, half-low, middle, half-high, high."""
 ACTIVE_THRESHOLD = 0.1
+RANDOM_ACTION = int(np.iinfo(np.int64).min)
+"""Command value meaning "no channel active, draw an action" (no real action is this low)."""
 """An action channel counts as active above this (BECCA's deliberate actions are 1)."""
 UNBOUNDED_FALLBACK = 10.0
 """Range (+-) assumed for an infinite Box bound of an environment not in `KNOWN_ENVS`."""
@@ -163,8 +165,10 @@ class EnvDefaults:
     """Names of the Box observation elements (for sensor names)."""
     action_names: tuple[str, ...] | None = None
     """Names of the discrete actions."""
-    default_action: int = 0
-    """Discrete action taken when no channel is active (the no-op where there is one)."""
+    default_action: int | None = 0
+    """Discrete action taken when no channel is active (the no-op where there is one); None:
+    a uniformly random action drawn from the world's seeded generator, for environments with
+    no no-op, where any fixed action would bias the run."""
     oracle: str | None = None
     """Oracle kind: `value_iteration`, `cartpole` or `mountaincar` (None: no oracle)."""
 
@@ -202,6 +206,7 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         obs_bounds=((-2.4, 2.4), (-2.0, 2.0), (-0.21, 0.21), (-2.0, 2.0)),
         obs_names=("cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"),
         action_names=("push_left", "push_right"),
+        default_action=None,
         oracle="cartpole",
     ),
     "MountainCar": EnvDefaults(
@@ -415,13 +420,14 @@ class ActionMapping:
     """Maps action channels in [0, 1] to a Gymnasium action and back (for oracles)."""
 
     def __init__(
-        self, space: Any, default_action: int = 0, names: Sequence[str] | None = None
+        self, space: Any, default_action: int | None = 0, names: Sequence[str] | None = None
     ) -> None:
         """Builds the mapping.
 
         Args:
             space: The action space.
-            default_action: Discrete action when no channel is active (offset from the start).
+            default_action: Discrete action when no channel is active (offset from the start);
+                None: `RANDOM_ACTION`, which the world replaces by a random one.
             names: Names of the discrete actions.
 
         Raises:
@@ -436,9 +442,12 @@ class ActionMapping:
             n = int(space.n)
             self.nvec = np.array([n])
             self.starts = np.array([int(space.start)])
-            if not 0 <= default_action < n:
+            if default_action is None:
+                self.defaults = np.array([RANDOM_ACTION - int(space.start)])
+            elif 0 <= default_action < n:
+                self.defaults = np.array([default_action])
+            else:
                 raise ValueError(f"default_action {default_action} outside 0..{n - 1}")
-            self.defaults = np.array([default_action])
             self.names = (
                 list(names)
                 if names is not None and len(names) == n
@@ -581,6 +590,7 @@ class GymWorld(World):
         }
         self.command_spec = {"action": self.action_map.spec}
         self._ended = False
+        self._rng = np.random.default_rng()
 
     def _obs(
         self, obs: Any, reward: float, terminated: bool, truncated: bool, start: bool
@@ -595,6 +605,7 @@ class GymWorld(World):
 
     def reset(self, *, seed: int | None = None) -> Arrays:
         """Starts a first episode; later episodes continue the environment's seeded generator."""
+        self._rng = np.random.default_rng(seed)
         obs, _ = self.env.reset(seed=seed)
         self._ended = False
         return self._obs(obs, 0.0, False, False, True)
@@ -605,9 +616,14 @@ class GymWorld(World):
             obs, _ = self.env.reset()
             self._ended = False
             return self._obs(obs, 0.0, False, False, True)
-        obs, reward, terminated, truncated, _ = self.env.step(
-            self.action_map.to_gym(command["action"])
-        )
+        action = command["action"]
+        if self.action_map.kind == "discrete" and (action == RANDOM_ACTION).any():
+            action = action.copy()
+            pick = action == RANDOM_ACTION
+            action[pick] = self.action_map.starts[pick] + self._rng.integers(
+                self.action_map.nvec[pick]
+            )
+        obs, reward, terminated, truncated, _ = self.env.step(self.action_map.to_gym(action))
         self._ended = bool(terminated or truncated)
         return self._obs(obs, float(reward), bool(terminated), bool(truncated), False)
 

@@ -214,3 +214,25 @@ def test_short_bus_run_of_a_gym_world():
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["world"] == "gym:FrozenLake-v1" and summary["rewards_received"] == 200
     assert summary["rejected"] and not any(any(c.values()) for c in summary["rejected"].values())
+
+
+def test_no_active_channel_on_an_env_without_a_no_op_draws_a_seeded_random_action():
+    """CartPole has no "do nothing": an idle agent must not push one way forever."""
+    from world_procs.gym_bridge import RANDOM_ACTION
+
+    def idle_run(seed):
+        task = make("gym:CartPole-v1")
+        command = task.preprocess.command(np.zeros(task.preprocess.n_actions))
+        assert command["action"][0] == RANDOM_ACTION
+        task.world.reset(seed=seed)
+        pushes = []
+        for _ in range(60):
+            before = task.world.env.unwrapped.state[1]
+            task.world.step(command)
+            pushes.append(float(task.world.env.unwrapped.state[1] - before) > 0)
+        task.world.close()
+        return pushes
+
+    pushes = idle_run(4)
+    assert 10 < sum(pushes) < 50, "an idle agent should push both ways about equally"
+    assert pushes == idle_run(4)
