@@ -35,6 +35,8 @@ NAME's processes:
     [tls]                          # optional: mutual TLS; every endpoint is then tls/HOST:PORT
     ca = "certs/ca.pem"            # from `becca certs`; machine NAME uses certs/NAME.pem and
                                    # certs/NAME.key unless its table names `cert` and `key`
+    acl = true                     # default: only the machine of process P may publish under
+                                   # becca/<run>/P/ (certificate common name = machine name)
 
     [process.world]
     machine = "robot"
@@ -160,6 +162,9 @@ class RunSpec:
     """False when the run id was made up here, so other machines would not share it."""
     tls_ca: str | None = None
     """With a [tls] table: the CA every process's certificate must be signed by (mutual TLS)."""
+    acl: bool = False
+    """With [tls]: every process refuses messages under `becca/<run>/<process>/` from any
+    machine but the one that runs <process> (a certificate's common name is its machine)."""
 
     def on(self, machine: str) -> list[ProcessSpec]:
         """The processes that run on `machine`."""
@@ -248,6 +253,12 @@ class RunSpec:
                     raise LaunchError(
                         f"{where} [machine.{m.name}] endpoint {ep!r} needs a protocol,"
                         " e.g. tcp/10.0.0.1:7447"
+                    )
+                if self.acl and m.mode == "client":
+                    raise LaunchError(
+                        f"{where} [machine.{m.name}] is in client mode, where every message comes"
+                        " through the router, so the access control of [tls] (acl = true) cannot"
+                        " tell the machines apart; use peer mode or set acl = false"
                     )
                 if self.tls_ca is not None and not ep.startswith("tls/"):
                     raise LaunchError(
@@ -351,7 +362,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         given["name"] = given.pop("run")  # [run] calls the run id `name`
     run.update(given)
     task = run.pop("task", "grid1d")
-    tls_ca = _tls(path, doc.get("tls"))
+    tls_ca, acl = _tls(path, doc.get("tls"))
     machines = _machines(path, doc.get("machine", {}), tls_ca)
     supervisor = str(run.pop("supervisor", next(iter(machines))))
     router = _endpoints(path, "[run] router", run.pop("router", []))
@@ -383,6 +394,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         router=router,
         run_named=bool(run_name),
         tls_ca=tls_ca,
+        acl=acl,
     )
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
@@ -399,19 +411,22 @@ def _endpoints(path: Path, where: str, value: Any) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _tls(path: Path, table: dict[str, Any] | None) -> str | None:
-    """The CA of a `[tls]` table (a path relative to the launch file), or None."""
+def _tls(path: Path, table: dict[str, Any] | None) -> tuple[str | None, bool]:
+    """The CA of a `[tls]` table (a path relative to the launch file) and its `acl`."""
     if table is None:
-        return None
+        return None, False
     table = dict(table)
     ca = table.pop("ca", None)
+    acl = table.pop("acl", True)
     if table:
-        raise LaunchError(f"{path}: unknown keys in [tls]: {sorted(table)} (expected ca)")
+        raise LaunchError(f"{path}: unknown keys in [tls]: {sorted(table)} (expected ca, acl)")
     if not isinstance(ca, str):
         raise LaunchError(
             f'{path}: [tls] needs ca = "certs/ca.pem" (make one with `becca certs`), got {ca!r}'
         )
-    return str(path.parent / ca)
+    if not isinstance(acl, bool):
+        raise LaunchError(f"{path}: [tls] acl must be true or false, got {acl!r}")
+    return str(path.parent / ca), acl
 
 
 def _machines(

@@ -95,4 +95,48 @@ def _tls_cfg(spec: RunSpec, machine: str) -> tuple[str, ...]:
         "connect_private_key": m.key,
         "enable_mtls": True,
     }
-    return tuple(f"transport/link/tls/{k}:{json.dumps(v)}" for k, v in values.items())
+    items = tuple(f"transport/link/tls/{k}:{json.dumps(v)}" for k, v in values.items())
+    if spec.acl:
+        items += (f"access_control:{json.dumps(access_control(spec))}",)
+    return items
+
+
+def publishers(spec: RunSpec) -> dict[str, set[str]]:
+    """Key prefix chunk (a process, or `supervisor`) → the machines allowed to publish under it."""
+    out = {p.name: {p.machine} for p in spec.processes}
+    world = {p.machine for p in spec.processes if p.name == "world"}
+    out["supervisor"] = {spec.supervisor} | world  # the world announces `done` on control
+    return out
+
+
+def access_control(spec: RunSpec) -> dict:
+    """Zenoh access control generated from the launch file.
+
+    A machine (its certificate's common name) may put or delete under `becca/<run>/<process>/`
+    only where it runs <process>; every process enforces this on what it receives.
+    """
+    keys = RunKeys(spec.run)
+    allowed = publishers(spec)
+    rules, subjects, policies = [], [], []
+    for m in spec.machines:
+        denied = sorted(f"{keys.prefix}/{chunk}/**" for chunk, ms in allowed.items() if m not in ms)
+        if not denied:
+            continue
+        rules.append(
+            {
+                "id": f"deny-{m}",
+                "messages": ["put", "delete"],
+                "flows": ["ingress"],
+                "permission": "deny",
+                "key_exprs": denied,
+            }
+        )
+        subjects.append({"id": f"machine-{m}", "cert_common_names": [m]})
+        policies.append({"rules": [f"deny-{m}"], "subjects": [f"machine-{m}"]})
+    return {
+        "enabled": True,
+        "default_permission": "allow",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }

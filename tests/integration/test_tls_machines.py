@@ -1,6 +1,7 @@
 """A run across two machines over mutual TLS (`[tls]` in the launch file, certificates from
-`becca certs`): it completes, `becca status` joining with the run's certificates sees it, and a
-session with a certificate of another CA, or without TLS, sees nothing of it."""
+`becca certs`): it completes, `becca status` joining with the run's certificates sees it, a
+session with a certificate of another CA, or without TLS, sees nothing of it, and the access
+control generated from the launch file drops actions from a machine that does not run the agent."""
 
 from __future__ import annotations
 
@@ -9,11 +10,18 @@ import shutil
 import signal
 import subprocess
 import textwrap
+import time
+from pathlib import Path
 
 import pytest
+import zenoh
 from becca_procs import BECCA, ROLES, ROOT, wait_gone
 
+from launch.launchfile import load
+from launch.machines import machine_settings
 from launch.supervisor import free_port
+from launch.zenoh_config import build_config
+from schemas.keys import RunKeys
 
 pytestmark = [
     pytest.mark.slow,
@@ -107,6 +115,42 @@ def test_only_a_certificate_of_the_runs_ca_joins(becca, tmp_path):
     plain = f"tcp/127.0.0.1:{a_port}"  # no TLS at all
     r = _becca("status", "--run", "tls-guarded", "--connect", plain, "--json")
     assert json.loads(r.stdout)["processes"] == []
+
+    children = {**a.child_modules(), **b.child_modules()}
+    a.proc.send_signal(signal.SIGINT)
+    assert a.wait(30) == 130, a.stderr
+    assert b.wait(30) == 1, b.stderr
+    assert not wait_gone(children, 15)
+
+
+def _flood(settings, key: str, seconds: float = 1.5) -> None:
+    """Opens a session with `settings` and puts garbage on `key` for `seconds`."""
+    with zenoh.open(build_config(settings)) as session:
+        time.sleep(1.0)  # gossip connects it to every process
+        pub = session.declare_publisher(key)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            pub.put(b"\x00not a message")
+            time.sleep(0.02)
+
+
+def _rejected(path: str, name: str) -> int:
+    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
+    return {r["process"]: r["rejected"] for r in rows}[name]
+
+
+def test_the_access_control_lets_only_the_agents_machine_publish_actions(becca, tmp_path):
+    path, _ = tls_run(tmp_path, "tls-acl", 10_000_000)
+    spec = load(Path(path))
+    b = becca(["launch", path, "--machine", "B"])
+    a = becca(["launch", path, "--machine", "A", "--no-progress"])
+    a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    action = RunKeys("tls-acl").action  # preprocessing (on B) reads it; the agent runs on A
+
+    _flood(machine_settings(spec, "B")[1], action)  # B's certificate: denied on arrival
+    assert _rejected(path, "preprocess") == 0
+    _flood(machine_settings(spec, "A")[1], action)  # A's: let through, and then rejected
+    assert _rejected(path, "preprocess") > 0  # by the wire contract as garbage
 
     children = {**a.child_modules(), **b.child_modules()}
     a.proc.send_signal(signal.SIGINT)

@@ -203,3 +203,36 @@ def test_tls_settings_name_the_machines_certificate(write, tmp_path):
     assert f'transport/link/tls/root_ca_certificate:"{spec.tls_ca}"' in own.cfg
     assert "transport/link/tls/enable_mtls:true" in own.cfg
     assert kids.listen == ("tls/10.0.0.1:0",)
+
+
+def test_access_control_from_the_launch_file(write):
+    from launch.machines import access_control
+
+    spec = load(write(TLS))
+    assert spec.acl  # on by default with [tls]
+    acl = access_control(spec)
+    assert acl["enabled"] and acl["default_permission"] == "allow"
+    rules = {r["id"]: r for r in acl["rules"]}
+    # the robot runs world and preprocessing (the world also sends `done` on the control key)
+    assert rules["deny-robot"]["key_exprs"] == [
+        "becca/demo/agent/**",
+        "becca/demo/reward/**",
+    ]
+    assert rules["deny-workstation"]["key_exprs"] == [
+        "becca/demo/preprocess/**",
+        "becca/demo/world/**",
+    ]
+    assert all(r["flows"] == ["ingress"] and r["permission"] == "deny" for r in rules.values())
+    assert {s["id"]: s["cert_common_names"] for s in acl["subjects"]} == {
+        "machine-workstation": ["workstation"],
+        "machine-robot": ["robot"],
+    }
+
+
+def test_access_control_needs_peer_mode(write):
+    text = TLS.replace("[machine.robot]", "[machine.robot]\nmode = 'client'")
+    with pytest.raises(LaunchError, match="set acl = false"):
+        load(write(text))
+    assert not load(
+        write(text.replace('ca = "certs/ca.pem"', 'ca = "certs/ca.pem"\nacl = false'))
+    ).acl
