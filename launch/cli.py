@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -343,6 +344,10 @@ def _supervise(
         cfg.ready_timeout_s = ready_timeout_s
     elif machine is not None:
         cfg.ready_timeout_s = MACHINES_READY_TIMEOUT_S
+    if machine is not None:
+        # on a machine a service manager (or ssh) stops the launcher with SIGTERM: stop its
+        # processes as on Ctrl-C instead of leaving them running
+        signal.signal(signal.SIGTERM, _interrupt)
     if machine is not None and machine != spec.supervisor:
         from .machine_agent import MachineAgent
 
@@ -374,6 +379,10 @@ def _supervise(
     else:
         print(_format_summary(summary))
     return 0
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def _format_summary(s: dict) -> str:

@@ -202,3 +202,18 @@ def test_help_of_the_machine_commands(sub):
         [*BECCA, sub, "--help"], cwd=ROOT, capture_output=True, text=True, timeout=60
     )
     assert r.returncode == 0 and "usage: becca" in r.stdout, r.stderr
+
+
+def test_sigterm_to_a_machine_stops_its_processes_and_fails_the_run(becca, tmp_path):
+    path, _ = two_machines(tmp_path, "sigterm-machine", 10_000_000)
+    b = becca(["launch", path, "--machine", "B"])
+    a = becca(["launch", path, "--machine", "A", "--no-progress"])
+    a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    children = both_pids(a, b)
+    b.proc.send_signal(signal.SIGTERM)
+    assert b.wait(30) == 130, b.stderr
+    assert not wait_gone(b.child_modules(), 10)  # the machine's own processes are gone
+    assert a.wait(30) == 1, a.stderr
+    failure = a.wait_for_line(r"run failed", timeout_s=1)
+    assert "on machine 'B'" in failure or "machine 'B' left the bus" in failure, failure
+    assert not wait_gone(children, 15)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from becca_procs import BECCA, ROLES, ROOT, wait_gone
+from becca_procs import BECCA, ROLES, ROOT, BeccaProcess, wait_gone
 
 from launch.launchfile import load
 from launch.machines import machine_settings
@@ -39,7 +39,7 @@ def _becca(*args: str) -> subprocess.CompletedProcess[str]:
     return r
 
 
-def tls_run(tmp_path, run: str, steps: int) -> tuple[str, int]:
+def tls_run(tmp_path: Path, run: str, steps: int) -> tuple[str, int]:
     a, b = free_port(), free_port()
     path = tmp_path / f"{run}.toml"
     path.write_text(
@@ -83,20 +83,39 @@ def test_a_tls_run_across_two_machines_completes(becca, tmp_path):
     assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
 
 
-def test_only_a_certificate_of_the_runs_ca_joins(becca, tmp_path):
-    path, a_port = tls_run(tmp_path, "tls-guarded", 10_000_000)
-    rogue = tmp_path / "rogue"
-    _becca("certs", str(rogue), "--machine", "A")  # the same machine name, another CA
-    b = becca(["launch", path, "--machine", "B"])
-    a = becca(["launch", path, "--machine", "A", "--no-progress"])
-    a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+@pytest.fixture(scope="module")
+def guarded(tmp_path_factory):
+    """A long TLS run on machines A and B: (launch file, A's port, the launch file's folder)."""
+    tmp = tmp_path_factory.mktemp("guarded")
+    path, a_port = tls_run(tmp, "tls-guarded", 10_000_000)
+    b = BeccaProcess(["launch", path, "--machine", "B"])
+    a = BeccaProcess(["launch", path, "--machine", "A", "--no-progress"])
+    try:
+        a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+        yield path, a_port, tmp
+        children = {**a.child_modules(), **b.child_modules()}
+        a.proc.send_signal(signal.SIGINT)
+        assert a.wait(30) == 130, a.stderr
+        assert b.wait(30) == 1, b.stderr
+        assert not wait_gone(children, 15)
+    finally:
+        a.cleanup()
+        b.cleanup()
 
-    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
-    assert {r["process"] for r in rows} >= set(ROLES), rows
+
+def _status(*args: str) -> list[dict]:
+    return json.loads(_becca("status", "--wait", "1.0", "--json", *args).stdout)["processes"]
+
+
+def test_only_a_certificate_of_the_runs_ca_joins(guarded):
+    path, a_port, tmp = guarded
+    rogue = tmp / "rogue"
+    _becca("certs", str(rogue), "--machine", "A")  # the same machine name, another CA
+    assert {r["process"] for r in _status("--launch", path)} >= set(ROLES)
 
     endpoint = f"tls/127.0.0.1:{a_port}"
 
-    def status_with(certs) -> list[dict]:
+    def status_with(certs: Path) -> list[dict]:
         tls = [
             f"transport/link/tls/{k}:{json.dumps(str(certs / f))}"
             for k, f in [
@@ -107,23 +126,15 @@ def test_only_a_certificate_of_the_runs_ca_joins(becca, tmp_path):
                 ("listen_private_key", "A.key"),
             ]
         ] + ["transport/link/tls/enable_mtls:true"]
-        args = ["--run", "tls-guarded", "--connect", endpoint, "--json", "--cfg", *tls]
-        return json.loads(_becca("status", *args).stdout)["processes"]
+        return _status("--run", "tls-guarded", "--connect", endpoint, "--cfg", *tls)
 
-    assert {r["process"] for r in status_with(tmp_path / "certs")} >= set(ROLES)
+    assert {r["process"] for r in status_with(tmp / "certs")} >= set(ROLES)
     assert status_with(rogue) == []
     plain = f"tcp/127.0.0.1:{a_port}"  # no TLS at all
-    r = _becca("status", "--run", "tls-guarded", "--connect", plain, "--json")
-    assert json.loads(r.stdout)["processes"] == []
-
-    children = {**a.child_modules(), **b.child_modules()}
-    a.proc.send_signal(signal.SIGINT)
-    assert a.wait(30) == 130, a.stderr
-    assert b.wait(30) == 1, b.stderr
-    assert not wait_gone(children, 15)
+    assert _status("--run", "tls-guarded", "--connect", plain) == []
 
 
-def _flood(settings, key: str, seconds: float = 1.5) -> None:
+def _flood(settings, key: str, seconds: float = 1.0) -> None:
     """Opens a session with `settings` and puts garbage on `key` for `seconds`."""
     with zenoh.open(build_config(settings)) as session:
         time.sleep(1.0)  # gossip connects it to every process
@@ -135,25 +146,15 @@ def _flood(settings, key: str, seconds: float = 1.5) -> None:
 
 
 def _rejected(path: str, name: str) -> int:
-    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
-    return {r["process"]: r["rejected"] for r in rows}[name]
+    return {r["process"]: r["rejected"] for r in _status("--launch", path)}[name]
 
 
-def test_the_access_control_lets_only_the_agents_machine_publish_actions(becca, tmp_path):
-    path, _ = tls_run(tmp_path, "tls-acl", 10_000_000)
+def test_the_access_control_lets_only_the_agents_machine_publish_actions(guarded):
+    path, _, _ = guarded
     spec = load(Path(path))
-    b = becca(["launch", path, "--machine", "B"])
-    a = becca(["launch", path, "--machine", "A", "--no-progress"])
-    a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
-    action = RunKeys("tls-acl").action  # preprocessing (on B) reads it; the agent runs on A
-
+    action = RunKeys("tls-guarded").action  # preprocessing (on B) reads it; the agent runs on A
+    before = _rejected(path, "preprocess")
     _flood(machine_settings(spec, "B")[1], action)  # B's certificate: denied on arrival
-    assert _rejected(path, "preprocess") == 0
+    assert _rejected(path, "preprocess") == before
     _flood(machine_settings(spec, "A")[1], action)  # A's: let through, and then rejected
-    assert _rejected(path, "preprocess") > 0  # by the wire contract as garbage
-
-    children = {**a.child_modules(), **b.child_modules()}
-    a.proc.send_signal(signal.SIGINT)
-    assert a.wait(30) == 130, a.stderr
-    assert b.wait(30) == 1, b.stderr
-    assert not wait_gone(children, 15)
+    assert _rejected(path, "preprocess") > before  # by the wire contract as garbage
