@@ -19,6 +19,7 @@ import zenoh
 from schemas.errors import MessageRejected
 from schemas.messages import Control, decode
 
+from .launchfile import RunSpec
 from .machines import machine_key
 from .supervisor import FAILURE_GRACE_S, RunFailed, Supervisor, SupervisorConfig
 from .zenoh_config import build_config
@@ -36,7 +37,7 @@ SUPERVISOR_WAIT_S = 300.0
 class MachineAgent(Supervisor):
     """Starts and watches one machine's processes until the run's `stop`; use `run()`."""
 
-    def __init__(self, spec, cfg: SupervisorConfig) -> None:  # noqa: D107
+    def __init__(self, spec: RunSpec, cfg: SupervisorConfig) -> None:  # noqa: D107
         if cfg.machine is None or cfg.machine == spec.supervisor:
             raise ValueError(
                 f"a machine agent runs a machine other than the supervisor's ({spec.supervisor!r}),"
