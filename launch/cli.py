@@ -351,33 +351,24 @@ def _supervise(
     if machine is not None and machine != spec.supervisor:
         from .machine_agent import MachineAgent
 
-        agent = MachineAgent(spec, cfg)
-        try:
-            result = agent.run()
-        except RunFailed as e:
-            logging.getLogger("machine").error("%s", e)
-            return 1
-        except KeyboardInterrupt:
-            logging.getLogger("machine").warning("interrupted; this machine's processes stopped")
-            return 130
-        if as_json:
-            print(json.dumps(result))
-        else:
-            print(f"run {result['run']}: machine {result['machine']} done ({result['stop']})")
-        return 0
-    sup = Supervisor(spec, cfg)
+        runner, role, stopped = MachineAgent(spec, cfg), "machine", "this machine's processes"
+    else:
+        runner, role, stopped = Supervisor(spec, cfg), "supervisor", "every process"
+    log = logging.getLogger(role)
     try:
-        summary = sup.run()
+        result = runner.run()
     except RunFailed as e:
-        logging.getLogger("supervisor").error("run failed: %s", e)
+        log.error("run failed: %s", e)
         return 1
     except KeyboardInterrupt:
-        logging.getLogger("supervisor").warning("interrupted; every process was stopped")
+        log.warning("interrupted; %s stopped", stopped)
         return 130
     if as_json:
-        print(json.dumps(summary))
+        print(json.dumps(result))
+    elif role == "machine":
+        print(f"run {result['run']}: machine {result['machine']} done ({result['stop']})")
     else:
-        print(_format_summary(summary))
+        print(_format_summary(result))
     return 0
 
 

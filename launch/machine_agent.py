@@ -16,8 +16,7 @@ import time
 
 import zenoh
 
-from schemas.errors import MessageRejected
-from schemas.messages import Control, decode
+from schemas.messages import Control
 
 from .launchfile import RunSpec
 from .machines import machine_key
@@ -52,12 +51,8 @@ class MachineAgent(Supervisor):
         """Children whose death was already logged."""
 
     def _on_control(self, sample: zenoh.Sample) -> None:
-        try:
-            msg = decode(sample.payload.to_bytes(), Control)
-        except MessageRejected as e:
-            self.rejected[e.reason] += 1
-            return
-        if msg.run == self.spec.run and msg.kind == "stop" and msg.sender == "supervisor":
+        msg = self._decode(sample, Control)
+        if msg is not None and msg.kind == "stop" and msg.sender == "supervisor":
             self.stop_reason = msg.reason or "end of run"
             self.stopped.set()
 

@@ -25,13 +25,13 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, TypeVar
 
 import zenoh
 
 from schemas.errors import BeccaError, MessageRejected
 from schemas.keys import RunKeys
-from schemas.messages import Control, Reward, Stats, decode, encode
+from schemas.messages import Control, Message, Reward, Stats, decode, encode
 
 from .launchfile import ProcessSpec, RunSpec
 from .machines import all_machines_key, machine_key, machine_settings
@@ -39,6 +39,7 @@ from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Supervisor", "RunFailed", "SupervisorConfig"]
 
+M = TypeVar("M", bound=Message)
 log = logging.getLogger("supervisor")
 
 START_RESEND_S = 0.25
@@ -180,23 +181,23 @@ class Supervisor:
             else:
                 self.machines_alive.discard(name)
 
-    def _on_reward(self, sample: zenoh.Sample) -> None:
-        """Only the first reward matters here: it shows the loop is closed."""
+    def _decode(self, sample: zenoh.Sample, cls: type[M]) -> M | None:
+        """The sample as a `cls` message of this run; a bad one is counted and gives None."""
         try:
-            msg = decode(sample.payload.to_bytes(), Reward)
+            msg = decode(sample.payload.to_bytes(), cls)
         except MessageRejected as e:
             self.rejected[e.reason] += 1
-            return
-        if msg.run == self.spec.run:
+            return None
+        return msg if msg.run == self.spec.run else None
+
+    def _on_reward(self, sample: zenoh.Sample) -> None:
+        """Only the first reward matters here: it shows the loop is closed."""
+        if self._decode(sample, Reward) is not None:
             self.first_reward.set()
 
     def _on_stats(self, sample: zenoh.Sample) -> None:
-        try:
-            msg = decode(sample.payload.to_bytes(), Stats)
-        except MessageRejected as e:
-            self.rejected[e.reason] += 1
-            return
-        if msg.run != self.spec.run:
+        msg = self._decode(sample, Stats)
+        if msg is None:
             return
         with self._lock:
             self.latest_stats[msg.sender] = msg.values
@@ -204,12 +205,8 @@ class Supervisor:
                 self.final_stats[msg.sender] = msg.values
 
     def _on_control(self, sample: zenoh.Sample) -> None:
-        try:
-            msg = decode(sample.payload.to_bytes(), Control)
-        except MessageRejected as e:
-            self.rejected[e.reason] += 1
-            return
-        if msg.run == self.spec.run and msg.kind == "done" and msg.sender == "world":
+        msg = self._decode(sample, Control)
+        if msg is not None and msg.kind == "done" and msg.sender == "world":
             self.done.set()
 
     # --- children -----------------------------------------------------------------------------
