@@ -11,6 +11,7 @@ it). Entities:
 | `obs/<name>[/<i>]`, `command/<name>[/<i>]` | observation, command | Image for H×W(×C) arrays, Scalars per element for short vectors |
 | `agent/<stat>`, `agent/<stat>/<i>` | agent internals (Stats) | Scalars: groups, features, model entries, attended, ... |
 | `stats/<process>/<stat>` | each process's stats | Scalars: steps/s, last step, ... |
+| `world/body` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order), e.g. quad3d | Transform3D per step, and the path so far as Points3D |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
 `RerunSink` turns messages into these entities; `to_rrd` feeds it a log, and the live viewer
@@ -41,6 +42,8 @@ APPLICATION_ID = "becca"
 """Rerun application id of every converted log."""
 RECENT = 100
 """Window of `reward/mean_100`, the same as the run's progress bar."""
+PATH_POINTS = 200
+"""Most recent positions drawn as a body's path."""
 MAX_SERIES_PER_ARRAY = 32
 """Observation and command vectors up to this size become one scalar series per element;
 longer non-image arrays are left out (bar charts cost ~1 ms each to log)."""
@@ -102,6 +105,7 @@ class RerunSink:
         self._reward_sum = 0.0
         self._n_reward = 0
         self._recent: collections.deque[float] = collections.deque(maxlen=RECENT)
+        self._path: collections.deque[np.ndarray] = collections.deque(maxlen=PATH_POINTS)
 
     def _at(self, step: int, t: int) -> None:
         self.rec.set_time("step", sequence=step)
@@ -125,6 +129,19 @@ class RerunSink:
             for v in s.values:
                 self.rec.log(entity, self.rr.Scalars(v))
                 self.counts[entity] += 1
+
+    def _pose(self, step: int, t: int, xyz: np.ndarray, attitude: np.ndarray | None) -> None:
+        """A body's pose (z-up world frame) as a transform, and its path as points."""
+        rr = self.rr
+        self._at(step, t)
+        rotation = None
+        if attitude is not None and attitude.shape == (4,):
+            w, x, y, z = (float(q) for q in attitude)
+            rotation = rr.Quaternion(xyzw=[x, y, z, w])
+        self.rec.log("world/body", rr.Transform3D(translation=xyz, quaternion=rotation))
+        self._path.append(np.asarray(xyz, dtype=np.float32))
+        self.rec.log("world/path", rr.Points3D(np.stack(self._path), radii=0.02))
+        self.counts["world/body"] += 1
 
     def add(self, topic: str, t: int, data: bytes, encoding: str = "msgpack") -> None:
         """One message (bytes as on the bus) received at `t` ns on `topic`."""
@@ -160,6 +177,8 @@ class RerunSink:
             self.counts["actions/values"] += 1
         elif isinstance(msg, Observation | Command):
             root = "obs" if isinstance(msg, Observation) else "command"
+            if root == "obs" and msg.arrays.get("xyz", np.zeros(0)).shape == (3,):
+                self._pose(k, t, msg.arrays["xyz"], msg.arrays.get("attitude"))
             for name, arr in msg.arrays.items():
                 if _is_image(arr):
                     self._at(k, t)

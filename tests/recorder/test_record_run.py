@@ -273,3 +273,46 @@ def test_replay_serves_the_log_in_the_rerun_web_viewer(recorded_run):
         out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err.decode()
     assert json.loads(out.decode().strip().splitlines()[-1])["entities"]["reward/value"] > 0
+
+
+@pytest.mark.timeout(120)
+def test_rrd_of_a_quad3d_run_holds_the_body_pose_every_step(tmp_path):
+    from rerun.chunk import RrdReader
+
+    log = tmp_path / "quad.mcap"
+    run = subprocess.run(
+        [
+            *BECCA,
+            "run",
+            "quad3d",
+            "--agent",
+            "random",
+            "--steps",
+            "40",
+            "--no-progress",
+            "--record",
+            str(log),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+    assert run.returncode == 0, run.stderr
+    rrd = tmp_path / "quad.rrd"
+    out = subprocess.run(
+        [*BECCA, "replay", str(log), "--rrd", str(rrd)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    rows: dict[str, int] = {}
+    kinds: dict[str, set[str]] = {}
+    for chunk in RrdReader(rrd).stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+        kinds.setdefault(chunk.entity_path, set()).update(chunk.to_record_batch().schema.names)
+    assert rows["/world/body"] == 40
+    assert {"Transform3D:translation", "Transform3D:quaternion"} <= kinds["/world/body"]
+    assert rows["/world/path"] == 40
