@@ -84,13 +84,14 @@ def test_log_info_and_echo_commands(recorded_run):
     assert '"step": 2' in lines[2]
 
 
-def test_rrd_holds_the_reward_series_and_verifies(recorded_run, tmp_path):
+def _convert(
+    log: Path, rrd: Path
+) -> tuple[dict[str, int], dict[str, set[str]], dict[str, set[str]]]:
+    """`becca replay LOG --rrd RRD`, then rows, timelines and columns per entity of the .rrd."""
     from rerun.chunk import RrdReader
 
-    path, summary, _ = recorded_run
-    rrd = tmp_path / "run.rrd"
     out = subprocess.run(
-        [*BECCA, "replay", str(path), "--rrd", str(rrd)],
+        [*BECCA, "replay", str(log), "--rrd", str(rrd)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -99,9 +100,18 @@ def test_rrd_holds_the_reward_series_and_verifies(recorded_run, tmp_path):
     assert out.returncode == 0, out.stderr
     rows: dict[str, int] = {}
     timelines: dict[str, set[str]] = {}
+    columns: dict[str, set[str]] = {}
     for chunk in RrdReader(rrd).stream():
         rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
         timelines.setdefault(chunk.entity_path, set()).update(chunk.timeline_names)
+        columns.setdefault(chunk.entity_path, set()).update(chunk.to_record_batch().schema.names)
+    return rows, timelines, columns
+
+
+def test_rrd_holds_the_reward_series_and_verifies(recorded_run, tmp_path):
+    path, summary, _ = recorded_run
+    rrd = tmp_path / "run.rrd"
+    rows, timelines, _ = _convert(path, rrd)
     for entity in ("/reward/value", "/reward/mean", "/sensors/values", "/actions/values"):
         assert rows[entity] == STEPS, entity
         assert timelines[entity] == {"step", "log_time"}
@@ -277,8 +287,6 @@ def test_replay_serves_the_log_in_the_rerun_web_viewer(recorded_run):
 
 @pytest.mark.timeout(120)
 def test_rrd_of_a_quad3d_run_holds_the_body_pose_every_step(tmp_path):
-    from rerun.chunk import RrdReader
-
     log = tmp_path / "quad.mcap"
     run = subprocess.run(
         [
@@ -299,20 +307,7 @@ def test_rrd_of_a_quad3d_run_holds_the_body_pose_every_step(tmp_path):
         timeout=90,
     )
     assert run.returncode == 0, run.stderr
-    rrd = tmp_path / "quad.rrd"
-    out = subprocess.run(
-        [*BECCA, "replay", str(log), "--rrd", str(rrd)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert out.returncode == 0, out.stderr
-    rows: dict[str, int] = {}
-    kinds: dict[str, set[str]] = {}
-    for chunk in RrdReader(rrd).stream():
-        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
-        kinds.setdefault(chunk.entity_path, set()).update(chunk.to_record_batch().schema.names)
+    rows, _, columns = _convert(log, tmp_path / "quad.rrd")
     assert rows["/world/body"] == 40
-    assert {"Transform3D:translation", "Transform3D:quaternion"} <= kinds["/world/body"]
+    assert {"Transform3D:translation", "Transform3D:quaternion"} <= columns["/world/body"]
     assert rows["/world/path"] == 40
