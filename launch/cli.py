@@ -10,6 +10,7 @@ import json
 import logging
 import signal
 import sys
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
@@ -535,9 +536,25 @@ def dispatch(cmd: object) -> int:
     raise AssertionError(f"unhandled command {cmd!r}")
 
 
+def _group_help(group: str) -> str:
+    """The commands of a two-word group (`becca bench`), with their one-line summaries."""
+    lines = [f"usage: becca {group} COMMAND [--help]", "", "commands:"]
+    for option in typing.get_args(Command):
+        cls, *meta = typing.get_args(option)
+        name = next(m.name for m in meta if getattr(m, "name", None))
+        if name.startswith(f"{group}-"):
+            summary = (cls.__doc__ or "").strip().splitlines()[0]
+            lines.append(f"  {name.removeprefix(group + '-'):<10} {summary}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the `becca` command."""
     args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] in _TWO_WORD and (len(args) == 1 or args[1].startswith("-")):
+        asked = args[1:2] in (["-h"], ["--help"])
+        print(_group_help(args[0]), file=sys.stdout if asked else sys.stderr)
+        sys.exit(0 if asked else 2)
     if len(args) >= 2 and args[0] in _TWO_WORD and not args[1].startswith("-"):
         args = [f"{args[0]}-{args[1]}", *args[2:]]  # `becca bench loop` reads as `bench-loop`
     logging.basicConfig(

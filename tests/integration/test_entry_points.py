@@ -69,3 +69,19 @@ def test_unknown_agent_is_refused_before_anything_spawns():
     assert r.returncode == 2
     assert "process 'agent'" in r.stderr and "no agent 'nosuch'" in r.stderr
     assert "ready on" not in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("group", "commands"),
+    [
+        ("bench", ["loop", "agent", "suite", "features", "record"]),
+        ("log", ["info", "echo", "repair"]),
+    ],
+)
+def test_a_command_group_alone_lists_its_commands(group, commands):
+    asked = _run([*BECCA, group, "--help"])
+    assert asked.returncode == 0
+    listed = [line.split()[0] for line in asked.stdout.splitlines() if line.startswith("  ")]
+    assert listed == commands
+    bare = _run([*BECCA, group])
+    assert bare.returncode == 2 and f"usage: becca {group} COMMAND" in bare.stderr
