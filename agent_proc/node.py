@@ -41,6 +41,9 @@ class AgentConfig(NodeConfig):
     """Write the agent's checkpoint here every `save_every` steps and at exit."""
     save_every: int = 0
     """Steps between checkpoint saves (0: only at exit)."""
+    resume: bool = False
+    """Start from `save_to` if it exists and join the run at whatever step it is at (the
+    supervisor sets this when it restarts a dead agent)."""
     internals_every: int = 1
     """Publish the agent's internals every this many steps (0: never)."""
 
@@ -57,6 +60,10 @@ class AgentProcess:
         n_inputs = iface.n_sensors + iface.n_basic
         input_names = iface.sensor_names + tuple(f"basic_{i}" for i in range(iface.n_basic))
         cls = agent_class(cfg.agent)
+        self.joining = cfg.resume
+        """True until the first step: a restarted agent takes the run's current step as its own."""
+        if cfg.resume and cfg.save_to is not None and cfg.save_to.is_file():
+            cfg.checkpoint = cfg.save_to
         if cfg.checkpoint is not None:
             if not hasattr(cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
@@ -110,6 +117,10 @@ class AgentProcess:
             self._maybe_act()
 
     def _fresh(self, step: int) -> bool:
+        if self.joining and step > self.next_step:
+            self.node.log.info("joining the run at step %d", step)
+            self.next_step = step
+        self.joining = False
         if self.acted is not None and step == self.acted[0]:
             self.action_out.put_raw(self.acted[1])  # the sender re-sent: answer again
         return step == self.next_step

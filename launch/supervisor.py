@@ -216,12 +216,14 @@ class Supervisor:
         for p in self.local:
             self.children.append(self._start(p))
 
-    def _start(self, p: ProcessSpec) -> Child:
+    def _start(self, p: ProcessSpec, restart: bool = False) -> Child:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
-        extra = {"task": self.spec.task}
+        extra: dict[str, Any] = {"task": self.spec.task}
         if p.name == "agent":
             extra["seed"] = self.spec.seed
+            if restart and "save_to" in p.args:
+                extra["resume"] = True  # a restarted agent goes on from its last checkpoint
         args = {**extra, **p.args}
         spec = replace(p, args=args)
         cmd = [
@@ -289,7 +291,7 @@ class Supervisor:
                 )
             elif now >= c.restart_at:
                 self.restarts[c.name] += 1
-                self.children[i] = self._start(p)
+                self.children[i] = self._start(p, restart=True)
                 log.info("restarted %r as pid %d", c.name, self.children[i].proc.pid)
         return None
 

@@ -22,6 +22,9 @@ from .registry import make
 
 FIRST_STEP_RESEND_S = 0.2
 """Re-send period of obs(0) while no command(0) has come back."""
+STALL_RESEND_S = 1.0
+"""Re-send period of obs(k) when command(k) is late: a stage restarted by its policy joins the
+run by answering it (every stage answers a repeated step with the same output)."""
 
 
 @dataclass
@@ -80,18 +83,26 @@ class WorldProcess:
             self._publish(obs)
 
     def tick(self) -> None:
-        """Re-sends obs(0) while unanswered; fails the run on a stalled step."""
+        """Re-sends an unanswered observation; fails the run on a stalled step."""
         if self.step is None or self.done:
             return
         now = time.monotonic()
-        if self.node.last_step < 0 and now - self.last_sent > FIRST_STEP_RESEND_S:
-            self.obs_out.put_raw(self.last_obs)
-            self.last_sent = now
-        elif now - self.last_progress > self.cfg.step_timeout_s:
+        period = FIRST_STEP_RESEND_S if self.node.last_step < 0 else STALL_RESEND_S
+        if now - self.last_progress > self.cfg.step_timeout_s:
             self.node.fail(
                 f"timed out after {self.cfg.step_timeout_s:g} s waiting for command({self.step}) "
                 f"on {self.node.keys.command}"
             )
+        elif now - self.last_sent > period:
+            if self.node.last_step >= 0:
+                self.node.log.warning(
+                    "no command(%d) for %.0f s: re-sending obs(%d)",
+                    self.step,
+                    now - self.last_progress,
+                    self.step,
+                )
+            self.obs_out.put_raw(self.last_obs)
+            self.last_sent = now
 
 
 def main(argv: list[str] | None = None) -> int:

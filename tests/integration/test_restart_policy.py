@@ -2,9 +2,9 @@
 launcher (the supervisor, or the machine agent of its machine) and the run completes; past
 `max_restarts` its death fails the run, naming it.
 
-The restarted process is the monitor (`launch.monitor`), which is off the step path. A lockstep
-role (world, preprocessing, reward, agent) restarted mid-run cannot yet resume its place in the
-loop, so the run stalls and fails on the stall timeout.
+Off the step path the restarted process is the monitor (`launch.monitor`). On the step path a
+restarted preprocessing rejoins when the world re-sends its unanswered observation, and the run's
+rewards stay those of a clean run; a restarted agent goes on from its last checkpoint.
 """
 
 from __future__ import annotations
@@ -100,3 +100,56 @@ def test_a_machine_agent_restarts_its_process(becca, tmp_path):
     assert b.wait(30) == 0, b.stderr
     assert b.summary()["restarts"] == {"monitor": 1}
     assert a.summary()["rewards_received"] == 4000
+
+
+LOCKSTEP = """[run]
+name = "{run}"
+steps = {steps}
+seed = 2
+
+[process.world]
+[process.preprocess]
+restart = "on-failure"
+backoff_s = 0.2
+[process.reward]
+[process.agent]
+agent = "{agent}"
+restart = "on-failure"
+backoff_s = 0.2
+{agent_args}
+"""
+
+
+def test_a_restarted_preprocess_rejoins_and_the_run_equals_a_clean_one(becca, tmp_path):
+    def launch(run: str, kill: bool) -> dict:
+        path = tmp_path / f"{run}.toml"
+        path.write_text(LOCKSTEP.format(run=run, steps=3000, agent="random", agent_args=""))
+        proc = becca(["launch", str(path), "--json", "--no-progress"])
+        proc.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+        if kill:
+            os.kill(proc.children["preprocess"], signal.SIGKILL)
+            proc.wait_for_line(r"restarted 'preprocess' as pid \d+", 20)
+        assert proc.wait(90) == 0, proc.stderr
+        return proc.summary()
+
+    killed = launch("rejoin-killed", kill=True)
+    clean = launch("rejoin-clean", kill=False)
+    assert killed["restarts"] == {"preprocess": 1}
+    assert killed["rewards_received"] == 3000
+    assert killed["reward_digest"] == clean["reward_digest"]
+
+
+def test_a_restarted_agent_resumes_from_its_checkpoint(becca, tmp_path):
+    ckpt = tmp_path / "agent.becca"
+    path = tmp_path / "resume.toml"
+    args = f'save_to = "{ckpt}"\nsave_every = 200'
+    path.write_text(LOCKSTEP.format(run="resume", steps=4000, agent="becca", agent_args=args))
+    proc = becca(["launch", str(path), "--json", "--no-progress"])
+    proc.wait_for_line(r"saved checkpoint .* at step [1-9]", timeout_s=60)
+    os.kill(proc.children["agent"], signal.SIGKILL)
+    proc.wait_for_line(r"resumed from .*agent.becca at agent step [1-9]\d*", 30)
+    proc.wait_for_line(r"joining the run at step \d+", 30)
+    assert proc.wait(120) == 0, proc.stderr
+    s = proc.summary()
+    assert s["restarts"] == {"agent": 1}
+    assert s["rewards_received"] == 4000
