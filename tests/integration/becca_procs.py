@@ -170,3 +170,41 @@ class BeccaProcess:
         for stream in (self.proc.stdout, self.proc.stderr):
             if stream is not None:
                 stream.close()
+
+
+SPLIT_ROLES = """
+[process.world]
+machine = "B"
+[process.preprocess]
+machine = "B"
+[process.reward]
+machine = "A"
+[process.agent]
+machine = "A"
+agent = "random"
+"""
+"""Launch-file tables of a run split like a robot and a workstation: the world side on machine B,
+the reward and agent on A (the supervisor's machine)."""
+
+
+def ip(*args: str) -> None:
+    """Runs `ip ARGS`; raises RuntimeError with its message if it fails."""
+    r = subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
+    if r.returncode != 0:
+        raise RuntimeError(f"`ip {' '.join(args)}` failed: {r.stderr.strip()}")
+
+
+def require_netns() -> None:
+    """Skips the test, saying why, where network namespaces can't be made (not root, no `ip`)."""
+    import shutil
+
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root (`ip netns add`); CI runs as root")
+    if shutil.which("ip") is None:
+        pytest.skip("the `ip` command (iproute2) is not installed")
+
+
+def delete_netns(names: list[str]) -> None:
+    """Deletes the namespaces (and with them their veth pairs and bridges)."""
+    for n in names:
+        subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)

@@ -15,7 +15,7 @@ import subprocess
 import textwrap
 
 import pytest
-from becca_procs import BECCA, ROLES, ROOT, wait_gone
+from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, wait_gone
 from test_becca_run import reference
 
 from launch.supervisor import free_port
@@ -37,17 +37,7 @@ def launch_file(tmp_path, run: str, steps: int, machines: str, head: str = "") -
         {head}
         """)
         + textwrap.dedent(machines)
-        + textwrap.dedent("""
-        [process.world]
-        machine = "B"
-        [process.preprocess]
-        machine = "B"
-        [process.reward]
-        machine = "A"
-        [process.agent]
-        machine = "A"
-        agent = "random"
-        """)
+        + SPLIT_ROLES
     )
     return str(path)
 

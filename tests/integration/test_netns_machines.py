@@ -9,18 +9,15 @@ namespaces (and with them the veth pair) are deleted afterwards.
 
 from __future__ import annotations
 
-import os
 import secrets
-import shutil
 import signal
-import subprocess
 import textwrap
 import time
 from collections.abc import Iterator
 
 import becca_procs
 import pytest
-from becca_procs import BECCA, wait_gone
+from becca_procs import BECCA, SPLIT_ROLES, delete_netns, ip, require_netns, wait_gone
 from test_becca_run import reference
 
 from launch.supervisor import PAUSE_WARN_S
@@ -34,19 +31,10 @@ CUT_S = 3.0
 world's 10 s step timeout (TCP retransmits within a few seconds of the link coming back)."""
 
 
-def _ip(*args: str) -> None:
-    r = subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
-    if r.returncode != 0:
-        raise RuntimeError(f"`ip {' '.join(args)}` failed: {r.stderr.strip()}")
-
-
 @pytest.fixture
 def two_namespaces() -> Iterator[dict[str, tuple[str, str, str]]]:
     """Machine name → (namespace, address, veth): A and B on one veth link, 10.213.X.1 and .2."""
-    if os.geteuid() != 0:
-        pytest.skip("network namespaces need root (`ip netns add`); CI runs as root")
-    if shutil.which("ip") is None:
-        pytest.skip("the `ip` command (iproute2) is not installed")
+    require_netns()
     tag = secrets.token_hex(3)
     subnet = f"10.213.{int(tag[:2], 16)}"
     ns = {"A": f"becca-{tag}-a", "B": f"becca-{tag}-b"}
@@ -54,25 +42,23 @@ def two_namespaces() -> Iterator[dict[str, tuple[str, str, str]]]:
     made: list[str] = []
     try:
         for name in ("A", "B"):
-            _ip("netns", "add", ns[name])
+            ip("netns", "add", ns[name])
             made.append(ns[name])
         peer = ["peer", "name", veth["B"], "netns", ns["B"]]
-        _ip("link", "add", veth["A"], "netns", ns["A"], "type", "veth", *peer)
+        ip("link", "add", veth["A"], "netns", ns["A"], "type", "veth", *peer)
         for i, name in enumerate(("A", "B"), start=1):
-            _ip("-n", ns[name], "link", "set", "lo", "up")
-            _ip("-n", ns[name], "addr", "add", f"{subnet}.{i}/24", "dev", veth[name])
-            _ip("-n", ns[name], "link", "set", veth[name], "up")
+            ip("-n", ns[name], "link", "set", "lo", "up")
+            ip("-n", ns[name], "addr", "add", f"{subnet}.{i}/24", "dev", veth[name])
+            ip("-n", ns[name], "link", "set", veth[name], "up")
     except RuntimeError as e:
-        for n in made:
-            subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
+        delete_netns(made)
         pytest.skip(f"network namespaces can't be made here: {e}")
     try:
         yield {
             name: (ns[name], f"{subnet}.{i}", veth[name]) for i, name in enumerate(("A", "B"), 1)
         }
     finally:
-        for n in made:
-            subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
+        delete_netns(made)
 
 
 def _launch_file(tmp_path, two_namespaces, steps: int) -> str:
@@ -89,17 +75,8 @@ def _launch_file(tmp_path, two_namespaces, steps: int) -> str:
         [machine.B]      # the robot: world and preprocessing
         listen = ["tcp/{addr_b}:{PORT}"]
         connect = ["tcp/{addr_a}:{PORT}"]
-
-        [process.world]
-        machine = "B"
-        [process.preprocess]
-        machine = "B"
-        [process.reward]
-        machine = "A"
-        [process.agent]
-        machine = "A"
-        agent = "random"
         """)
+        + SPLIT_ROLES
     )
     return str(path)
 
@@ -140,12 +117,12 @@ def test_a_cut_link_pauses_the_run_and_it_resumes(becca, tmp_path, monkeypatch, 
     a, b = _start(becca, monkeypatch, two_namespaces, path)
     a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
     ns_a, _, veth_a = two_namespaces["A"]
-    _ip("-n", ns_a, "link", "set", veth_a, "down")
+    ip("-n", ns_a, "link", "set", veth_a, "down")
     try:
         paused = a.wait_for_line(r"run paused at step \d+: no new step for", timeout_s=10)
         time.sleep(max(0.0, CUT_S - PAUSE_WARN_S))
     finally:
-        _ip("-n", ns_a, "link", "set", veth_a, "up")
+        ip("-n", ns_a, "link", "set", veth_a, "up")
     assert "the run fails after 15 s without progress" in paused, paused
     a.wait_for_line(r"run resumed at step \d+ after", timeout_s=20)
     children = {**a.child_modules(), **b.child_modules()}

@@ -8,16 +8,13 @@ the veth pairs and the bridge).
 
 from __future__ import annotations
 
-import os
 import secrets
-import shutil
-import subprocess
 import textwrap
 from collections.abc import Iterator
 
 import becca_procs
 import pytest
-from becca_procs import BECCA, wait_gone
+from becca_procs import BECCA, SPLIT_ROLES, delete_netns, ip, require_netns, wait_gone
 from test_becca_run import reference
 
 from recorder.reader import info
@@ -31,19 +28,10 @@ LOCKSTEP = ("preprocess/sensors", "reward/reward", "agent/action", "preprocess/c
 """Streams with exactly one message per step."""
 
 
-def _ip(*args: str) -> None:
-    r = subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
-    if r.returncode != 0:
-        raise RuntimeError(f"`ip {' '.join(args)}` failed: {r.stderr.strip()}")
-
-
 @pytest.fixture
 def namespaces() -> Iterator[dict[str, tuple[str, str]]]:
     """Machine name → (namespace, address) for A, B and C on one bridged subnet."""
-    if os.geteuid() != 0:
-        pytest.skip("network namespaces need root (`ip netns add`); CI runs as root")
-    if shutil.which("ip") is None:
-        pytest.skip("the `ip` command (iproute2) is not installed")
+    require_netns()
     tag = secrets.token_hex(3)
     subnet = f"10.214.{int(tag[:2], 16)}"
     hub = f"becca-{tag}-hub"
@@ -51,28 +39,26 @@ def namespaces() -> Iterator[dict[str, tuple[str, str]]]:
     made: list[str] = []
     try:
         for n in (hub, *ns.values()):
-            _ip("netns", "add", n)
+            ip("netns", "add", n)
             made.append(n)
-        _ip("-n", hub, "link", "add", "br0", "type", "bridge")
-        _ip("-n", hub, "link", "set", "br0", "up")
+        ip("-n", hub, "link", "add", "br0", "type", "bridge")
+        ip("-n", hub, "link", "set", "br0", "up")
         for i, m in enumerate(MACHINES, start=1):
             end, port = f"bc{tag}{i}", f"bh{tag}{i}"
-            _ip("link", "add", end, "netns", ns[m], "type", "veth", "peer", "name", port,
+            ip("link", "add", end, "netns", ns[m], "type", "veth", "peer", "name", port,
                 "netns", hub)  # fmt: skip
-            _ip("-n", hub, "link", "set", port, "master", "br0")
-            _ip("-n", hub, "link", "set", port, "up")
-            _ip("-n", ns[m], "link", "set", "lo", "up")
-            _ip("-n", ns[m], "addr", "add", f"{subnet}.{i}/24", "dev", end)
-            _ip("-n", ns[m], "link", "set", end, "up")
+            ip("-n", hub, "link", "set", port, "master", "br0")
+            ip("-n", hub, "link", "set", port, "up")
+            ip("-n", ns[m], "link", "set", "lo", "up")
+            ip("-n", ns[m], "addr", "add", f"{subnet}.{i}/24", "dev", end)
+            ip("-n", ns[m], "link", "set", end, "up")
     except RuntimeError as e:
-        for n in made:
-            subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
+        delete_netns(made)
         pytest.skip(f"network namespaces can't be made here: {e}")
     try:
         yield {m: (ns[m], f"{subnet}.{i}") for i, m in enumerate(MACHINES, start=1)}
     finally:
-        for n in made:
-            subprocess.run(["ip", "netns", "del", n], capture_output=True, timeout=10)
+        delete_netns(made)
 
 
 def test_world_agent_and_recorder_in_three_namespaces(becca, tmp_path, monkeypatch, namespaces):
@@ -93,21 +79,12 @@ def test_world_agent_and_recorder_in_three_namespaces(becca, tmp_path, monkeypat
         [machine.C]      # the logger
         listen = ["tcp/{addr["C"]}:{PORT}"]
         connect = ["tcp/{addr["A"]}:{PORT}"]
-
-        [process.world]
-        machine = "B"
-        [process.preprocess]
-        machine = "B"
-        [process.reward]
-        machine = "A"
-        [process.agent]
-        machine = "A"
-        agent = "random"
         [process.recorder]
         module = "recorder.node"
         machine = "C"
         out = "{log}"
         """)
+        + SPLIT_ROLES
     )
 
     def in_ns(machine: str, args: list[str]):

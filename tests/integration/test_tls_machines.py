@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import zenoh
-from becca_procs import BECCA, ROLES, ROOT, BeccaProcess, wait_gone
+from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, BeccaProcess, wait_gone
 
 from launch.launchfile import load
 from launch.machines import machine_settings
@@ -56,15 +56,8 @@ def tls_run(tmp_path: Path, run: str, steps: int) -> tuple[str, int]:
         [machine.B]
         listen = ["tls/127.0.0.1:{b}"]
         connect = ["tls/127.0.0.1:{a}"]
-
-        [process.world]
-        machine = "B"
-        [process.preprocess]
-        machine = "B"
-        [process.reward]
-        [process.agent]
-        agent = "random"
         """)
+        + SPLIT_ROLES
     )
     made = _becca("certs", str(tmp_path / "certs"), "--launch", str(path)).stdout.split()
     assert sorted(p.rsplit("/", 1)[-1] for p in made) == sorted(
