@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import collections
 import hashlib
+import math
 import struct
 import sys
+import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import tyro
 
 from launch.node import Node, NodeConfig, configure_logging
 from schemas.messages import Control, Observation, Reward
 
+from .base import Arrays, RewardCalc
 from .registry import make
 
 RECENT = 100
@@ -66,34 +69,89 @@ class RewardLedger:
         }
 
 
+class RewardSource(Protocol):
+    """A reward added to (or in place of) the world's own: the trainer's clicks, for one."""
+
+    def observe(self, step: int, obs: Arrays) -> None:
+        """Sees obs(step) as soon as it arrives, while its reward may still be held."""
+
+    def reward(self, step: int, obs: Arrays, world: float | None) -> float:
+        """The reward of `step`, given the world's own (None when the run leaves it out)."""
+
+
+class RewardStage:
+    """The reward calculator's side of the lockstep protocol: one reward per observation.
+
+    With `period_s` > 0 the reward of a step is held until that long after the previous one
+    was sent (and computed only then, so a source sees everything up to the release): a
+    person can then watch each step, and the lockstep loop runs at that pace.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        calc: RewardCalc | None,
+        source: RewardSource | None = None,
+        period_s: float = 0.0,
+    ) -> None:
+        if calc is None and source is None:
+            raise ValueError("RewardStage: needs the world's reward calculator, a source, or both")
+        self.node = node
+        self.calc = calc
+        self.source = source
+        self.period_s = period_s
+        self.ledger = RewardLedger()
+        self.out = node.stream(node.keys.reward)
+        self.sent: dict[int, bytes] = {}
+        self.held: Observation | None = None
+        self.last_release = -math.inf
+        node.extra_stats = self.ledger.stats
+        node.subscribe(node.keys.obs, Observation, self.on_obs)
+        node.follow_control(self.on_control)
+
+    def on_obs(self, msg: Observation) -> None:
+        """Answers a re-sent step with the same reward; holds or sends a new one."""
+        if msg.step in self.sent:
+            self.out.put_raw(self.sent[msg.step])
+            return
+        if self.held is not None and self.held.step == msg.step:
+            return  # already waiting for its release
+        self.held = msg
+        if self.source is not None:
+            self.source.observe(msg.step, msg.arrays)
+        self.tick()
+
+    def tick(self) -> None:
+        """Sends the held reward once its period has passed."""
+        if self.held is None or time.monotonic() < self.last_release + self.period_s:
+            return
+        msg, self.held = self.held, None
+        world = None if self.calc is None else self.calc.reward(msg.arrays)
+        if self.source is not None:
+            value = self.source.reward(msg.step, msg.arrays, world)
+        else:
+            assert world is not None  # __init__ refuses a stage with neither
+            value = world
+        value = min(1.0, max(-1.0, float(value)))
+        self.sent.clear()
+        self.sent[msg.step] = self.out.send(Reward, msg.step, value=value)
+        self.last_release = time.monotonic()
+        self.ledger.add(msg.step, value)
+        self.node.last_step = msg.step
+
+    def on_control(self, msg: Control) -> None:
+        """The run's length, from its first `start`, sizes the ledger's last quarter."""
+        if msg.kind == "start" and not self.ledger.steps:
+            self.ledger.steps = msg.steps or 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.reward_node`."""
     cfg = tyro.cli(RewardConfig, args=argv)
     configure_logging("reward", cfg.log_level)
     task = make(cfg.task)
-    calc = task.reward
-    ledger = RewardLedger()
     with Node("reward", cfg, task.interface()) as node:
-        reward_out = node.stream(node.keys.reward)
-        node.extra_stats = ledger.stats
-        sent: dict[int, bytes] = {}
-
-        def on_obs(msg: Observation) -> None:
-            if msg.step in sent:  # a re-sent observation: answer with the same reward
-                reward_out.put_raw(sent[msg.step])
-                return
-            value = calc.reward(msg.arrays)
-            sent.clear()
-            sent[msg.step] = reward_out.send(Reward, msg.step, value=value)
-            ledger.add(msg.step, value)
-            node.last_step = msg.step
-
-        def on_control(msg: Control) -> None:
-            if msg.kind == "start" and not ledger.steps:
-                ledger.steps = msg.steps or 0
-
-        node.subscribe(node.keys.obs, Observation, on_obs)
-        node.follow_control(on_control)
+        RewardStage(node, task.reward)
         node.announce()
         return node.run_forever()
 
