@@ -49,6 +49,7 @@ TASKS: dict[str, str] = {
     "image2d": "world_procs.image2d:make_task",
     "arm1d": "world_procs.arm1d:make_task",
     "quad3d": "world_procs.quad3d:make_task",
+    "arm3d": "world_procs.arm3d:make_task",
     **dict.fromkeys(GYM_SUITE, "world_procs.gym_bridge:make_gym_task"),
 }
 

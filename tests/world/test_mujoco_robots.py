@@ -1,0 +1,138 @@
+"""The MuJoCo robot worlds arm3d, handeye and visual_search: models, controllers, seeds, oracles."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco", reason="the MuJoCo worlds need mujoco (uv add mujoco==4.0.1)")
+
+from agent_proc.random_agent import RandomAgent  # noqa: E402
+from world_procs import arm3d  # noqa: E402
+from world_procs.registry import make  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+_SCRIPT = Path(sys.executable).with_name("becca")
+BECCA = (
+    [str(_SCRIPT)]
+    if _SCRIPT.is_file()
+    else [sys.executable, "-c", "from launch.cli import main; main()"]
+)
+
+
+def command(step, effort: float = 0.0) -> dict:
+    return {"step": np.asarray(step, dtype=np.int64), "effort": np.array([effort])}
+
+
+def test_arm3d_inverse_kinematics_puts_the_hand_on_every_cell_centre():
+    physics = arm3d.Arm3DPhysics()
+    for cell in np.ndindex(arm3d.SHAPE):
+        centre = arm3d.cell_to_position(cell)
+        physics.reset(arm3d.inverse_kinematics(centre))
+        np.testing.assert_allclose(physics.hand, centre, atol=1e-9)
+        assert tuple(arm3d.position_to_cell(physics.hand)) == cell
+    with pytest.raises(ValueError, match="out of reach"):
+        arm3d.inverse_kinematics(np.array([2.0, 0.0, 0.3]))
+
+
+def test_arm3d_reaches_every_cell_in_one_agent_step():
+    world = arm3d.Arm3DWorld()
+    obs = world.reset(seed=0)
+    moves = 0
+    for cell in np.ndindex(arm3d.SHAPE):
+        while not np.array_equal(obs["target"], cell):
+            obs = world.step(command(np.clip(np.array(cell) - obs["target"], -1, 1)))
+            moves += 1
+            np.testing.assert_array_equal(obs["position"], obs["target"])
+            off = obs["xyz"] - arm3d.cell_to_position(obs["target"])
+            assert np.abs(off).max() < 0.02, (obs["target"], off)
+    for step in ([-1, -1, -1], [1, 1, 1]):  # all three axes at once, both ways
+        obs = world.step(command(step))
+        np.testing.assert_array_equal(obs["position"], obs["target"])
+    assert moves >= arm3d.N_CELLS - 1 and np.abs(obs["velocity"]).max() < 1.0
+
+
+def test_arm3d_seeds_reproduce_and_differ():
+    def run(seed: int) -> np.ndarray:
+        world = arm3d.Arm3DWorld()
+        obs = world.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        out = []
+        for _ in range(8):
+            obs = world.step(command(rng.integers(-1, 2, 3)))
+            out.append(np.concatenate([obs["position"], obs["joints"], obs["velocity"]]))
+        world.close()
+        world.close()
+        return np.array(out)
+
+    np.testing.assert_array_equal(run(3), run(3))
+    assert any(not np.array_equal(run(3), run(s)) for s in (4, 5, 6))
+
+
+def test_arm3d_sensors_and_reward():
+    task = make("arm3d")
+    pre, calc = task.preprocess, task.reward
+    assert pre.n_sensors == 50 and pre.n_actions == 6
+    s = pre.sensors({"position": np.array([3, 1, 1])})
+    assert s.sum() == 1.0 and pre.sensor_names[int(np.argmax(s))] == "cell_3_1_1"
+    cmd = pre.command(np.array([1.0, 1.0, 1.0, 0.0, 0.0, 1.0]))  # +x, -x cancel
+    assert cmd["step"].tolist() == [0, 1, -1] and cmd["effort"][0] == 4.0
+    assert calc.reward({"position": np.array(arm3d.REWARD_CELL), "effort": np.zeros(1)}) == 1.0
+    assert calc.reward({"position": np.array([0, 0, 0]), "effort": np.ones(1)}) == -0.01
+
+
+def _score(task, policy, steps: int, seed: int) -> float:
+    obs = task.world.reset(seed=seed)
+    rewards = []
+    for _ in range(steps):
+        reward = task.reward.reward(obs)
+        rewards.append(reward)
+        obs = task.world.step(task.preprocess.command(policy(obs, reward)))
+    return float(np.mean(rewards[steps // 2 :]))
+
+
+@pytest.mark.parametrize("name", ["arm3d"])
+def test_oracle_beats_random(name):
+    task = make(name)
+    pre = task.preprocess
+    rnd = RandomAgent(pre.n_sensors, pre.n_actions, seed=0)
+    for seed in (0, 1):
+        oracle = _score(task, lambda obs, r: task.oracle(obs), 40, seed)
+        chance = _score(task, lambda obs, r: rnd.step(pre.sensors(obs), r), 40, seed)
+        assert oracle > 0.95 and oracle > chance + 0.5, (oracle, chance)
+
+
+def _becca(args: list[str], timeout_s: float = 90) -> subprocess.CompletedProcess:
+    proc = subprocess.Popen(
+        [*BECCA, *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 0, f"becca {' '.join(args)} exited {proc.returncode}:\n{err}"
+    return subprocess.CompletedProcess(args, proc.returncode, out, err)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("name", ["arm3d"])
+def test_becca_run_completes(name):
+    args = ["run", name, "--agent", "random", "--steps", "60", "--json", "--no-progress"]
+    summary = json.loads(_becca(args).stdout.strip().splitlines()[-1])
+    assert summary["world"] == name and summary["rewards_received"] == 60
+    assert -1.0 <= summary["score"] <= 1.0
