@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import importlib
+from typing import Any
 
 from schemas.errors import BeccaError
 
@@ -20,6 +21,8 @@ from .base import Oracle, Task
 __all__ = [
     "GYM_PREFIX",
     "GYM_SUITE",
+    "HARDWARE_TASKS",
+    "REALTIME_WORLD_MODULE",
     "TASKS",
     "TaskNotFound",
     "check",
@@ -50,8 +53,21 @@ TASKS: dict[str, str] = {
     "arm1d": "world_procs.arm1d:make_task",
     "quad3d": "world_procs.quad3d:make_task",
     "arm3d": "world_procs.arm3d:make_task",
+    "handeye": "world_procs.handeye:make_task",
     **dict.fromkeys(GYM_SUITE, "world_procs.gym_bridge:make_gym_task"),
 }
+
+HARDWARE_TASKS: dict[str, str] = {
+    "mavlink3d": "world_procs.mavlink3d:make_task",
+}
+"""Tasks whose world is a vehicle, stepped in real time: they need hardware (or `becca
+vehicle-sim`), so `names()`, the suite and the conformance tests leave them out."""
+REALTIME_WORLD_MODULE = "world_procs.realtime_node"
+"""The world process of every hardware task (the lockstep one is `world_procs.world_node`)."""
+
+
+def _entry(name: str) -> str | None:
+    return TASKS.get(name) or HARDWARE_TASKS.get(name)
 
 
 class TaskNotFound(BeccaError, KeyError):
@@ -66,23 +82,24 @@ def names() -> list[str]:
     return sorted(TASKS)
 
 
-def make(name: str) -> Task:
+def make(name: str, **world_kwargs: Any) -> Task:
     """Builds the task registered as `name`, suggesting the closest id when it is unknown.
 
     A `gym:<EnvId>` id makes the Gymnasium environment `EnvId` through the bridge.
+    `world_kwargs` go to the task's maker (a hardware world's vehicle and period).
     """
     if name.startswith(GYM_PREFIX):
         from .gym_bridge import make_gym_task
 
         return make_gym_task(name[len(GYM_PREFIX) :])
-    try:
-        entry = TASKS[name]
-    except KeyError:
-        close = difflib.get_close_matches(name, TASKS, n=1)
+    entry = _entry(name)
+    if entry is None:
+        known = [*TASKS, *HARDWARE_TASKS]
+        close = difflib.get_close_matches(name, known, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(names())})") from None
+        raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(sorted(known))})")
     module, func = entry.split(":")
-    return getattr(importlib.import_module(module), func)()
+    return getattr(importlib.import_module(module), func)(**world_kwargs)
 
 
 def check(name: str) -> None:
@@ -94,8 +111,8 @@ def check(name: str) -> None:
         from .gym_bridge import check_env_id
 
         check_env_id(name[len(GYM_PREFIX) :])
-    elif name not in TASKS:
-        close = difflib.get_close_matches(name, TASKS, n=1)
+    elif _entry(name) is None:
+        close = difflib.get_close_matches(name, [*TASKS, *HARDWARE_TASKS], n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(names())})")
 
