@@ -59,6 +59,20 @@ class Run:
     """Record every message of the run to this MCAP file (starts the recorder process)."""
     rerun: bool = False
     """Stream the run live to a spawned Rerun viewer (starts the rerun process)."""
+    trainer: str | None = None
+    """Reward from a trainer as the reward stage: `web` (a page on localhost where a person
+    clicks reward and punish) or `script:FILE` (a TOML schedule of clicks, see
+    world_procs/trainer/script.py)."""
+    trainer_port: int | None = None
+    """Port of the trainer's page (default 8765; 0: any free one)."""
+    trainer_host: str | None = None
+    """Interface of the trainer's page (default 127.0.0.1); any other needs --trainer-token."""
+    trainer_token: str | None = None
+    """Secret the trainer's page must be opened with (/?token=SECRET)."""
+    trainer_period: float | None = None
+    """Seconds per step in a trainer run (default 0.5 with the page, 0 with a script)."""
+    world_reward: bool = True
+    """With --trainer: add the world's own reward to the clicks (--no-world-reward: clicks only)."""
 
 
 @dataclass
@@ -424,6 +438,19 @@ def dispatch(cmd: object) -> int:
             )
         if cmd.rerun:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
+        from .trainer_option import TrainerChoice, use_trainer
+
+        use_trainer(
+            spec,
+            TrainerChoice(
+                cmd.trainer,
+                cmd.trainer_host,
+                cmd.trainer_port,
+                cmd.trainer_token,
+                cmd.trainer_period,
+                cmd.world_reward,
+            ),
+        )
         if cmd.agent == "becca":
             save = cmd.save or Path("runs") / spec.run / "agent.becca"
             save.parent.mkdir(parents=True, exist_ok=True)

@@ -539,6 +539,11 @@ class Supervisor:
             "mean_reward": ledger["reward_sum"] / n if n else None,
             "rewards_received": n,
             "reward_digest": ledger.get("reward_digest"),
+            # a trainer as the reward stage (becca run --trainer): its clicks and rule tally
+            "trainer": {
+                k.removeprefix("trainer_"): v for k, v in ledger.items() if k.startswith("trainer_")
+            }
+            or None,
             "steps_per_s": round(steps / max(t_done - t_first, 1e-9), 1),
             "startup_s": round(t_ready - t_launch, 3),
             "first_step_s": round(t_first - t_launch, 3),
