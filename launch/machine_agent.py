@@ -89,8 +89,10 @@ class MachineAgent(Supervisor):
                 self._watch()
             except BaseException:
                 self._terminate_children()
+                self.remove_state()
                 raise
             self._stop_children()
+            self.remove_state()
             token.undeclare()
         self._report_deaths("before the run's stop")
         codes = {c.name: c.proc.returncode for c in self.children}

@@ -11,6 +11,11 @@ Across machines (`SupervisorConfig.machine`), it spawns only its own machine's p
 that machine's endpoints from the launch file, and waits for the others' liveliness tokens as
 well: machine agents (`launch/machine_agent.py`) start and watch the processes elsewhere. A
 remote process whose token goes away mid-run fails the run like a local one that dies.
+
+A process with a restart policy comes back where its previous self stopped: the launcher keeps
+a state folder for the run (deleted at its end) and gives the world its command journal and the
+reward calculator its ledger there; a restarted agent resumes from its checkpoint, a restarted
+recorder writes a new file beside its first.
 """
 
 from __future__ import annotations
@@ -18,13 +23,16 @@ from __future__ import annotations
 import collections
 import logging
 import os
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any, TypeVar
 
 import zenoh
@@ -56,6 +64,10 @@ MAX_BACKOFF_S = 30.0
 """Longest wait before a restart, however many came before."""
 TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
+STATE_FILES = {"world_procs.world_node": "journal", "world_procs.reward_node": "ledger"}
+"""Module → the flag naming the file it journals its state to when it may be restarted."""
+RECORDER = "recorder.node"
+"""The recorder's module: restarted, it is told to keep its first file (`--resume`)."""
 
 
 class RunFailed(BeccaError, RuntimeError):
@@ -141,6 +153,18 @@ class Supervisor:
         self.interrupted = threading.Event()
         self._lock = threading.Lock()
         self._echo_lock = threading.Lock()
+        self._state_dir: Path | None = None
+
+    def state_dir(self) -> Path:
+        """The run's folder of restart state on this machine, made on first use."""
+        if self._state_dir is None:
+            self._state_dir = Path(tempfile.mkdtemp(prefix=f"becca-{self.spec.run}-"))
+        return self._state_dir
+
+    def remove_state(self) -> None:
+        """Deletes the run's restart state once the launcher is done with its processes."""
+        if self._state_dir is not None:
+            shutil.rmtree(self._state_dir, ignore_errors=True)
 
     # --- bus ----------------------------------------------------------------------------------
 
@@ -224,6 +248,10 @@ class Supervisor:
             extra["seed"] = self.spec.seed
             if restart and "save_to" in p.args:
                 extra["resume"] = True  # a restarted agent goes on from its last checkpoint
+        if p.restart != "never" and p.module in STATE_FILES:
+            extra[STATE_FILES[p.module]] = self.state_dir() / f"{p.name}.journal"
+        if restart and p.module == RECORDER:
+            extra["resume"] = True
         args = {**extra, **p.args}
         spec = replace(p, args=args)
         cmd = [
@@ -421,8 +449,10 @@ class Supervisor:
             except BaseException as e:
                 send("stop", reason=f"supervisor stopping: {type(e).__name__}")
                 self._stop_children(FAILURE_GRACE_S)
+                self.remove_state()
                 raise
             self._stop_children()
+            self.remove_state()
             self._wait_final_stats()
             del token
         return self._summary(t_launch, t_ready, t_first, t_done)

@@ -17,6 +17,11 @@ as a warning and listed in the `becca.gaps` metadata record of the file.
 On `stop` (control) it lingers until the other processes are gone (their final stats are the
 last messages of a run), queries the agent's checkpoint when the world announced `done`,
 attaches it, and finishes the file with its summary; SIGINT/SIGTERM finish the file too.
+
+A recorder restarted mid-run (`--resume`, from its launcher) keeps what its previous self wrote
+and writes FILE_r1.mcap (the first free FILE_rN.mcap) beside it. When another process comes back
+on the bus after it left (a restart), its sequence numbers start again from 0: its streams are
+then checked afresh, so the new process's messages are recorded, not dropped as re-sends.
 """
 
 from __future__ import annotations
@@ -76,6 +81,8 @@ class RecorderConfig(NodeConfig):
     """Query the agent's checkpoint at the end of the run and attach it."""
     linger_s: float = 2.0
     """After `stop`, longest wait for the other processes' last messages."""
+    resume: bool = False
+    """Restarted mid-run: keep `out` and write the first free FILE_rN.mcap beside it."""
 
     def __post_init__(self) -> None:
         if self.chunk_size < 1024:
@@ -84,6 +91,16 @@ class RecorderConfig(NodeConfig):
             raise ValueError("--split-size and --split-duration must be ≥ 0 (0: no splitting)")
         if self.flush_interval_s <= 0:
             raise ValueError(f"--flush-interval-s must be > 0, got {self.flush_interval_s}")
+
+
+def restart_path(path: Path) -> Path:
+    """Where a restarted recorder writes: `path` if it is free, else the first free FILE_rN."""
+    n = 0
+    out = path
+    while out.exists():
+        n += 1
+        out = path.with_name(f"{path.stem}_r{n}{path.suffix or '.mcap'}")
+    return out
 
 
 def _git_revision() -> str:
@@ -143,7 +160,7 @@ class Recorder:
             "flush_interval_s": str(cfg.flush_interval_s),
         }
         self.writer = LogWriter(
-            cfg.out,
+            restart_path(cfg.out) if cfg.resume else cfg.out,
             meta,
             chunk_size=cfg.chunk_size,
             flush_interval_s=cfg.flush_interval_s,
@@ -213,6 +230,7 @@ class Recorder:
             name = self.keys.process_of_alive(key)
             if data:
                 self.alive.add(name)
+                self.tracker.forget(name)  # back after a restart: its seq starts again at 0
             else:
                 self.alive.discard(name)
             self.writer.write_liveliness(key, name, data, log_time)

@@ -135,6 +135,11 @@ class SequenceTracker:
         self.gaps.append(Gap(key, sender, prev + 1, n, log_time_ns))
         return "gap"
 
+    def forget(self, sender: str) -> None:
+        """Checks `sender`'s streams afresh: a restarted process numbers its messages from 0."""
+        for stream in [s for s in self.last if s[0] == sender]:
+            del self.last[stream], self.first[stream]
+
     def summary(self, since: int = 0) -> dict[str, str]:
         """The gaps metadata record: totals, and gaps from index `since` on (capped)."""
         listed = [g.to_dict() for g in self.gaps[since : since + MAX_GAPS_LISTED]]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -48,6 +48,10 @@ class World(abc.ABC):
     """The task family the world belongs to (recorded in checkpoints)."""
     obs_spec: ClassVar[dict[str, ArraySpec]]
     command_spec: ClassVar[dict[str, ArraySpec]]
+    on_restart: ClassVar[Literal["resume", "reset"]] = "resume"
+    """What a world process restarted mid-run does. resume: it replays the run's commands from
+    the seed, which rebuilds its state exactly (a deterministic simulation); reset: it starts
+    afresh from the seed at the run's current step (a world whose state cannot be rebuilt)."""
 
     @abc.abstractmethod
     def reset(self, *, seed: int | None = None) -> Arrays:

@@ -2,6 +2,9 @@
 
 It also keeps the run's reward bookkeeping (sum, last-quarter mean, a digest of the whole
 sequence) and reports it in its stats, so the supervisor never has to sit on the per-step path.
+With `--ledger FILE` every booked reward is journaled before it is sent, so a calculator killed
+and restarted by its launcher rebuilds the ledger from the file and the run's summary stays that
+of a clean run.
 """
 
 from __future__ import annotations
@@ -13,10 +16,12 @@ import struct
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 import tyro
 
+from launch.journal import Journal, read_journal
 from launch.node import Node, NodeConfig, configure_logging
 from schemas.messages import Control, Observation, Reward
 
@@ -33,6 +38,9 @@ class RewardConfig(NodeConfig):
 
     task: str = "grid1d"
     """Registered task whose reward calculator this process runs."""
+    ledger: Path | None = None
+    """Journal every booked reward here; if the file has records, rebuild the ledger from them
+    first (the launcher passes it to a calculator it restarts by policy)."""
 
 
 class RewardLedger:
@@ -93,6 +101,7 @@ class RewardStage:
         calc: RewardCalc | None,
         source: RewardSource | None = None,
         period_s: float = 0.0,
+        journal: Path | None = None,
     ) -> None:
         if calc is None and source is None:
             raise ValueError("RewardStage: needs the world's reward calculator, a source, or both")
@@ -105,6 +114,9 @@ class RewardStage:
         self.sent: dict[int, bytes] = {}
         self.held: Observation | None = None
         self.last_release = -math.inf
+        self.booked: tuple[int, float] | None = None
+        """The last step booked and its reward: a re-sent obs of it is answered, not booked."""
+        self.journal = None if journal is None else self._reopen(journal)
         node.extra_stats = self.ledger.stats
         node.subscribe(node.keys.obs, Observation, self.on_obs)
         node.follow_control(self.on_control)
@@ -113,6 +125,10 @@ class RewardStage:
         """Answers a re-sent step with the same reward; holds or sends a new one."""
         if msg.step in self.sent:
             self.out.put_raw(self.sent[msg.step])
+            return
+        if self.booked is not None and msg.step <= self.booked[0]:
+            if msg.step == self.booked[0]:  # booked by our previous self, maybe never sent
+                self.sent[msg.step] = self.out.send(Reward, msg.step, value=self.booked[1])
             return
         if self.held is not None and self.held.step == msg.step:
             return  # already waiting for its release
@@ -133,16 +149,39 @@ class RewardStage:
             assert world is not None  # __init__ refuses a stage with neither
             value = world
         value = min(1.0, max(-1.0, float(value)))
+        self.ledger.add(msg.step, value)
+        self.booked = (msg.step, value)
+        if self.journal is not None:  # before sending: a reward sent is always booked
+            self.journal.append({"step": msg.step, "value": value})
         self.sent.clear()
         self.sent[msg.step] = self.out.send(Reward, msg.step, value=value)
         self.last_release = time.monotonic()
-        self.ledger.add(msg.step, value)
         self.node.last_step = msg.step
+
+    def _reopen(self, path: Path) -> Journal:
+        """Rebuilds the ledger from the journal of a previous self, then appends to it."""
+        for rec in read_journal(path):
+            if "steps" in rec:
+                self.ledger.steps = int(rec["steps"])
+            else:
+                self.ledger.add(int(rec["step"]), float(rec["value"]))
+                self.booked = (int(rec["step"]), float(rec["value"]))
+        if self.booked is not None:
+            self.node.last_step = self.booked[0]
+            self.node.log.info(
+                "rebuilt the ledger from %s: %d rewards up to step %d",
+                path,
+                self.ledger.count,
+                self.booked[0],
+            )
+        return Journal(path)
 
     def on_control(self, msg: Control) -> None:
         """The run's length, from its first `start`, sizes the ledger's last quarter."""
         if msg.kind == "start" and not self.ledger.steps:
             self.ledger.steps = msg.steps or 0
+            if self.journal is not None:
+                self.journal.append({"steps": self.ledger.steps})
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging("reward", cfg.log_level)
     task = make(cfg.task)
     with Node("reward", cfg, task.interface()) as node:
-        RewardStage(node, task.reward)
+        RewardStage(node, task.reward, journal=cfg.ledger)
         node.announce()
         return node.run_forever()
 

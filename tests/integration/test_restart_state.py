@@ -1,0 +1,131 @@
+"""Processes killed with SIGKILL mid-run come back where their previous selves stopped.
+
+A restarted world replays its journal of commands from the seed and a restarted reward
+calculator rebuilds its ledger, so a run that loses both still has the rewards, digest and score
+of a clean run, and the recorder, which outlives them, holds one message of every step on every
+lockstep stream. A restarted agent goes on from its checkpoint and its new actions are recorded
+(its sequence numbers start again at 0). A restarted recorder keeps its first file and writes
+the rest of the run beside it.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from test_becca_run import reference
+
+from recorder.envelope import peek
+from recorder.reader import LogReader, info
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+
+SEED = 2
+LOCKSTEP = (
+    "world/obs",
+    "preprocess/sensors",
+    "reward/reward",
+    "agent/action",
+    "preprocess/command",
+)
+"""Streams with exactly one message per step."""
+RESTARTABLE = 'restart = "on-failure"\nbackoff_s = 0.2\n'
+
+
+def launch_file(tmp_path: Path, run: str, steps: int, log: Path, agent: str) -> str:
+    """A lockstep run where every process (and a recorder) is restarted when it dies."""
+    text = (
+        f'[run]\nname = "{run}"\nsteps = {steps}\nseed = {SEED}\n\n'
+        f"[process.world]\n{RESTARTABLE}[process.preprocess]\n{RESTARTABLE}"
+        f"[process.reward]\n{RESTARTABLE}[process.agent]\n{RESTARTABLE}{agent}\n"
+        f'[process.recorder]\nmodule = "recorder.node"\nout = "{log}"\n{RESTARTABLE}'
+    )
+    path = tmp_path / f"{run}.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def steps_by_topic(path: Path) -> dict[str, list[int]]:
+    """Topic → the step of every message recorded on it, in file order."""
+    out: dict[str, list[int]] = {}
+    for m in LogReader(path).messages():
+        env = peek(m.data)
+        if env is not None:
+            out.setdefault(m.topic, []).append(env.step)
+    return out
+
+
+def kill(proc, name: str) -> int:
+    pid = proc.children[name]
+    os.kill(pid, signal.SIGKILL)
+    return pid
+
+
+def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becca, tmp_path):
+    steps, log = 6000, tmp_path / "run.mcap"
+    path = launch_file(tmp_path, "back-world", steps, log, 'agent = "random"')
+    run = becca(["launch", path, "--json", "--no-progress"])
+    run.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    time.sleep(0.5)
+    kill(run, "world")
+    back = run.wait_for_line(r"world INFO came back at step \d+ \(replayed \d+ commands", 30)
+    at = int(re.search(r"at step (\d+)", back)[1])
+    assert 0 < at < steps, back
+    pid = re.search(r"pid (\d+)", run.wait_for_line(r"restarted 'world' as pid \d+", 10))[1]
+    run.wait_for_line(rf"world INFO ready on .*\(pid {pid}\)", 10)
+    time.sleep(0.5)
+    kill(run, "reward")
+    rebuilt = run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to", 30)
+    booked = int(re.search(r"up to step (\d+)", rebuilt)[1])
+    assert run.wait(90) == 0, run.stderr
+    s = run.summary()
+    assert s["restarts"] == {"world": 1, "reward": 1}
+    assert s["rewards_received"] == steps
+    digest, score = reference(steps, SEED)
+    assert s["reward_digest"] == digest
+    assert s["score"] == pytest.approx(score)
+
+    i = info(log)
+    assert i["complete"] and not i["bad_chunks"], i
+    recorded = steps_by_topic(log)
+    for stream in LOCKSTEP:
+        got = collections.Counter(recorded[f"becca/back-world/{stream}"])
+        assert sorted(got) == list(range(steps)), (stream, len(got))
+        # twice only where a process died: the new world's obs(at), and the preprocessing's
+        # answers to the observation the world re-sent while the reward calculator was down
+        again = {k for k, n in got.items() if n > 1}
+        assert again <= {at, booked, booked + 1}, (stream, again)
+
+
+def test_a_killed_agent_resumes_and_every_action_is_recorded(becca, tmp_path):
+    steps, log, ckpt = 3000, tmp_path / "run.mcap", tmp_path / "agent.becca"
+    agent = f'agent = "becca"\nsave_to = "{ckpt}"\nsave_every = 200'
+    run = becca(["launch", launch_file(tmp_path, "back-agent", steps, log, agent), "--json"])
+    run.wait_for_line(r"saved checkpoint .* at step [1-9]", timeout_s=60)
+    kill(run, "agent")
+    run.wait_for_line(r"agent INFO joining the run at step \d+", 30)
+    assert run.wait(90) == 0, run.stderr
+    assert run.summary()["restarts"] == {"agent": 1}
+    actions = steps_by_topic(log)["becca/back-agent/agent/action"]
+    assert sorted(set(actions)) == list(range(steps))
+    assert len(actions) == steps  # the new agent's action numbered 0.. are not taken for re-sends
+
+
+def test_a_restarted_recorder_keeps_its_file_and_records_the_rest(becca, tmp_path):
+    steps, log = 6000, tmp_path / "run.mcap"
+    run = becca(["launch", launch_file(tmp_path, "back-rec", steps, log, 'agent = "random"')])
+    run.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    time.sleep(1.0)
+    kill(run, "recorder")
+    run.wait_for_line(r"restarted 'recorder' as pid \d+", 10)
+    assert run.wait(90) == 0, run.stderr
+    first = steps_by_topic(log)["becca/back-rec/reward/reward"]
+    rest = steps_by_topic(tmp_path / "run_r1.mcap")["becca/back-rec/reward/reward"]
+    assert first and first == list(range(len(first)))  # the killed file, as far as it goes
+    assert rest[-1] == steps - 1 and rest == list(range(rest[0], steps))
+    assert info(tmp_path / "run_r1.mcap")["complete"]

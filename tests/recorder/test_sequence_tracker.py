@@ -1,0 +1,35 @@
+"""The recorder's per-sender sequence check: re-sends, gaps, and a sender that was restarted."""
+
+from __future__ import annotations
+
+from recorder.node import restart_path
+from recorder.writer import SequenceTracker
+
+KEY = "becca/r/agent/action"
+
+
+def test_a_restarted_sender_numbering_from_zero_is_new_not_a_resend():
+    t = SequenceTracker()
+    assert [t.check(KEY, "agent", s, 0) for s in (0, 1, 2, 2)] == ["new", "new", "new", "repeat"]
+    assert t.check(KEY, "agent", 0, 0) == "repeat"  # without being told, 0 looks like a re-send
+    t.forget("agent")  # its liveliness token came back: a new process
+    assert [t.check(KEY, "agent", s, 0) for s in (0, 1, 3)] == ["new", "new", "gap"]
+    assert t.missing == 1 and t.repeats == 2
+
+
+def test_forget_leaves_other_senders_alone():
+    t = SequenceTracker()
+    t.check(KEY, "agent", 5, 0)
+    t.check("becca/r/world/obs", "world", 5, 0)
+    t.forget("agent")
+    assert t.check("becca/r/world/obs", "world", 5, 0) == "repeat"
+    assert t.check(KEY, "agent", 5, 0) == "new"
+
+
+def test_a_restarted_recorder_writes_beside_its_first_file(tmp_path):
+    out = tmp_path / "run.mcap"
+    assert restart_path(out) == out
+    out.write_bytes(b"")
+    assert restart_path(out) == tmp_path / "run_r1.mcap"
+    (tmp_path / "run_r1.mcap").write_bytes(b"")
+    assert restart_path(out) == tmp_path / "run_r2.mcap"
