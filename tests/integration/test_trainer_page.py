@@ -1,0 +1,124 @@
+"""The trainer's page in a real headless browser: a click reaches the agent at the right step.
+
+`becca run arm1d --trainer web --no-world-reward` runs paced at 0.1 s a step; Chromium (through
+chromedriver) loads the page, clicks Reward and presses P (punish); the test listens to the
+run's real reward stream and checks every step's reward is exactly what those two clicks, at
+the steps the page says they landed on, give.
+"""
+
+from __future__ import annotations
+
+import shutil
+import threading
+import time
+
+import pytest
+import zenoh
+
+from launch.supervisor import free_port
+from launch.zenoh_config import ZenohSettings, build_config
+from schemas.keys import RunKeys
+from schemas.messages import Reward, decode
+from world_procs.trainer.clicks import ACTIONS, CLICK_STEPS, DECAY
+
+webdriver = pytest.importorskip("selenium.webdriver", reason="the browser test needs selenium")
+from selenium.webdriver.chrome.service import Service  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
+
+STEPS = 70
+PERIOD_S = 0.1
+"""Pace of the run: 7 s in all, time enough for the browser to click twice."""
+
+
+def chromium() -> webdriver.Chrome:
+    """Headless Debian chromium through its chromedriver: nothing fetched from the network."""
+    binary, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    if not binary or not driver:
+        pytest.skip(
+            "needs Debian's chromium and chromium-driver (apt-get install -y chromium chromium-driver)"
+        )
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = binary
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--window-size=1000,760",
+    ):
+        opts.add_argument(arg)
+    return webdriver.Chrome(service=Service(executable_path=driver), options=opts)
+
+
+def expected(clicks: dict[int, str], step: int) -> float:
+    """The reward at `step` with no world reward: each click fading by DECAY, clipped."""
+    total = sum(
+        ACTIONS[a] * DECAY ** (step - k) for k, a in clicks.items() if 0 <= step - k < CLICK_STEPS
+    )
+    return min(1.0, max(-1.0, total))
+
+
+def test_a_click_on_the_page_is_the_reward_of_the_step_it_landed_on(becca, tmp_path):
+    bus_port, page_port = free_port(), free_port()
+    run_id = f"trainer{bus_port}"
+    zcfg = tmp_path / "zenoh.json5"
+    zcfg.write_text(
+        "{ mode: 'peer', listen: { endpoints: ['tcp/127.0.0.1:0'] },"
+        f" connect: {{ endpoints: ['tcp/127.0.0.1:{bus_port}'] }},"
+        " scouting: { multicast: { enabled: false } } }"
+    )
+    rewards: dict[int, float] = {}
+    lock = threading.Lock()
+
+    def on_reward(sample: zenoh.Sample) -> None:
+        msg = decode(sample.payload.to_bytes(), Reward)
+        with lock:
+            rewards[msg.step] = msg.value
+
+    own = ZenohSettings(listen=(f"tcp/127.0.0.1:{bus_port}",), multicast=False)
+    browser = chromium()
+    try:
+        with zenoh.open(build_config(own)) as session:
+            session.declare_subscriber(RunKeys(run_id).reward, on_reward)
+            run = becca(
+                ["run", "arm1d", "--agent", "random", "--steps", str(STEPS), "--run", run_id,
+                 "--zenoh-config", str(zcfg), "--trainer", "web", "--trainer-port",
+                 str(page_port), "--trainer-period", str(PERIOD_S), "--no-world-reward",
+                 "--json", "--no-progress"]
+            )  # fmt: skip
+            run.wait_for_line(r"ready on becca/\S+/@alive/reward")
+            browser.get(f"http://127.0.0.1:{page_port}/")
+            wait = WebDriverWait(browser, 10)
+            wait.until(lambda b: b.find_element(By.ID, "step").text.isdigit())
+            assert browser.find_element(By.ID, "status").text == "connected"
+            browser.find_element(By.ID, "reward").click()
+            landed = wait.until(
+                lambda b: b.find_elements(By.CSS_SELECTOR, "#clicks li[data-action=reward]")
+            )
+            k_reward = int(landed[0].get_attribute("data-step"))
+            time.sleep(3 * PERIOD_S)  # a few steps later, punish from the keyboard
+            browser.find_element(By.TAG_NAME, "body").send_keys("p")
+            landed = wait.until(
+                lambda b: b.find_elements(By.CSS_SELECTOR, "#clicks li[data-action=punish]")
+            )
+            k_punish = int(landed[0].get_attribute("data-step"))
+            # the arm is drawn: a protractor's five ticks and the link
+            assert len(browser.find_elements(By.CSS_SELECTOR, "#robot line")) == 6
+            browser.save_screenshot(str(tmp_path / "trainer.png"))
+            assert run.wait(60) == 0, run.stderr
+            time.sleep(0.2)  # the last rewards are on their way to this session
+    finally:
+        browser.quit()
+    summary = run.summary()
+    assert summary["trainer"]["clicks"] == {"reward": 1, "punish": 1}
+    assert 0 < k_reward < k_punish < STEPS
+    clicks = {k_reward: "reward", k_punish: "punish"}
+    with lock:
+        assert sorted(rewards) == list(range(STEPS))
+        assert rewards[k_reward] == 1.0
+        assert rewards[k_punish] == expected(clicks, k_punish) < 0
+        assert {k: v for k, v in rewards.items() if v} == {
+            k: expected(clicks, k) for k in range(STEPS) if expected(clicks, k)
+        }
+    assert (tmp_path / "trainer.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
