@@ -23,6 +23,7 @@ from world_procs.base import agent_inputs
 from world_procs.registry import make
 
 from .agents import agent_class
+from .checkpoint import CheckpointError
 
 
 @dataclass
@@ -46,6 +47,14 @@ class AgentConfig(NodeConfig):
     supervisor sets this when it restarts a dead agent)."""
     internals_every: int = 1
     """Publish the agent's internals every this many steps (0: never)."""
+    checkpoint_from: str | None = None
+    """Start from the checkpoint a running agent serves on this key, e.g.
+    becca/<sim-run>/agent/checkpoint (the bytes are verified like a file's, never unpickled)."""
+    checkpoint_timeout_s: float = 10.0
+    """Longest wait for the --checkpoint-from reply."""
+    realtime: bool = False
+    """The world runs by the clock: when a newer step arrives before this one is complete,
+    skip to it (a lockstep world never sends one)."""
 
 
 class AgentProcess:
@@ -64,10 +73,13 @@ class AgentProcess:
         """True until the first step: a restarted agent takes the run's current step as its own."""
         if cfg.resume and cfg.save_to is not None and cfg.save_to.is_file():
             cfg.checkpoint = cfg.save_to
-        if cfg.checkpoint is not None:
+        if cfg.checkpoint is not None or cfg.checkpoint_from is not None:
             if not hasattr(cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
-            self.agent = cls.load(cfg.checkpoint)
+            if cfg.checkpoint is not None:
+                self.agent = cls.load(cfg.checkpoint)
+            else:
+                self.agent = cls.from_bytes(self._pull(), source=cfg.checkpoint_from)
             self.agent.check_interface(
                 n_inputs,
                 iface.n_actions,
@@ -75,7 +87,11 @@ class AgentProcess:
                 iface.action_names,
                 iface.family,
             )
-            node.log.info("resumed from %s at agent step %d", cfg.checkpoint, self.agent.step_count)
+            node.log.info(
+                "resumed from %s at agent step %d",
+                cfg.checkpoint or cfg.checkpoint_from,
+                self.agent.step_count,
+            )
         elif cfg.agent == "becca":
             self.agent = cls(
                 n_inputs,
@@ -93,6 +109,8 @@ class AgentProcess:
             node.stream(node.keys.stream(node.name, "internals")) if self.learns else None
         )
         self.next_step = 0
+        self.skipped = 0
+        """Steps a real-time world moved past before this agent had both inputs."""
         self.sensors: Sensors | None = None
         self.reward: Reward | None = None
         self.acted: tuple[int, bytes] | None = None
@@ -103,6 +121,27 @@ class AgentProcess:
             self.queryable = node.session.declare_queryable(
                 node.keys.checkpoint, self.on_checkpoint_query
             )
+
+    def _pull(self) -> bytes:
+        """The checkpoint bytes served on `checkpoint_from`; raises SystemExit when none come."""
+        key = self.cfg.checkpoint_from
+        assert key is not None
+        t0 = time.monotonic()
+        for reply in self.node.session.get(key, timeout=self.cfg.checkpoint_timeout_s):
+            if reply.ok is not None:
+                data = reply.ok.payload.to_bytes()
+                self.node.log.info(
+                    "pulled checkpoint from %s (%d bytes) in %.2f s",
+                    key,
+                    len(data),
+                    time.monotonic() - t0,
+                )
+                return data
+            self.node.log.warning("checkpoint query %s answered with an error", key)
+        raise SystemExit(
+            f"no agent served a checkpoint on {key} within {self.cfg.checkpoint_timeout_s:g} s"
+            " (is the sim run's agent still up, and is this machine on its bus?)"
+        )
 
     def on_sensors(self, msg: Sensors) -> None:
         """Holds sensors(k) until reward(k) is here too."""
@@ -117,8 +156,12 @@ class AgentProcess:
             self._maybe_act()
 
     def _fresh(self, step: int) -> bool:
-        if self.joining and step > self.next_step:
-            self.node.log.info("joining the run at step %d", step)
+        if (self.joining or self.cfg.realtime) and step > self.next_step:
+            if self.joining:
+                self.node.log.info("joining the run at step %d", step)
+            else:
+                self.skipped += step - self.next_step
+                self.node.log.warning("skipped to step %d (%d skipped)", step, self.skipped)
             self.next_step = step
         self.joining = False
         if self.acted is not None and step == self.acted[0]:
@@ -164,7 +207,7 @@ class AgentProcess:
 
     def extra_stats(self) -> dict[str, Any]:
         """The agent's model size in the 1 Hz stats."""
-        return {"agent": self.cfg.agent} | (
+        return {"agent": self.cfg.agent, "skipped_steps": self.skipped} | (
             {"model_entries": self.agent.stats()["model_entries"]} if self.learns else {}
         )
 
@@ -175,7 +218,11 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging("agent", cfg.log_level)
     iface = make(cfg.task).interface()
     with Node("agent", cfg, iface) as node:
-        proc = AgentProcess(node, cfg)
+        try:
+            proc = AgentProcess(node, cfg)
+        except CheckpointError as e:  # unreadable, or trained on another interface
+            node.log.error("cannot start from the checkpoint: %s", e)
+            return 2
         node.extra_stats = proc.extra_stats
         node.announce()
         code = node.run_forever()

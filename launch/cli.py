@@ -51,6 +51,16 @@ class Run:
     """Where the BECCA agent saves its checkpoint at the end of the run (default: runs/<run>/agent.becca)."""
     save_every: int = 0
     """Also save the checkpoint every this many steps (0: only at the end)."""
+    checkpoint_out: Path | None = None
+    """Same as --save: where the trained agent's checkpoint goes (for sim-to-hardware transfer)."""
+    checkpoint_from: str | None = None
+    """Start the agent from the checkpoint another run's agent serves on this key, e.g.
+    becca/<sim-run>/agent/checkpoint (verified before use)."""
+    vehicle: str | None = None
+    """Hardware tasks (mavlink3d): the vehicle's MAVLink address, e.g. tcp:127.0.0.1:5760,
+    udpin:0.0.0.0:14550 or /dev/ttyACM0."""
+    period: float | None = None
+    """Hardware tasks: seconds per agent step (default 1)."""
     progress: bool = True
     """Show a progress bar on stderr."""
     quiet: bool = False
@@ -318,6 +328,15 @@ class Replay:
     """Zenoh endpoints to connect to, e.g. tcp/127.0.0.1:7447."""
 
 
+@dataclass
+class VehicleSim:
+    """A MAVLink 2 vehicle simulator (ArduCopter-like) for tests: `becca vehicle-sim --help`.
+
+    Its options are those of `python -m bridge.vehicle_sim` (--listen tcpin:HOST:PORT or
+    udpin:HOST:PORT, --estimator-delay-s, --arm-delay-s, dynamics, --mute-after-s ...).
+    """
+
+
 Command = (
     Annotated[Run, tyro.conf.subcommand("run")]
     | Annotated[Launch, tyro.conf.subcommand("launch")]
@@ -335,9 +354,13 @@ Command = (
     | Annotated[LogEcho, tyro.conf.subcommand("log-echo")]
     | Annotated[LogRepair, tyro.conf.subcommand("log-repair")]
     | Annotated[Replay, tyro.conf.subcommand("replay")]
+    | Annotated[VehicleSim, tyro.conf.subcommand("vehicle-sim")]
 )
 
 _TWO_WORD = {"bench", "checkpoint", "log"}
+HARDWARE_READY_TIMEOUT_S = 180.0
+"""Default wait for a hardware run's processes: the world announces itself once its vehicle
+is in the air (an autopilot's estimator alone may take a minute after boot)."""
 MACHINES_READY_TIMEOUT_S = 120.0
 """Default wait for every process across machines: people start the machines one by one."""
 
@@ -423,6 +446,19 @@ def _check_machine(spec, cmd: Launch) -> None:
         )
 
 
+def _hardware_args(cmd: Run) -> dict[str, object] | None:
+    """The world process's vehicle flags for a hardware task; refuses them for a sim task."""
+    from world_procs.registry import HARDWARE_TASKS
+
+    if cmd.world not in HARDWARE_TASKS:
+        if cmd.vehicle is not None or cmd.period is not None:
+            raise BeccaError(f"--vehicle and --period are for hardware tasks, not {cmd.world!r}")
+        return None
+    if cmd.vehicle is None:
+        raise BeccaError(f"{cmd.world} flies a vehicle: give its address with --vehicle")
+    return {"vehicle": cmd.vehicle} | ({} if cmd.period is None else {"period": cmd.period})
+
+
 def dispatch(cmd: object) -> int:
     """Runs one parsed subcommand; returns the exit code."""
     from .launchfile import LaunchError, ProcessSpec, default_spec, load
@@ -431,7 +467,12 @@ def dispatch(cmd: object) -> int:
         agent_args = {}
         if cmd.checkpoint:
             agent_args["checkpoint"] = str(cmd.checkpoint)
-        spec = default_spec(cmd.world, cmd.agent, cmd.steps, cmd.seed, cmd.run, agent_args)
+        if cmd.checkpoint_from:
+            agent_args["checkpoint_from"] = cmd.checkpoint_from
+        world_args = _hardware_args(cmd)
+        spec = default_spec(
+            cmd.world, cmd.agent, cmd.steps, cmd.seed, cmd.run, agent_args, world_args
+        )
         if cmd.record is not None:
             spec.processes.append(
                 ProcessSpec("recorder", "recorder.node", {"out": str(cmd.record)})
@@ -452,10 +493,13 @@ def dispatch(cmd: object) -> int:
             ),
         )
         if cmd.agent == "becca":
-            save = cmd.save or Path("runs") / spec.run / "agent.becca"
+            save = cmd.save or cmd.checkpoint_out or Path("runs") / spec.run / "agent.becca"
             save.parent.mkdir(parents=True, exist_ok=True)
             spec.process("agent").args |= {"save_to": str(save), "save_every": cmd.save_every}
-        return _supervise(spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json)
+        ready = HARDWARE_READY_TIMEOUT_S if world_args else None
+        return _supervise(
+            spec, cmd.zenoh_config, cmd.progress, cmd.quiet, cmd.json, ready_timeout_s=ready
+        )
     if isinstance(cmd, Launch):
         spec = load(cmd.file, {"steps": cmd.steps, "seed": cmd.seed})
         if cmd.machine is not None:
@@ -547,9 +591,9 @@ def dispatch(cmd: object) -> int:
         print(format_inspection(inspect_checkpoint(cmd.file)))
         return 0
     if isinstance(cmd, Tasks):
-        from world_procs.registry import names
+        from world_procs.registry import HARDWARE_TASKS, names
 
-        print("\n".join(names()))
+        print("\n".join(names() + [f"{t} (hardware: --vehicle)" for t in HARDWARE_TASKS]))
         return 0
     if isinstance(cmd, BenchRecord):
         from recorder.bench import bench_record
@@ -582,6 +626,10 @@ def main(argv: list[str] | None = None) -> None:
         asked = args[1:2] in (["-h"], ["--help"])
         print(_group_help(args[0]), file=sys.stdout if asked else sys.stderr)
         sys.exit(0 if asked else 2)
+    if args[:1] == ["vehicle-sim"]:  # the simulator parses its own options
+        from bridge.vehicle_sim import main as vehicle_sim
+
+        sys.exit(vehicle_sim(args[1:]))
     if len(args) >= 2 and args[0] in _TWO_WORD and not args[1].startswith("-"):
         args = [f"{args[0]}-{args[1]}", *args[2:]]  # `becca bench loop` reads as `bench-loop`
     logging.basicConfig(

@@ -59,7 +59,7 @@ from typing import Any
 
 from schemas.errors import BeccaError
 from schemas.keys import validate_name
-from world_procs.registry import GYM_PREFIX, TASKS
+from world_procs.registry import GYM_PREFIX, HARDWARE_TASKS, REALTIME_WORLD_MODULE, TASKS
 
 __all__ = [
     "LaunchError",
@@ -198,9 +198,10 @@ class RunSpec:
             raise LaunchError(f"{where} {e}") from None
         if self.task.startswith(GYM_PREFIX):
             self._validate_gym(where)
-        elif self.task not in TASKS:
+        elif self.task not in TASKS and self.task not in HARDWARE_TASKS:
             raise LaunchError(
-                f"{where} unknown task {self.task!r} (known: {', '.join(sorted(TASKS))})"
+                f"{where} unknown task {self.task!r}"
+                f" (known: {', '.join(sorted([*TASKS, *HARDWARE_TASKS]))})"
             )
         if self.steps < 1:
             raise LaunchError(f"{where} steps must be ≥ 1, got {self.steps}")
@@ -319,11 +320,26 @@ def default_spec(
     seed: int = 0,
     run: str | None = None,
     agent_args: dict[str, Any] | None = None,
+    world_args: dict[str, Any] | None = None,
 ) -> RunSpec:
-    """The built-in launch of `becca run`: one process per role."""
-    procs = [ProcessSpec(name, module) for name, module in ROLE_MODULES.items()]
+    """The built-in launch of `becca run`: one process per role.
+
+    A hardware task's world is the real-time world process (given `world_args`, e.g. its
+    vehicle and period), and its agent skips steps it missed rather than waiting for them.
+    """
+    procs = [ProcessSpec(name, role_module(name, task)) for name in ROLE_MODULES]
+    procs[0].args = dict(world_args or {})
     procs[-1].args = {"agent": agent, **(agent_args or {})}
+    if task in HARDWARE_TASKS:
+        procs[-1].args["realtime"] = True
     return RunSpec(run or new_run_id(task), task, steps, seed, procs).validate()
+
+
+def role_module(role: str, task: str) -> str | None:
+    """The module a role runs by default: the real-time world process for hardware tasks."""
+    if role == "world" and task in HARDWARE_TASKS:
+        return REALTIME_WORLD_MODULE
+    return ROLE_MODULES.get(role)
 
 
 def _module_exists(module: str) -> bool:
@@ -371,7 +387,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         if not isinstance(table, dict):
             raise LaunchError(f"{path}: [process.{name}] must be a table")
         table = dict(table)
-        module = table.pop("module", ROLE_MODULES.get(name))
+        module = table.pop("module", role_module(name, task))
         if module is None:
             raise LaunchError(
                 f"{path}: [process.{name}] needs a module (not one of the roles {sorted(ROLE_MODULES)})"
