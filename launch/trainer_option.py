@@ -17,6 +17,8 @@ __all__ = ["TRAINER_MODULE", "TrainerChoice", "use_trainer"]
 
 TRAINER_MODULE = "world_procs.trainer.node"
 SCRIPT_PREFIX = "script:"
+RUN_FLAGS = {"--token": "--trainer-token", "--period-s": "--trainer-period"}
+"""The trainer process's flags as `becca run` spells them, for its error messages."""
 
 
 @dataclass
@@ -66,7 +68,10 @@ def use_trainer(spec: RunSpec, choice: TrainerChoice) -> None:
     try:
         TrainerConfig(task=spec.task, **args)  # the trainer's own checks, before anything starts
     except ValueError as e:
-        raise LaunchError(f"--trainer {choice.trainer}: {e}") from None
+        why = str(e)
+        for node_flag, run_flag in RUN_FLAGS.items():
+            why = why.replace(node_flag, run_flag)
+        raise LaunchError(f"--trainer {choice.trainer}: {why}") from None
     reward = spec.process("reward")
     reward.module = TRAINER_MODULE
     reward.args |= args
