@@ -9,14 +9,19 @@ preprocessing and reward processes never need OpenGL.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from schemas.specs import ArraySpec
 
+from .base import Arrays, RewardCalc
+from .lattice import LatticeReward
 from .retina import VIEW_PIXELS, center_surround, retina_sensor_names
 
 __all__ = [
     "FRAME",
+    "RenderedCellReward",
     "blocks",
     "gray",
     "image_spec",
@@ -50,3 +55,28 @@ def blocks(values: np.ndarray, n: int) -> np.ndarray:
 def retina_sensors(image: np.ndarray) -> np.ndarray:
     """The 50 center-surround channels of a frame (`retina.center_surround` of its blocks)."""
     return center_surround(blocks(gray(image), VIEW_PIXELS))
+
+
+class RenderedCellReward(RewardCalc):
+    """An oracle's model of a camera world's reward: a value per cell, rendered on first use.
+
+    A camera world's reward comes from its frame, so its oracle needs each cell's value before
+    it can plan; rendering them only when the oracle first plans keeps making the task free of
+    OpenGL (the preprocessing and reward processes make the task too).
+
+    Args:
+        cell_values: Renders every cell at rest and returns its reward, an array of the
+            lattice's shape with values in [-1, 1].
+        energy_cost: Reward lost per unit of effort, as the task's own reward calculator.
+    """
+
+    def __init__(self, cell_values: Callable[[], np.ndarray], energy_cost: float) -> None:
+        self._cell_values = cell_values
+        self.energy_cost = energy_cost
+        self._table: LatticeReward | None = None
+
+    def reward(self, obs: Arrays) -> float:
+        """The landing cell's rendered value minus the effort's cost."""
+        if self._table is None:
+            self._table = LatticeReward(self._cell_values(), self.energy_cost)
+        return self._table.reward(obs)

@@ -51,8 +51,15 @@ from schemas.specs import ArraySpec
 
 from .base import Arrays, RewardCalc, Task, World
 from .camera import Camera
-from .camera_sensors import FRAME, gray, image_spec, retina_sensor_names, retina_sensors
-from .lattice import LatticePreprocess, LatticeReward, LatticeWorld, lattice_oracle, one_hot
+from .camera_sensors import (
+    FRAME,
+    RenderedCellReward,
+    gray,
+    image_spec,
+    retina_sensor_names,
+    retina_sensors,
+)
+from .lattice import LatticePreprocess, LatticeWorld, lattice_oracle, one_hot
 from .mujoco_util import import_mujoco, load_model, physics_steps
 
 __all__ = [
@@ -63,6 +70,7 @@ __all__ = [
     "HandEyeWorld",
     "make_task",
     "occlusion",
+    "rendered_cell_values",
 ]
 
 MODEL_FILE = "handeye.xml"
@@ -314,38 +322,23 @@ class HandEyeReward(RewardCalc):
         return min(1.0, max(-1.0, value))
 
 
-class RenderedCellReward(RewardCalc):
-    """The oracle's model of the reward: each joint cell's occlusion, rendered once at rest.
-
-    The cells are rendered on first use (by the oracle's planning), so making the task does not
-    open a GL context.
-    """
-
-    def __init__(self, energy_cost: float = ENERGY_COST) -> None:
-        self.energy_cost = energy_cost
-        self._table: LatticeReward | None = None
-
-    def cell_values(self) -> np.ndarray:
-        """The occlusion at rest in every joint cell, shape `SHAPE`."""
-        physics = HandEyePhysics()
-        values = np.zeros(SHAPE)
-        try:
-            for cell in np.ndindex(SHAPE):
-                physics.reset(cell_angles(np.array(cell)))
-                values[cell] = occlusion(physics.render())
-        finally:
-            physics.close()
-        return values
-
-    def reward(self, obs: Arrays) -> float:
-        """The landing cell's rendered occlusion minus the effort's cost."""
-        if self._table is None:
-            self._table = LatticeReward(self.cell_values(), self.energy_cost)
-        return self._table.reward(obs)
+def rendered_cell_values() -> np.ndarray:
+    """The occlusion at rest in every joint cell, shape `SHAPE` (the oracle's reward table)."""
+    physics = HandEyePhysics()
+    values = np.zeros(SHAPE)
+    try:
+        for cell in np.ndindex(SHAPE):
+            physics.reset(cell_angles(np.array(cell)))
+            values[cell] = occlusion(physics.render())
+    finally:
+        physics.close()
+    return values
 
 
 def make_task(**world_kwargs: Any) -> Task:
     """The handeye task: the arm and its eye, retina and joint sensors, occlusion reward, oracle."""
     pre = HandEyePreprocess()
-    oracle = lattice_oracle(HandEyeRules(), pre, RenderedCellReward())
+    oracle = lattice_oracle(
+        HandEyeRules(), pre, RenderedCellReward(rendered_cell_values, ENERGY_COST)
+    )
     return Task("handeye", HandEyeWorld(**world_kwargs), pre, HandEyeReward(), oracle)

@@ -54,6 +54,7 @@ TASKS: dict[str, str] = {
     "quad3d": "world_procs.quad3d:make_task",
     "arm3d": "world_procs.arm3d:make_task",
     "handeye": "world_procs.handeye:make_task",
+    "visual_search": "world_procs.visual_search:make_task",
     **dict.fromkeys(GYM_SUITE, "world_procs.gym_bridge:make_gym_task"),
 }
 
