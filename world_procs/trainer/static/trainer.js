@@ -37,8 +37,10 @@ function click(action) {
 function show(state) {
   $("task").textContent = `${state.task}${state.world_reward ? "" : " (clicks only)"}`;
   $("step").textContent = state.step === null ? "–" : state.step;
+  const parts = state.world === null ? `clicks ${state.human?.toFixed(2)}` :
+    `world ${state.world.toFixed(2)} + clicks ${state.human.toFixed(2)}`;
   $("reward-now").textContent = state.reward === null ? "" :
-    `step ${state.reward_step}: ${state.reward.toFixed(2)}`;
+    `at step ${state.reward_step}: ${state.reward.toFixed(2)} (${parts})`;
   const list = $("clicks");
   list.replaceChildren(...state.clicks.slice().reverse().map((c) => {
     const li = document.createElement("li");
@@ -68,7 +70,7 @@ function drawRobot(obs) {
   const root = $("robot");
   root.replaceChildren();
   if (!obs.angle) {
-    root.append(svg("text", { x: -100, y: -50, "font-size": 12 }));
+    root.append(svg("text", { x: -104, y: -50, "font-size": 10 }));
     root.lastChild.textContent = "no drawing for this world: see the observation below";
     return;
   }
@@ -83,7 +85,7 @@ function drawRobot(obs) {
                             "stroke-linecap": "round" }));
   root.append(svg("circle", { cx: 0, cy: 0, r: 9, fill: "#223" }));
   if (obs.target) {
-    root.append(svg("text", { x: -100, y: 15, "font-size": 11 }));
+    root.append(svg("text", { x: -104, y: 14, "font-size": 10 }));
     root.lastChild.textContent = `position ${obs.position ?? "?"}, target ${obs.target}`;
   }
 }
