@@ -16,6 +16,9 @@ features of features form. A created feature is a unit vector over its group's i
 projection onto the sensors expands every created-feature input into its own projection,
 recursively, weighted by the feature's weights.
 
+With `rrd`, the same pictures also go to a Rerun recording, one `rr.Image` per task and level
+(`features/<task>/level_<k>`), for `rerun FILE.rrd` next to the runs' recordings.
+
 This lives in `launch` because it is the one place that may import both a world's stream and the
 agent (worlds never import the agent).
 """
@@ -35,6 +38,8 @@ __all__ = [
     "SensorStream",
     "learn_features",
     "projections",
+    "level_pictures",
+    "log_rrd",
     "bench_features",
 ]
 
@@ -110,43 +115,64 @@ def _mosaic(tiles: list[np.ndarray], ncols: int) -> np.ndarray:
     return out
 
 
-def _plot(task: str, weights: np.ndarray, levels: np.ndarray, meta: dict, path: Path) -> None:
+def level_pictures(task: str, weights: np.ndarray, levels: np.ndarray) -> dict[int, np.ndarray]:
+    """Per level, the picture of its first `MAX_SHOWN` features that the PNG and the .rrd show.
+
+    vision: a mosaic of the features in pixel space, each scaled to [-1, 1], NaN between tiles;
+    audio: features along columns, bands along rows (lowest band last), each scaled to [0, 1].
+    """
+    pictures = {}
+    for level in sorted(set(levels.tolist())):
+        ids = np.flatnonzero(levels == level)[:MAX_SHOWN]
+        if task == "vision":
+            from world_procs.vision_features import to_pixels
+
+            tiles = [to_pixels(w) for w in weights[ids]]
+            pictures[level] = _mosaic([t / (np.abs(t).max() or 1.0) for t in tiles], 16)
+        else:
+            m = weights[ids]
+            m = m / np.maximum(np.abs(m).max(axis=1, keepdims=True), 1e-12)
+            pictures[level] = np.flipud(m.T)
+    return pictures
+
+
+CMAPS = {"vision": ("gray", -1.0, 1.0), "audio": ("magma", 0.0, 1.0)}
+"""Colour map and value range of each task's pictures, in the PNG and the .rrd alike."""
+
+
+def _plot(
+    task: str, pictures: dict[int, np.ndarray], levels: np.ndarray, meta: dict, path: Path
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    shown = [k for k in sorted(set(levels.tolist()))]
+    cmap, vmin, vmax = CMAPS[task]
     fig, axes = plt.subplots(
-        max(1, len(shown)), 1, figsize=(10, 2.6 * max(1, len(shown))), squeeze=False
+        max(1, len(pictures)), 1, figsize=(10, 2.6 * max(1, len(pictures))), squeeze=False
     )
-    for ax, level in zip(axes[:, 0], shown, strict=False):
-        ids = np.flatnonzero(levels == level)[:MAX_SHOWN]
-        title = f"level {level}: {int((levels == level).sum())} features"
-        if len(ids) < int((levels == level).sum()):
-            title += f", first {len(ids)} shown"
+    for ax, (level, picture) in zip(axes[:, 0], pictures.items(), strict=False):
+        total = int((levels == level).sum())
+        title = f"level {level}: {total} features"
+        if total > MAX_SHOWN:
+            title += f", first {MAX_SHOWN} shown"
         if task == "vision":
-            from world_procs.vision_features import to_pixels
-
-            tiles = [to_pixels(w) for w in weights[ids]]
-            tiles = [t / (np.abs(t).max() or 1.0) for t in tiles]
-            ax.imshow(_mosaic(tiles, 16), cmap="gray", vmin=-1, vmax=1, interpolation="nearest")
+            ax.imshow(picture, cmap=cmap, vmin=vmin, vmax=vmax, interpolation="nearest")
             ax.set_xticks([])
             ax.set_yticks([])
             title += " (center-surround weights in pixel space: light = on, dark = off)"
         else:
             from world_procs.audio_features import band_centres
 
-            m = weights[ids]
-            m = m / np.maximum(np.abs(m).max(axis=1, keepdims=True), 1e-12)
             c = band_centres()
             ax.imshow(
-                m.T,
+                picture[::-1],
                 aspect="auto",
                 origin="lower",
-                cmap="magma",
-                vmin=0,
-                vmax=1,
+                cmap=cmap,
+                vmin=vmin,
+                vmax=vmax,
                 interpolation="nearest",
             )
             ticks = np.arange(0, len(c), 4)
@@ -155,7 +181,7 @@ def _plot(task: str, weights: np.ndarray, levels: np.ndarray, meta: dict, path: 
             ax.set_xlabel("feature")
             title += " (weight per mel band)"
         ax.set_title(title, fontsize=10)
-    if not shown:
+    if not pictures:
         axes[0, 0].text(0.5, 0.5, "no features created", ha="center", va="center")
         axes[0, 0].set_axis_off()
     fig.suptitle(
@@ -168,12 +194,42 @@ def _plot(task: str, weights: np.ndarray, levels: np.ndarray, meta: dict, path: 
     plt.close(fig)
 
 
+def to_rgb(task: str, picture: np.ndarray) -> np.ndarray:
+    """A picture coloured as the PNG colours it: uint8 RGBA, the gaps between tiles transparent."""
+    import matplotlib
+
+    cmap, vmin, vmax = CMAPS[task]
+    colour = matplotlib.colormaps[cmap].with_extremes(bad=(0.0, 0.0, 0.0, 0.0))
+    rgba = colour(np.clip((picture - vmin) / (vmax - vmin), 0.0, 1.0))
+    return (rgba * 255).round().astype(np.uint8)
+
+
+def log_rrd(path: Path, pictures: dict[str, dict[int, np.ndarray]], steps: int) -> None:
+    """Writes every task's pictures to the Rerun recording `path`: `features/<task>/level_<k>`.
+
+    Each is an `rr.Image` at `step` = the steps fed, on the timeline the run logs use.
+    """
+    import rerun as rr
+
+    from recorder.rerun_export import APPLICATION_ID
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=path.stem)
+    rec.save(str(path))
+    rec.set_time("step", sequence=steps)
+    for task, levels in pictures.items():
+        for level, picture in levels.items():
+            rec.log(f"features/{task}/level_{level}", rr.Image(to_rgb(task, picture)))
+    rec.disconnect()
+
+
 def bench_features(
     tasks: tuple[str, ...] = FEATURE_TASKS,
     steps: int = DEFAULT_STEPS,
     out: Path = Path("runs/features"),
     seed: int = 0,
     verbose: bool = True,
+    rrd: Path | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Runs each feature task and writes `<task>_features.png` under `out`.
 
@@ -183,6 +239,7 @@ def bench_features(
         out: Folder for the pictures (created).
         seed: Seed of the vision task's wandering window.
         verbose: Print one line per task.
+        rrd: Also write the pictures, per task and level, to this Rerun recording.
 
     Returns:
         Per task: steps, features, features and groups per level, png path, seconds.
@@ -200,6 +257,7 @@ def bench_features(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     results = {}
+    pictures: dict[str, dict[int, np.ndarray]] = {}
     for task in tasks:
         t0 = time.perf_counter()
         if task == "vision":
@@ -222,7 +280,8 @@ def bench_features(
             **stats,
         }
         path = out / f"{task}_features.png"
-        _plot(task, weights, levels, meta, path)
+        pictures[task] = level_pictures(task, weights, levels)
+        _plot(task, pictures[task], levels, meta, path)
         meta["png"] = str(path)
         meta["wall_s"] = round(time.perf_counter() - t0, 2)
         results[task] = meta
@@ -232,4 +291,8 @@ def bench_features(
                 f"{stats['features_per_level']}; groups per level {stats['groups_per_level']}; "
                 f"{meta['wall_s']:.1f} s; wrote {path}"
             )
+    if rrd is not None:
+        log_rrd(Path(rrd), pictures, steps)
+        if verbose:
+            print(f"wrote {rrd}: features/<task>/level_<k> as images")
     return results

@@ -220,7 +220,8 @@ class BenchFeatures:
     """Features the feature creator learns from natural photos (vision) and speech (audio).
 
     Writes <task>_features.png under --out: the features per level, drawn in pixel or spectral
-    space. See launch/bench_features.py.
+    space; with --rrd, the same pictures as images in a Rerun recording. See
+    launch/bench_features.py.
     """
 
     task: tuple[Literal["vision", "audio"], ...] = ("vision", "audio")
@@ -229,6 +230,8 @@ class BenchFeatures:
     """Sensor vectors fed to the feature creator per task."""
     out: Path = Path("runs/features")
     """Folder for <task>_features.png."""
+    rrd: Path | None = None
+    """Also write the pictures, as images per task and level, to this Rerun recording."""
 
 
 @dataclass
@@ -583,7 +586,7 @@ def dispatch(cmd: object) -> int:
     if isinstance(cmd, BenchFeatures):
         from .bench_features import bench_features
 
-        bench_features(cmd.task, cmd.steps, cmd.out)
+        bench_features(cmd.task, cmd.steps, cmd.out, rrd=cmd.rrd)
         return 0
     if isinstance(cmd, CheckpointInspect):
         from agent_proc import format_inspection, inspect_checkpoint

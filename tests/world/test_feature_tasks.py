@@ -50,10 +50,22 @@ def test_spectral_frames_are_unit_range_bands_and_silence_is_zero():
     assert frames[10].max() == 1.0 and (frames[10] == 0.0).sum() > N_BANDS // 2  # one band loud
 
 
-def test_vision_run_writes_a_png_and_creates_features(tmp_path):
-    result = bench_features(("vision",), steps=STEPS, out=tmp_path, verbose=False)["vision"]
+def test_vision_run_writes_a_png_and_the_rrd_and_creates_features(tmp_path):
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "features.rrd"
+    result = bench_features(("vision",), steps=STEPS, out=tmp_path, verbose=False, rrd=rrd)
+    result = result["vision"]
     assert result["features"] >= 1 and sum(result["features_per_level"]) == result["features"]
     assert Path(result["png"]).read_bytes()[:8] == PNG_MAGIC
+    images = {}
+    for chunk in RrdReader(rrd).stream():
+        columns = chunk.to_record_batch().schema.names
+        if any("Image:buffer" in c for c in columns):
+            images[chunk.entity_path] = chunk.timeline_names
+    levels = [k for k, n in enumerate(result["features_per_level"], 1) if n]
+    assert set(images) == {f"/features/vision/level_{k}" for k in levels}
+    assert all("step" in timelines for timelines in images.values())
 
 
 @needs_espeak
