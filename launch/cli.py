@@ -126,6 +126,9 @@ class Router:
     """Other routers to connect to."""
     zenoh_config: Path | None = None
     """Zenoh JSON5 config file applied first (e.g. TLS); the flags above replace its endpoints."""
+    launch: Path | None = None
+    """A launch file with [auth]: accept only its users, and let each publish only under its
+    own process's keys (the access policy generated from the file)."""
 
 
 @dataclass
@@ -168,7 +171,8 @@ class Certs:
     machine: tuple[str, ...] = ()
     """Machines as NAME or NAME=HOST,HOST (hosts the certificate names besides localhost)."""
     launch: Path | None = None
-    """Take the machines, and the hosts of their listen endpoints, from this launch file."""
+    """Take the machines, and the hosts of their listen endpoints, from this launch file; with
+    its [auth] table, also write a password for each of its users into the file it names."""
 
 
 @dataclass
@@ -526,7 +530,12 @@ def dispatch(cmd: object) -> int:
     if isinstance(cmd, Router):
         from .router import run_router
 
-        return run_router(ZenohSettings("router", cmd.connect, cmd.listen, False, cmd.zenoh_config))
+        settings = ZenohSettings("router", cmd.connect, cmd.listen, False, cmd.zenoh_config)
+        if cmd.launch is not None:
+            from .auth import router_settings
+
+            settings = router_settings(load(cmd.launch), settings)
+        return run_router(settings)
     if isinstance(cmd, Status):
         from .status import format_table, gather
 
@@ -535,7 +544,10 @@ def dispatch(cmd: object) -> int:
             from .machines import machine_settings
 
             spec = load(cmd.launch)
+            from .auth import STATUS_USER, as_user
+
             _, settings = machine_settings(spec, cmd.machine or spec.supervisor)
+            settings = as_user(spec, settings, STATUS_USER)
             settings.cfg += cmd.cfg
             run = run or spec.run
         else:
@@ -560,6 +572,10 @@ def dispatch(cmd: object) -> int:
             raise LaunchError("becca certs: name the machines (--machine NAME) or --launch FILE")
         for path in make_certs(cmd.out, machines):
             print(path)
+        if cmd.launch is not None and spec.passwords is not None:
+            from .auth import make_passwords
+
+            print(make_passwords(spec))
         return 0
     if isinstance(cmd, BenchLoop):
         from .bench_loop import bench_loop

@@ -41,6 +41,11 @@ NAME's processes:
     [process.world]
     machine = "robot"
 
+    [auth]                         # optional: one Zenoh user per process, through a router
+    passwords = "certs/passwords.txt"  # `user:password` lines, from `becca certs`; needs every
+                                   # machine in client mode and `becca router --launch FILE`,
+                                   # which lets a user publish only under its own process's keys
+
 A process may also have a restart policy: `restart = "on-failure"` (or "always"; default
 "never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart). Its
 launcher (the supervisor, or the machine agent of its machine) starts it again when it dies.
@@ -165,6 +170,8 @@ class RunSpec:
     acl: bool = False
     """With [tls]: every process refuses messages under `becca/<run>/<process>/` from any
     machine but the one that runs <process> (a certificate's common name is its machine)."""
+    passwords: str | None = None
+    """With an [auth] table: the `user:password` file; every process joins as its own user."""
 
     def on(self, machine: str) -> list[ProcessSpec]:
         """The processes that run on `machine`."""
@@ -266,6 +273,16 @@ class RunSpec:
                         f"{where} with [tls] every endpoint must be tls/HOST:PORT;"
                         f" [machine.{m.name}] has {ep!r}"
                     )
+        if self.passwords is not None:
+            peers = sorted(m.name for m in self.machines.values() if m.mode != "client")
+            if peers or not self.router:
+                raise LaunchError(
+                    f"{where} [auth] needs every machine in client mode through a router ([run]"
+                    f" router = [...], `becca router --launch FILE`): in Zenoh 1.x only the side"
+                    f" that accepts a connection checks its user, so among peers half the links"
+                    f" would carry no user"
+                    + (f"; machines not in client mode: {peers}" if peers else "")
+                )
         for p in self.processes:
             if p.restart not in RESTART_POLICIES:
                 raise LaunchError(
@@ -363,13 +380,13 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         raise LaunchError(f"cannot read launch file {path}: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise LaunchError(f"{path}: not valid TOML: {e}") from None
-    unknown = set(doc) - {"run", "process", "machine", "tls"}
+    unknown = set(doc) - {"run", "process", "machine", "tls", "auth"}
     if unknown:
         raise LaunchError(
             f"{path}: unknown top-level tables {sorted(unknown)}"
-            " (expected [run], [process.NAME], [machine.NAME] and [tls])"
+            " (expected [run], [process.NAME], [machine.NAME], [tls] and [auth])"
         )
-    for table in ("run", "process", "machine", "tls"):
+    for table in ("run", "process", "machine", "tls", "auth"):
         if not isinstance(doc.get(table, {}), dict):
             raise LaunchError(f"{path}: {table} must be a table ([{table}]), got {doc[table]!r}")
     run = dict(doc.get("run", {}))
@@ -411,6 +428,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         run_named=bool(run_name),
         tls_ca=tls_ca,
         acl=acl,
+        passwords=_auth(path, doc.get("auth")),
     )
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
@@ -443,6 +461,22 @@ def _tls(path: Path, table: dict[str, Any] | None) -> tuple[str | None, bool]:
     if not isinstance(acl, bool):
         raise LaunchError(f"{path}: [tls] acl must be true or false, got {acl!r}")
     return str(path.parent / ca), acl
+
+
+def _auth(path: Path, table: dict[str, Any] | None) -> str | None:
+    """The passwords file of an `[auth]` table (a path relative to the launch file)."""
+    if table is None:
+        return None
+    table = dict(table)
+    passwords = table.pop("passwords", None)
+    if table:
+        raise LaunchError(f"{path}: unknown keys in [auth]: {sorted(table)} (expected passwords)")
+    if not isinstance(passwords, str):
+        raise LaunchError(
+            f'{path}: [auth] needs passwords = "certs/passwords.txt" (make it with `becca certs'
+            f" DIR --launch {path}`), got {passwords!r}"
+        )
+    return str(path.parent / passwords)
 
 
 def _machines(

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from schemas.keys import RunKeys
 
+from .auth import as_user, launcher_user
 from .launchfile import LaunchError, RunSpec
 from .zenoh_config import LOOPBACK_ANY, ZenohSettings
 
@@ -55,7 +56,7 @@ def machine_settings(spec: RunSpec, machine: str) -> tuple[ZenohSettings, ZenohS
     tls = _tls_cfg(spec, machine)
     if m.mode == "client":
         own = ZenohSettings(mode="client", connect=upstream, multicast=False, cfg=tls)
-        return own, own
+        return as_user(spec, own, launcher_user(machine)), own  # each process: its own user
     own = ZenohSettings(mode="peer", listen=m.listen, connect=upstream, multicast=False, cfg=tls)
     kid_listen: list[str] = []
     to_launcher: list[str] = []

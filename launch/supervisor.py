@@ -41,6 +41,7 @@ from schemas.errors import BeccaError, MessageRejected
 from schemas.keys import RunKeys
 from schemas.messages import Control, Message, Reward, Stats, decode, encode
 
+from .auth import as_user
 from .launchfile import ProcessSpec, RunSpec
 from .machines import all_machines_key, machine_key, machine_settings
 from .zenoh_config import ZenohSettings, build_config
@@ -260,7 +261,7 @@ class Supervisor:
             p.module,
             "--run",
             self.spec.run,
-            *self._kids.to_args(),
+            *self._kid_settings(p).to_args(),
             *spec.argv(),
         ]
         log.debug("spawning %s: %s", p.name, " ".join(cmd))
@@ -276,6 +277,12 @@ class Supervisor:
         child.pump = threading.Thread(target=self._pump, args=(child,), daemon=True)
         child.pump.start()
         return child
+
+    def _kid_settings(self, p: ProcessSpec) -> ZenohSettings:
+        """The bus settings of process `p`: across machines with [auth], as its own user."""
+        if self.cfg.machine is None:
+            return self._kids
+        return as_user(self.spec, self._kids, p.name)
 
     def _pump(self, child: Child) -> None:
         assert child.proc.stderr is not None

@@ -1,0 +1,163 @@
+"""User/password authentication with one Zenoh user per process, and the router's access policy.
+
+With `[auth]` in the launch file every process joins the bus as its own user (its process name;
+machine launchers as `launcher-<machine>`, `becca status` as `status`) with a password from the
+file `[auth] passwords` names (`user:password` lines; `becca certs DIR --launch FILE` makes it).
+`becca router --launch FILE` then accepts only those users and drops, on arrival, every put,
+delete, queryable, reply and liveliness token a user sends under another process's keys: only
+the agent publishes actions, only the preprocessing sensors and commands, and so on.
+
+Why through a router: in Zenoh 1.x only the side that accepts a connection checks the user
+(the opening side sends it, and learns nothing of the other's), so in a mesh of peers half of
+the links would carry no user to check. Every process of an `[auth]` run is therefore a client
+of the router, which accepts every connection and so knows every sender.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+from dataclasses import replace
+from pathlib import Path
+
+from schemas.keys import RunKeys
+
+from .launchfile import LaunchError, RunSpec
+from .zenoh_config import ZenohSettings
+
+__all__ = [
+    "STATUS_USER",
+    "as_user",
+    "launcher_user",
+    "make_passwords",
+    "router_settings",
+    "users",
+]
+
+STATUS_USER = "status"
+"""The user of `becca status`: it reads the bus and publishes nothing."""
+PASSWORD_BYTES = 18
+"""Random bytes per password (24 URL-safe characters)."""
+GUARDED = ["put", "delete", "declare_queryable", "reply", "liveliness_token"]
+"""Zenoh ACL message kinds a user may send only under the keys of its own process."""
+
+
+def launcher_user(machine: str) -> str:
+    """The user of a machine's launcher (the supervisor or a machine agent)."""
+    return f"launcher-{machine}"
+
+
+def users(spec: RunSpec) -> list[str]:
+    """Every user of the run: its processes, the machine launchers, and `becca status`."""
+    return [
+        *(p.name for p in spec.processes),
+        *(launcher_user(m) for m in spec.machines),
+        STATUS_USER,
+    ]
+
+
+def _read(path: Path) -> dict[str, str]:
+    try:
+        lines = path.read_text().splitlines()
+    except FileNotFoundError:
+        return {}
+    out = {}
+    for line in lines:
+        user, sep, password = line.partition(":")
+        if sep and user and password:
+            out[user] = password
+    return out
+
+
+def make_passwords(spec: RunSpec) -> Path:
+    """Writes a random password for every user of `spec` missing from its passwords file."""
+    assert spec.passwords is not None
+    path = Path(spec.passwords)
+    known = _read(path)
+    for user in users(spec):
+        known.setdefault(user, secrets.token_urlsafe(PASSWORD_BYTES))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.writelines(f"{u}:{p}\n" for u, p in known.items())
+    return path
+
+
+def _password(spec: RunSpec, user: str) -> str:
+    assert spec.passwords is not None
+    password = _read(Path(spec.passwords)).get(user)
+    if password is None:
+        raise LaunchError(
+            f"{spec.source}: no password for user {user!r} in {spec.passwords}; make it with"
+            f" `becca certs DIR --launch {spec.source}` and copy it to this machine"
+        )
+    return password
+
+
+def as_user(spec: RunSpec, settings: ZenohSettings, user: str) -> ZenohSettings:
+    """`settings` joining as `user` with its password (unchanged without `[auth]`)."""
+    if spec.passwords is None:
+        return settings
+    creds = {"user": user, "password": _password(spec, user)}
+    return replace(settings, cfg=(*settings.cfg, f"transport/auth/usrpwd:{json.dumps(creds)}"))
+
+
+def _allowed(spec: RunSpec) -> dict[str, set[str]]:
+    """User → the key chunks (`becca/<run>/<chunk>/**`) it may publish under."""
+    out = {p.name: {p.name} for p in spec.processes}
+    if "world" in out:
+        out["world"].add("supervisor")  # the world announces `done` on the control stream
+    out[launcher_user(spec.supervisor)] = {"supervisor"}
+    return out
+
+
+def access_control(spec: RunSpec) -> dict:
+    """The router's policy: a user's messages under another process's keys are dropped."""
+    prefix = RunKeys(spec.run).prefix
+    allowed = _allowed(spec)
+    chunks = sorted({c for cs in allowed.values() for c in cs})
+    tokens = {p.name: f"{prefix}/@alive/{p.name}" for p in spec.processes}
+    tokens |= {launcher_user(m): f"{prefix}/@machine/{m}" for m in spec.machines}
+    rules, subjects, policies = [], [], []
+    for user in users(spec):
+        denied = [f"{prefix}/{c}/**" for c in chunks if c not in allowed.get(user, set())]
+        denied += [key for owner, key in sorted(tokens.items()) if owner != user]
+        rules.append(
+            {
+                "id": f"deny-{user}",
+                "messages": GUARDED,
+                "flows": ["ingress"],
+                "permission": "deny",
+                "key_exprs": denied,
+            }
+        )
+        subjects.append({"id": f"user-{user}", "usernames": [user]})
+        policies.append({"rules": [f"deny-{user}"], "subjects": [f"user-{user}"]})
+    return {
+        "enabled": True,
+        "default_permission": "allow",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+def router_settings(spec: RunSpec, settings: ZenohSettings) -> ZenohSettings:
+    """The router's `settings` plus the run's users (no one else may connect) and its policy."""
+    if spec.passwords is None:
+        raise LaunchError(
+            f"{spec.source}: `becca router --launch` needs an [auth] table"
+            ' (passwords = "certs/passwords.txt")'
+        )
+    path = Path(spec.passwords)
+    if not _read(path):
+        raise LaunchError(
+            f"{spec.source}: passwords file {path} is missing or empty; make it with"
+            f" `becca certs DIR --launch {spec.source}`"
+        )
+    items = (
+        f"transport/auth/usrpwd/dictionary_file:{json.dumps(str(path.resolve()))}",
+        f"access_control:{json.dumps(access_control(spec))}",
+    )
+    return replace(settings, cfg=(*settings.cfg, *items))

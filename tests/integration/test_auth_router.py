@@ -1,0 +1,153 @@
+"""A run with one Zenoh user per process (`[auth]`), every machine a client of `becca router
+--launch FILE`: it completes; a session with a wrong password, or none, cannot join; and the
+router's policy drops actions from every user but the agent's, so a process that is not the
+agent cannot publish actions (its puts never reach the preprocessing)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, BeccaProcess, wait_gone
+
+from launch.auth import STATUS_USER, as_user
+from launch.launchfile import load
+from launch.supervisor import free_port
+from launch.zenoh_config import ZenohSettings, build_config
+from schemas.keys import RunKeys
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.timeout(120),
+    pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
+]
+
+RUN = "auth-run"
+
+
+def _becca(*args: str) -> subprocess.CompletedProcess[str]:
+    r = subprocess.run(
+        [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def auth_run(tmp: Path, steps: int) -> tuple[str, str]:
+    """A launch file split over client machines A and B, with its passwords; (file, router)."""
+    router = f"tcp/127.0.0.1:{free_port()}"
+    path = tmp / f"{RUN}.toml"
+    path.write_text(
+        textwrap.dedent(f"""\
+        [run]
+        name = "{RUN}"
+        steps = {steps}
+        router = ["{router}"]
+
+        [auth]
+        passwords = "secrets/passwords.txt"
+
+        [machine.A]
+        mode = "client"
+        [machine.B]
+        mode = "client"
+        """)
+        + SPLIT_ROLES
+    )
+    made = _becca("certs", str(tmp / "secrets"), "--launch", str(path)).stdout.split()
+    assert str(tmp / "secrets" / "passwords.txt") in made
+    return str(path), router
+
+
+def start(path: str, router: str, becca=BeccaProcess) -> list[BeccaProcess]:
+    r = becca(["router", "--listen", router, "--launch", path])
+    r.wait_for_line(r"router \S+ listening on", 30)
+    b = becca(["launch", path, "--machine", "B"])
+    a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])
+    return [r, a, b]
+
+
+def test_a_run_with_a_user_per_process_completes(becca, tmp_path):
+    path, router = auth_run(tmp_path, 200)
+    r, a, b = start(path, router, becca)
+    assert a.wait(60) == 0, a.stderr
+    assert b.wait(30) == 0, b.stderr
+    assert a.summary()["rewards_received"] == 200
+    r.wait_for_line(r"run auth-run: process agent alive", 1)
+    r.proc.send_signal(signal.SIGINT)
+    assert r.wait(10) == 0
+    assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
+
+
+@pytest.fixture(scope="module")
+def guarded(tmp_path_factory):
+    """A long [auth] run through its router: (launch file, router endpoint)."""
+    path, router = auth_run(tmp_path_factory.mktemp("auth"), 10_000_000)
+    procs = start(path, router)
+    r, a, b = procs
+    try:
+        a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+        yield path, router
+        children = {**a.child_modules(), **b.child_modules()}
+        a.proc.send_signal(signal.SIGINT)
+        assert a.wait(30) == 130, a.stderr
+        assert b.wait(30) == 1, b.stderr
+        assert not wait_gone(children, 15)
+    finally:
+        for p in procs:
+            p.cleanup()
+
+
+def client(router: str) -> ZenohSettings:
+    return ZenohSettings(mode="client", connect=(router,), multicast=False)
+
+
+def _rejected(path: str, name: str) -> int:
+    out = _becca("status", "--launch", path, "--wait", "1.0", "--json").stdout
+    return {r["process"]: r["rejected"] for r in json.loads(out)["processes"]}[name]
+
+
+def test_a_wrong_password_or_none_cannot_join(guarded):
+    path, router = guarded
+    spec = load(Path(path))
+    with zenoh.open(build_config(as_user(spec, client(router), STATUS_USER))):
+        pass  # the right password joins
+    wrong = ZenohSettings(
+        mode="client", connect=(router,), multicast=False,
+        cfg=('transport/auth/usrpwd:{"user": "agent", "password": "not-it"}',),
+    )  # fmt: skip
+    for settings in (wrong, client(router)):
+        with pytest.raises(zenoh.ZError, match="Unable to connect"):
+            zenoh.open(build_config(settings))
+    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
+    assert {r["process"] for r in rows} >= set(ROLES)
+
+
+def _flood(settings: ZenohSettings, key: str, seconds: float = 1.0) -> None:
+    with zenoh.open(build_config(settings)) as session:
+        time.sleep(0.5)
+        pub = session.declare_publisher(key)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            pub.put(b"\x00not a message")
+            time.sleep(0.02)
+
+
+def test_only_the_agents_user_may_publish_actions(guarded):
+    path, router = guarded
+    spec = load(Path(path))
+    action = RunKeys(RUN).action
+    before = _rejected(path, "preprocess")
+    _flood(as_user(spec, client(router), "world"), action)  # a valid user, not the agent: dropped
+    _flood(as_user(spec, client(router), "reward"), action)
+    assert _rejected(path, "preprocess") == before
+    _flood(as_user(spec, client(router), "agent"), action)  # the agent's user: let through, and
+    assert _rejected(path, "preprocess") > before  # then rejected by the wire contract as garbage

@@ -1,0 +1,83 @@
+"""`[auth]` in a launch file: validation, the passwords file, and the router's access policy."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import pytest
+
+from launch.auth import STATUS_USER, access_control, as_user, launcher_user, make_passwords, users
+from launch.launchfile import LaunchError, load
+from launch.zenoh_config import ZenohSettings, build_config
+
+HEAD = """
+[run]
+name = "guarded"
+router = ["tcp/10.0.0.9:7447"]
+[auth]
+passwords = "secrets/passwords.txt"
+[machine.ws]
+mode = "client"
+[machine.robot]
+mode = "{robot_mode}"
+[process.world]
+machine = "robot"
+[process.preprocess]
+machine = "robot"
+[process.reward]
+[process.agent]
+agent = "random"
+"""
+
+
+def spec_of(tmp_path, robot_mode: str = "client"):
+    path = tmp_path / "run.toml"
+    path.write_text(textwrap.dedent(HEAD.format(robot_mode=robot_mode)))
+    return load(path)
+
+
+def test_auth_needs_every_machine_in_client_mode(tmp_path):
+    with pytest.raises(LaunchError, match=r"client mode.*\['robot'\]"):
+        spec_of(tmp_path, robot_mode="peer")
+
+
+def test_the_passwords_file_has_every_user_and_keeps_its_passwords(tmp_path):
+    spec = spec_of(tmp_path)
+    path = make_passwords(spec)
+    assert path == tmp_path / "secrets" / "passwords.txt"
+    assert path.stat().st_mode & 0o777 == 0o600
+    first = dict(line.split(":", 1) for line in path.read_text().splitlines())
+    assert sorted(first) == sorted(
+        ["world", "preprocess", "reward", "agent", "launcher-ws", "launcher-robot", STATUS_USER]
+    )
+    assert len(set(first.values())) == len(first)
+    make_passwords(spec)
+    assert dict(line.split(":", 1) for line in path.read_text().splitlines()) == first
+
+
+def test_a_process_joins_as_its_own_user(tmp_path):
+    spec = spec_of(tmp_path)
+    make_passwords(spec)
+    s = as_user(spec, ZenohSettings(mode="client", connect=("tcp/10.0.0.9:7447",)), "agent")
+    creds = json.loads(s.cfg[-1].partition(":")[2])
+    assert creds["user"] == "agent" and len(creds["password"]) >= 20
+    build_config(s)  # Zenoh takes it
+
+
+def _denied(policy: dict, user: str) -> list[str]:
+    return {r["id"]: r["key_exprs"] for r in policy["rules"]}[f"deny-{user}"]
+
+
+def test_only_the_agent_may_publish_actions_and_only_the_supervisor_control(tmp_path):
+    spec = spec_of(tmp_path)
+    policy = access_control(spec)
+    action = "becca/guarded/agent/**"
+    for user in users(spec):
+        assert (action in _denied(policy, user)) == (user != "agent"), user
+    assert "becca/guarded/supervisor/**" not in _denied(policy, "world")  # it announces `done`
+    assert "becca/guarded/supervisor/**" not in _denied(policy, launcher_user("ws"))
+    assert "becca/guarded/supervisor/**" in _denied(policy, launcher_user("robot"))
+    assert "becca/guarded/@alive/agent" in _denied(policy, "world")
+    assert "becca/guarded/@alive/world" not in _denied(policy, "world")
+    assert {s["id"]: s["usernames"] for s in policy["subjects"]}["user-agent"] == ["agent"]
