@@ -69,6 +69,9 @@ class Run:
     """Record every message of the run to this MCAP file (starts the recorder process)."""
     rerun: bool = False
     """Stream the run live to a spawned Rerun viewer (starts the rerun process)."""
+    realtime: bool = False
+    """MuJoCo worlds: step at wall-clock rate, one agent step per control_timestep seconds
+    (default: as fast as the processes allow)."""
     trainer: str | None = None
     """Reward from a trainer as the reward stage: `web` (a page on localhost where a person
     clicks reward and punish) or `script:FILE` (a TOML schedule of clicks, see
@@ -220,6 +223,47 @@ class BenchSuite:
 
 
 @dataclass
+class BenchWorld:
+    """Agent steps/s of one world: alone in-process, and in a multi-process lockstep run.
+
+    Rendering is on as in any run (camera worlds render every step); the random agent acts.
+    See launch/bench_world.py.
+    """
+
+    world: tyro.conf.Positional[str]
+    """Registered task to measure."""
+    steps: int = 2000
+    """Agent steps of each measurement."""
+    seed: int = 0
+    """Seed of the world and the random agent."""
+    json: bool = False
+    """Print the result as one JSON object."""
+
+
+@dataclass
+class Render:
+    """Render an episode of a MuJoCo world to a GIF (oracle or random policy), for the README.
+
+    See launch/render_gif.py.
+    """
+
+    world: tyro.conf.Positional[str]
+    """Registered MuJoCo task to render."""
+    out: Path
+    """The GIF to write, e.g. docs/arm3d.gif."""
+    steps: int = 60
+    """Agent steps, one frame each."""
+    policy: Literal["oracle", "random"] = "oracle"
+    """Who acts: the task's oracle or the random agent."""
+    seed: int = 0
+    """Seed of the world (and the random agent)."""
+    size: int = 200
+    """Side of the view, pixels (a camera world's own frame is drawn beside it)."""
+    fps: float = 5.0
+    """Frames per second of the GIF."""
+
+
+@dataclass
 class BenchFeatures:
     """Features the feature creator learns from natural photos (vision) and speech (audio).
 
@@ -353,6 +397,8 @@ Command = (
     | Annotated[BenchLoop, tyro.conf.subcommand("bench-loop")]
     | Annotated[BenchAgent, tyro.conf.subcommand("bench-agent")]
     | Annotated[BenchSuite, tyro.conf.subcommand("bench-suite")]
+    | Annotated[BenchWorld, tyro.conf.subcommand("bench-world")]
+    | Annotated[Render, tyro.conf.subcommand("render")]
     | Annotated[BenchFeatures, tyro.conf.subcommand("bench-features")]
     | Annotated[CheckpointInspect, tyro.conf.subcommand("checkpoint-inspect")]
     | Annotated[Tasks, tyro.conf.subcommand("tasks")]
@@ -486,6 +532,8 @@ def dispatch(cmd: object) -> int:
             )
         if cmd.rerun:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
+        if cmd.realtime:
+            spec.process("world").args["realtime"] = True
         from .trainer_option import TrainerChoice, use_trainer
 
         use_trainer(
@@ -613,6 +661,21 @@ def dispatch(cmd: object) -> int:
         from world_procs.registry import HARDWARE_TASKS, names
 
         print("\n".join(names() + [f"{t} (hardware: --vehicle)" for t in HARDWARE_TASKS]))
+        return 0
+    if isinstance(cmd, BenchWorld):
+        from .bench_world import bench_world
+
+        result = bench_world(cmd.world, cmd.steps, cmd.seed)
+        print(json.dumps(result) if cmd.json else "  ".join(f"{k} {v}" for k, v in result.items()))
+        return 0
+    if isinstance(cmd, Render):
+        from .render_gif import render_gif
+
+        print(
+            json.dumps(
+                render_gif(cmd.world, cmd.out, cmd.steps, cmd.policy, cmd.seed, cmd.size, cmd.fps)
+            )
+        )
         return 0
     if isinstance(cmd, BenchRecord):
         from recorder.bench import bench_record

@@ -223,6 +223,8 @@ class Arm3DWorld(World):
     """The physical arm: a commanded cell moved by `Arm3DRules`, reached by IK and servos."""
 
     family = "arm3d"
+    view_camera: ClassVar[str | None] = "view"
+    """The camera `becca render` draws an episode from."""
     obs_spec: ClassVar[dict[str, ArraySpec]] = {
         "position": ArraySpec("position", (3,), "int64"),
         "target": ArraySpec("target", (3,), "int64"),

@@ -8,8 +8,7 @@ swapped for another. The choice is logged once and written back to `MUJOCO_GL`, 
 started from this one skip the probe. Neither working is a `RenderingUnavailable` error that
 says what to install.
 
-`Camera` owns its GL context, scene and render context, and renders one fixed camera of a
-model (frames are uint8 H x W x 3, row 0 at the top). Models keep `<quality shadowsize="0"
+`Camera` owns its GL context, scene and render context, and renders one camera of a model (frames are uint8 H x W x 3, row 0 at the top). Models keep `<quality shadowsize="0"
 offsamples="0"/>` so a 64 x 64 frame costs well under a millisecond on the CPU.
 """
 
@@ -41,6 +40,8 @@ PROBE = "import mujoco.{0} as b; c = b.GLContext(8, 8); c.make_current(); c.free
 MAX_GEOMS = 1000
 """Geoms the scene has room for: the camera worlds have a few dozen."""
 INSTALL_HINT = "apt-get install -y libegl1 (EGL) or apt-get install -y libosmesa6 (OSMesa)"
+QUIET_LOGGERS = ("OpenGL.acceleratesupport",)
+"""PyOpenGL loggers that announce, at INFO on every import, an optional module it lacks."""
 
 _chosen: str | None = None
 
@@ -109,19 +110,22 @@ def gl_backend() -> str:
 
 
 class Camera:
-    """Renders one fixed camera of a model to uint8 RGB frames of a fixed size.
+    """Renders one camera of a model to uint8 RGB frames of a fixed size.
 
     Args:
         model: The `mujoco.MjModel` (its `visual.global.offwidth/offheight` must be at least
             the frame's size; MuJoCo's default is 640 x 480).
-        camera: Name of the model's camera.
+        camera: Name of the model's fixed camera; None: MuJoCo's default free camera, which
+            frames the whole model (for models without a camera of their own).
         width: Frame width, pixels.
         height: Frame height, pixels.
     """
 
-    def __init__(self, model: Any, camera: str, width: int, height: int) -> None:
+    def __init__(self, model: Any, camera: str | None, width: int, height: int) -> None:
         mujoco = self.mujoco = import_mujoco()
         backend = gl_backend()
+        for name in QUIET_LOGGERS:
+            logging.getLogger(name).setLevel(logging.WARNING)
         gl = importlib.import_module(f"mujoco.{backend}")
         self.model = model
         self.shape = (height, width, 3)
@@ -132,8 +136,11 @@ class Camera:
         self._scene = mujoco.MjvScene(model, maxgeom=MAX_GEOMS)
         self._option = mujoco.MjvOption()
         self._camera = mujoco.MjvCamera()
-        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
-        self._camera.fixedcamid = int(model.camera(camera).id)
+        if camera is None:
+            mujoco.mjv_defaultFreeCamera(model, self._camera)
+        else:
+            self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            self._camera.fixedcamid = int(model.camera(camera).id)
         self._rect = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty(self.shape, dtype=np.uint8)
 

@@ -210,6 +210,8 @@ class HandEyeWorld(World):
     """The arm and its eye: joint targets moved by `HandEyeRules`, reached by the servos."""
 
     family = "handeye"
+    view_camera: ClassVar[str | None] = VIEW_CAMERA
+    """The camera `becca render` draws an episode from."""
     obs_spec: ClassVar[dict[str, ArraySpec]] = {
         "position": ArraySpec("position", (2,), "int64"),
         "target": ArraySpec("target", (2,), "int64"),

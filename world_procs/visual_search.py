@@ -266,6 +266,8 @@ class VisualSearchWorld(World):
     """The robot in the room: a commanded pose moved by `VisualSearchRules`, driven to by `DiffDrive`."""
 
     family = "visual_search"
+    view_camera: ClassVar[str | None] = VIEW_CAMERA
+    """The camera `becca render` draws an episode from."""
     obs_spec: ClassVar[dict[str, ArraySpec]] = {
         "position": ArraySpec("position", (3,), "int64"),
         "target": ArraySpec("target", (3,), "int64"),

@@ -28,6 +28,7 @@ from launch.node import Node, NodeConfig, Stream, configure_logging
 from schemas.messages import Command, Control, Observation, decode, encode
 
 from .base import Arrays
+from .pacer import Pacer, control_period
 from .registry import make
 
 FIRST_STEP_RESEND_S = 0.2
@@ -45,6 +46,10 @@ class WorldConfig(NodeConfig):
     """Registered task whose world this process steps."""
     step_timeout_s: float = 10.0
     """Longest wait for a command before the run is declared stalled."""
+    realtime: bool = False
+    """Step at wall-clock rate: each observation goes out one control_timestep (simulated
+    seconds per agent step) after the previous one (MuJoCo worlds); default: as fast as the
+    run allows."""
     journal: Path | None = None
     """Journal the seed and every command here; if the file has records, come back from them
     (the launcher passes it to a world it restarts by policy)."""
@@ -57,6 +62,9 @@ class WorldProcess:
         self.node = node
         self.cfg = cfg
         self.world = make(cfg.task).world
+        self.pacer = (
+            Pacer(control_period(self.world, cfg.task), node.lock) if cfg.realtime else None
+        )
         self.obs_out: Stream = node.stream(node.keys.obs)
         self.control_out: Stream = node.stream(node.keys.control)
         self.step: int | None = None
@@ -120,6 +128,8 @@ class WorldProcess:
             self.node.log.info("start: seed %s, %d steps", msg.seed, self.steps)
             self.journal_start(msg.seed)
             self._publish(self.world.reset(seed=msg.seed))
+            if self.pacer is not None:
+                self.pacer.mark()
 
     def on_command(self, msg: Command) -> None:
         """Applies command(k) for the current step; older steps are re-sends and ignored."""
@@ -135,7 +145,13 @@ class WorldProcess:
             self.done = True
             self.control_out.send(Control, self.step, kind="done")
             self.node.log.info("done after %d steps", self.step)
+        elif self.pacer is not None:
+            self.pacer.publish(lambda: self._publish_unless_stopped(obs))
         else:
+            self._publish(obs)
+
+    def _publish_unless_stopped(self, obs: dict) -> None:
+        if not self.node.stopping.is_set():
             self._publish(obs)
 
     def tick(self) -> None:
@@ -174,6 +190,8 @@ def main(argv: list[str] | None = None) -> int:
         proc = WorldProcess(node, cfg)
         node.announce()
         code = node.run_forever(proc.tick)
+        if proc.pacer is not None:
+            proc.pacer.cancel()
         proc.world.close()
     return code
 

@@ -284,3 +284,53 @@ def test_visual_search_seeds_reproduce():
     a = run(5)
     assert all(np.array_equal(x, y) for x, y in zip(a, run(5), strict=True))
     assert not all(np.array_equal(x, y) for x, y in zip(a, run(6), strict=True))
+
+
+def test_pacer_holds_each_publish_one_period_after_the_last():
+    import threading
+    import time
+
+    from world_procs.pacer import Pacer, control_period
+
+    assert control_period(arm3d.Arm3DWorld(), "arm3d") == arm3d.CONTROL_TIMESTEP
+    with pytest.raises(ValueError, match="control_timestep.*'grid1d'"):
+        control_period(make("grid1d").world, "grid1d")
+    pacer = Pacer(0.05, threading.Lock())
+    sent: list[float] = []
+    done = threading.Event()
+    t0 = time.monotonic()
+    for k in range(4):
+        pacer.publish(lambda k=k: (sent.append(time.monotonic() - t0), k == 3 and done.set()))
+        time.sleep(0.005)
+    assert done.wait(2.0)
+    assert sent[0] < 0.02  # the first goes out at once
+    gaps = np.diff(sent)
+    assert np.all(gaps > 0.04), sent  # then one period apart, not in a burst
+
+
+def test_render_writes_a_gif_of_frames_that_change(tmp_path):
+    from PIL import Image
+
+    from launch.render_gif import render_gif
+
+    result = render_gif("handeye", tmp_path / "he.gif", steps=6, size=64)
+    assert result["frames"] == 6 and 0 < result["bytes"] < 1_000_000
+    with Image.open(result["gif"]) as gif:
+        assert gif.n_frames == 6 and gif.size == (128, 64)  # the view, and the eye beside it
+        frames = []
+        for i in (0, 5):
+            gif.seek(i)
+            frames.append(np.asarray(gif.convert("RGB"), dtype=np.int16))
+    assert np.abs(frames[0] - frames[1]).max() > 0  # the arm moved
+    with pytest.raises(ValueError, match="not a MuJoCo world"):
+        render_gif("grid1d", tmp_path / "g.gif", steps=2)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+def test_becca_run_realtime_keeps_the_control_rate():
+    args = ["run", "arm3d", "--agent", "random", "--steps", "12", "--realtime", "--json"]
+    summary = json.loads(_becca([*args, "--no-progress"]).stdout.strip().splitlines()[-1])
+    assert summary["rewards_received"] == 12
+    # 0.3 s of simulated time per step: 12 steps in 11 periods, about 3.6 steps/s, not hundreds
+    assert 3.0 < summary["steps_per_s"] < 4.0, summary["steps_per_s"]

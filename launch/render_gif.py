@@ -1,0 +1,120 @@
+"""`becca render NAME`: a short GIF of an episode of a MuJoCo world, for the README.
+
+The world is stepped in-process by its oracle or by the random agent; each agent step adds one
+frame from the world's `view_camera` (or MuJoCo's free camera, which frames the whole model,
+when it has none). A camera world's own frame (its `image` observation, what the agent sees)
+is drawn beside it, scaled up. The reward is written in the corner. Pillow writes the GIF
+with one shared palette per frame and each frame's duration `1 / fps`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["POLICIES", "render_gif"]
+
+POLICIES = ("oracle", "random")
+"""Who acts in the episode: the task's rule-knowing oracle, or the chance baseline."""
+TEXT_COLOUR = (255, 255, 0)
+"""The caption's colour: yellow reads on the light and dark scenes alike."""
+
+
+def _policy(task: Any, policy: str, seed: int) -> Any:
+    """A function from (observation, reward) to actions for `policy` on `task`."""
+    if policy == "oracle":
+        if task.oracle is None:
+            raise ValueError(f"task {task.name!r} has no oracle; use --policy random")
+        return lambda obs, reward: task.oracle(obs)
+    if policy == "random":
+        from agent_proc.random_agent import RandomAgent
+
+        pre = task.preprocess
+        agent = RandomAgent(pre.n_sensors, pre.n_actions, seed=seed)
+        return lambda obs, reward: agent.step(pre.sensors(obs), reward)
+    raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
+
+
+def _frame(view: np.ndarray, obs: dict, caption: str) -> Any:
+    """One GIF frame: the view, the world's own camera frame beside it, and the caption."""
+    from PIL import Image, ImageDraw
+
+    picture = Image.fromarray(view)
+    if "image" in obs:
+        eye = Image.fromarray(obs["image"]).resize(picture.size, Image.Resampling.NEAREST)
+        both = Image.new("RGB", (picture.width * 2, picture.height))
+        both.paste(picture, (0, 0))
+        both.paste(eye, (picture.width, 0))
+        picture = both
+    ImageDraw.Draw(picture).text((4, 2), caption, fill=TEXT_COLOUR)
+    return picture
+
+
+def render_gif(
+    task_name: str,
+    out: Path,
+    steps: int = 60,
+    policy: str = "oracle",
+    seed: int = 0,
+    size: int = 200,
+    fps: float = 5.0,
+) -> dict[str, Any]:
+    """Runs one episode of `task_name` and writes it as a GIF to `out`.
+
+    Args:
+        task_name: A registered MuJoCo task (its world has `physics.model` and `physics.data`).
+        out: The GIF's path (its folder is created).
+        steps: Agent steps, one frame each.
+        policy: oracle or random.
+        seed: Seed of the world (and of the random agent).
+        size: Side of the view, pixels.
+        fps: Frames per second of the GIF.
+
+    Returns:
+        {"gif", "frames", "bytes", "mean_reward"}.
+
+    Raises:
+        ValueError: The task is not a MuJoCo world, has no oracle for `policy`, or `steps` < 1.
+    """
+    from PIL import Image
+
+    from world_procs.camera import Camera
+    from world_procs.registry import make
+
+    if steps < 1:
+        raise ValueError(f"render_gif: steps must be >= 1, got {steps}")
+    task = make(task_name)
+    world = task.world
+    physics = getattr(world, "physics", None)
+    if physics is None or not hasattr(physics, "model"):
+        raise ValueError(f"task {task_name!r} is not a MuJoCo world: nothing to render")
+    act = _policy(task, policy, seed)
+    frames: list[Image.Image] = []
+    rewards = []
+    obs = world.reset(seed=seed)
+    with Camera(physics.model, getattr(world, "view_camera", None), size, size) as view:
+        for k in range(steps):
+            reward = task.reward.reward(obs)
+            rewards.append(reward)
+            caption = f"{task_name} {policy}  step {k}  reward {reward:+.2f}"
+            frames.append(_frame(view.render(physics.data), obs, caption))
+            obs = world.step(task.preprocess.command(np.asarray(act(obs, reward), dtype=float)))
+    world.close()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    frames[0].save(
+        out,
+        save_all=True,
+        append_images=frames[1:],
+        duration=round(1000 / fps),
+        loop=0,
+        optimize=True,
+    )
+    return {
+        "gif": str(out),
+        "frames": len(frames),
+        "bytes": out.stat().st_size,
+        "mean_reward": float(np.mean(rewards)),
+    }
