@@ -152,7 +152,7 @@ class MavLink:
             getattr(self.conn.mav, f"{name}_send")(*args)
 
     def _heartbeat(self) -> None:
-        while not self._stop.wait(GCS_HEARTBEAT_S):
+        while True:  # at once, then every period: over udpout the vehicle learns us from it
             try:
                 self.send(
                     "heartbeat",
@@ -164,6 +164,8 @@ class MavLink:
                 )
             except OSError as e:
                 self.log.warning("heartbeat not sent: %s", e)
+            if self._stop.wait(GCS_HEARTBEAT_S):
+                return
 
     def command(
         self, command: int, *params: float, timeout_s: float = ACK_TIMEOUT_S, tries: int = ACK_TRIES

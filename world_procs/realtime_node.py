@@ -83,9 +83,10 @@ class RealtimeWorldProcess:
         gone = sample.kind == zenoh.SampleKind.DELETE
         with self.node.lock:
             self.world.agent_lost(gone)
-        self.node.log.warning("agent gone: failsafe") if gone else self.node.log.info(
-            "agent present"
-        )
+        if gone:
+            self.node.log.warning("agent's liveliness token gone: vehicle failsafe")
+        else:
+            self.node.log.info("agent present")
 
     def on_control(self, msg: Control) -> None:
         """Starts once: obs(0) now, the next observation one period later."""

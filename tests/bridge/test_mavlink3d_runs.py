@@ -1,0 +1,146 @@
+"""mavlink3d as processes against the vehicle simulator: the world's safe states, a whole run,
+and the transfer of a quad3d-trained agent by file and over the bus (and a refused mismatch)."""
+
+from __future__ import annotations
+
+import json
+import secrets
+import signal
+import sys
+from pathlib import Path
+
+import pytest
+from sim_procs import Proc, free_port
+
+from agent_proc.agent import Agent
+from world_procs.registry import make
+
+pytestmark = pytest.mark.slow
+
+FAST = ("--kp", "10", "--max-speed", "10", "--max-accel", "80", "--land-speed", "3")
+"""Dynamics quick enough to fly one cell within a 0.2 s period."""
+SIM_ARGS = ("--estimator-delay-s", "0.2", "--arm-delay-s", "0", *FAST)
+BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
+
+
+def world_process(address: str, run: str, *args: str) -> Proc:
+    return Proc(
+        [sys.executable, "-m", "world_procs.realtime_node", "--run", run, "--vehicle", address,
+         "--period", "0.2", "--max-speed", "10", *args]
+    )  # fmt: skip
+
+
+def test_world_lands_and_disarms_on_sigterm(vehicle_sim):
+    sim = vehicle_sim("tcp", *SIM_ARGS)
+    world = world_process(sim.address, f"t-{secrets.token_hex(3)}")
+    world.wait_for("ready on")
+    assert "armed in GUIDED" in sim.log()
+    world.proc.send_signal(signal.SIGTERM)
+    assert world.finish(20) == 0, world.log()
+    assert "landed and disarmed" in world.log()
+    sim.wait_for("mode LAND")
+    sim.wait_for("disarmed")
+
+
+def test_world_whose_agent_vanishes_holds_then_lands(vehicle_sim):
+    sim = vehicle_sim("udp", *SIM_ARGS)
+    run = f"t-{secrets.token_hex(3)}"
+    world = world_process(sim.address, run, "--agent-timeout-s", "30", "--land-after-s", "1")
+    agent = Proc([sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--run", run])
+    try:
+        world.wait_for("agent present", 30)
+        agent.proc.kill()  # no goodbye: its liveliness token times out
+        agent.finish(5)
+        world.wait_for("token gone", 15)
+        assert "agent gone" in world.wait_for("failsafe HOLD")
+        world.wait_for("failsafe LAND")
+        sim.wait_for("disarmed after landing", 10)
+    finally:
+        world.proc.send_signal(signal.SIGTERM)
+        assert world.finish(20) == 0, world.log()
+
+
+def becca_run(*args: str) -> tuple[dict, str]:
+    p = Proc([*BECCA, "run", *args, "--json", "--no-progress"])
+    code = p.finish(120)
+    assert code == 0, p.log()
+    return json.loads(p.lines[-1]), p.log()
+
+
+@pytest.fixture(scope="module")
+def sim_checkpoint(tmp_path_factory) -> Path:
+    """A BECCA agent trained on quad3d in lockstep."""
+    out = tmp_path_factory.mktemp("transfer") / "sim.ckpt"
+    summary, _ = becca_run("quad3d", "--steps", "300", "--checkpoint-out", str(out), "--quiet")
+    assert summary["steps"] == 300 and out.is_file()
+    return out
+
+
+def test_quad3d_checkpoint_flies_mavlink3d_by_file(vehicle_sim, sim_checkpoint):
+    sim = vehicle_sim("tcp", *SIM_ARGS)
+    summary, log = becca_run(
+        "mavlink3d", "--vehicle", sim.address, "--period", "0.2", "--steps", "15",
+        "--checkpoint", str(sim_checkpoint),
+    )  # fmt: skip
+    assert summary["world"] == "mavlink3d" and summary["steps"] == 15
+    assert summary["rewards_received"] == 15
+    assert f"resumed from {sim_checkpoint} at agent step 300" in log
+    assert "landed and disarmed" in log
+    done = next(line for line in log.splitlines() if "done after 15 steps" in line)
+    assert "'failsafe': 'normal'" in done
+
+
+def test_quad3d_checkpoint_pulled_over_the_bus(vehicle_sim, sim_checkpoint, tmp_path):
+    """The sim side's agent listens on its machine's endpoint; the hardware run connects to it."""
+    sim_run = f"sim-{secrets.token_hex(3)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    server = Proc(
+        [sys.executable, "-m", "agent_proc.node", "--task", "quad3d", "--run", sim_run,
+         "--checkpoint", str(sim_checkpoint), "--zenoh.listen", endpoint,
+         "--zenoh.multicast", "False"]
+    )  # fmt: skip
+    bus = tmp_path / "hardware.json5"
+    bus.write_text(
+        json.dumps(
+            {
+                "mode": "peer",
+                "connect": {"endpoints": [endpoint]},
+                "listen": {"endpoints": ["tcp/127.0.0.1:0"]},
+                "scouting": {"multicast": {"enabled": False}},
+            }
+        )
+    )
+    try:
+        server.wait_for("ready on", 30)
+        sim = vehicle_sim("udp", *SIM_ARGS)
+        key = f"becca/{sim_run}/agent/checkpoint"
+        summary, log = becca_run(
+            "mavlink3d", "--vehicle", sim.address, "--period", "0.2", "--steps", "10",
+            "--checkpoint-from", key, "--zenoh-config", str(bus),
+        )  # fmt: skip
+        assert summary["steps"] == 10
+        assert f"pulled checkpoint from {key}" in log
+        assert "at agent step 300" in log
+        server.wait_for("served checkpoint")
+    finally:
+        server.proc.send_signal(signal.SIGINT)
+        server.finish(10)
+
+
+def test_a_checkpoint_of_another_interface_is_refused(tmp_path):
+    iface = make("grid1d").interface()
+    wrong = tmp_path / "grid1d.ckpt"
+    Agent(
+        iface.n_sensors,
+        iface.n_actions,
+        sensor_names=iface.sensor_names,
+        action_names=iface.action_names,
+        family=iface.family,
+    ).save(wrong)
+    p = Proc(
+        [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--checkpoint", str(wrong)]
+    )
+    assert p.finish(30) == 2
+    refusal = p.wait_for("cannot start from the checkpoint")
+    assert "n_sensors: checkpoint has" in refusal and "n_actions" in refusal
+    assert "family" in refusal

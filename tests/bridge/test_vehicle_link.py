@@ -1,0 +1,108 @@
+"""The bridge against the vehicle simulator over real UDP and TCP loopback sockets.
+
+Start-up (arming refused while the estimator settles), the setpoint rate, the geofence, a
+rejected command, and the failsafe on agent silence and on link silence.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import time
+
+import numpy as np
+import pytest
+
+from bridge.autopilot import RetryPolicy
+from bridge.failsafe import FailsafeState
+from bridge.vehicle import Vehicle, VehicleConfig
+
+pytestmark = pytest.mark.slow
+
+FAST = ("--kp", "6", "--max-speed", "8", "--max-accel", "40", "--land-speed", "3")
+"""Brisk simulated dynamics, so flights in tests take fractions of a second."""
+FENCE = dict(geofence_low=(-0.5, -0.5, 0.5), geofence_high=(2.5, 2.5, 2.5))
+
+
+def vehicle(address: str, **overrides: object) -> Vehicle:
+    cfg = VehicleConfig(address=address, **FENCE, max_speed=6.0, retry=RetryPolicy(40, 0.25))
+    for k, v in overrides.items():
+        setattr(cfg, k, v)
+    return Vehicle(cfg, logging.getLogger("bridge-test"))
+
+
+@pytest.mark.parametrize("transport", ["tcp", "udp"])
+def test_startup_waits_out_refused_arming_then_streams_setpoints(vehicle_sim, transport, caplog):
+    caplog.set_level(logging.INFO, "bridge-test")
+    sim = vehicle_sim(
+        transport,
+        "--estimator-delay-s",
+        "0.5",
+        "--arm-delay-s",
+        "2.0",
+        "--report-every-s",
+        "1",
+        *FAST,
+    )
+    with vehicle(sim.address) as v:
+        startup_s = v.start(1.0)
+        assert v.link.state.armed and v.link.state.mode == "GUIDED"
+        assert abs(v.position()[2] - 1.0) < 0.2
+        refusals = [r.message for r in caplog.records if "arm refused" in r.message]
+        assert refusals and "Need Position Estimate" in refusals[0]
+        assert "arming refused" in sim.log()
+        sent0, t0 = v.setpoints_sent, time.monotonic()
+        time.sleep(2.2)
+        rate = (v.setpoints_sent - sent0) / (time.monotonic() - t0)
+        assert rate >= 9.0, f"setpoints sent at {rate:.1f} Hz"
+        sim_rate = float(re.findall(r"setpoints: ([\d.]+) Hz", sim.wait_for("setpoints:"))[0])
+        print(f"{transport}: start-up {startup_s:.2f} s, setpoints {rate:.1f} Hz sent")
+    assert sim_rate >= 5.0
+    assert "disarmed" in sim.wait_for("disarmed")
+
+
+def test_geofence_clamps_and_bad_targets_never_fly(vehicle_sim):
+    sim = vehicle_sim("tcp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", *FAST)
+    with vehicle(sim.address) as v:
+        v.start(1.0)
+        goal = v.go_to([9.0, 0.0, 1.0])
+        np.testing.assert_allclose(goal, [2.5, 0.0, 1.0])
+        assert v.clamped == 1
+        assert v.go_to([float("nan"), 0.0, 1.0]) is None and v.rejected == 1
+        time.sleep(1.5)
+        assert abs(v.position()[0] - 2.5) < 0.1, "the vehicle stops at the fence"
+        assert v.position()[0] <= 2.5 + 0.05
+
+
+def test_agent_silence_holds_then_lands(vehicle_sim, caplog):
+    caplog.set_level(logging.INFO, "bridge-test")
+    sim = vehicle_sim("udp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", *FAST)
+    with vehicle(sim.address, agent_timeout_s=0.5, land_after_s=1.0) as v:
+        v.start(1.0)
+        v.go_to([1.0, 1.0, 1.0])
+        deadline = time.monotonic() + 8
+        while v.failsafe.state is not FailsafeState.LAND and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert v.failsafe.state is FailsafeState.LAND
+        assert any("failsafe HOLD" in r.message for r in caplog.records)
+        sim.wait_for("mode LAND")
+        sim.wait_for("disarmed after landing")
+        assert v.go_to([2.0, 2.0, 2.0]) is not None and v.failsafe.state is FailsafeState.LAND
+
+
+def test_link_silence_holds_then_lands(vehicle_sim, caplog):
+    caplog.set_level(logging.INFO, "bridge-test")
+    sim = vehicle_sim(
+        "tcp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", "--mute-after-s", "1",
+        "--mute-for-s", "3", *FAST,
+    )  # fmt: skip
+    with vehicle(sim.address, link_timeout_s=0.8, land_after_s=0.8) as v:
+        v.start(1.0)
+        deadline = time.monotonic() + 8
+        while v.failsafe.state is not FailsafeState.LAND and time.monotonic() < deadline:
+            v.go_to([1.0, 0.0, 1.0])  # the agent keeps talking: only the link is silent
+            time.sleep(0.1)
+        holds = [r.message for r in caplog.records if "failsafe HOLD" in r.message]
+        assert holds and "link lost" in holds[0]
+        sim.wait_for("mode LAND")
+        sim.wait_for("disarmed after landing", timeout_s=10)
