@@ -8,9 +8,16 @@ the steps the page says they landed on, give.
 
 from __future__ import annotations
 
+import os
+import re
 import shutil
+import signal
+import subprocess
+import sys
 import threading
 import time
+import urllib.request
+from pathlib import Path
 
 import pytest
 import zenoh
@@ -26,6 +33,7 @@ from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[2]
 STEPS = 70
 PERIOD_S = 0.1
 """Pace of the run: 7 s in all, time enough for the browser to click twice."""
@@ -122,3 +130,26 @@ def test_a_click_on_the_page_is_the_reward_of_the_step_it_landed_on(becca, tmp_p
             k: expected(clicks, k) for k in range(STEPS) if expected(clicks, k)
         }
     assert (tmp_path / "trainer.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_trainer_process_alone_serves_its_page_and_stops_on_sigint():
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "world_procs.trainer.node", "--task", "grid1d", "--port", "0"],
+        cwd=ROOT, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    try:
+        url = None
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            url = url or (re.search(r"trainer page on (http://\S+)", line) or [None, None])[1]
+            if "ready on" in line:
+                break
+        assert url is not None
+        with urllib.request.urlopen(url, timeout=5) as r:
+            assert r.status == 200 and b"becca trainer" in r.read()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
