@@ -1,17 +1,21 @@
 """Preprocessing process: obs(k) → sensors(k) for the agent, action(k) → command(k) for the world.
 
-Both maps are pure functions of their input, so a repeated input is simply answered again.
+Both maps are pure functions of their input. A re-sent input (the same message again: same
+sender, sequence number and step) is answered with the same bytes as the first time, so the
+receiver and the recorder see one message per step however often the world or agent re-sends;
+a new message for the same step (from a restarted world or agent) is answered afresh.
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import tyro
 
-from launch.node import Node, NodeConfig, configure_logging
-from schemas.messages import Action, Command, Observation, Sensors
+from launch.node import Node, NodeConfig, Stream, configure_logging
+from schemas.messages import Action, Command, Message, Observation, Sensors
 
 from .registry import make
 
@@ -33,15 +37,33 @@ def main(argv: list[str] | None = None) -> int:
     with Node("preprocess", cfg, task.interface()) as node:
         sensors_out = node.stream(node.keys.sensors)
         command_out = node.stream(node.keys.command)
+        answered: dict[str, tuple[tuple[str, int, int], bytes]] = {}
+        """Stream key → the input it last answered (sender, seq, step) and the answer's bytes."""
+
+        def answer(out: Stream, msg: Message, build: Callable[[], bytes]) -> None:
+            which = (msg.sender, msg.seq, msg.step)
+            last = answered.get(out.key)
+            if last is not None and last[0] == which:
+                out.put_raw(last[1])
+            else:
+                answered[out.key] = (which, build())
 
         def on_obs(msg: Observation) -> None:
-            sensors_out.send(
-                Sensors, msg.step, values=pre.sensors(msg.arrays), basic=pre.basic(msg.arrays)
+            answer(
+                sensors_out,
+                msg,
+                lambda: sensors_out.send(
+                    Sensors, msg.step, values=pre.sensors(msg.arrays), basic=pre.basic(msg.arrays)
+                ),
             )
             node.last_step = msg.step
 
         def on_action(msg: Action) -> None:
-            command_out.send(Command, msg.step, arrays=pre.command(msg.values))
+            answer(
+                command_out,
+                msg,
+                lambda: command_out.send(Command, msg.step, arrays=pre.command(msg.values)),
+            )
 
         node.subscribe(node.keys.obs, Observation, on_obs)
         node.subscribe(node.keys.action, Action, on_action)

@@ -80,8 +80,7 @@ def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becc
     run.wait_for_line(rf"world INFO ready on .*\(pid {pid}\)", 10)
     time.sleep(0.5)
     kill(run, "reward")
-    rebuilt = run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to", 30)
-    booked = int(re.search(r"up to step (\d+)", rebuilt)[1])
+    run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to step \d+", 30)
     assert run.wait(90) == 0, run.stderr
     s = run.summary()
     assert s["restarts"] == {"world": 1, "reward": 1}
@@ -96,10 +95,9 @@ def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becc
     for stream in LOCKSTEP:
         got = collections.Counter(recorded[f"becca/back-world/{stream}"])
         assert sorted(got) == list(range(steps)), (stream, len(got))
-        # twice only where a process died: the new world's obs(at), and the preprocessing's
-        # answers to the observation the world re-sent while the reward calculator was down
+        # twice only where the world died: the new world's obs(at), and the answers to it
         again = {k for k, n in got.items() if n > 1}
-        assert again <= {at, booked, booked + 1}, (stream, again)
+        assert again <= {at}, (stream, again)
 
 
 def test_a_killed_agent_resumes_and_every_action_is_recorded(becca, tmp_path):

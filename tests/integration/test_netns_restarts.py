@@ -1,0 +1,100 @@
+"""Restarts across three network namespaces: the agent (on the supervisor's machine A) and the
+world (on machine B, restarted by B's machine agent) are killed with SIGKILL mid-run; the agent
+resumes from its checkpoint, the world replays its journal, the run completes, and the recorder
+on machine C holds every step of every lockstep stream. Needs root, like the other netns tests.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import re
+import signal
+import textwrap
+
+import becca_procs
+import pytest
+from becca_procs import BECCA
+from test_netns_three_machines import LOCKSTEP, PORT, namespaces  # noqa: F401 - the fixture
+from test_restart_state import steps_by_topic
+
+from recorder.reader import info
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+
+STEPS = 3000
+RESTART = 'restart = "on-failure"\nbackoff_s = 0.2'
+
+
+def test_killed_agent_and_world_come_back_across_namespaces(
+    becca,
+    tmp_path,
+    monkeypatch,
+    namespaces,  # noqa: F811 - the fixture imported above
+):
+    addr = {m: a for m, (_, a) in namespaces.items()}
+    log, ckpt = tmp_path / "run.mcap", tmp_path / "agent.becca"
+    path = tmp_path / "restarts.toml"
+    path.write_text(
+        textwrap.dedent(f"""\
+        [run]
+        name = "netns-restarts"
+        steps = {STEPS}
+
+        [machine.A]
+        listen = ["tcp/{addr["A"]}:{PORT}"]
+        [machine.B]
+        listen = ["tcp/{addr["B"]}:{PORT}"]
+        connect = ["tcp/{addr["A"]}:{PORT}"]
+        [machine.C]
+        listen = ["tcp/{addr["C"]}:{PORT}"]
+        connect = ["tcp/{addr["A"]}:{PORT}"]
+
+        [process.world]
+        machine = "B"
+        {RESTART}
+        [process.preprocess]
+        machine = "B"
+        [process.reward]
+        machine = "A"
+        [process.agent]
+        machine = "A"
+        save_to = "{ckpt}"
+        save_every = 200
+        {RESTART}
+        [process.recorder]
+        module = "recorder.node"
+        machine = "C"
+        out = "{log}"
+        """)
+    )
+
+    def in_ns(machine: str, args: list[str]):
+        with monkeypatch.context() as m:
+            m.setattr(becca_procs, "BECCA", ["ip", "netns", "exec", namespaces[machine][0], *BECCA])
+            return becca(args)
+
+    c = in_ns("C", ["launch", str(path), "--machine", "C", "--json"])
+    b = in_ns("B", ["launch", str(path), "--machine", "B", "--json"])
+    a = in_ns("A", ["launch", str(path), "--machine", "A", "--json", "--no-progress"])
+    a.wait_for_line(r"agent INFO saved checkpoint .* at step [1-9]", timeout_s=60)
+    os.kill(a.children["agent"], signal.SIGKILL)
+    a.wait_for_line(r"agent INFO resumed from .*agent.becca at agent step [1-9]", 30)
+    a.wait_for_line(r"agent INFO joining the run at step \d+", 30)
+    os.kill(b.children["world"], signal.SIGKILL)
+    back = b.wait_for_line(r"world INFO came back at step \d+ \(replayed \d+ commands", 30)
+    assert a.wait(90) == 0, a.stderr
+    assert b.wait(30) == 0, b.stderr
+    assert c.wait(30) == 0, c.stderr
+    assert a.summary()["restarts"] == {"agent": 1}
+    assert b.summary()["restarts"] == {"world": 1}
+    assert a.summary()["rewards_received"] == STEPS
+
+    assert info(log)["complete"]
+    at = int(re.search(r"at step (\d+)", back)[1])
+    recorded = steps_by_topic(log)
+    for stream in LOCKSTEP:
+        got = collections.Counter(recorded[f"becca/netns-restarts/{stream}"])
+        assert sorted(got) == list(range(STEPS)), (stream, len(got))
+        assert max(got.values()) <= 2, stream  # twice only around a restart
+    assert collections.Counter(recorded["becca/netns-restarts/world/obs"])[at] == 2
