@@ -110,8 +110,22 @@ class VehicleConfig:
 class Vehicle:
     """One vehicle flown through the bridge; use as a context manager (it lands on exit)."""
 
-    def __init__(self, cfg: VehicleConfig, log: logging.Logger | None = None) -> None:
+    def __init__(
+        self,
+        cfg: VehicleConfig,
+        log: logging.Logger | None = None,
+        abort: threading.Event | None = None,
+    ) -> None:
+        """Opens the link and starts the setpoint thread (it streams once `start` says so).
+
+        Args:
+            cfg: Address and safety limits.
+            log: Where events go (default: the `bridge` logger).
+            abort: Set (by a signal handler) to give up a start-up in progress.
+        """
         self.cfg = cfg
+        self.abort = abort or threading.Event()
+        self._starting = False
         self.log = log or logging.getLogger("bridge")
         self.fence = Geofence(cfg.geofence_low, cfg.geofence_high)
         self.link = MavLink(cfg.address, cfg.baud, self.log)
@@ -156,6 +170,7 @@ class Vehicle:
         """
         t0 = time.monotonic()
         cfg, link = self.cfg, self.link
+        self._starting = True
         try:
             link.wait_heartbeat(cfg.connect_timeout_s)
             self.flavour = flavour_of(link.state.autopilot)
@@ -183,6 +198,8 @@ class Vehicle:
             self._wait(lambda: self._near(target), "reach the first target")
         except (LinkError, CommandFailed, ValueError) as e:
             raise StartupError(f"vehicle start-up failed: {e}") from None
+        finally:
+            self._starting = False
         with self._lock:
             self._last_target = time.monotonic()
             self._guarding = True
@@ -220,7 +237,10 @@ class Vehicle:
                     policy.wait_s,
                     e,
                 )
-                time.sleep(policy.wait_s)
+                if self.abort.wait(policy.wait_s):
+                    raise StartupError(
+                        f"start-up given up (stopping) while retrying {what}"
+                    ) from None
 
     def _arm(self) -> None:
         self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
@@ -261,6 +281,8 @@ class Vehicle:
         timeout_s = self.cfg.flight_timeout_s if timeout_s is None else timeout_s
         deadline = time.monotonic() + timeout_s
         while not done():
+            if self._starting and self.abort.is_set():
+                raise StartupError(f"start-up given up (stopping) before the vehicle could {what}")
             if time.monotonic() > deadline:
                 texts = self.link.texts_since(deadline - timeout_s)
                 raise StartupError(

@@ -413,6 +413,8 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         if not isinstance(machine, str):
             raise LaunchError(f"{path}: [process.{name}] machine must be a string, got {machine!r}")
         policy = {k: table.pop(k) for k in ("restart", "max_restarts", "backoff_s") if k in table}
+        if name == "agent" and task in HARDWARE_TASKS:
+            table.setdefault("realtime", True)  # a clock-driven world may move past a step
         procs.append(ProcessSpec(name, module, table, machine, **policy))
     run_name = run.pop("name", None)
     spec = RunSpec(

@@ -62,13 +62,17 @@ class Mavlink3DWorld(RealTimeWorld):
     command_spec: ClassVar[dict[str, ArraySpec]] = dict(Quad3DWorld.command_spec)
     on_restart = "reset"
 
-    def __init__(self, vehicle: Any = None, period_s: float = PERIOD_S) -> None:
+    def __init__(
+        self, vehicle: Any = None, period_s: float = PERIOD_S, abort: Any = None
+    ) -> None:
         """Keeps the settings; nothing is opened until `reset`.
 
         Args:
             vehicle: A `bridge.vehicle.VehicleConfig` (its geofence is replaced by the grid's).
             period_s: Seconds per agent step.
+            abort: A `threading.Event` that gives up a start-up in progress (SIGTERM).
         """
+        self.abort = abort
         if period_s <= 0:
             raise ValueError(f"period_s must be > 0, got {period_s}")
         self.vehicle_cfg = vehicle
@@ -92,7 +96,7 @@ class Mavlink3DWorld(RealTimeWorld):
             if self.vehicle_cfg is None:
                 raise ValueError("mavlink3d needs a vehicle: pass --vehicle ADDRESS")
             self.vehicle_cfg.geofence_low, self.vehicle_cfg.geofence_high = grid_fence()
-            self.vehicle = Vehicle(self.vehicle_cfg, self.log)
+            self.vehicle = Vehicle(self.vehicle_cfg, self.log, self.abort)
             self.vehicle.start(float(cell_to_position(np.zeros(len(SHAPE)))[2]))
             self._target = position_to_cell(self.vehicle.position())
             self.vehicle.go_to(cell_to_position(self._target))

@@ -162,16 +162,21 @@ def main(argv: list[str] | None = None) -> int:
         link_timeout_s=cfg.link_timeout_s,
         estimator_timeout_s=cfg.estimator_timeout_s,
     )
-    task = make(cfg.task, vehicle=vehicle, period_s=cfg.period)
-    world = task.world
-    if not isinstance(world, RealTimeWorld):
-        log.error("task %r is not a real-time world; run it with world_procs.world_node", cfg.task)
-        return 2
-    with Node("world", cfg, task.interface()) as node:
+    iface = make(cfg.task).interface()
+    with Node("world", cfg, iface) as node:
+        world = make(cfg.task, vehicle=vehicle, period_s=cfg.period, abort=node.stopping).world
+        if not isinstance(world, RealTimeWorld):
+            log.error(
+                "task %r is not a real-time world; run it with world_procs.world_node", cfg.task
+            )
+            return 2
         try:
             try:
                 world.reset()
             except Exception as e:  # start-up failed: say why, land if in the air
+                if node.stopping.is_set():  # SIGINT/SIGTERM during start-up: not a failure
+                    log.info("stopped during start-up: %s", e)
+                    return 0
                 node.fail(f"vehicle start-up failed: {e}")
                 return 1
             proc = RealtimeWorldProcess(node, cfg, world)

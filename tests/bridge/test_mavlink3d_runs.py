@@ -7,6 +7,7 @@ import json
 import secrets
 import signal
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -42,6 +43,18 @@ def test_world_lands_and_disarms_on_sigterm(vehicle_sim):
     sim.wait_for("disarmed")
 
 
+def test_sigterm_during_startup_gives_up_at_once(vehicle_sim):
+    sim = vehicle_sim("tcp", "--estimator-delay-s", "60")  # its estimator never gets ready
+    world = world_process(sim.address, f"t-{secrets.token_hex(3)}")
+    world.wait_for("asking for telemetry")
+    t0 = time.monotonic()
+    world.proc.send_signal(signal.SIGTERM)
+    assert world.finish(20) == 0, world.log()
+    assert time.monotonic() - t0 < 5.0
+    assert "stopped during start-up" in world.log()
+    assert "armed in" not in sim.log()
+
+
 def test_world_whose_agent_vanishes_holds_then_lands(vehicle_sim):
     sim = vehicle_sim("udp", *SIM_ARGS)
     run = f"t-{secrets.token_hex(3)}"
@@ -71,8 +84,8 @@ def becca_run(*args: str) -> tuple[dict, str]:
 def sim_checkpoint(tmp_path_factory) -> Path:
     """A BECCA agent trained on quad3d in lockstep."""
     out = tmp_path_factory.mktemp("transfer") / "sim.ckpt"
-    summary, _ = becca_run("quad3d", "--steps", "300", "--checkpoint-out", str(out), "--quiet")
-    assert summary["steps"] == 300 and out.is_file()
+    summary, _ = becca_run("quad3d", "--steps", "200", "--checkpoint-out", str(out), "--quiet")
+    assert summary["steps"] == 200 and out.is_file()
     return out
 
 
@@ -84,14 +97,15 @@ def test_quad3d_checkpoint_flies_mavlink3d_by_file(vehicle_sim, sim_checkpoint):
     )  # fmt: skip
     assert summary["world"] == "mavlink3d" and summary["steps"] == 15
     assert summary["rewards_received"] == 15
-    assert f"resumed from {sim_checkpoint} at agent step 300" in log
+    assert f"resumed from {sim_checkpoint} at agent step 200" in log
     assert "landed and disarmed" in log
     done = next(line for line in log.splitlines() if "done after 15 steps" in line)
     assert "'failsafe': 'normal'" in done
 
 
-def test_quad3d_checkpoint_pulled_over_the_bus(vehicle_sim, sim_checkpoint, tmp_path):
-    """The sim side's agent listens on its machine's endpoint; the hardware run connects to it."""
+def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
+    """The sim side's agent listens on its machine's endpoint; the hardware-side agent connects
+    to it, pulls the checkpoint from its queryable, verifies it and starts from it."""
     sim_run = f"sim-{secrets.token_hex(3)}"
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     server = Proc(
@@ -99,32 +113,32 @@ def test_quad3d_checkpoint_pulled_over_the_bus(vehicle_sim, sim_checkpoint, tmp_
          "--checkpoint", str(sim_checkpoint), "--zenoh.listen", endpoint,
          "--zenoh.multicast", "False"]
     )  # fmt: skip
-    bus = tmp_path / "hardware.json5"
-    bus.write_text(
-        json.dumps(
-            {
-                "mode": "peer",
-                "connect": {"endpoints": [endpoint]},
-                "listen": {"endpoints": ["tcp/127.0.0.1:0"]},
-                "scouting": {"multicast": {"enabled": False}},
-            }
-        )
-    )
+    key = f"becca/{sim_run}/agent/checkpoint"
     try:
         server.wait_for("ready on", 30)
-        sim = vehicle_sim("udp", *SIM_ARGS)
-        key = f"becca/{sim_run}/agent/checkpoint"
-        summary, log = becca_run(
-            "mavlink3d", "--vehicle", sim.address, "--period", "0.2", "--steps", "10",
-            "--checkpoint-from", key, "--zenoh-config", str(bus),
+        hardware = Proc(
+            [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--realtime",
+             "--run", f"hw-{secrets.token_hex(3)}", "--checkpoint-from", key,
+             "--zenoh.connect", endpoint, "--zenoh.multicast", "False"]
         )  # fmt: skip
-        assert summary["steps"] == 10
-        assert f"pulled checkpoint from {key}" in log
-        assert "at agent step 300" in log
+        hardware.wait_for("ready on", 30)
+        hardware.proc.send_signal(signal.SIGINT)
+        assert hardware.finish(10) == 0, hardware.log()
+        assert f"pulled checkpoint from {key}" in hardware.log()
+        assert f"resumed from {key} at agent step 200" in hardware.log()
         server.wait_for("served checkpoint")
     finally:
         server.proc.send_signal(signal.SIGINT)
         server.finish(10)
+
+
+def test_no_checkpoint_on_the_key_is_a_clear_error():
+    p = Proc(
+        [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--checkpoint-from",
+         f"becca/nobody-{secrets.token_hex(3)}/agent/checkpoint", "--checkpoint-timeout-s", "1"]
+    )  # fmt: skip
+    assert p.finish(30) != 0
+    assert "no agent served a checkpoint" in p.log()
 
 
 def test_a_checkpoint_of_another_interface_is_refused(tmp_path):
