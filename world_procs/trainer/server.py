@@ -21,6 +21,8 @@ log = logging.getLogger("reward")
 
 MESSAGE_MAX_BYTES = 1024
 """Largest WebSocket message accepted: a click is about 20 bytes."""
+CONNECTIONS_MAX = 16
+"""Open connections served at once (a few trainers' tabs); more get 503, not the process's memory."""
 STOP_TIMEOUT_S = 3.0
 """Longest wait for the server thread at exit."""
 START_TIMEOUT_S = 10.0
@@ -54,6 +56,7 @@ class WebServer:
         config = uvicorn.Config(
             app,
             ws_max_size=MESSAGE_MAX_BYTES,
+            limit_concurrency=CONNECTIONS_MAX,
             log_config=None,
             access_log=False,
             lifespan="off",
