@@ -10,7 +10,9 @@
     <flag contact="disable"/>
   </option>
   <visual>
-    <quality shadowsize="0" offsamples="0"/>
+    <!-- no shadows, no multisampling and coarse spheres and capsules: a 64 x 64 frame renders
+         in about 0.2 ms on one CPU core -->
+    <quality shadowsize="0" offsamples="0" numslices="12" numstacks="8"/>
     <global offwidth="320" offheight="320"/>
     <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   </visual>
@@ -25,7 +27,9 @@
     <position kp="20" kv="2" forcelimited="true" forcerange="-4 4"/>
   </default>
   <worldbody>
-    <geom name="floor" type="plane" size="3 3 0.01" rgba="0.7 0.7 0.7 1"/>
+    <!-- the floor is a thin box, not a plane: MuJoCo draws a plane as a grid of many quads,
+         which cost 5 ms a frame on the CPU against 0.2 ms for the whole scene without it -->
+    <geom name="floor" type="box" pos="0 0 -0.01" size="3 3 0.01" rgba="0.7 0.7 0.7 1"/>
     <!-- the wall the eye looks at: 2 m ahead, filling the view -->
     <geom name="wall" type="box" pos="2 0 1" size="0.02 2.5 1.5" material="wall"/>
     <geom name="post" type="cylinder" pos="0 0 0.175" size="0.04 0.175" rgba="0.4 0.4 0.45 1"/>
