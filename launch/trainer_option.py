@@ -53,8 +53,12 @@ def use_trainer(spec: RunSpec, choice: TrainerChoice) -> None:
         args["web"] = True
     elif choice.trainer.startswith(SCRIPT_PREFIX):
         script = Path(choice.trainer[len(SCRIPT_PREFIX) :])
-        if not script.is_file():
-            raise LaunchError(f"--trainer {choice.trainer}: no trainer script at {script}")
+        from world_procs.trainer.script import ScriptError, load_script
+
+        try:
+            load_script(script)  # its observation is checked against the task at startup
+        except ScriptError as e:
+            raise LaunchError(f"--trainer {choice.trainer}: {e}") from None
         # a script needs no page and no pace: it clicks at lockstep speed
         args = {"script": str(script), "web": False, "period_s": 0.0} | args
     else:

@@ -41,7 +41,7 @@ def test_script_trainer_has_no_page_and_no_pace():
     ("choice", "match"),
     [
         (TrainerChoice("human"), "must be `web` or `script:FILE`"),
-        (TrainerChoice("script:/no/such.toml"), "no trainer script at /no/such.toml"),
+        (TrainerChoice("script:/no/such.toml"), "cannot read trainer script /no/such.toml"),
         (TrainerChoice("web", host="0.0.0.0"), "give --trainer-token SECRET"),
         (TrainerChoice("web", period_s=20.0), "--trainer-period must be between 0 and 5 s"),
         (TrainerChoice(None, port=9000), "--trainer-port need"),

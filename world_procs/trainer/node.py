@@ -21,7 +21,7 @@ from world_procs.registry import make
 from world_procs.reward_node import RewardConfig, RewardStage
 
 from .clicks import ClickQueue
-from .script import load_script
+from .script import ScriptError, load_script
 from .server import WebServer, is_loopback
 from .source import TrainerSource, TrainerView
 from .web import make_app
@@ -80,8 +80,12 @@ def main(argv: list[str] | None = None) -> int:
     task = make(cfg.task)
     script = None
     if cfg.script is not None:
-        script = load_script(cfg.script)
-        script.check(dict(task.world.obs_spec), str(cfg.script))
+        try:
+            script = load_script(cfg.script)
+            script.check(dict(task.world.obs_spec), str(cfg.script))
+        except ScriptError as e:
+            log.error("%s", e)
+            return 2
     queue = ClickQueue()
     view = TrainerView(cfg.task, cfg.period_s, cfg.world_reward)
     with Node("reward", cfg, task.interface()) as node:
@@ -97,16 +101,15 @@ def main(argv: list[str] | None = None) -> int:
             "plus the world's reward" if cfg.world_reward else "without the world's reward",
             cfg.period_s,
         )
-        try:
-            page = (
-                WebServer(make_app(view, queue, cfg.token), cfg.host, cfg.port)
-                if cfg.web
-                else contextlib.nullcontext()
-            )
-        except OSError as e:
-            log.error("%s", e)
-            return 1
-        with page:
+        with contextlib.ExitStack() as page:
+            if cfg.web:
+                try:
+                    page.enter_context(
+                        WebServer(make_app(view, queue, cfg.token), cfg.host, cfg.port)
+                    )
+                except OSError as e:
+                    log.error("%s", e)
+                    return 1
             node.announce()
             return node.run_forever(stage.tick, TICK_S)
 
