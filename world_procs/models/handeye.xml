@@ -35,7 +35,7 @@
     <geom name="post" type="cylinder" pos="0 0 0.175" size="0.04 0.175" rgba="0.4 0.4 0.45 1"/>
     <!-- the eye: looks along +x (image right is -y, image up is +z), 45 degrees vertical -->
     <camera name="eye" pos="0 0 0.5" xyaxes="0 -1 0 0 0 1" fovy="45"/>
-    <camera name="side" pos="0.9 -1.3 0.9" xyaxes="0.82 0.57 0 -0.2 0.29 0.94" fovy="50"/>
+    <camera name="side" pos="-0.5 -1.0 1.0" xyaxes="1 -1.2 0 0.6 0.5 2.44" fovy="55"/>
     <body name="pan" pos="0 0 0.35" gravcomp="1">
       <joint name="pan" type="hinge" axis="0 0 1" range="-1.0 1.0"/>
       <geom name="shoulder" type="sphere" size="0.035" mass="0.3" rgba="0.4 0.4 0.45 1"/>

@@ -42,7 +42,7 @@
     <geom name="wall_east" type="box" pos="2 0 1.5" size="0.02 2 1.5" material="mid"/>
     <geom name="wall_south" type="box" pos="0 -2 1.5" size="2 0.02 1.5" material="light"/>
     <geom name="wall_west" type="box" pos="-2 0 1.5" size="0.02 2 1.5" material="dark"/>
-    <camera name="overhead" pos="0 -3.2 5.2" xyaxes="1 0 0 0 0.85 0.53" fovy="45"/>
+    <camera name="overhead" pos="0 0 6.5" xyaxes="1 0 0 0 1 0" fovy="36"/>
     <body name="robot" pos="0 0 0.08">
       <joint name="x" type="slide" axis="1 0 0"/>
       <joint name="y" type="slide" axis="0 1 0"/>
