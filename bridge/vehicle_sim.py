@@ -7,7 +7,9 @@ a COMMAND_ACK for every command; arming refused with "PreArm: Need Position Esti
 its estimator is ready `--estimator-delay-s` after start; GUIDED, LAND and STABILIZE modes;
 take-off with MAV_CMD_NAV_TAKEOFF; position setpoints followed by simple point-mass dynamics
 (a speed- and acceleration-limited P controller); a guided timeout that stops the vehicle when
-setpoints stop; LAND descends and disarms on touch-down. `--mute-after-s` and `--mute-for-s`
+setpoints stop; LAND descends and disarms on touch-down. `--autopilot px4` answers as PX4
+instead: OFFBOARD refused unless setpoints are already streaming, take-off by a setpoint, no
+EKF_STATUS_REPORT, and a lost offboard stream switches to LOITER. `--mute-after-s` and `--mute-for-s`
 silence everything it sends for a while (a lost downlink), to test the bridge's link failsafe.
 """
 
@@ -18,6 +20,7 @@ import signal
 import sys
 import time
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import tyro
@@ -34,6 +37,12 @@ GUIDED_TIMEOUT_S = 3.0
 """ArduCopter's guided timeout: with no new setpoint for this long the vehicle stops."""
 MODES = {"STABILIZE": 0, "GUIDED": 4, "LAND": 9}
 """The ArduCopter modes (custom_mode numbers) the simulator flies."""
+PX4_MODES = ("POSCTL", "OFFBOARD", "LAND", "LOITER")
+"""The PX4 modes it flies as PX4 (pymavlink's names; numbers from `mavutil.px4_map`)."""
+OFFBOARD_LOSS_S = 1.0
+"""PX4's COM_OF_LOSS_T: setpoint silence after which OFFBOARD is left (for LOITER here)."""
+OFFBOARD_READY_S = 0.5
+"""PX4 accepts OFFBOARD only if a setpoint came within this long."""
 ESTIMATOR_READY = (
     mavlink.EKF_ATTITUDE
     | mavlink.EKF_VELOCITY_HORIZ
@@ -57,6 +66,8 @@ class SimConfig:
 
     listen: str = "tcpin:127.0.0.1:5760"
     """Where to listen: tcpin:HOST:PORT (one client at a time) or udpin:HOST:PORT."""
+    autopilot: Literal["ardupilot", "px4"] = "ardupilot"
+    """Which autopilot to answer as."""
     estimator_delay_s: float = 2.0
     """Seconds after start before the estimator's flags report a position."""
     arm_delay_s: float = 1.0
@@ -88,7 +99,11 @@ class VehicleSim:
         self.log = log
         self.conn = mavutil.mavlink_connection(cfg.listen, source_system=1, source_component=1)
         self.t0 = time.monotonic()
-        self.mode = "STABILIZE"
+        self.px4 = cfg.autopilot == "px4"
+        self.guided = "OFFBOARD" if self.px4 else "GUIDED"
+        """The mode that follows position setpoints."""
+        self.last_any_setpoint = -1e9
+        self.mode = "POSCTL" if self.px4 else "STABILIZE"
         self.armed = False
         self.armed_at = 0.0
         self.pos = np.zeros(3)
@@ -152,6 +167,9 @@ class VehicleSim:
         ok, failed = mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_FAILED
         if cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             msg_id, interval_us = int(p[0]), p[1]
+            if self.px4 and msg_id == mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT:
+                self.ack(cmd, mavlink.MAV_RESULT_UNSUPPORTED)  # PX4 has ESTIMATOR_STATUS instead
+                return
             if interval_us < 0:
                 self.intervals.pop(msg_id, None)
             else:
@@ -162,19 +180,21 @@ class VehicleSim:
         elif cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             self.ack(cmd, self.arm() if p[0] == 1 else self.disarm(p[1] == FORCE_DISARM))
         elif cmd == mavlink.MAV_CMD_DO_SET_MODE:
-            names = {v: k for k, v in MODES.items()}
-            name = names.get(int(p[1]))
+            name = self.mode_named(p)
             if name is None:
                 self.ack(cmd, mavlink.MAV_RESULT_UNSUPPORTED)
-            elif name == "GUIDED" and not self.estimator_ready():
+            elif name == self.guided and not self.estimator_ready():
                 self.text(
-                    mavlink.MAV_SEVERITY_WARNING, "Mode change failed: GUIDED requires position"
+                    mavlink.MAV_SEVERITY_WARNING, f"Mode change failed: {name} needs position"
                 )
+                self.ack(cmd, failed)
+            elif name == "OFFBOARD" and self.now() - self.last_any_setpoint > OFFBOARD_READY_S:
+                self.text(mavlink.MAV_SEVERITY_WARNING, "Switching to Offboard is not possible")
                 self.ack(cmd, failed)
             else:
                 self.set_mode(name)
                 self.ack(cmd, ok)
-        elif cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
+        elif cmd == mavlink.MAV_CMD_NAV_TAKEOFF and not self.px4:
             if self.mode != "GUIDED" or not self.armed:
                 self.ack(cmd, failed)
             else:
@@ -189,7 +209,10 @@ class VehicleSim:
     def arm(self) -> int:
         """Arms, or refuses as ArduCopter does while the estimator has no position."""
         if self.now() < self.cfg.estimator_delay_s + self.cfg.arm_delay_s:
-            self.text(mavlink.MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate")
+            refusal = (
+                "Arming denied: ekf2 missing data" if self.px4 else "PreArm: Need Position Estimate"
+            )
+            self.text(mavlink.MAV_SEVERITY_CRITICAL, refusal)
             self.log.info("arming refused: estimator not ready")
             return mavlink.MAV_RESULT_FAILED
         if not self.armed:
@@ -214,13 +237,28 @@ class VehicleSim:
             self.next_heartbeat = 0.0
             self.log.info("disarmed %s", why)
 
+    def mode_named(self, p: list[float]) -> str | None:
+        """The mode a DO_SET_MODE asks for (ArduPilot: param2; PX4: main and sub mode)."""
+        if not self.px4:
+            return {v: k for k, v in MODES.items()}.get(int(p[1]))
+        name = mavutil.interpret_px4_mode(0, (int(p[1]) << 16) | (int(p[2]) << 24))
+        return name if name in PX4_MODES else None
+
+    def custom_mode(self) -> int:
+        """The heartbeat's custom_mode for the current mode."""
+        if not self.px4:
+            return MODES[self.mode]
+        _, main, sub = mavutil.px4_map[self.mode]
+        return (main << 16) | (sub << 24)
+
     def set_mode(self, name: str) -> None:
         """Changes mode; entering GUIDED holds where the vehicle is."""
         if name != self.mode:
             self.log.info("mode %s", name)
             self.next_heartbeat = 0.0  # announce the change at once
         self.mode = name
-        self.target = self.pos.copy() if name == "GUIDED" and self.pos[2] < -0.1 else self.target
+        if name in ("GUIDED", "LOITER") and self.pos[2] < -0.1:
+            self.target = self.pos.copy()
         self.stopped = False
 
     def on_setpoint(self, m: object) -> None:
@@ -229,7 +267,8 @@ class VehicleSim:
             return
         self.setpoints += 1
         self.report_count += 1
-        if self.mode == "GUIDED" and self.armed and self.pos[2] < -0.1:
+        self.last_any_setpoint = self.now()
+        if self.mode == self.guided and self.armed and (self.px4 or self.pos[2] < -0.1):
             self.target = np.array([m.x, m.y, m.z])  # type: ignore[attr-defined]
             self.last_setpoint = self.now()
             if self.stopped:
@@ -247,6 +286,9 @@ class VehicleSim:
         if self.mode == "LAND":
             want = np.array([0.0, 0.0, c.land_speed])
         elif self.target is not None:
+            if self.mode == "OFFBOARD" and self.now() - self.last_setpoint > OFFBOARD_LOSS_S:
+                self.text(mavlink.MAV_SEVERITY_WARNING, "Offboard signal lost: holding")
+                self.set_mode("LOITER")
             if self.mode == "GUIDED" and self.now() - self.last_setpoint > GUIDED_TIMEOUT_S:
                 if not self.stopped:
                     self.stopped = True
@@ -281,9 +323,9 @@ class VehicleSim:
         self.send(
             "heartbeat",
             mavlink.MAV_TYPE_QUADROTOR,
-            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            mavlink.MAV_AUTOPILOT_PX4 if self.px4 else mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
             base,
-            MODES[self.mode],
+            self.custom_mode(),
             status,
         )
 
@@ -354,9 +396,11 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, on_signal)
     sim = VehicleSim(cfg, log)
     log.info(
-        "listening on %s (ArduCopter-like, estimator ready after %g s)",
+        "listening on %s (as %s; estimator ready after %g s, arming after %g s)",
         cfg.listen,
+        cfg.autopilot,
         cfg.estimator_delay_s,
+        cfg.estimator_delay_s + cfg.arm_delay_s,
     )
     try:
         sim.run(stopping)
