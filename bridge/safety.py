@@ -9,7 +9,6 @@ ENU metres, from the vehicle's EKF origin.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,8 +79,3 @@ def step_towards(current: np.ndarray, goal: np.ndarray, max_speed: float, dt: fl
     if distance <= reach or distance == 0.0:
         return goal.copy()
     return current + delta * (reach / distance)
-
-
-def distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Euclidean distance between two positions, m."""
-    return math.dist(a.tolist(), b.tolist())

@@ -512,6 +512,13 @@ def _hardware_args(cmd: Run) -> dict[str, object] | None:
     return {"vehicle": cmd.vehicle} | ({} if cmd.period is None else {"period": cmd.period})
 
 
+def _hardware_ready_timeout(task: str) -> float | None:
+    """A longer wait for a hardware task's processes (its world first takes off), else None."""
+    from world_procs.registry import HARDWARE_TASKS
+
+    return HARDWARE_READY_TIMEOUT_S if task in HARDWARE_TASKS else None
+
+
 def dispatch(cmd: object) -> int:
     """Runs one parsed subcommand; returns the exit code."""
     from .launchfile import LaunchError, ProcessSpec, default_spec, load
@@ -573,7 +580,7 @@ def dispatch(cmd: object) -> int:
             cmd.quiet,
             cmd.json,
             cmd.machine,
-            cmd.ready_timeout_s,
+            cmd.ready_timeout_s or _hardware_ready_timeout(spec.task),
         )
     if isinstance(cmd, Router):
         from .router import run_router
