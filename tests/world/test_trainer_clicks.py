@@ -222,3 +222,21 @@ def test_script_rule_must_name_an_observation_of_the_task(tmp_path):
     )
     with pytest.raises(ScriptError, match="index 5 is outside"):
         bad_index.check(spec, "s.toml")
+
+
+def test_a_camera_frame_is_sent_as_a_png_the_page_can_show():
+    import base64
+    import io
+
+    from PIL import Image
+
+    view = TrainerView("handeye", 0.5, True)
+    frame = np.random.default_rng(0).integers(0, 256, (6, 5, 3), dtype=np.uint8)
+    TrainerSource(ClickQueue(), view).observe(2, {"image": frame, "effort": np.array([0.0])})
+    _, state = view.snapshot()
+    head, data = state["frame"].split(",", 1)
+    assert head == "data:image/png;base64"
+    assert np.array_equal(np.asarray(Image.open(io.BytesIO(base64.b64decode(data)))), frame)
+    assert state["obs"]["image"] == "uint8[6, 5, 3]"
+    view.update(step=3)  # no new frame: the same one stays
+    assert view.snapshot()[1]["frame"] == state["frame"]

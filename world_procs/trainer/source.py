@@ -6,7 +6,9 @@ snapshot of the run the page shows, shared between the bus thread and the web se
 
 from __future__ import annotations
 
+import base64
 import collections
+import io
 import logging
 import threading
 from collections.abc import Callable
@@ -27,6 +29,23 @@ CLICKS_SHOWN = 8
 """Applied clicks in the page's list."""
 OBS_SHOWN_MAX = 16
 """Largest observation array shown by value; bigger ones (images) are shown by shape."""
+
+
+def _frame(obs: dict[str, np.ndarray]) -> np.ndarray | None:
+    """The first camera-frame-like array: uint8, gray (H, W) or RGB (H, W, 3)."""
+    for a in obs.values():
+        if a.dtype == np.uint8 and (a.ndim == 2 or (a.ndim == 3 and a.shape[2] == 3)):
+            return a
+    return None
+
+
+def png_data_url(frame: np.ndarray) -> str:
+    """A frame as a `data:image/png;base64,...` URL the page can show as is."""
+    from PIL import Image  # matplotlib's own dependency: no extra package
+
+    buf = io.BytesIO()
+    Image.fromarray(frame).save(buf, format="PNG")
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
 
 
 def _shown(obs: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -60,20 +79,28 @@ class TrainerView:
             "clicks": [],
             "counts": {},
             "rejected": {},
+            "frame": None,
         }
+        self._frame: np.ndarray | None = None
+        self._frame_version = -1
 
-    def update(self, **fields: Any) -> None:
-        """Replaces some fields and bumps the version, so pages send the new state."""
+    def update(self, frame: np.ndarray | None = None, **fields: Any) -> None:
+        """Replaces fields (and the camera frame); the new version makes pages send the state."""
         with self._lock:
             if "reward" in fields:
                 self._recent.append(fields["reward"])
                 fields["recent"] = list(self._recent)
             self._state.update(fields)
+            if frame is not None:
+                self._frame, self._frame_version = frame, -1
             self._version += 1
 
     def snapshot(self) -> tuple[int, dict[str, Any]]:
-        """The version and a copy of the state."""
+        """The version and a copy of the state; the frame is encoded only when a page asks."""
         with self._lock:
+            if self._frame is not None and self._frame_version < 0:
+                self._state["frame"] = png_data_url(self._frame)
+                self._frame_version = self._version
             return self._version, dict(self._state)
 
 
@@ -108,7 +135,7 @@ class TrainerSource:
 
     def observe(self, step: int, obs: dict[str, np.ndarray]) -> None:
         """Shows obs(step) on the page while its reward is held."""
-        self.view.update(step=step, obs=_shown(obs))
+        self.view.update(_frame(obs), step=step, obs=_shown(obs))
 
     def reward(self, step: int, obs: dict[str, np.ndarray], world: float | None) -> float:
         """Applies the waiting clicks at `step`; the trainer's reward plus the world's, clipped."""

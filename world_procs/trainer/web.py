@@ -36,11 +36,12 @@ PUSH_PERIOD_S = 0.05
 POLICY_VIOLATION = 1008
 """WebSocket close code for a refused connection (bad token or foreign origin)."""
 HEADERS = {
-    "Content-Security-Policy": "default-src 'self'; frame-ancestors 'none'",
+    "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; frame-ancestors 'none'",
     "X-Frame-Options": "DENY",
     "Cache-Control": "no-store",
 }
-"""Only our own script, style and socket; never inside another site's frame (no clickjacking)."""
+"""Only our own script, style and socket (and camera frames sent as data: URLs); never inside
+another site's frame (no clickjacking)."""
 LOG_FIRST_REFUSALS = 5
 """Refused clicks of one reason logged one by one, then every LOG_REFUSALS_EVERY-th."""
 LOG_REFUSALS_EVERY = 100

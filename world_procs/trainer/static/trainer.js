@@ -53,6 +53,9 @@ function show(state) {
   const counts = Object.entries(state.counts).map(([k, v]) => `${k} ${v}`);
   const refused = Object.values(state.rejected).reduce((a, b) => a + b, 0);
   $("counts").textContent = `${counts.join(", ") || "no clicks yet"}; refused ${refused}`;
+  $("frame").hidden = !state.frame;
+  if (state.frame) $("frame").src = state.frame;
+  $("robot").style.display = state.obs.angle || !state.frame ? "" : "none";
   drawRobot(state.obs);
   drawTable(state.obs);
   drawPlot(state.recent);
