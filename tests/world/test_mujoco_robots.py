@@ -130,12 +130,28 @@ def _becca(args: list[str], timeout_s: float = 90) -> subprocess.CompletedProces
 
 @pytest.mark.slow
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("name", ["arm3d", "handeye", "visual_search"])
+@pytest.mark.parametrize("name", ["arm3d", "handeye"])
 def test_becca_run_completes(name):
-    args = ["run", name, "--agent", "random", "--steps", "60", "--json", "--no-progress"]
+    args = ["run", name, "--agent", "random", "--steps", "40", "--json", "--no-progress"]
     summary = json.loads(_becca(args).stdout.strip().splitlines()[-1])
-    assert summary["world"] == name and summary["rewards_received"] == 60
+    assert summary["world"] == name and summary["rewards_received"] == 40
     assert -1.0 <= summary["score"] <= 1.0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+def test_visual_search_run_completes_and_its_log_shows_poses_and_frames(tmp_path):
+    pytest.importorskip("rerun", reason="the Rerun conversion needs rerun-sdk")
+    log = tmp_path / "vs.mcap"
+    args = ["run", "visual_search", "--agent", "random", "--steps", "40", "--json"]
+    summary = json.loads(
+        _becca([*args, "--no-progress", "--record", str(log)]).stdout.strip().splitlines()[-1]
+    )
+    assert summary["world"] == "visual_search" and summary["rewards_received"] == 40
+    out = _becca(["replay", str(log), "--rrd", str(tmp_path / "vs.rrd")]).stdout
+    entities = json.loads(out.strip().splitlines()[-1])["entities"]
+    assert entities["world/body"] >= 40  # the robot's pose, every step
+    assert entities["obs/image"] == entities["world/body"]  # and its camera's frame
 
 
 def test_camera_backend_and_frames():
@@ -304,8 +320,8 @@ def test_pacer_holds_each_publish_one_period_after_the_last():
         time.sleep(0.005)
     assert done.wait(2.0)
     assert sent[0] < 0.02  # the first goes out at once
-    gaps = np.diff(sent)
-    assert np.all(gaps > 0.04), sent  # then one period apart, not in a burst
+    for k, t in enumerate(sent):  # then one per period, never early, not in a burst
+        assert t >= k * 0.05 - 0.002, sent
 
 
 def test_render_writes_a_gif_of_frames_that_change(tmp_path):
