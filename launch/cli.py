@@ -471,12 +471,14 @@ def _format_summary(s: dict) -> str:
     score = "n/a" if s["score"] is None else f"{s['score']:+.4f}"
     procs = ", ".join(f"{p['name']}={p['pid']}" for p in s["processes"])
     rejected = {n: sum(c.values()) for n, c in s["rejected"].items() if c}
+    t = s.get("trainer")
     return (
         f"run {s['run']}: {s['world']} with agent {s['agent']}, {s['steps']} steps, seed {s['seed']}\n"
         f"  score (mean reward, last quarter) {score}   mean reward {s['mean_reward']:+.4f}\n"
         f"  {s['steps_per_s']:.0f} steps/s, first step {s['first_step_s']:.2f} s after launch, {s['wall_s']:.1f} s in all\n"
         f"  processes: {procs}\n"
         f"  rejected messages: {rejected or 'none'}"
+        + (f"\n  trainer: clicks {t['clicks']}, refused {t['rejected_clicks']}" if t else "")
         + (f"\n  agent checkpoint: {s['checkpoint']}" if s.get("checkpoint") else "")
     )
 
