@@ -14,11 +14,13 @@ offsamples="0"/>` so a 64 x 64 frame costs well under a millisecond on the CPU.
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import logging
 import os
 import subprocess
 import sys
+import weakref
 from typing import Any
 
 import numpy as np
@@ -143,6 +145,7 @@ class Camera:
             self._camera.fixedcamid = int(model.camera(camera).id)
         self._rect = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty(self.shape, dtype=np.uint8)
+        atexit.register(_close_at_exit, weakref.ref(self))
 
     def render(self, data: Any) -> np.ndarray:
         """The camera's view of `data`'s current state: a new uint8 array of `shape`."""
@@ -176,3 +179,10 @@ class Camera:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _close_at_exit(ref: weakref.ref[Camera]) -> None:
+    """Closes a camera still open at exit: the GL libraries' own finalizers fail at shutdown."""
+    camera = ref()
+    if camera is not None:
+        camera.close()
