@@ -239,18 +239,37 @@ def test_handeye_seeds_reproduce_and_differ():
     )
 
 
+def _path(rules, start: tuple[int, ...], goal: tuple[int, ...]) -> list[list[int]]:
+    """The shortest list of (forward, turn) steps from `start` to `goal` under `rules`."""
+    steps = [[f, t] for f in (-1, 0, 1) for t in (-1, 0, 1) if f or t]
+    came: dict[tuple[int, ...], tuple[tuple[int, ...], list[int]] | None] = {start: None}
+    frontier = [start]
+    while goal not in came:
+        reached = []
+        for pose in frontier:
+            for step in steps:
+                nxt = tuple(int(i) for i in rules.move(np.array(pose), np.array(step)))
+                if nxt not in came:
+                    came[nxt] = (pose, step)
+                    reached.append(nxt)
+        frontier = reached
+    path = []
+    while came[goal] is not None:
+        goal, step = came[goal]
+        path.append(step)
+    return path[::-1]
+
+
 def test_visual_search_drives_to_every_pose_in_one_agent_step():
     world = visual_search.VisualSearchWorld()
     obs = world.reset(seed=2)
-    rng = np.random.default_rng(2)
-    seen = set()
-    for _ in range(100):  # forward, back, turns and their sums, from every kind of pose
-        obs = world.step(command([rng.integers(-1, 2), rng.integers(-1, 2)]))
-        np.testing.assert_array_equal(obs["position"], obs["target"])
-        off = obs["xyz"][:2] - visual_search.cell_to_position(obs["target"])
-        assert np.abs(off).max() < 0.1, (obs["target"], off)
-        seen.add(tuple(obs["target"]))
-    assert len(seen) > 25
+    for pose in np.ndindex(visual_search.SHAPE):  # all 72, by shortest paths of any step
+        for step in _path(world.rules, tuple(int(i) for i in obs["target"]), pose):
+            obs = world.step(command(step))
+            np.testing.assert_array_equal(obs["position"], obs["target"])
+            off = obs["xyz"][:2] - visual_search.cell_to_position(obs["target"])
+            assert np.abs(off).max() < 0.1, (obs["target"], off)
+        assert tuple(obs["position"]) == pose
     world.close()
     world.close()
 
