@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import socket
 import urllib.error
 import urllib.request
 from email.message import Message
@@ -97,3 +98,22 @@ def test_a_taken_port_is_a_clear_error(served):
 )
 def test_loopback_hosts(host, loopback):
     assert is_loopback(host) is loopback
+
+
+def test_a_foreign_host_name_is_refused_dns_rebinding(served):
+    server, _, _ = served
+    page = f"http://127.0.0.1:{server.port}/?token={TOKEN}"
+    rebound = urllib.request.Request(page, headers={"Host": f"evil.example:{server.port}"})
+    with pytest.raises(urllib.error.HTTPError) as e:
+        urllib.request.urlopen(rebound, timeout=5)
+    assert e.value.code == 400
+    assert get(page.replace("127.0.0.1", "localhost"))[0] == 200
+    for name in ("evil.example", "localhost"):  # a rebound name is refused, ours is not
+        sock = socket.create_connection(("127.0.0.1", server.port), timeout=5)
+        url = f"ws://{name}:{server.port}/ws?token={TOKEN}"
+        if name == "localhost":
+            with connect(url, sock=sock) as ws:
+                assert json.loads(ws.recv(timeout=5))["type"] == "state"
+        else:
+            with pytest.raises(InvalidStatus), connect(url, sock=sock):
+                pass

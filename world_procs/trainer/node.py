@@ -24,7 +24,7 @@ from .clicks import ClickQueue
 from .script import ScriptError, load_script
 from .server import WebServer, is_loopback
 from .source import TrainerSource, TrainerView
-from .web import make_app
+from .web import LOOPBACK_HOSTS, make_app
 
 __all__ = ["TrainerConfig", "main"]
 
@@ -104,9 +104,9 @@ def main(argv: list[str] | None = None) -> int:
         with contextlib.ExitStack() as page:
             if cfg.web:
                 try:
-                    page.enter_context(
-                        WebServer(make_app(view, queue, cfg.token), cfg.host, cfg.port)
-                    )
+                    hosts = (*LOOPBACK_HOSTS, cfg.host) if is_loopback(cfg.host) else ("*",)
+                    app = make_app(view, queue, cfg.token, hosts)
+                    page.enter_context(WebServer(app, cfg.host, cfg.port))
                 except OSError as e:
                     log.error("%s", e)
                     return 1

@@ -4,7 +4,8 @@ Over `/ws` the server pushes the run's state (`TrainerView`) whenever it changes
 sends clicks as `{"action": "reward"}` or `{"action": "punish"}`; each gets an answer
 (`queued`, or `refused` with the reason). Clicks are validated and rate-limited by
 `ClickQueue`. With a token every request must carry `?token=...`; a WebSocket opened from a
-page of another origin is refused, so a web site the trainer visits cannot click for them.
+page of another origin, or a request for a host name not served here, is refused, so a web
+site the trainer visits cannot click for them.
 """
 
 from __future__ import annotations
@@ -12,11 +13,14 @@ from __future__ import annotations
 import asyncio
 import logging
 import secrets
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
+from starlette.middleware import Middleware
+from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.requests import Request
 from starlette.responses import FileResponse, PlainTextResponse, Response
 from starlette.routing import Route, WebSocketRoute
@@ -42,18 +46,27 @@ HEADERS = {
 }
 """Only our own script, style and socket (and camera frames sent as data: URLs); never inside
 another site's frame (no clickjacking)."""
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
+"""The names a page served on loopback is reached by."""
 LOG_FIRST_REFUSALS = 5
 """Refused clicks of one reason logged one by one, then every LOG_REFUSALS_EVERY-th."""
 LOG_REFUSALS_EVERY = 100
 
 
-def make_app(view: TrainerView, queue: ClickQueue, token: str | None = None) -> Starlette:
+def make_app(
+    view: TrainerView,
+    queue: ClickQueue,
+    token: str | None = None,
+    hosts: Sequence[str] = LOOPBACK_HOSTS,
+) -> Starlette:
     """The trainer's ASGI app.
 
     Args:
         view: The run's state the page shows.
         queue: Where the page's clicks go.
         token: If set, every request must carry `?token=<token>`.
+        hosts: Host names a request may be addressed to ("*": any). On loopback this stops
+            DNS rebinding: a site whose name resolves to 127.0.0.1 is still a foreign host.
     """
 
     def authorised(params: Any) -> bool:
@@ -95,12 +108,13 @@ def make_app(view: TrainerView, queue: ClickQueue, token: str | None = None) -> 
             log.info("page disconnected: %s", who)
 
     return Starlette(
+        middleware=[Middleware(TrustedHostMiddleware, allowed_hosts=list(hosts))],
         routes=[
             Route("/", page),
             static("trainer.js", "text/javascript"),
             static("trainer.css", "text/css"),
             WebSocketRoute("/ws", socket),
-        ]
+        ],
     )
 
 
