@@ -120,6 +120,7 @@ def test_a_click_on_the_page_is_the_reward_of_the_step_it_landed_on(becca, tmp_p
         browser.quit()
     summary = run.summary()
     assert summary["trainer"]["clicks"] == {"reward": 1, "punish": 1}
+    assert summary["steps_per_s"] <= 1.05 / PERIOD_S  # the trainer paced the lockstep loop
     assert 0 < k_reward < k_punish < STEPS
     clicks = {k_reward: "reward", k_punish: "punish"}
     with lock:
