@@ -59,6 +59,17 @@ def chromium() -> webdriver.Chrome:
     return webdriver.Chrome(service=Service(executable_path=driver), options=opts)
 
 
+def landed_at(browser: webdriver.Chrome, action: str) -> str | None:
+    """The step the page lists a click of `action` at, read in one go (the list is redrawn on
+    every state, so an element found first may be gone when read)."""
+    step = browser.execute_script(
+        "const li = document.querySelector(`#clicks li[data-action=${arguments[0]}]`);"
+        " return li ? li.dataset.step : null;",
+        action,
+    )
+    return step  # a string, so step 0 is not taken for "not yet"
+
+
 def expected(clicks: dict[int, str], step: int) -> float:
     """The reward at `step` with no world reward: each click fading by DECAY, clipped."""
     total = sum(
@@ -101,16 +112,10 @@ def test_a_click_on_the_page_is_the_reward_of_the_step_it_landed_on(becca, tmp_p
             wait.until(lambda b: b.find_element(By.ID, "step").text.isdigit())
             assert browser.find_element(By.ID, "status").text == "connected"
             browser.find_element(By.ID, "reward").click()
-            landed = wait.until(
-                lambda b: b.find_elements(By.CSS_SELECTOR, "#clicks li[data-action=reward]")
-            )
-            k_reward = int(landed[0].get_attribute("data-step"))
+            k_reward = int(wait.until(lambda b: landed_at(b, "reward")))
             time.sleep(3 * PERIOD_S)  # a few steps later, punish from the keyboard
             browser.find_element(By.TAG_NAME, "body").send_keys("p")
-            landed = wait.until(
-                lambda b: b.find_elements(By.CSS_SELECTOR, "#clicks li[data-action=punish]")
-            )
-            k_punish = int(landed[0].get_attribute("data-step"))
+            k_punish = int(wait.until(lambda b: landed_at(b, "punish")))
             # the arm is drawn: a protractor's five ticks and the link
             assert len(browser.find_elements(By.CSS_SELECTOR, "#robot line")) == 6
             browser.save_screenshot(str(tmp_path / "trainer.png"))
