@@ -55,6 +55,8 @@ MODE_CONFIRM_S = 3.0
 """Wait for the heartbeat to show a newly set mode."""
 LANDED_ALTITUDE_M = 0.1
 """Height above the EKF origin under which a vehicle in LAND counts as on the ground."""
+AUTO_DISARM_S = 3.0
+"""Wait on the ground for the autopilot's own disarm (its landing detector) before commanding it."""
 POSITION_FRESH_S = 1.0
 """Age under which a LOCAL_POSITION_NED still counts as the vehicle's position."""
 
@@ -423,8 +425,12 @@ class Vehicle:
                 self.log.info("landing")
                 self.set_mode("LAND")
             self._wait(lambda: not s.armed or s.position[2] < LANDED_ALTITUDE_M, "land")
-            if s.armed:
+            if s.armed:  # on the ground: the autopilot disarms by itself, or we do
                 self._wait(lambda: s.position[2] < LANDED_ALTITUDE_M, "touch down")
+                deadline = time.monotonic() + AUTO_DISARM_S
+                while s.armed and time.monotonic() < deadline:
+                    time.sleep(0.05)
+            if s.armed:
                 self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
                 self._wait(lambda: not s.armed, "disarm", MODE_CONFIRM_S)
             self.landed = True

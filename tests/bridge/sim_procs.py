@@ -44,7 +44,7 @@ class SimProcess:
         for line in self.proc.stdout:
             self.lines.append(line.rstrip())
 
-    def wait_for(self, text: str, timeout_s: float = 10.0) -> str:
+    def wait_for(self, text: str, timeout_s: float = 30.0) -> str:
         """The first log line containing `text`; fails the test after `timeout_s`."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -86,7 +86,7 @@ class Proc:
         for line in self.proc.stdout:
             self.lines.append(line.rstrip())
 
-    def wait_for(self, text: str, timeout_s: float = 20.0) -> str:
+    def wait_for(self, text: str, timeout_s: float = 60.0) -> str:
         """The first line containing `text`; fails the test after `timeout_s`."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:

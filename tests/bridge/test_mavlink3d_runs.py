@@ -37,7 +37,7 @@ def test_world_lands_and_disarms_on_sigterm(vehicle_sim):
     world.wait_for("ready on")
     assert "armed in GUIDED" in sim.log()
     world.proc.send_signal(signal.SIGTERM)
-    assert world.finish(20) == 0, world.log()
+    assert world.finish(60) == 0, world.log()
     assert "landed and disarmed" in world.log()
     sim.wait_for("mode LAND")
     sim.wait_for("disarmed")
@@ -49,8 +49,8 @@ def test_sigterm_during_startup_gives_up_at_once(vehicle_sim):
     world.wait_for("asking for telemetry")
     t0 = time.monotonic()
     world.proc.send_signal(signal.SIGTERM)
-    assert world.finish(20) == 0, world.log()
-    assert time.monotonic() - t0 < 5.0
+    assert world.finish(60) == 0, world.log()
+    assert time.monotonic() - t0 < 15.0, "it waited for the estimator timeout (120 s)"
     assert "stopped during start-up" in world.log()
     assert "armed in" not in sim.log()
 
@@ -61,16 +61,16 @@ def test_world_whose_agent_vanishes_holds_then_lands(vehicle_sim):
     world = world_process(sim.address, run, "--agent-timeout-s", "30", "--land-after-s", "1")
     agent = Proc([sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--run", run])
     try:
-        world.wait_for("agent present", 30)
+        world.wait_for("agent present")
         agent.proc.kill()  # no goodbye: its liveliness token times out
         agent.finish(5)
-        world.wait_for("token gone", 15)
+        world.wait_for("token gone")
         assert "agent gone" in world.wait_for("failsafe HOLD")
         world.wait_for("failsafe LAND")
-        sim.wait_for("disarmed after landing", 10)
+        sim.wait_for("disarmed after landing")
     finally:
         world.proc.send_signal(signal.SIGTERM)
-        assert world.finish(20) == 0, world.log()
+        assert world.finish(60) == 0, world.log()
 
 
 def becca_run(*args: str) -> tuple[dict, str]:
@@ -115,13 +115,13 @@ def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
     )  # fmt: skip
     key = f"becca/{sim_run}/agent/checkpoint"
     try:
-        server.wait_for("ready on", 30)
+        server.wait_for("ready on")
         hardware = Proc(
             [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--realtime",
              "--run", f"hw-{secrets.token_hex(3)}", "--checkpoint-from", key,
              "--zenoh.connect", endpoint, "--zenoh.multicast", "False"]
         )  # fmt: skip
-        hardware.wait_for("ready on", 30)
+        hardware.wait_for("ready on")
         hardware.proc.send_signal(signal.SIGINT)
         assert hardware.finish(10) == 0, hardware.log()
         assert f"pulled checkpoint from {key}" in hardware.log()

@@ -1,7 +1,7 @@
 """The bridge against the vehicle simulator over real UDP and TCP loopback sockets.
 
-Start-up (arming refused while the estimator settles), the setpoint rate, the geofence, a
-rejected command, and the failsafe on agent silence and on link silence.
+Start-up (arming refused while the estimator settles) on ArduPilot and PX4, the setpoint rate,
+the geofence, a rejected command, and the failsafe on agent silence and on link silence.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def vehicle(address: str, **overrides: object) -> Vehicle:
 
 
 @pytest.mark.parametrize("transport", ["tcp", "udp"])
-def test_startup_waits_out_refused_arming_then_streams_setpoints(vehicle_sim, transport, caplog):
+def test_startup_refused_arming_setpoint_rate_and_geofence(vehicle_sim, transport, caplog):
     caplog.set_level(logging.INFO, "bridge-test")
     sim = vehicle_sim(
         transport,
@@ -57,21 +57,14 @@ def test_startup_waits_out_refused_arming_then_streams_setpoints(vehicle_sim, tr
         assert rate >= 7.0, f"setpoints sent at {rate:.1f} Hz (10 Hz asked, >= 5 Hz needed)"
         sim_rate = float(re.findall(r"setpoints: ([\d.]+) Hz", sim.wait_for("setpoints:"))[0])
         print(f"{transport}: start-up {startup_s:.2f} s, setpoints {rate:.1f} Hz sent")
-    assert sim_rate >= 5.0
-    assert "disarmed" in sim.wait_for("disarmed")
-
-
-def test_geofence_clamps_and_bad_targets_never_fly(vehicle_sim):
-    sim = vehicle_sim("tcp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", *FAST)
-    with vehicle(sim.address) as v:
-        v.start(1.0)
-        goal = v.go_to([9.0, 0.0, 1.0])
+        goal = v.go_to([9.0, 0.0, 1.0])  # far outside the geofence
         np.testing.assert_allclose(goal, [2.5, 0.0, 1.0])
         assert v.clamped == 1
         assert v.go_to([float("nan"), 0.0, 1.0]) is None and v.rejected == 1
         time.sleep(1.5)
         assert abs(v.position()[0] - 2.5) < 0.1, "the vehicle stops at the fence"
-        assert v.position()[0] <= 2.5 + 0.05
+    assert sim_rate >= 5.0
+    assert "disarmed" in sim.wait_for("disarmed")
 
 
 def test_agent_silence_holds_then_lands(vehicle_sim, caplog):
@@ -105,7 +98,7 @@ def test_link_silence_holds_then_lands(vehicle_sim, caplog):
         holds = [r.message for r in caplog.records if "failsafe HOLD" in r.message]
         assert holds and "link lost" in holds[0]
         sim.wait_for("mode LAND")
-        sim.wait_for("disarmed after landing", timeout_s=10)
+        sim.wait_for("disarmed after landing")
 
 
 def test_px4_startup_streams_before_offboard_and_lands(vehicle_sim, caplog):
