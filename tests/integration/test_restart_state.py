@@ -78,7 +78,7 @@ def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becc
     assert 0 < at < steps, back
     pid = re.search(r"pid (\d+)", run.wait_for_line(r"restarted 'world' as pid \d+", 10))[1]
     run.wait_for_line(rf"world INFO ready on .*\(pid {pid}\)", 10)
-    time.sleep(0.5)
+    time.sleep(0.5)  # one fault at a time: the new world settles on the bus first
     kill(run, "reward")
     run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to step \d+", 30)
     assert run.wait(90) == 0, run.stderr
