@@ -62,7 +62,7 @@ FORCE_DISARM = 21196
 
 @dataclass
 class SimConfig:
-    """The simulated vehicle."""
+    """A MAVLink 2 vehicle simulator that answers as ArduCopter (or PX4) does; for tests only."""
 
     listen: str = "tcpin:127.0.0.1:5760"
     """Where to listen: tcpin:HOST:PORT (one client at a time) or udpin:HOST:PORT."""

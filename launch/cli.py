@@ -381,10 +381,10 @@ class Replay:
 
 @dataclass
 class VehicleSim:
-    """A MAVLink 2 vehicle simulator (ArduCopter-like) for tests: `becca vehicle-sim --help`.
+    """A MAVLink 2 vehicle simulator (ArduCopter or PX4) for tests: `becca vehicle-sim --help`.
 
     Its options are those of `python -m bridge.vehicle_sim` (--listen tcpin:HOST:PORT or
-    udpin:HOST:PORT, --estimator-delay-s, --arm-delay-s, dynamics, --mute-after-s ...).
+    udpin:HOST:PORT, --autopilot, --estimator-delay-s, --arm-delay-s, dynamics, --mute-after-s).
     """
 
 
