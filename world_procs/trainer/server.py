@@ -23,6 +23,8 @@ MESSAGE_MAX_BYTES = 1024
 """Largest WebSocket message accepted: a click is about 20 bytes."""
 CONNECTIONS_MAX = 16
 """Open connections served at once (a few trainers' tabs); more get 503, not the process's memory."""
+GRACE_S = 1
+"""Seconds open pages get at exit before their connections are cut."""
 STOP_TIMEOUT_S = 3.0
 """Longest wait for the server thread at exit."""
 START_TIMEOUT_S = 10.0
@@ -57,6 +59,7 @@ class WebServer:
             app,
             ws_max_size=MESSAGE_MAX_BYTES,
             limit_concurrency=CONNECTIONS_MAX,
+            timeout_graceful_shutdown=GRACE_S,
             log_config=None,
             access_log=False,
             lifespan="off",
