@@ -74,3 +74,19 @@ def test_trainer_process_help():
         cwd=ROOT, capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert r.returncode == 0 and "--period-s" in r.stdout and "--no-world-reward" in r.stdout
+
+
+def test_a_launch_file_names_the_trainer_as_its_reward_process(tmp_path):
+    from launch.launchfile import load
+
+    path = tmp_path / "train.toml"
+    path.write_text(
+        '[run]\ntask = "arm1d"\n[process.world]\n[process.preprocess]\n[process.agent]\n'
+        f'[process.reward]\nmodule = "{TRAINER_MODULE}"\nscript = "{SCRIPT}"\nweb = false\n'
+        "period_s = 0.2\nworld_reward = false\n"
+    )
+    reward = load(path).process("reward")
+    assert reward.module == TRAINER_MODULE
+    assert reward.argv() == [
+        "--script", str(SCRIPT), "--no-web", "--period-s", "0.2", "--no-world-reward",
+    ]  # fmt: skip
