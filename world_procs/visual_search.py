@@ -399,20 +399,22 @@ class VisualSearchOracle:
     """Follows the plan of the current mode: one value-iteration plan for hiding, one for seeking."""
 
     def __init__(self, preprocess: VisualSearchPreprocess) -> None:
-        cache: dict[str, np.ndarray] = {}
+        self.preprocess = preprocess
+        self._contrasts: np.ndarray | None = None
+        self.plans = (self._plan(seek=False), self._plan(seek=True))
+        """The hiding plan, then the seeking plan (each planned on first use)."""
 
-        def table(seek: bool) -> np.ndarray:
-            if "contrast" not in cache:
-                cache["contrast"] = rendered_contrasts()
-            return np.vectorize(lambda c: mode_reward(c, seek))(cache["contrast"])
+    def _contrasts_at_rest(self) -> np.ndarray:
+        if self._contrasts is None:
+            self._contrasts = rendered_contrasts()
+        return self._contrasts
+
+    def _plan(self, seek: bool) -> TabularOracle:
+        def values() -> np.ndarray:
+            return np.vectorize(lambda c: mode_reward(c, seek))(self._contrasts_at_rest())
 
         rules = VisualSearchRules()
-        self.plans: tuple[TabularOracle, TabularOracle] = tuple(  # type: ignore[assignment]
-            lattice_oracle(
-                rules, preprocess, RenderedCellReward(lambda s=seek: table(s), ENERGY_COST)
-            )
-            for seek in (False, True)
-        )
+        return lattice_oracle(rules, self.preprocess, RenderedCellReward(values, ENERGY_COST))
 
     def __call__(self, obs: Arrays) -> np.ndarray:
         """The current mode's planned action for the observation's pose."""

@@ -369,3 +369,16 @@ def test_becca_run_realtime_keeps_the_control_rate():
     assert summary["rewards_received"] == 12
     # 0.3 s of simulated time per step: 12 steps in 11 periods, about 3.6 steps/s, not hundreds
     assert 3.0 < summary["steps_per_s"] < 4.0, summary["steps_per_s"]
+
+
+def test_visual_search_oracle_hides_and_seeks():
+    task = make("visual_search")
+    world = visual_search.VisualSearchWorld(switch_steps=10)
+    obs = world.reset(seed=4)
+    by_mode: dict[int, list[float]] = {0: [], 1: []}
+    for k in range(40):
+        if k % 10 >= 4:  # a few steps to get there after each switch
+            by_mode[int(obs["seek"][0])].append(task.reward.reward(obs))
+        obs = world.step(task.preprocess.command(task.oracle(obs)))
+    assert np.mean(by_mode[0]) > 0.9 and np.mean(by_mode[1]) > 0.9, by_mode
+    world.close()
