@@ -14,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["POLICIES", "render_gif"]
+from schemas.errors import BeccaError
+
+__all__ = ["POLICIES", "NotRenderable", "render_gif"]
 
 POLICIES = ("oracle", "random")
 """Who acts in the episode: the task's rule-knowing oracle, or the chance baseline."""
@@ -22,11 +24,15 @@ TEXT_COLOUR = (255, 255, 0)
 """The caption's colour: yellow reads on the light and dark scenes alike."""
 
 
+class NotRenderable(BeccaError, ValueError):
+    """The episode cannot be drawn: not a MuJoCo world, no oracle to act, or no steps."""
+
+
 def _policy(task: Any, policy: str, seed: int) -> Any:
     """A function from (observation, reward) to actions for `policy` on `task`."""
     if policy == "oracle":
         if task.oracle is None:
-            raise ValueError(f"task {task.name!r} has no oracle; use --policy random")
+            raise NotRenderable(f"task {task.name!r} has no oracle; use --policy random")
         return lambda obs, reward: task.oracle(obs)
     if policy == "random":
         from agent_proc.random_agent import RandomAgent
@@ -34,7 +40,7 @@ def _policy(task: Any, policy: str, seed: int) -> Any:
         pre = task.preprocess
         agent = RandomAgent(pre.n_sensors, pre.n_actions, seed=seed)
         return lambda obs, reward: agent.step(pre.sensors(obs), reward)
-    raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
+    raise NotRenderable(f"policy must be one of {POLICIES}, got {policy!r}")
 
 
 def _frame(view: np.ndarray, obs: dict, caption: str) -> Any:
@@ -76,7 +82,7 @@ def render_gif(
         {"gif", "frames", "bytes", "mean_reward"}.
 
     Raises:
-        ValueError: The task is not a MuJoCo world, has no oracle for `policy`, or `steps` < 1.
+        NotRenderable: The task is not a MuJoCo world, has no oracle for `policy`, or `steps` < 1.
     """
     from PIL import Image
 
@@ -84,12 +90,12 @@ def render_gif(
     from world_procs.registry import make
 
     if steps < 1:
-        raise ValueError(f"render_gif: steps must be >= 1, got {steps}")
+        raise NotRenderable(f"render_gif: steps must be >= 1, got {steps}")
     task = make(task_name)
     world = task.world
     physics = getattr(world, "physics", None)
     if physics is None or not hasattr(physics, "model"):
-        raise ValueError(f"task {task_name!r} is not a MuJoCo world: nothing to render")
+        raise NotRenderable(f"task {task_name!r} is not a MuJoCo world: nothing to render")
     act = _policy(task, policy, seed)
     frames: list[Image.Image] = []
     rewards = []
