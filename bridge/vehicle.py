@@ -55,6 +55,8 @@ MODE_CONFIRM_S = 3.0
 """Wait for the heartbeat to show a newly set mode."""
 LANDED_ALTITUDE_M = 0.1
 """Height above the EKF origin under which a vehicle in LAND counts as on the ground."""
+AIRBORNE_M = 0.3
+"""Height above the EKF origin over which the vehicle is taken to be flying already."""
 AUTO_DISARM_S = 3.0
 """Wait on the ground for the autopilot's own disarm (its landing detector) before commanding it."""
 POSITION_FRESH_S = 1.0
@@ -245,6 +247,9 @@ class Vehicle:
                     ) from None
 
     def _arm(self) -> None:
+        if self.link.state.armed:
+            self.log.info("start-up: already armed")
+            return
         self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
         self._wait(lambda: self.link.state.armed, "show armed in its heartbeat", MODE_CONFIRM_S)
         self.log.info("start-up: armed")
@@ -252,6 +257,10 @@ class Vehicle:
     def _take_off(self, altitude: float) -> None:
         here = self.link.state.position.copy()
         above = np.array([here[0], here[1], altitude])
+        if here[2] > AIRBORNE_M:  # a restarted bridge finds the vehicle flying: fly on from here
+            self.log.info("start-up: already airborne at %.2f m, no take-off", here[2])
+            self._set_setpoint(here)
+            return
         if self.flavour is Flavour.ARDUPILOT:
             self.link.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude)
         else:

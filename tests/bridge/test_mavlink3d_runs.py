@@ -43,6 +43,21 @@ def test_world_lands_and_disarms_on_sigterm(vehicle_sim):
     sim.wait_for("disarmed")
 
 
+def test_a_restarted_world_takes_over_a_flying_vehicle(vehicle_sim):
+    sim = vehicle_sim("tcp", *SIM_ARGS)
+    first = world_process(sim.address, f"t-{secrets.token_hex(3)}")
+    first.wait_for("ready on")
+    first.proc.kill()  # no landing: the vehicle is left flying
+    first.finish(10)
+    second = world_process(sim.address, f"t-{secrets.token_hex(3)}")
+    second.wait_for("already airborne")
+    second.wait_for("ready on")
+    assert "taking off" not in second.log()
+    second.proc.send_signal(signal.SIGTERM)
+    assert second.finish(60) == 0, second.log()
+    assert "landed and disarmed" in second.log()
+
+
 def test_sigterm_during_startup_gives_up_at_once(vehicle_sim):
     sim = vehicle_sim("tcp", "--estimator-delay-s", "60")  # its estimator never gets ready
     world = world_process(sim.address, f"t-{secrets.token_hex(3)}")
