@@ -147,6 +147,8 @@ class Vehicle:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self.landed = False
+        self.link_ok = True
+        """The vehicle's heartbeat is fresh (logged when it changes)."""
         self.setpoints_sent = 0
         self.clamped = 0
         self.rejected = 0
@@ -368,9 +370,16 @@ class Vehicle:
                 self.log.warning("setpoint not sent: %s", e)
 
     def _stream_once(self, now: float, dt: float) -> None:
+        age = self.link.heartbeat_age()
+        link_ok = age < self.cfg.link_timeout_s
+        if link_ok != self.link_ok and self.link.state.heartbeat_at:
+            self.link_ok = link_ok
+            if link_ok:
+                self.log.info("vehicle link back")
+            else:
+                self.log.warning("vehicle link lost: no heartbeat for %.1f s", age)
         with self._lock:
             if self._guarding:
-                link_ok = self.link.heartbeat_age() < self.cfg.link_timeout_s
                 if self.failsafe.update(now, self._last_target, self._agent_gone, link_ok):
                     self._on_failsafe()
             if not self._streaming or self._goal is None or self._setpoint is None:

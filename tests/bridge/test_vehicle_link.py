@@ -97,6 +97,7 @@ def test_link_silence_holds_then_lands(vehicle_sim, caplog):
             time.sleep(0.1)
         holds = [r.message for r in caplog.records if "failsafe HOLD" in r.message]
         assert holds and "link lost" in holds[0]
+        assert any("no heartbeat for" in r.message for r in caplog.records)
         sim.wait_for("mode LAND")
         sim.wait_for("disarmed after landing")
 
