@@ -19,7 +19,8 @@ Version history: v1, first version (pymavlink 2.4.50, ArduCopter and PX4).
 from __future__ import annotations
 
 import logging
-from typing import Any, ClassVar
+import threading
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from .quad_grid import (
     position_to_cell,
 )
 from .realtime import RealTimeWorld
+
+if TYPE_CHECKING:  # the bridge (pymavlink) is imported only when a vehicle is flown
+    from bridge.vehicle import Vehicle, VehicleConfig
 
 __all__ = ["FENCE_MARGIN_M", "Mavlink3DWorld", "make_task"]
 
@@ -63,7 +67,10 @@ class Mavlink3DWorld(RealTimeWorld):
     on_restart = "reset"
 
     def __init__(
-        self, vehicle: Any = None, period_s: float = PERIOD_S, abort: Any = None
+        self,
+        vehicle: VehicleConfig | None = None,
+        period_s: float = PERIOD_S,
+        abort: threading.Event | None = None,
     ) -> None:
         """Keeps the settings; nothing is opened until `reset`.
 
@@ -78,7 +85,7 @@ class Mavlink3DWorld(RealTimeWorld):
         self.vehicle_cfg = vehicle
         self.period_s = period_s
         self.rules = QuadGridRules()
-        self.vehicle: Any = None
+        self.vehicle: Vehicle | None = None
         self.log = logging.getLogger("world")
         self._target = np.zeros(len(SHAPE), dtype=np.int64)
         self._effort = 0.0
@@ -103,15 +110,20 @@ class Mavlink3DWorld(RealTimeWorld):
         self._effort = 0.0
         return self.observe()
 
+    def _flying(self) -> Vehicle:
+        if self.vehicle is None:
+            raise RuntimeError("mavlink3d has no vehicle yet: call reset() first")
+        return self.vehicle
+
     def apply(self, command: Arrays) -> None:
         """Moves the commanded cell by the command's step and sends the vehicle there."""
         self._target = self.rules.move(self._target, command["step"])
         self._effort = float(command["effort"][0])
-        self.vehicle.go_to(cell_to_position(self._target))
+        self._flying().go_to(cell_to_position(self._target))
 
     def observe(self) -> Arrays:
         """The measured cell, target, position, velocity and attitude; counts unfinished moves."""
-        s = self.vehicle.link.state
+        s = self._flying().link.state
         cell = position_to_cell(s.position)
         self.observed += 1
         if self.observed > 1 and not np.array_equal(cell, self._target):
