@@ -48,3 +48,17 @@ def test_vehicle_flags_only_with_hardware_tasks(argv, says, capsys):
         main(argv)
     assert e.value.code == 2
     assert says in capsys.readouterr().err
+
+
+def test_a_launch_file_for_a_hardware_task(tmp_path):
+    from launch.launchfile import load
+
+    toml = tmp_path / "drone.toml"
+    toml.write_text(
+        '[run]\ntask = "mavlink3d"\n[process.world]\nvehicle = "udpin:0.0.0.0:14550"\n'
+        "period = 1.5\n[process.preprocess]\n[process.reward]\n[process.agent]\n"
+    )
+    spec = load(toml).validate()
+    assert spec.process("world").module == REALTIME_WORLD_MODULE
+    assert spec.process("world").argv() == ["--vehicle", "udpin:0.0.0.0:14550", "--period", "1.5"]
+    assert spec.process("agent").args["realtime"] is True
