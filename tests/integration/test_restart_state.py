@@ -115,15 +115,19 @@ def test_a_killed_agent_resumes_and_every_action_is_recorded(becca, tmp_path):
 
 
 def test_a_restarted_recorder_keeps_its_file_and_records_the_rest(becca, tmp_path):
-    steps, log = 6000, tmp_path / "run.mcap"
-    run = becca(["launch", launch_file(tmp_path, "back-rec", steps, log, 'agent = "random"')])
+    log = tmp_path / "run.mcap"
+    run = becca(["launch", launch_file(tmp_path, "back-rec", 10_000_000, log, 'agent = "random"')])
     run.wait_for_line(r"supervisor INFO first step", timeout_s=60)
     time.sleep(1.0)
     kill(run, "recorder")
-    run.wait_for_line(r"restarted 'recorder' as pid \d+", 10)
-    assert run.wait(90) == 0, run.stderr
+    pid = re.search(r"pid (\d+)", run.wait_for_line(r"restarted 'recorder' as pid \d+", 10))[1]
+    run.wait_for_line(rf"recorder INFO ready on .*\(pid {pid}\)", 30)
+    time.sleep(1.0)  # the run goes on, and the new recorder records it
+    run.proc.send_signal(signal.SIGINT)
+    assert run.wait(30) == 130, run.stderr
     first = steps_by_topic(log)["becca/back-rec/reward/reward"]
     rest = steps_by_topic(tmp_path / "run_r1.mcap")["becca/back-rec/reward/reward"]
     assert first and first == list(range(len(first)))  # the killed file, as far as it goes
-    assert rest[-1] == steps - 1 and rest == list(range(rest[0], steps))
+    assert len(rest) > 10 and rest == list(range(rest[0], rest[0] + len(rest)))
+    assert rest[0] > first[-1]
     assert info(tmp_path / "run_r1.mcap")["complete"]
