@@ -435,10 +435,9 @@ def _supervise(
         cfg.ready_timeout_s = ready_timeout_s
     elif machine is not None:
         cfg.ready_timeout_s = MACHINES_READY_TIMEOUT_S
-    if machine is not None:
-        # on a machine a service manager (or ssh) stops the launcher with SIGTERM: stop its
-        # processes as on Ctrl-C instead of leaving them running
-        signal.signal(signal.SIGTERM, _interrupt)
+    # a service manager, ssh or `kill` stops a launcher with SIGTERM: stop its processes as on
+    # Ctrl-C instead of leaving them running as orphans
+    signal.signal(signal.SIGTERM, _interrupt)
     if machine is not None and machine != spec.supervisor:
         from .machine_agent import MachineAgent
 

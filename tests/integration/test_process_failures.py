@@ -1,4 +1,4 @@
-"""A process killed mid-run, and SIGINT to the supervisor: the run stops, says why, leaks nothing."""
+"""A process killed mid-run, and SIGINT or SIGTERM to the supervisor: the run stops, says why, leaks nothing."""
 
 from __future__ import annotations
 
@@ -38,12 +38,13 @@ def test_killed_process_fails_the_run_and_is_named(becca, victim):
     assert run.stdout.strip() == ""  # no summary for a failed run
 
 
-def test_sigint_stops_every_process(becca):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_stops_every_process(becca, sig):
     run = _running(becca)
     children = run.child_modules()
-    run.proc.send_signal(signal.SIGINT)
+    run.proc.send_signal(sig)
     code = run.wait(30)
     assert code == 130, run.stderr
     assert "interrupted" in run.stderr
     left = wait_gone(children, 15)
-    assert not left, f"children left running after SIGINT: {left}\n{run.stderr}"
+    assert not left, f"children left running after {sig.name}: {left}\n{run.stderr}"
