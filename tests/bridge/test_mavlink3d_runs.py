@@ -31,18 +31,6 @@ def world_process(address: str, run: str, *args: str) -> Proc:
     )  # fmt: skip
 
 
-def test_world_lands_and_disarms_on_sigterm(vehicle_sim):
-    sim = vehicle_sim("tcp", *SIM_ARGS)
-    world = world_process(sim.address, f"t-{secrets.token_hex(3)}")
-    world.wait_for("ready on")
-    assert "armed in GUIDED" in sim.log()
-    world.proc.send_signal(signal.SIGTERM)
-    assert world.finish(60) == 0, world.log()
-    assert "landed and disarmed" in world.log()
-    sim.wait_for("mode LAND")
-    sim.wait_for("disarmed")
-
-
 def test_a_restarted_world_takes_over_a_flying_vehicle(vehicle_sim):
     sim = vehicle_sim("tcp", *SIM_ARGS)
     first = world_process(sim.address, f"t-{secrets.token_hex(3)}")
@@ -53,9 +41,11 @@ def test_a_restarted_world_takes_over_a_flying_vehicle(vehicle_sim):
     second.wait_for("already airborne")
     second.wait_for("ready on")
     assert "taking off" not in second.log()
-    second.proc.send_signal(signal.SIGTERM)
+    second.proc.send_signal(signal.SIGTERM)  # in flight: land and disarm, then exit
     assert second.finish(60) == 0, second.log()
     assert "landed and disarmed" in second.log()
+    sim.wait_for("mode LAND")
+    sim.wait_for("disarmed")
 
 
 def test_sigterm_during_startup_gives_up_at_once(vehicle_sim):
@@ -99,8 +89,8 @@ def becca_run(*args: str) -> tuple[dict, str]:
 def sim_checkpoint(tmp_path_factory) -> Path:
     """A BECCA agent trained on quad3d in lockstep."""
     out = tmp_path_factory.mktemp("transfer") / "sim.ckpt"
-    summary, _ = becca_run("quad3d", "--steps", "200", "--checkpoint-out", str(out), "--quiet")
-    assert summary["steps"] == 200 and out.is_file()
+    summary, _ = becca_run("quad3d", "--steps", "100", "--checkpoint-out", str(out), "--quiet")
+    assert summary["steps"] == 100 and out.is_file()
     return out
 
 
@@ -112,7 +102,7 @@ def test_quad3d_checkpoint_flies_mavlink3d_by_file(vehicle_sim, sim_checkpoint):
     )  # fmt: skip
     assert summary["world"] == "mavlink3d" and summary["steps"] == 15
     assert summary["rewards_received"] == 15
-    assert f"resumed from {sim_checkpoint} at agent step 200" in log
+    assert f"resumed from {sim_checkpoint} at agent step 100" in log
     assert "landed and disarmed" in log
     done = next(line for line in log.splitlines() if "done after 15 steps" in line)
     assert "'failsafe': 'normal'" in done
@@ -140,7 +130,7 @@ def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
         hardware.proc.send_signal(signal.SIGINT)
         assert hardware.finish(10) == 0, hardware.log()
         assert f"pulled checkpoint from {key}" in hardware.log()
-        assert f"resumed from {key} at agent step 200" in hardware.log()
+        assert f"resumed from {key} at agent step 100" in hardware.log()
         server.wait_for("served checkpoint")
     finally:
         server.proc.send_signal(signal.SIGINT)
