@@ -301,7 +301,8 @@ def test_visual_search_contrast_and_modes():
     hide = task.reward.reward(dict(obs, seek=np.array([0])))
     assert seek + hide == pytest.approx(1.0)
     s = task.preprocess.sensors(obs)
-    assert s.shape == (52,) and s[-2:].tolist() == [0.0, 1.0]
+    assert s.shape == (60,) and s[-2:].tolist() == [0.0, 1.0]
+    assert s[50:58].sum() == 1.0 and s[50 + int(obs["position"][2])] == 1.0
     world.close()
 
 
