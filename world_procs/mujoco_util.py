@@ -4,7 +4,9 @@ Each MuJoCo world keeps three parts apart (STYLE point 4, after dm_control): a `
 with named accessors over one `mujoco.MjModel`/`MjData` pair, the rules (a lattice of cells
 from `world_procs.lattice`, which also give the oracle), and the `World` that composes them,
 runs a world-side controller for `control_timestep` seconds per agent step and owns the RNG.
-The models are MJCF files under `world_procs/models/`, shipped as package data.
+The models are MJCF files under `world_procs/models/`, shipped as package data. The camera
+worlds (handeye, visual_search) render through `world_procs.camera` and turn frames into
+sensors with `world_procs.camera_sensors`.
 """
 
 from __future__ import annotations
