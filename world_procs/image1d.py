@@ -13,7 +13,8 @@ position, so it has to create features before its model can tell where it is.
 | on_r_c    | superpixel (r, c) brighter than its surround, r, c = 0..4 | [0, 1] |
 | off_r_c   | superpixel (r, c) darker than its surround                | [0, 1] |
 
-Sensors 0..24 are the on channels, 25..49 the off channels, row-major.
+Sensors 0..24 are the on channels, 25..49 the off channels, row-major; all 50 are divided by the
+strongest, so it is 1 (contrast gain control, see `world_procs.retina`).
 
 | action  | meaning                                |
 |---------|----------------------------------------|
@@ -27,7 +28,7 @@ Sensors 0..24 are the on channels, 25..49 the off channels, row-major.
 Observation: position (column offset), effort, view (the window's 10x10 pixels in [0, 1]).
 Episodes never end. Oracle: one saccade (several channels at once if needed) to position 8.
 
-Version history: v1, first version.
+Version history: v1, first version; v2, contrast-normalised sensors.
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ the 5x5 center-surround field of view (see `world_procs.retina`), never the posi
 | on_r_c    | superpixel (r, c) brighter than its surround, r, c = 0..4 | [0, 1] |
 | off_r_c   | superpixel (r, c) darker than its surround                | [0, 1] |
 
-Sensors 0..24 are the on channels, 25..49 the off channels, row-major.
+Sensors 0..24 are the on channels, 25..49 the off channels, row-major; all 50 are divided by the
+strongest, so it is 1 (contrast gain control, see `world_procs.retina`).
 
 | action     | meaning                           |
 |------------|-----------------------------------|
@@ -29,7 +30,7 @@ Sensors 0..24 are the on channels, 25..49 the off channels, row-major.
 Observation: position (row, column offset), effort, view (the window's 10x10 pixels).
 Episodes never end. Oracle: the cheapest saccades to (4, 1), at most two steps away.
 
-Version history: v1, first version.
+Version history: v1, first version; v2, contrast-normalised sensors.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ from world_procs.grid1d import Grid1DReward, Grid1DWorld
 from world_procs.grid1d_ms import Grid1DMSPreprocess
 from world_procs.inprocess import run_inprocess
 from world_procs.registry import TASKS, make, oracle_for
-from world_procs.retina import CS_GAIN, FOV, center_surround
+from world_procs.retina import CS_GAIN, FOV, center_surround, contrast_normalise
 
 SUITE = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
 
@@ -208,6 +208,12 @@ def test_grid2d_punished_and_rewarded_cells():
         assert task.reward.reward({"position": np.array(cell), "effort": np.zeros(1)}) == value
 
 
+def test_contrast_normalise_puts_the_strongest_channel_at_one():
+    channels = np.array([0.1, 0.3, 0.0, 0.15])
+    np.testing.assert_allclose(contrast_normalise(channels), [1 / 3, 1.0, 0.0, 0.5])
+    assert not contrast_normalise(np.zeros(4)).any()  # no contrast: nothing to normalise
+
+
 def test_center_surround_of_known_views():
     np.testing.assert_allclose(center_surround(np.full((10, 10), 0.7)), np.zeros(50), atol=1e-12)
     view = np.zeros((10, 10))
@@ -243,7 +249,7 @@ def test_image1d_rules():
     ):
         assert pos == want_pos, f"step {k}"
         view = world.image[:, 2 * pos[0] : 2 * pos[0] + 10]
-        np.testing.assert_array_equal(sensors, center_surround(view))
+        np.testing.assert_array_equal(sensors, contrast_normalise(center_surround(view)))
         assert reward == pytest.approx(want_reward, abs=1e-12), f"step {k}"
     assert world.image.shape == (10, 32)
 
@@ -268,9 +274,9 @@ def test_image2d_rules():
     ):
         assert pos == want_pos, f"step {k}"
         r, c = pos
-        np.testing.assert_array_equal(
-            sensors, center_surround(world.image[2 * r : 2 * r + 10, 2 * c : 2 * c + 10])
-        )
+        view = world.image[2 * r : 2 * r + 10, 2 * c : 2 * c + 10]
+        np.testing.assert_array_equal(sensors, contrast_normalise(center_surround(view)))
+        assert sensors.max() == 1.0
         assert reward == pytest.approx(want_reward, abs=1e-12), f"step {k}"
     assert world.image.shape == (20, 20)
 
