@@ -357,10 +357,15 @@ class Vehicle:
             self._goal = p.copy()
 
     def _stream(self) -> None:
+        """Sends setpoints on a fixed schedule (a late one does not delay the next).
+
+        A new target is sent at once, between two scheduled setpoints.
+        """
         period = 1.0 / self.cfg.setpoint_hz
-        last = time.monotonic()
+        last = due = time.monotonic()
         while not self._stop.is_set():
-            self._wake.wait(period)
+            if not self._wake.wait(max(0.0, due - time.monotonic())):
+                due = max(due + period, time.monotonic() - period)
             self._wake.clear()
             now = time.monotonic()
             dt, last = now - last, now

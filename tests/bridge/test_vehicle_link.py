@@ -35,15 +35,9 @@ def vehicle(address: str, **overrides: object) -> Vehicle:
 def test_startup_refused_arming_setpoint_rate_and_geofence(vehicle_sim, transport, caplog):
     caplog.set_level(logging.INFO, "bridge-test")
     sim = vehicle_sim(
-        transport,
-        "--estimator-delay-s",
-        "0.5",
-        "--arm-delay-s",
-        "2.0",
-        "--report-every-s",
-        "1",
+        transport, "--estimator-delay-s", "0.5", "--arm-delay-s", "3", "--report-every-s", "1",
         *FAST,
-    )
+    )  # fmt: skip
     with vehicle(sim.address) as v:
         startup_s = v.start(1.0)
         assert v.link.state.armed and v.link.state.mode == "GUIDED"
