@@ -49,7 +49,8 @@ def test_startup_refused_arming_setpoint_rate_and_geofence(vehicle_sim, transpor
         time.sleep(2.2)
         rate = (v.setpoints_sent - sent0) / (time.monotonic() - t0)
         assert rate >= 7.0, f"setpoints sent at {rate:.1f} Hz (10 Hz asked, >= 5 Hz needed)"
-        sim_rate = float(re.findall(r"setpoints: ([\d.]+) Hz", sim.wait_for("setpoints:"))[0])
+        last_report = [line for line in sim.lines if "setpoints:" in line][-1]  # once a second
+        sim_rate = float(re.findall(r"setpoints: ([\d.]+) Hz", last_report)[0])
         print(f"{transport}: start-up {startup_s:.2f} s, setpoints {rate:.1f} Hz sent")
         goal = v.go_to([9.0, 0.0, 1.0])  # far outside the geofence
         np.testing.assert_allclose(goal, [2.5, 0.0, 1.0])
@@ -57,7 +58,8 @@ def test_startup_refused_arming_setpoint_rate_and_geofence(vehicle_sim, transpor
         assert v.go_to([float("nan"), 0.0, 1.0]) is None and v.rejected == 1
         time.sleep(1.5)
         assert abs(v.position()[0] - 2.5) < 0.1, "the vehicle stops at the fence"
-    assert sim_rate >= 5.0
+    print(f"{transport}: setpoints {sim_rate:.1f} Hz received by the vehicle")
+    assert sim_rate >= 7.0
     assert "disarmed" in sim.wait_for("disarmed")
 
 
