@@ -140,6 +140,8 @@ class Vehicle:
         self._setpoint: np.ndarray | None = None
         self._last_target = time.monotonic()
         self._agent_gone = False
+        self._agent_expected = False
+        """False until `expect_agent`: before a run starts, silence is no reason to land."""
         self._guarding = False
         """True once flying: the failsafe watches the agent and the link."""
         self._streaming = False
@@ -342,6 +344,12 @@ class Vehicle:
         self._wake.set()
         return goal
 
+    def expect_agent(self) -> None:
+        """The run starts: from now on a target must come every `agent_timeout_s`."""
+        with self._lock:
+            self._agent_expected = True
+            self._last_target = time.monotonic()
+
     def agent_lost(self, gone: bool = True) -> None:
         """The agent's liveliness token went (True) or came back (False)."""
         with self._lock:
@@ -385,7 +393,8 @@ class Vehicle:
                 self.log.warning("vehicle link lost: no heartbeat for %.1f s", age)
         with self._lock:
             if self._guarding:
-                if self.failsafe.update(now, self._last_target, self._agent_gone, link_ok):
+                last = self._last_target if self._agent_expected else now
+                if self.failsafe.update(now, last, self._agent_gone, link_ok):
                     self._on_failsafe()
             if not self._streaming or self._goal is None or self._setpoint is None:
                 return

@@ -139,6 +139,10 @@ class Mavlink3DWorld(RealTimeWorld):
         self._effort = 0.0
         return obs
 
+    def begin(self) -> None:
+        """Arms the bridge's agent-silence failsafe (before the run, the vehicle just hovers)."""
+        self._flying().expect_agent()
+
     def agent_lost(self, gone: bool) -> None:
         """Tells the bridge's failsafe: hold now, land if the agent stays away."""
         if self.vehicle is not None:

@@ -35,6 +35,9 @@ class RealTimeWorld(World):
     def agent_lost(self, gone: bool) -> None:
         """The agent vanished (True) or is back (False): go to, or leave, the safe state."""
 
+    def begin(self) -> None:  # noqa: B027 - a world with no agent watchdog needs nothing
+        """The run starts: from now on a command is expected every period."""
+
     def stats(self) -> dict[str, Any]:
         """Numbers for the world process's stats (vehicle state, incomplete moves)."""
         return {}

@@ -4,9 +4,10 @@ Before it announces itself it starts the vehicle (take-off, first cell), so the 
 with the vehicle in the air. On `start` it publishes obs(0), then obs(k+1) every `--period`
 whatever happens: command(k) is applied the moment it arrives; a step with no command holds
 the target and is counted (`missed_commands`), as is a command that comes after its step
-(`late_commands`). When the agent's liveliness token goes, or no command comes for
-`--agent-timeout-s`, the bridge's failsafe holds the vehicle, then lands it after
-`--land-after-s`. On `stop`, SIGINT or SIGTERM it lands and disarms before exiting.
+(`late_commands`). When the agent's liveliness token goes, or (once the run has started) no
+command comes for `--agent-timeout-s`, the bridge's failsafe holds the vehicle, then lands it
+after `--land-after-s`; until `start` the vehicle hovers over its first cell. On `stop`,
+SIGINT or SIGTERM it lands and disarms before exiting.
 """
 
 from __future__ import annotations
@@ -94,6 +95,7 @@ class RealtimeWorldProcess:
             self.steps = msg.steps or 0
             self.step = 0
             self.node.log.info("start: %d steps of %g s", self.steps, self.cfg.period)
+            self.world.begin()
             self._publish()
 
     def _publish(self) -> None:

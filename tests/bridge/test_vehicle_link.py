@@ -68,6 +68,9 @@ def test_agent_silence_holds_then_lands(vehicle_sim, caplog):
     sim = vehicle_sim("udp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", *FAST)
     with vehicle(sim.address, agent_timeout_s=0.5, land_after_s=1.0) as v:
         v.start(1.0)
+        time.sleep(1.0)  # before the run starts, silence is no failsafe
+        assert v.failsafe.state is FailsafeState.NORMAL
+        v.expect_agent()
         v.go_to([1.0, 1.0, 1.0])
         deadline = time.monotonic() + 8
         while v.failsafe.state is not FailsafeState.LAND and time.monotonic() < deadline:
