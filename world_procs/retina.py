@@ -15,13 +15,14 @@ as the paper's visual tasks do:
    so every view with any contrast has a channel at 1, whatever its overall contrast.
 
 So the agent gets `2 * FOV**2` = 50 sensors of graded values, none of which names a position:
-it has to build features from them before its model can tell where it is looking. The gain
-control is what lets it: the procedural image's responses are weak (most within +-0.3 before the
-gain), so without it pairs of channels are seldom co-active enough to form groups (co-activity
-is a product of activities, and grouping needs 0.3), and the created features' activity, which
-follows the input's size, loses attention to single strong sensors. Dividing by the peak keeps
-each view's pattern, which is what tells positions apart, and puts its strong channels near 1.
-On image1d it raised the last-quarter reward from 0.67 to 0.75 (5 seeds, 30,000 steps).
+it has to build features from them before its model can tell where it is looking.
+
+The gain control matters: divided by the peak, every view with any contrast has its strongest
+channel at 1, the most salient input, so the attended channel is a consistent mark of the view.
+Measured on image1d (seed 0, last quarter of 30,000 steps): without it the agent attended
+created features on 61% of steps and sensors on the rest and scored 0.63; with it, it attends
+sensors on every step and scores 0.75. The gain comes through attention and the model, not
+through created features. Over seeds 0-4 the last-quarter reward rose from 0.67 to 0.75.
 
 The image is made procedurally from a fixed seed (a sum of random Gaussian blobs, normalised to
 [0, 1]), so every run sees the same picture and nothing is downloaded.
