@@ -42,10 +42,14 @@ def test_becca_help_lists_the_subcommands():
 
 
 def test_becca_tasks_lists_the_registry():
-    from world_procs.registry import names
+    from world_procs.registry import HARDWARE_TASKS, names
 
     r = _run([*BECCA, "tasks"])
-    assert r.returncode == 0 and r.stdout.split() == names()
+    lines = r.stdout.splitlines()
+    assert r.returncode == 0 and lines[: len(names())] == names()
+    hardware = [line.split()[0] for line in lines[len(names()) :]]
+    assert hardware == sorted(HARDWARE_TASKS)
+    assert all("(hardware" in line for line in lines[len(names()) :])
 
 
 def test_unknown_task_is_a_clear_error():
@@ -74,7 +78,7 @@ def test_unknown_agent_is_refused_before_anything_spawns():
 @pytest.mark.parametrize(
     ("group", "commands"),
     [
-        ("bench", ["loop", "agent", "suite", "features", "record"]),
+        ("bench", ["loop", "agent", "suite", "world", "features", "record"]),
         ("log", ["info", "echo", "repair"]),
     ],
 )
