@@ -24,14 +24,14 @@ from pathlib import Path
 from schemas.keys import RunKeys
 
 from .launchfile import LaunchError, RunSpec
-from .zenoh_config import ZenohSettings
+from .zenoh_config import ZenohSettings, read_passwords
 
 __all__ = [
     "STATUS_USER",
     "as_user",
     "launcher_user",
     "make_passwords",
-    "router_settings",
+    "router_auth",
     "users",
 ]
 
@@ -57,24 +57,11 @@ def users(spec: RunSpec) -> list[str]:
     ]
 
 
-def _read(path: Path) -> dict[str, str]:
-    try:
-        lines = path.read_text().splitlines()
-    except FileNotFoundError:
-        return {}
-    out = {}
-    for line in lines:
-        user, sep, password = line.partition(":")
-        if sep and user and password:
-            out[user] = password
-    return out
-
-
 def make_passwords(spec: RunSpec) -> Path:
     """Writes a random password for every user of `spec` missing from its passwords file."""
     assert spec.passwords is not None
     path = Path(spec.passwords)
-    known = _read(path)
+    known = read_passwords(path)
     for user in users(spec):
         known.setdefault(user, secrets.token_urlsafe(PASSWORD_BYTES))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,23 +71,21 @@ def make_passwords(spec: RunSpec) -> Path:
     return path
 
 
-def _password(spec: RunSpec, user: str) -> str:
-    assert spec.passwords is not None
-    password = _read(Path(spec.passwords)).get(user)
-    if password is None:
+def as_user(spec: RunSpec, settings: ZenohSettings, user: str) -> ZenohSettings:
+    """`settings` joining as `user` (unchanged without `[auth]`).
+
+    They name the user and the passwords file, not the password: a child process reads it from
+    the file, so no password shows on a command line (`ps`).
+    """
+    if spec.passwords is None:
+        return settings
+    path = Path(spec.passwords).resolve()
+    if user not in read_passwords(path):
         raise LaunchError(
             f"{spec.source}: no password for user {user!r} in {spec.passwords}; make it with"
             f" `becca certs DIR --launch {spec.source}` and copy it to this machine"
         )
-    return password
-
-
-def as_user(spec: RunSpec, settings: ZenohSettings, user: str) -> ZenohSettings:
-    """`settings` joining as `user` with its password (unchanged without `[auth]`)."""
-    if spec.passwords is None:
-        return settings
-    creds = {"user": user, "password": _password(spec, user)}
-    return replace(settings, cfg=(*settings.cfg, f"transport/auth/usrpwd:{json.dumps(creds)}"))
+    return replace(settings, user=user, passwords=path)
 
 
 def _allowed(spec: RunSpec) -> dict[str, set[str]]:
@@ -143,21 +128,17 @@ def access_control(spec: RunSpec) -> dict:
     }
 
 
-def router_settings(spec: RunSpec, settings: ZenohSettings) -> ZenohSettings:
-    """The router's `settings` plus the run's users (no one else may connect) and its policy."""
+def router_auth(spec: RunSpec) -> tuple[str, ...]:
+    """The router's `--cfg` items: the run's users (no one else may connect) and its policy."""
     if spec.passwords is None:
-        raise LaunchError(
-            f"{spec.source}: `becca router --launch` needs an [auth] table"
-            ' (passwords = "certs/passwords.txt")'
-        )
+        return ()
     path = Path(spec.passwords)
-    if not _read(path):
+    if not read_passwords(path):
         raise LaunchError(
             f"{spec.source}: passwords file {path} is missing or empty; make it with"
             f" `becca certs DIR --launch {spec.source}`"
         )
-    items = (
+    return (
         f"transport/auth/usrpwd/dictionary_file:{json.dumps(str(path.resolve()))}",
         f"access_control:{json.dumps(access_control(spec))}",
     )
-    return replace(settings, cfg=(*settings.cfg, *items))

@@ -123,15 +123,16 @@ class Router:
     process of a run that comes and goes. Name it in a launch file as `[run] router = [...]`.
     """
 
-    listen: tuple[str, ...] = ("tcp/0.0.0.0:7447",)
-    """Endpoints to listen on."""
+    listen: tuple[str, ...] = ()
+    """Endpoints to listen on (default: the --launch file's `[run] router`, else tcp/0.0.0.0:7447)."""
     connect: tuple[str, ...] = ()
     """Other routers to connect to."""
     zenoh_config: Path | None = None
     """Zenoh JSON5 config file applied first (e.g. TLS); the flags above replace its endpoints."""
     launch: Path | None = None
-    """A launch file with [auth]: accept only its users, and let each publish only under its
-    own process's keys (the access policy generated from the file)."""
+    """A launch file with [auth] and/or [tls]: accept only its users, and let each publish only
+    under its own process's keys (the access policy generated from the file); with [tls], listen
+    with the run's router certificate and require one of the run's CA from every session."""
 
 
 @dataclass
@@ -174,8 +175,9 @@ class Certs:
     machine: tuple[str, ...] = ()
     """Machines as NAME or NAME=HOST,HOST (hosts the certificate names besides localhost)."""
     launch: Path | None = None
-    """Take the machines, and the hosts of their listen endpoints, from this launch file; with
-    its [auth] table, also write a password for each of its users into the file it names."""
+    """Take the machines, and the hosts of their listen endpoints, from this launch file (with
+    [tls] and a `[run] router`, also router.pem/router.key for `becca router`); with its [auth]
+    table, also write a password for each of its users into the file it names."""
 
 
 @dataclass
@@ -522,7 +524,7 @@ def _hardware_ready_timeout(task: str) -> float | None:
 
 def dispatch(cmd: object) -> int:
     """Runs one parsed subcommand; returns the exit code."""
-    from .launchfile import LaunchError, ProcessSpec, default_spec, load
+    from .launchfile import ROUTER, LaunchError, ProcessSpec, default_spec, load
 
     if isinstance(cmd, Run):
         agent_args = {}
@@ -586,11 +588,13 @@ def dispatch(cmd: object) -> int:
     if isinstance(cmd, Router):
         from .router import run_router
 
-        settings = ZenohSettings("router", cmd.connect, cmd.listen, False, cmd.zenoh_config)
-        if cmd.launch is not None:
-            from .auth import router_settings
+        spec = load(cmd.launch) if cmd.launch is not None else None
+        listen = cmd.listen or (spec.router if spec else ()) or ("tcp/0.0.0.0:7447",)
+        settings = ZenohSettings("router", cmd.connect, listen, False, cmd.zenoh_config)
+        if spec is not None:
+            from .router_config import router_settings
 
-            settings = router_settings(load(cmd.launch), settings)
+            settings = router_settings(spec, settings)
         return run_router(settings)
     if isinstance(cmd, Status):
         from .status import format_table, gather
@@ -621,6 +625,8 @@ def dispatch(cmd: object) -> int:
         if cmd.launch is not None:
             spec = load(cmd.launch)
             machines = {name: hosts_of(m.listen) for name, m in spec.machines.items()}
+            if spec.tls_ca is not None and spec.router:
+                machines[ROUTER] = hosts_of(spec.router)  # clients check the router's name
         for item in cmd.machine:
             name, _, hosts = item.partition("=")
             machines[name] = [h for h in hosts.split(",") if h]

@@ -36,7 +36,8 @@ NAME's processes:
     ca = "certs/ca.pem"            # from `becca certs`; machine NAME uses certs/NAME.pem and
                                    # certs/NAME.key unless its table names `cert` and `key`
     acl = true                     # default: only the machine of process P may publish under
-                                   # becca/<run>/P/ (certificate common name = machine name)
+                                   # becca/<run>/P/ (certificate common name = machine name);
+                                   # with [auth] the router's per-user policy does this instead
 
     [process.world]
     machine = "robot"
@@ -44,7 +45,8 @@ NAME's processes:
     [auth]                         # optional: one Zenoh user per process, through a router
     passwords = "certs/passwords.txt"  # `user:password` lines, from `becca certs`; needs every
                                    # machine in client mode and `becca router --launch FILE`,
-                                   # which lets a user publish only under its own process's keys
+                                   # which lets a user publish only under its own process's keys;
+                                   # with [tls] the router uses certs/router.pem and router.key
 
 A process may also have a restart policy: `restart = "on-failure"` (or "always"; default
 "never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart). Its
@@ -68,6 +70,7 @@ from world_procs.registry import GYM_PREFIX, HARDWARE_TASKS, REALTIME_WORLD_MODU
 
 __all__ = [
     "LaunchError",
+    "ROUTER",
     "MachineSpec",
     "ProcessSpec",
     "RunSpec",
@@ -91,6 +94,9 @@ LOCAL = "local"
 RESTART_POLICIES = ("never", "on-failure", "always")
 """When a process that ends before the run does is started again: never, only when it failed
 (a non-zero exit or a signal), or whatever its exit."""
+ROUTER = "router"
+"""The router's certificate: ROUTER.pem and ROUTER.key beside the CA, common name ROUTER (so no
+machine of a TLS run with a router may take this name)."""
 MODES = ("peer", "client")
 """Zenoh modes a machine's processes may use (a router is `becca router`, not a machine)."""
 
@@ -246,6 +252,11 @@ class RunSpec:
                 f"{where} [run] supervisor = {self.supervisor!r} is not a machine"
                 f" (machines: {', '.join(self.machines)})"
             )
+        if self.tls_ca is not None and self.router and ROUTER in self.machines:
+            raise LaunchError(
+                f"{where} [machine.{ROUTER}]: with [tls] and a router, {ROUTER}.pem is the"
+                " router's certificate; give the machine another name"
+            )
         for m in self.machines.values():
             if m.mode not in MODES:
                 raise LaunchError(
@@ -395,7 +406,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         given["name"] = given.pop("run")  # [run] calls the run id `name`
     run.update(given)
     task = run.pop("task", "grid1d")
-    tls_ca, acl = _tls(path, doc.get("tls"))
+    tls_ca, acl = _tls(path, doc.get("tls"), acl_default="auth" not in doc)
     machines = _machines(path, doc.get("machine", {}), tls_ca)
     supervisor = str(run.pop("supervisor", next(iter(machines))))
     router = _endpoints(path, "[run] router", run.pop("router", []))
@@ -447,13 +458,17 @@ def _endpoints(path: Path, where: str, value: Any) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _tls(path: Path, table: dict[str, Any] | None) -> tuple[str | None, bool]:
-    """The CA of a `[tls]` table (a path relative to the launch file) and its `acl`."""
+def _tls(path: Path, table: dict[str, Any] | None, acl_default: bool) -> tuple[str | None, bool]:
+    """The CA of a `[tls]` table (a path relative to the launch file) and its `acl`.
+
+    `acl` is off by default with [auth]: every machine is then a client, whose messages all come
+    from the router's certificate, and the router's per-user policy guards the keys instead.
+    """
     if table is None:
         return None, False
     table = dict(table)
     ca = table.pop("ca", None)
-    acl = table.pop("acl", True)
+    acl = table.pop("acl", acl_default)
     if table:
         raise LaunchError(f"{path}: unknown keys in [tls]: {sorted(table)} (expected ca, acl)")
     if not isinstance(ca, str):

@@ -19,7 +19,7 @@ from .auth import as_user, launcher_user
 from .launchfile import LaunchError, RunSpec
 from .zenoh_config import LOOPBACK_ANY, ZenohSettings
 
-__all__ = ["machine_settings", "machine_key", "all_machines_key", "hosts_of"]
+__all__ = ["machine_settings", "machine_key", "all_machines_key", "hosts_of", "tls_cfg"]
 
 _ENDPOINT = re.compile(r"^(?P<proto>[a-z0-9]+)/(?P<host>\[[^\]]*\]|[^:\[\]]*):(?P<port>[^?#]*)")
 """`proto/host:port`, an IPv6 host in brackets, optional `?metadata` or `#config` after."""
@@ -80,26 +80,32 @@ def _tls_cfg(spec: RunSpec, machine: str) -> tuple[str, ...]:
     if spec.tls_ca is None:
         return ()
     m = spec.machine(machine)
-    files = {"CA": spec.tls_ca, "certificate": m.cert, "key": m.key}
-    for what, file in files.items():
-        if file is None or not Path(file).is_file():
-            raise LaunchError(
-                f"{spec.source}: machine {machine!r} needs its TLS {what} {file}; make the"
-                f" certificates with `becca certs DIR --launch {spec.source}` and copy ca.pem,"
-                f" {machine}.pem and {machine}.key to this machine"
-            )
-    values = {
-        "root_ca_certificate": spec.tls_ca,
-        "listen_certificate": m.cert,
-        "listen_private_key": m.key,
-        "connect_certificate": m.cert,
-        "connect_private_key": m.key,
-        "enable_mtls": True,
-    }
-    items = tuple(f"transport/link/tls/{k}:{json.dumps(v)}" for k, v in values.items())
+    items = tls_cfg(spec, machine, m.cert, m.key)
     if spec.acl:
         items += (f"access_control:{json.dumps(access_control(spec))}",)
     return items
+
+
+def tls_cfg(spec: RunSpec, name: str, cert: str | None, key: str | None) -> tuple[str, ...]:
+    """`--cfg` items for mutual TLS with the run's CA and the certificate of a machine or the router."""
+    assert spec.tls_ca is not None
+    files = {"CA": spec.tls_ca, "certificate": cert, "key": key}
+    for what, file in files.items():
+        if file is None or not Path(file).is_file():
+            raise LaunchError(
+                f"{spec.source}: {name!r} needs its TLS {what} {file}; make the certificates with"
+                f" `becca certs DIR --launch {spec.source}` and copy ca.pem, {name}.pem and"
+                f" {name}.key to this machine"
+            )
+    values = {
+        "root_ca_certificate": spec.tls_ca,
+        "listen_certificate": cert,
+        "listen_private_key": key,
+        "connect_certificate": cert,
+        "connect_private_key": key,
+        "enable_mtls": True,
+    }
+    return tuple(f"transport/link/tls/{k}:{json.dumps(v)}" for k, v in values.items())
 
 
 def publishers(spec: RunSpec) -> dict[str, set[str]]:

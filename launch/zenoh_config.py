@@ -15,7 +15,7 @@ from typing import Literal
 
 import zenoh
 
-__all__ = ["ZenohSettings", "build_config", "LOOPBACK_ANY"]
+__all__ = ["ZenohSettings", "build_config", "read_passwords", "LOOPBACK_ANY"]
 
 LOOPBACK_ANY = "tcp/127.0.0.1:0"
 """Listen on loopback, on a port the OS picks."""
@@ -39,6 +39,10 @@ class ZenohSettings:
     """A Zenoh JSON5 config file, applied first."""
     cfg: tuple[str, ...] = ()
     """Overrides as KEY:VALUE with a JSON5 value, applied last, e.g. transport/unicast/qos/enabled:false."""
+    user: str | None = None
+    """Join as this Zenoh user, with its password from --zenoh.passwords."""
+    passwords: Path | None = None
+    """A `user:password` file (mode 0600): read here so no password is on a command line."""
 
     def to_args(self) -> list[str]:
         """The same settings as command-line flags of a child process."""
@@ -53,7 +57,35 @@ class ZenohSettings:
             args += ["--zenoh.config-file", str(self.config_file)]
         if self.cfg:
             args += ["--zenoh.cfg", *self.cfg]
+        if self.user is not None:
+            args += ["--zenoh.user", self.user]
+        if self.passwords is not None:
+            args += ["--zenoh.passwords", str(self.passwords)]
         return args
+
+
+def read_passwords(path: Path) -> dict[str, str]:
+    """User → password of a `user:password` file; {} when it does not exist."""
+    try:
+        lines = path.read_text().splitlines()
+    except FileNotFoundError:
+        return {}
+    out = {}
+    for line in lines:
+        user, sep, password = line.partition(":")
+        if sep and user and password:
+            out[user] = password
+    return out
+
+
+def _usrpwd(settings: ZenohSettings) -> str:
+    """The `transport/auth/usrpwd` value for `settings.user`, its password from the file."""
+    if settings.passwords is None:
+        raise ValueError(f"Zenoh user {settings.user!r} needs --zenoh.passwords FILE")
+    password = read_passwords(settings.passwords).get(str(settings.user))
+    if password is None:
+        raise ValueError(f"no password for Zenoh user {settings.user!r} in {settings.passwords}")
+    return json.dumps({"user": settings.user, "password": password})
 
 
 def build_config(settings: ZenohSettings) -> zenoh.Config:
@@ -83,6 +115,8 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
     if settings.config_file is None or settings.multicast is not None:
         multicast = settings.multicast if settings.multicast is not None else not settings.connect
         conf.insert_json5("scouting/multicast/enabled", json.dumps(multicast))
+    if settings.user is not None:
+        conf.insert_json5("transport/auth/usrpwd", _usrpwd(settings))
     for item in settings.cfg:
         key, sep, value = item.partition(":")
         if not sep or not key:

@@ -56,13 +56,16 @@ def test_the_passwords_file_has_every_user_and_keeps_its_passwords(tmp_path):
     assert dict(line.split(":", 1) for line in path.read_text().splitlines()) == first
 
 
-def test_a_process_joins_as_its_own_user(tmp_path):
+def test_a_process_joins_as_its_own_user_with_no_password_on_its_command_line(tmp_path):
     spec = spec_of(tmp_path)
-    make_passwords(spec)
+    path = make_passwords(spec)
     s = as_user(spec, ZenohSettings(mode="client", connect=("tcp/10.0.0.9:7447",)), "agent")
-    creds = json.loads(s.cfg[-1].partition(":")[2])
-    assert creds["user"] == "agent" and len(creds["password"]) >= 20
-    build_config(s)  # Zenoh takes it
+    password = dict(line.split(":", 1) for line in path.read_text().splitlines())["agent"]
+    argv = s.to_args()
+    assert argv[-4:] == ["--zenoh.user", "agent", "--zenoh.passwords", str(path)]
+    assert not any(password in a for a in argv)
+    creds = json.loads(str(build_config(s).get_json("transport/auth/usrpwd")))
+    assert creds["user"] == "agent" and creds["password"] == password
 
 
 def _denied(policy: dict, user: str) -> list[str]:

@@ -1,0 +1,184 @@
+"""`[auth]` together with `[tls]`: every machine a client of `becca router --launch FILE` over
+mutual TLS (the router with its own certificate from `becca certs`), each process its own user.
+A run completes; a session needs both a certificate of the run's CA and its user's password to
+join; and the router's per-user policy drops actions from every user but the agent's."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import textwrap
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import zenoh
+from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, BeccaProcess, wait_gone
+
+from launch.auth import STATUS_USER, as_user
+from launch.launchfile import load
+from launch.machines import machine_settings
+from launch.supervisor import free_port
+from launch.zenoh_config import ZenohSettings, build_config, read_passwords
+from schemas.keys import RunKeys
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.timeout(120),
+    pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
+]
+
+RUN = "auth-tls-run"
+
+
+def _becca(*args: str) -> subprocess.CompletedProcess[str]:
+    r = subprocess.run(
+        [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def auth_tls_run(tmp: Path, steps: int) -> str:
+    """A launch file over client machines A and B through a TLS router, with its certificates."""
+    path = tmp / f"{RUN}.toml"
+    path.write_text(
+        textwrap.dedent(f"""\
+        [run]
+        name = "{RUN}"
+        steps = {steps}
+        router = ["tls/127.0.0.1:{free_port()}"]
+
+        [tls]
+        ca = "certs/ca.pem"
+        [auth]
+        passwords = "certs/passwords.txt"
+
+        [machine.A]
+        mode = "client"
+        [machine.B]
+        mode = "client"
+        """)
+        + SPLIT_ROLES
+    )
+    made = _becca("certs", str(tmp / "certs"), "--launch", str(path)).stdout.split()
+    assert {p.rsplit("/", 1)[-1] for p in made} >= {"router.pem", "router.key", "passwords.txt"}
+    return str(path)
+
+
+def start(path: str, becca=BeccaProcess) -> list[BeccaProcess]:
+    r = becca(["router", "--launch", path])  # listens where [run] router says
+    r.wait_for_line(r"router \S+ listening on tls/", 30)
+    b = becca(["launch", path, "--machine", "B"])
+    a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])
+    return [r, a, b]
+
+
+def test_a_run_with_users_over_tls_completes(becca, tmp_path):
+    path = auth_tls_run(tmp_path, 200)
+    r, a, b = start(path, becca)
+    assert a.wait(60) == 0, a.stderr
+    assert b.wait(30) == 0, b.stderr
+    assert a.summary()["rewards_received"] == 200
+    r.proc.send_signal(signal.SIGINT)
+    assert r.wait(10) == 0
+    assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
+
+
+@pytest.fixture(scope="module")
+def guarded(tmp_path_factory):
+    """A long run through its TLS router: (launch file, its folder, the machines' launchers)."""
+    tmp = tmp_path_factory.mktemp("auth-tls")
+    path = auth_tls_run(tmp, 10_000_000)
+    procs = start(path)
+    r, a, b = procs
+    try:
+        a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+        yield path, tmp, [a, b]
+        children = {**a.child_modules(), **b.child_modules()}
+        a.proc.send_signal(signal.SIGINT)
+        assert a.wait(30) == 130, a.stderr
+        assert b.wait(30) == 1, b.stderr
+        assert not wait_gone(children, 15)
+    finally:
+        for p in procs:
+            p.cleanup()
+
+
+def _client(path: str, user: str) -> ZenohSettings:
+    """A session of machine A (its certificate) as `user` (its password)."""
+    spec = load(Path(path))
+    return as_user(spec, machine_settings(spec, "A")[1], user)
+
+
+def _with_cert(settings: ZenohSettings, cert: Path | None) -> ZenohSettings:
+    """`settings` trusting the run's CA but showing `cert` (None: no certificate at all)."""
+    tls = "transport/link/tls/"
+    cfg = tuple(c for c in settings.cfg if not c.startswith(tls) or "root_ca" in c)
+    if cert is None:
+        return replace(settings, cfg=cfg)
+    mine = {
+        "connect_certificate": str(cert),
+        "connect_private_key": str(cert.with_suffix(".key")),
+        "enable_mtls": True,
+    }
+    cfg += tuple(f"{tls}{k}:{json.dumps(v)}" for k, v in mine.items())
+    return replace(settings, cfg=cfg)
+
+
+def test_it_takes_the_runs_certificate_and_the_users_password_to_join(guarded):
+    path, tmp, _ = guarded
+    right = _client(path, "agent")
+    for settings in (_client(path, STATUS_USER), _with_cert(right, tmp / "certs" / "B.pem")):
+        with zenoh.open(build_config(settings)):
+            pass  # the run's certificate and the user's password: joins
+    _becca("certs", str(tmp / "rogue"), "--machine", "A")  # the same machine name, another CA
+    wrong = 'transport/auth/usrpwd:{"user": "agent", "password": "not-it"}'  # applied last
+    wrong_password = replace(right, cfg=(*right.cfg, wrong))
+    for settings in (
+        _with_cert(right, None),
+        _with_cert(right, tmp / "rogue" / "A.pem"),
+        wrong_password,
+    ):
+        with pytest.raises(zenoh.ZError, match="Unable to connect"):
+            zenoh.open(build_config(settings))
+    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
+    assert {r["process"] for r in rows} >= set(ROLES)
+
+
+def _rejected(path: str, name: str) -> int:
+    out = _becca("status", "--launch", path, "--wait", "1.0", "--json").stdout
+    return {r["process"]: r["rejected"] for r in json.loads(out)["processes"]}[name]
+
+
+def _flood(settings: ZenohSettings, key: str, seconds: float = 1.0) -> None:
+    with zenoh.open(build_config(settings)) as session:
+        time.sleep(0.5)
+        pub = session.declare_publisher(key)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            pub.put(b"\x00not a message")
+            time.sleep(0.02)
+
+
+def test_only_the_agents_user_may_publish_actions(guarded):
+    path, _, _ = guarded
+    action = RunKeys(RUN).action
+    before = _rejected(path, "preprocess")
+    _flood(_client(path, "reward"), action)  # machine A's certificate, not the agent's user
+    assert _rejected(path, "preprocess") == before
+    _flood(_client(path, "agent"), action)  # the agent's user: let through, and then
+    assert _rejected(path, "preprocess") > before  # rejected by the wire contract as garbage
+
+
+def test_no_password_is_on_a_process_command_line(guarded):
+    path, _, launchers = guarded
+    passwords = read_passwords(Path(load(Path(path)).passwords or ""))
+    for pid in (pid for launcher in launchers for pid in launcher.child_modules()):
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+        assert "--zenoh.user" in argv and "--zenoh.passwords" in argv, argv
+        assert not any(p in a for p in passwords.values() for a in argv), argv
