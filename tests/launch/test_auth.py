@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import json
+import shutil
 import textwrap
+from dataclasses import replace
 
 import pytest
 
 from launch.auth import STATUS_USER, access_control, as_user, launcher_user, make_passwords, users
+from launch.certs import make_certs
 from launch.launchfile import LaunchError, load
+from launch.router_config import router_settings
 from launch.zenoh_config import ZenohSettings, build_config
 
 HEAD = """
@@ -84,3 +88,50 @@ def test_only_the_agent_may_publish_actions_and_only_the_supervisor_control(tmp_
     assert "becca/guarded/@alive/agent" in _denied(policy, "world")
     assert "becca/guarded/@alive/world" not in _denied(policy, "world")
     assert {s["id"]: s["usernames"] for s in policy["subjects"]}["user-agent"] == ["agent"]
+
+
+TLS = """
+[run]
+name = "guarded"
+router = ["tls/10.0.0.9:7447"]
+[tls]
+ca = "certs/ca.pem"
+[auth]
+passwords = "certs/passwords.txt"
+[machine.{name}]
+mode = "client"
+[process.world]
+[process.preprocess]
+[process.reward]
+[process.agent]
+"""
+
+
+def tls_spec(tmp_path, name: str = "robot"):
+    path = tmp_path / "run.toml"
+    path.write_text(TLS.format(name=name))
+    return load(path)
+
+
+def test_auth_with_tls_loads_without_the_per_machine_acl(tmp_path):
+    spec = tls_spec(tmp_path)
+    assert spec.tls_ca is not None and spec.passwords is not None and not spec.acl
+    with pytest.raises(LaunchError, match=r"\[machine.router\].*another name"):
+        tls_spec(tmp_path, name="router")
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="`make_certs` needs openssl")
+def test_the_tls_router_takes_its_own_certificate_and_the_runs_users(tmp_path):
+    spec = tls_spec(tmp_path)
+    certs = tmp_path / "certs"
+    make_certs(certs, {"robot": [], "router": ["10.0.0.9"]})
+    make_passwords(spec)
+    listen = ZenohSettings("router", listen=spec.router, multicast=False)
+    cfg = router_settings(spec, listen).cfg
+    assert f'transport/link/tls/listen_certificate:"{certs / "router.pem"}"' in cfg
+    assert "transport/link/tls/enable_mtls:true" in cfg
+    assert any(c.startswith("transport/auth/usrpwd/dictionary_file:") for c in cfg)
+    assert any(c.startswith("access_control:") for c in cfg)
+    build_config(replace(listen, cfg=cfg))  # Zenoh takes it
+    with pytest.raises(LaunchError, match=r"tls/HOST:PORT.*tcp/0.0.0.0:7447"):
+        router_settings(spec, replace(listen, listen=("tcp/0.0.0.0:7447",)))

@@ -144,6 +144,8 @@ SETTINGS = st.builds(
         ),
         max_size=2,
     ).map(tuple),
+    user=st.none() | st.sampled_from(["agent", "launcher-robot"]),
+    passwords=st.none() | st.just(Path("/run/becca/passwords.txt")),
 )
 
 
@@ -192,3 +194,15 @@ class TestToArgs:
 
         argv = ProcessSpec("x", "m", {"flag_on": True, "flag_off": False}).argv()
         assert argv == ["--flag-on", "--no-flag-off"]
+
+
+def test_a_user_reads_its_password_from_the_file_and_needs_it_there(tmp_path):
+    path = tmp_path / "passwords.txt"
+    path.write_text("agent:s3cret\n")
+    s = ZenohSettings(mode="client", user="agent", passwords=path)
+    creds = json.loads(str(build_config(s).get_json("transport/auth/usrpwd")))
+    assert (creds["user"], creds["password"]) == ("agent", "s3cret")
+    with pytest.raises(ValueError, match="no password for Zenoh user 'world'"):
+        build_config(ZenohSettings(user="world", passwords=path))
+    with pytest.raises(ValueError, match="needs --zenoh.passwords"):
+        build_config(ZenohSettings(user="agent"))
