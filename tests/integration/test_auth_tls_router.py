@@ -32,6 +32,8 @@ pytestmark = [
 ]
 
 RUN = "auth-tls-run"
+ROUTER_HOST = "127.0.0.2"
+"""Loopback too, but not in every certificate: the router's must name it for clients to connect."""
 
 
 def _becca(*args: str) -> subprocess.CompletedProcess[str]:
@@ -51,7 +53,7 @@ def auth_tls_run(tmp: Path, steps: int) -> str:
         [run]
         name = "{RUN}"
         steps = {steps}
-        router = ["tls/127.0.0.1:{free_port()}"]
+        router = ["tls/{ROUTER_HOST}:{free_port()}"]
 
         [tls]
         ca = "certs/ca.pem"
