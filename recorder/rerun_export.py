@@ -11,12 +11,15 @@ it). Entities:
 | `obs/<name>[/<i>]`, `command/<name>[/<i>]` | observation, command | Image for H×W(×C) arrays, Scalars per element for short vectors |
 | `agent/<stat>`, `agent/<stat>/<i>` | agent internals (Stats) | Scalars: groups, features, model entries, attended, ... |
 | `stats/<process>/<stat>` | each process's stats | Scalars: steps/s, last step, ... |
-| `world/body` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order), e.g. quad3d | Transform3D per step, and the path so far as Points3D |
+| `world/<body>`, `world/<body>/<geom>`, `world/scene/<geom>` | a MuJoCo world's `body_xyz` (n, 3) and `body_quat` (n, 4), bodies named by the task's scene (`world_procs.bodies`) | Transform3D per body per step; its geoms as static Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D (`recorder.rerun_bodies`) |
+| `world/body`, `world/path` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order) | Transform3D per step (only without `body_xyz`), and the path of `xyz` so far as Points3D |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
 `RerunSink` turns messages into these entities; `to_rrd` feeds it a log, and the live viewer
-process (`recorder.rerun_node`, `becca run --rerun`) feeds it the bus. Converting, scalars go in
-with `send_columns` (one call per series) at the end; live, each is logged as it comes.
+process (`recorder.rerun_node`, `becca run --rerun`) feeds it the bus. Both build the body
+shapes from the run's task (the log's `becca.recording` metadata, or the node's `--task`).
+Converting, scalars go in with `send_columns` (one call per series) at the end; live, each is
+logged as it comes.
 Per-step bar charts and images are logged one by one.
 """
 
@@ -28,13 +31,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.records import Message as McapMessage
 
 from schemas.errors import MessageRejected
 from schemas.messages import Action, Command, Control, Observation, Reward, Sensors, Stats, decode
+from world_procs.bodies import BODY_QUAT, BODY_XYZ, Scene
 
 from .reader import LogReader
+from .rerun_bodies import log_poses, log_scene
 
-__all__ = ["to_rrd", "to_viewer", "RerunSink", "APPLICATION_ID"]
+__all__ = ["to_rrd", "to_viewer", "task_scene", "RerunSink", "APPLICATION_ID"]
 
 log = logging.getLogger("replay")
 
@@ -42,6 +48,8 @@ APPLICATION_ID = "becca"
 """Rerun application id of every converted log."""
 RECENT = 100
 """Window of `reward/mean_100`, the same as the run's progress bar."""
+RECORDING_METADATA = "becca.recording"
+"""The recorder's metadata record naming the run's task."""
 PATH_POINTS = 200
 """Most recent positions drawn as a body's path."""
 MAX_SERIES_PER_ARRAY = 32
@@ -90,9 +98,10 @@ class RerunSink:
     Args:
         rec: The recording stream (saving to a file, or connected to a viewer).
         live: Log scalars as they come (a live viewer) instead of in columns at `finish`.
+        scene: The world's body shapes, logged at once; without it bodies are `body_<i>`.
     """
 
-    def __init__(self, rec: Any, live: bool = False) -> None:
+    def __init__(self, rec: Any, live: bool = False, scene: Scene | None = None) -> None:
         import rerun as rr
 
         self.rr = rr
@@ -106,6 +115,9 @@ class RerunSink:
         self._n_reward = 0
         self._recent: collections.deque[float] = collections.deque(maxlen=RECENT)
         self._path: collections.deque[np.ndarray] = collections.deque(maxlen=PATH_POINTS)
+        self._body_names = list(scene.bodies) if scene else []
+        if scene is not None:
+            self.counts.update(log_scene(rec, self.rr, scene))
 
     def _at(self, step: int, t: int) -> None:
         self.rec.set_time("step", sequence=step)
@@ -130,18 +142,29 @@ class RerunSink:
                 self.rec.log(entity, self.rr.Scalars(v))
                 self.counts[entity] += 1
 
-    def _pose(self, step: int, t: int, xyz: np.ndarray, attitude: np.ndarray | None) -> None:
-        """A body's pose (z-up world frame) as a transform, and its path as points."""
+    def _pose(
+        self, step: int, t: int, xyz: np.ndarray, attitude: np.ndarray | None, body: bool
+    ) -> None:
+        """The `xyz` path as points, and (`body`) its pose (z-up world frame) as `world/body`."""
         rr = self.rr
         self._at(step, t)
-        rotation = None
-        if attitude is not None and attitude.shape == (4,):
-            w, x, y, z = (float(q) for q in attitude)
-            rotation = rr.Quaternion(xyzw=[x, y, z, w])
-        self.rec.log("world/body", rr.Transform3D(translation=xyz, quaternion=rotation))
+        if body:
+            rotation = None
+            if attitude is not None and attitude.shape == (4,):
+                w, x, y, z = (float(q) for q in attitude)
+                rotation = rr.Quaternion(xyzw=[x, y, z, w])
+            self.rec.log("world/body", rr.Transform3D(translation=xyz, quaternion=rotation))
+            self.counts["world/body"] += 1
         self._path.append(np.asarray(xyz, dtype=np.float32))
         self.rec.log("world/path", rr.Points3D(np.stack(self._path), radii=0.02))
-        self.counts["world/body"] += 1
+
+    def _bodies(self, step: int, t: int, xyz: np.ndarray, quat: np.ndarray) -> None:
+        """One transform per body; rows the scene does not name are `body_<i>`."""
+        n = xyz.shape[0]
+        if len(self._body_names) != n:
+            self._body_names = [f"body_{i}" for i in range(n)]
+        self._at(step, t)
+        self.counts.update(log_poses(self.rec, self.rr, self._body_names, xyz, quat))
 
     def add(self, topic: str, t: int, data: bytes, encoding: str = "msgpack") -> None:
         """One message (bytes as on the bus) received at `t` ns on `topic`."""
@@ -177,9 +200,13 @@ class RerunSink:
             self.counts["actions/values"] += 1
         elif isinstance(msg, Observation | Command):
             root = "obs" if isinstance(msg, Observation) else "command"
-            if root == "obs" and msg.arrays.get("xyz", np.zeros(0)).shape == (3,):
-                self._pose(k, t, msg.arrays["xyz"], msg.arrays.get("attitude"))
-            for name, arr in msg.arrays.items():
+            arrays = dict(msg.arrays)
+            bodies = root == "obs" and BODY_XYZ in arrays and BODY_QUAT in arrays
+            if bodies:
+                self._bodies(k, t, arrays.pop(BODY_XYZ), arrays.pop(BODY_QUAT))
+            if root == "obs" and arrays.get("xyz", np.zeros(0)).shape == (3,):
+                self._pose(k, t, arrays["xyz"], arrays.get("attitude"), body=not bodies)
+            for name, arr in arrays.items():
                 if _is_image(arr):
                     self._at(k, t)
                     self.rec.log(f"{root}/{name}", rr.Image(arr))
@@ -221,10 +248,35 @@ class RerunSink:
         return dict(sorted(self.counts.items()))
 
 
+def task_scene(task: str) -> Scene | None:
+    """The body shapes of `task`'s world, or None (no task, no bodies, or a world not here)."""
+    from schemas.errors import BeccaError
+    from world_procs.bodies import scene_for_task
+
+    if not task:
+        return None
+    try:
+        return scene_for_task(task)
+    except BeccaError as e:  # TaskNotFound, DependencyNotInstalled: poses stay, unnamed
+        log.warning("no body shapes for task %r: %s", task, e)
+        return None
+
+
+def _recorded_task(path: Path) -> str:
+    """The task in the log's `becca.recording` metadata (written before any message), or ""."""
+    reader = LogReader(path)
+    for r in reader.records():
+        if (meta := reader.metadata_named(RECORDING_METADATA)) is not None:
+            return meta.get("task", "")
+        if isinstance(r, McapMessage):  # messages began without it
+            break
+    return ""
+
+
 def _feed(path: Path, rec: Any, recording_id: str | None) -> dict[str, Any]:
     """Logs every message of the log at `path` into `rec`; returns what it wrote."""
+    sink = RerunSink(rec, scene=task_scene(_recorded_task(path)))
     reader = LogReader(path)
-    sink = RerunSink(rec)
     for m in reader.messages():
         sink.add(m.topic, m.log_time, m.data, m.encoding)
     gaps = reader.metadata_named("becca.gaps")

@@ -22,7 +22,7 @@ import zenoh
 from launch.node import Node, NodeConfig, configure_logging
 
 from .envelope import peek
-from .rerun_export import APPLICATION_ID, RerunSink
+from .rerun_export import APPLICATION_ID, RerunSink, task_scene
 
 _STOP = object()
 
@@ -32,7 +32,7 @@ class RerunNodeConfig(NodeConfig):
     """Live Rerun viewer feed of a run."""
 
     task: str = ""
-    """The run's task (passed to every process; unused)."""
+    """The run's task (passed to every process): its world's body shapes are drawn."""
     connect: str | None = None
     """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) instead of spawning one."""
     save: Path | None = None
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             rec.connect_grpc(cfg.connect)
         else:
             rec.spawn()
-        sink = RerunSink(rec, live=True)
+        sink = RerunSink(rec, live=True, scene=task_scene(cfg.task))
         q: queue.SimpleQueue[Any] = queue.SimpleQueue()
         control = node.keys.control
         stop_at: list[float] = []

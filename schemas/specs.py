@@ -30,6 +30,15 @@ class ArraySpec:
     shape: tuple[int, ...]
     dtype: str = "float64"
     allow_nonfinite: bool = False
+    labels: tuple[str, ...] = ()
+    """Names of the rows along the first axis (e.g. the bodies of `body_xyz`), or none."""
+
+    def __post_init__(self) -> None:
+        if self.labels and (not self.shape or len(self.labels) != self.shape[0]):
+            raise ValueError(
+                f"{self.name}: {len(self.labels)} labels for shape {tuple(self.shape)}, "
+                "expected one per row of the first axis"
+            )
 
     def validate(self, value: object) -> np.ndarray:
         """Returns `value` as an array of this spec's dtype, or raises `ValueError` naming the spec."""
@@ -68,6 +77,7 @@ class BoundedArraySpec(ArraySpec):
     maximum: float = 1.0
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not self.minimum <= self.maximum:
             raise ValueError(
                 f"{self.name}: minimum {self.minimum} is greater than maximum {self.maximum}"

@@ -17,6 +17,8 @@ teleport) and no camera.
 | angle       | joint angle, rad                                    | [-1.3, 1.3]  |
 | velocity    | joint angular velocity, rad/s                       | finite       |
 | effort      | total step size the last command asked for          | [0, 6]       |
+| body_xyz    | `BODIES` positions (n, 3), world frame, m           | finite       |
+| body_quat   | `BODIES` orientations (n, 4), w, x, y, z            | [-1, 1]      |
 
 | sensor      | meaning                                   | range  |
 |-------------|-------------------------------------------|--------|
@@ -36,7 +38,8 @@ teleport) and no camera.
 Episodes never end. Oracle: value iteration over the discrete positions with the same rules
 (`lattice.lattice_oracle` on `Arm1DRules`): step to position 3, then stay.
 
-Version history: v1, first version (mujoco 4.0.1).
+Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
+`body_quat`) in the observation, for the recorder and Rerun.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ import numpy as np
 from schemas.specs import ArraySpec
 
 from .base import Arrays, Task, World
+from .bodies import BodyPoses, body_specs
 from .lattice import LatticePreprocess, LatticeReward, LatticeWorld, lattice_oracle, one_hot
 from .mujoco_util import import_mujoco, load_model, physics_steps
 
@@ -62,6 +66,8 @@ __all__ = [
 
 MODEL_FILE = "arm1d.xml"
 """The MJCF model under world_procs/models/."""
+BODIES = ("link",)
+"""The robot's one moving body (the link)."""
 N_POSITIONS = 5
 """Discrete joint positions (the CoroBot task's handful of states)."""
 POSITION_ANGLES = np.linspace(-1.0, 1.0, N_POSITIONS)
@@ -105,6 +111,7 @@ class Arm1DPhysics:
         self.mujoco = import_mujoco()
         self.model = load_model(MODEL_FILE)
         self.data = self.mujoco.MjData(self.model)
+        self._bodies = BodyPoses(self.model, BODIES)
         joint = self.model.joint(JOINT)
         self._qpos = int(joint.qposadr[0])
         self._qvel = int(joint.dofadr[0])
@@ -116,6 +123,10 @@ class Arm1DPhysics:
         m.actuator_gainprm[self._act, 0] = kp
         m.actuator_biasprm[self._act, 1:3] = (-kp, -kv)
         m.actuator_forcerange[self._act] = (-torque_limit, torque_limit)
+
+    def body_poses(self) -> Arrays:
+        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
+        return self._bodies.arrays(self.data)
 
     @property
     def timestep(self) -> float:
@@ -160,6 +171,7 @@ class Arm1DWorld(World):
         "angle": ArraySpec("angle", (1,), "float64"),
         "velocity": ArraySpec("velocity", (1,), "float64"),
         "effort": ArraySpec("effort", (1,), "float64"),
+        **body_specs(BODIES),
     }
     command_spec: ClassVar[dict[str, ArraySpec]] = {
         "step": ArraySpec("step", (1,), "int64"),
@@ -202,6 +214,7 @@ class Arm1DWorld(World):
             "angle": np.array([p.angle]),
             "velocity": np.array([p.velocity]),
             "effort": np.array([effort]),
+            **p.body_poses(),
         }
 
     def reset(self, *, seed: int | None = None) -> Arrays:

@@ -21,6 +21,8 @@ camera only renders GIFs).
 | joints      | waist, shoulder, elbow angles, rad                  | joint ranges      |
 | velocity    | the joints' angular velocities, rad/s               | finite            |
 | effort      | total move the last command asked for               | [0, 6]            |
+| body_xyz    | `BODIES` positions (n, 3), world frame, m           | finite            |
+| body_quat   | `BODIES` orientations (n, 4), w, x, y, z            | [-1, 1]           |
 
 | sensor      | meaning                                                   | range  |
 |-------------|-----------------------------------------------------------|--------|
@@ -39,7 +41,8 @@ camera only renders GIFs).
 Episodes never end. Oracle: value iteration over the grid's rules (`lattice.lattice_oracle` on
 `Arm3DRules`).
 
-Version history: v1, first version (mujoco 4.0.1).
+Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
+`body_quat`) in the observation, for the recorder and Rerun.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ import numpy as np
 from schemas.specs import ArraySpec
 
 from .base import Arrays, Task, World
+from .bodies import BodyPoses, body_specs
 from .lattice import LatticePreprocess, LatticeReward, LatticeWorld, lattice_oracle, one_hot
 from .mujoco_util import import_mujoco, load_model, physics_steps
 
@@ -69,6 +73,8 @@ __all__ = [
 
 MODEL_FILE = "arm3d.xml"
 """The MJCF model under world_procs/models/."""
+BODIES = ("waist", "upper", "fore")
+"""The arm's links, base to hand: their poses go in the observation."""
 SHAPE = (5, 5, 2)
 """Cells along x, y and z: the WAM task's 50 states."""
 N_CELLS = int(np.prod(SHAPE))
@@ -161,6 +167,7 @@ class Arm3DPhysics:
         self.mujoco = import_mujoco()
         m = self.model = load_model(MODEL_FILE)
         self.data = self.mujoco.MjData(m)
+        self._bodies = BodyPoses(self.model, BODIES)
         self._qpos = [int(m.joint(j).qposadr[0]) for j in JOINTS]
         self._qvel = [int(m.joint(j).dofadr[0]) for j in JOINTS]
         self._act = [int(m.actuator(j).id) for j in JOINTS]
@@ -178,6 +185,10 @@ class Arm3DPhysics:
     def place_goal(self, xyz: np.ndarray) -> None:
         """Moves the (visual only) goal marker to `xyz`."""
         self.model.site_pos[self._goal] = xyz
+
+    def body_poses(self) -> Arrays:
+        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
+        return self._bodies.arrays(self.data)
 
     @property
     def timestep(self) -> float:
@@ -233,6 +244,7 @@ class Arm3DWorld(World):
         "joints": ArraySpec("joints", (3,), "float64"),
         "velocity": ArraySpec("velocity", (3,), "float64"),
         "effort": ArraySpec("effort", (1,), "float64"),
+        **body_specs(BODIES),
     }
     command_spec: ClassVar[dict[str, ArraySpec]] = {
         "step": ArraySpec("step", (3,), "int64"),
@@ -283,6 +295,7 @@ class Arm3DWorld(World):
             "joints": p.joints,
             "velocity": p.velocity,
             "effort": np.array([effort]),
+            **p.body_poses(),
         }
 
     def reset(self, *, seed: int | None = None) -> Arrays:

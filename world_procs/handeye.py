@@ -20,6 +20,8 @@ the seed: the arm starts at rest at a pair of target angles drawn from it.
 | xyz         | hand position, world frame (z up), m            | finite        |
 | image       | the eye's frame, uint8 RGB, row 0 at the top    | 0..255        |
 | effort      | total step the last command asked for           | [0, 4]        |
+| body_xyz    | `BODIES` positions (n, 3), world frame, m       | finite        |
+| body_quat   | `BODIES` orientations (n, 4), w, x, y, z        | [-1, 1]       |
 
 | sensor            | meaning                                                     | range  |
 |-------------------|-------------------------------------------------------------|--------|
@@ -38,7 +40,8 @@ the seed: the arm starts at rest at a pair of target angles drawn from it.
 Episodes never end. Oracle: value iteration over the 25 joint cells (`lattice.lattice_oracle`),
 each cell worth the reward its own frame gives, rendered once at rest on first use.
 
-Version history: v1, first version (mujoco 4.0.1).
+Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
+`body_quat`) in the observation, for the recorder and Rerun.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ import numpy as np
 from schemas.specs import ArraySpec
 
 from .base import Arrays, RewardCalc, Task, World
+from .bodies import BodyPoses, body_specs
 from .camera import Camera
 from .camera_sensors import (
     FRAME,
@@ -75,6 +79,8 @@ __all__ = [
 
 MODEL_FILE = "handeye.xml"
 """The MJCF model under world_procs/models/."""
+BODIES = ("pan", "link")
+"""The arm's links, base to hand: their poses go in the observation."""
 EYE = "eye"
 """The camera the agent sees through."""
 VIEW_CAMERA = "side"
@@ -148,6 +154,7 @@ class HandEyePhysics:
         self.mujoco = import_mujoco()
         m = self.model = load_model(MODEL_FILE)
         self.data = self.mujoco.MjData(m)
+        self._bodies = BodyPoses(self.model, BODIES)
         self._qpos = [int(m.joint(j).qposadr[0]) for j in JOINTS]
         self._qvel = [int(m.joint(j).dofadr[0]) for j in JOINTS]
         self._act = [int(m.actuator(j).id) for j in JOINTS]
@@ -160,6 +167,10 @@ class HandEyePhysics:
             self.model.actuator_gainprm[a, 0] = kp
             self.model.actuator_biasprm[a, 1:3] = (-kp, -kv)
             self.model.actuator_forcerange[a] = (-torque_limit, torque_limit)
+
+    def body_poses(self) -> Arrays:
+        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
+        return self._bodies.arrays(self.data)
 
     @property
     def timestep(self) -> float:
@@ -220,6 +231,7 @@ class HandEyeWorld(World):
         "xyz": ArraySpec("xyz", (3,), "float64"),
         "image": image_spec(),
         "effort": ArraySpec("effort", (1,), "float64"),
+        **body_specs(BODIES),
     }
     command_spec: ClassVar[dict[str, ArraySpec]] = {
         "step": ArraySpec("step", (2,), "int64"),
@@ -265,6 +277,7 @@ class HandEyeWorld(World):
             "xyz": p.hand,
             "image": p.render(),
             "effort": np.array([effort]),
+            **p.body_poses(),
         }
 
     def reset(self, *, seed: int | None = None) -> Arrays:

@@ -22,12 +22,15 @@ Frames: z-up ENU (MuJoCo's); the MAVLink world converts its NED positions with
 | velocity    | linear velocity, ENU, m/s                        | finite        |
 | attitude    | orientation quaternion (w, x, y, z)              | [-1, 1]       |
 | effort      | total move the last command asked for            | [0, 6]        |
+| body_xyz    | `BODIES` positions (n, 3), world frame, m        | finite        |
+| body_quat   | `BODIES` orientations (n, 4), w, x, y, z         | [-1, 1]       |
 
 Sensors, actions and reward: see `world_procs.quad_grid` (8 sensors, 6 actions).
 
 Episodes never end. Oracle: value iteration over the grid's rules (`quad_grid.grid_oracle`).
 
-Version history: v1, first version (mujoco 4.0.1).
+Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
+`body_quat`) in the observation, for the recorder and Rerun.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ import numpy as np
 from schemas.specs import ArraySpec
 
 from .base import Arrays, Task, World
+from .bodies import BodyPoses, body_specs
 from .mujoco_util import import_mujoco, load_model, physics_steps
 from .quad_grid import (
     FAMILY,
@@ -57,6 +61,8 @@ __all__ = ["CascadedPid", "Quad3DPhysics", "Quad3DWorld", "make_task"]
 MODEL_FILE = "quad3d.xml"
 """The MJCF model under world_procs/models/."""
 BODY = "quad"
+BODIES = (BODY,)
+"""The vehicle's one body, whose pose goes in the observation."""
 JOINT = "root"
 ROTORS = ("rotor_fl", "rotor_fr", "rotor_rl", "rotor_rr")
 """Rotor actuators (and their sites), in the order of the mixer's columns."""
@@ -102,6 +108,7 @@ class Quad3DPhysics:
         self.mujoco = import_mujoco()
         m = self.model = load_model(MODEL_FILE)
         self.data = self.mujoco.MjData(m)
+        self._bodies = BodyPoses(self.model, BODIES)
         body = m.body(BODY)
         self._body = int(body.id)
         joint = m.joint(JOINT)
@@ -131,6 +138,10 @@ class Quad3DPhysics:
         self.mix = np.array(columns).T
         """Maps the four rotor thrusts to (thrust, torque x, y, z) in the body frame."""
         self.unmix = np.linalg.inv(self.mix)
+
+    def body_poses(self) -> Arrays:
+        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
+        return self._bodies.arrays(self.data)
 
     @property
     def timestep(self) -> float:
@@ -286,6 +297,7 @@ class Quad3DWorld(World):
         "velocity": ArraySpec("velocity", (3,), "float64"),
         "attitude": ArraySpec("attitude", (4,), "float64"),
         "effort": ArraySpec("effort", (1,), "float64"),
+        **body_specs(BODIES),
     }
     command_spec: ClassVar[dict[str, ArraySpec]] = {
         "step": ArraySpec("step", (3,), "int64"),
@@ -327,6 +339,7 @@ class Quad3DWorld(World):
             "velocity": p.velocity,
             "attitude": p.quaternion,
             "effort": np.array([effort]),
+            **p.body_poses(),
         }
 
     def reset(self, *, seed: int | None = None) -> Arrays:

@@ -27,6 +27,8 @@ rest in a pose drawn from it, hiding.
 | image       | the forward camera's frame, uint8 RGB               | 0..255            |
 | seek        | 1 while seeking (busy views pay), 0 while hiding    | {0, 1}            |
 | effort      | total action the last command asked for             | [0, 4]            |
+| body_xyz    | `BODIES` positions (n, 3), world frame, m           | finite            |
+| body_quat   | `BODIES` orientations (n, 4), w, x, y, z            | [-1, 1]           |
 
 | sensor            | meaning                                                   | range  |
 |-------------------|-----------------------------------------------------------|--------|
@@ -47,7 +49,8 @@ Episodes never end. Oracle: value iteration over the 72 poses for each mode, eac
 its rendered frame's reward at rest (rendered once on first use); it follows the current
 mode's plan and ignores the coming switch (a switch every few hundred steps costs it little).
 
-Version history: v1, first version (mujoco 4.0.1).
+Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
+`body_quat`) in the observation, for the recorder and Rerun.
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ import numpy as np
 from schemas.specs import ArraySpec
 
 from .base import Arrays, RewardCalc, Task, World
+from .bodies import BodyPoses, body_specs
 from .camera import Camera
 from .camera_sensors import (
     FRAME,
@@ -87,6 +91,8 @@ __all__ = [
 
 MODEL_FILE = "visual_search.xml"
 """The MJCF model under world_procs/models/."""
+BODIES = ("robot",)
+"""The robot's one body (chassis, wheels, mast, eye)."""
 EYE = "eye"
 """The robot's forward camera, what the agent sees through."""
 VIEW_CAMERA = "overhead"
@@ -192,9 +198,14 @@ class VisualSearchPhysics:
         self.mujoco = import_mujoco()
         m = self.model = load_model(MODEL_FILE)
         self.data = self.mujoco.MjData(m)
+        self._bodies = BodyPoses(self.model, BODIES)
         self._qpos = [int(m.joint(j).qposadr[0]) for j in ("x", "y", "yaw")]
         self._act = slice(int(m.actuator("x").id), int(m.actuator("yaw").id) + 1)
         self._eye: Camera | None = None
+
+    def body_poses(self) -> Arrays:
+        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
+        return self._bodies.arrays(self.data)
 
     @property
     def timestep(self) -> float:
@@ -277,6 +288,7 @@ class VisualSearchWorld(World):
         "image": image_spec(),
         "seek": ArraySpec("seek", (1,), "int64"),
         "effort": ArraySpec("effort", (1,), "float64"),
+        **body_specs(BODIES),
     }
     command_spec: ClassVar[dict[str, ArraySpec]] = {
         "step": ArraySpec("step", (2,), "int64"),
@@ -320,6 +332,7 @@ class VisualSearchWorld(World):
             "image": p.render(),
             "seek": np.array([(self._steps // self.switch_steps) % 2], dtype=np.int64),
             "effort": np.array([effort]),
+            **p.body_poses(),
         }
 
     def reset(self, *, seed: int | None = None) -> Arrays:

@@ -308,6 +308,7 @@ def test_rrd_of_a_quad3d_run_holds_the_body_pose_every_step(tmp_path):
     )
     assert run.returncode == 0, run.stderr
     rows, _, columns = _convert(log, tmp_path / "quad.rrd")
-    assert rows["/world/body"] == 40
-    assert {"Transform3D:translation", "Transform3D:quaternion"} <= columns["/world/body"]
+    assert rows["/world/quad"] == 40
+    assert {"Transform3D:translation", "Transform3D:quaternion"} <= columns["/world/quad"]
+    assert "/world/body" not in rows  # the named body replaces the anonymous one
     assert rows["/world/path"] == 40

@@ -150,8 +150,9 @@ def test_visual_search_run_completes_and_its_log_shows_poses_and_frames(tmp_path
     assert summary["world"] == "visual_search" and summary["rewards_received"] == 40
     out = _becca(["replay", str(log), "--rrd", str(tmp_path / "vs.rrd")]).stdout
     entities = json.loads(out.strip().splitlines()[-1])["entities"]
-    assert entities["world/body"] >= 40  # the robot's pose, every step
-    assert entities["obs/image"] == entities["world/body"]  # and its camera's frame
+    assert entities["world/robot"] >= 40  # the robot body's pose, every step
+    assert entities["obs/image"] == entities["world/robot"]  # and its camera's frame
+    assert entities["world/robot/chassis"] == 1  # its shapes, once
 
 
 def test_camera_backend_and_frames():
