@@ -58,10 +58,12 @@ def _chunks(rrd: Path) -> Iterator[tuple[str, bool, dict[str, list]]]:
 def test_every_link_has_a_transform_at_every_step_and_moves(arm3d_rrd):
     steps: dict[str, list[int]] = {b: [] for b in LINKS}
     xyz: dict[str, list[list[float]]] = {b: [] for b in LINKS}
+    quat: dict[str, list[list[float]]] = {b: [] for b in LINKS}
     for path, static, cols in _chunks(arm3d_rrd):
         if path in LINKS and not static:
             steps[path] += cols["step"]
             xyz[path] += [t[0] for t in cols["Transform3D:translation"]]
+            quat[path] += [q[0] for q in cols["Transform3D:quaternion"]]
     for link in LINKS:
         assert sorted(steps[link]) == list(range(STEPS)), link
     assert "/world/body" not in {p for p, _, _ in _chunks(arm3d_rrd)}  # bodies replace it
@@ -69,6 +71,7 @@ def test_every_link_has_a_transform_at_every_step_and_moves(arm3d_rrd):
     waist = np.array(xyz["/world/waist"])
     assert np.ptp(fore, axis=0).max() > 0.05  # the elbow travelled over the run
     np.testing.assert_allclose(waist, [[0.0, 0.0, 0.3]] * STEPS, atol=1e-6)  # the waist stays put
+    assert np.ptp(np.array(quat["/world/upper"]), axis=0).max() > 0.05  # but the upper arm turns
 
 
 def test_link_shapes_are_static_and_sized_from_the_model(arm3d_rrd):
