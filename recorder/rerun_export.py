@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from mcap.records import Message as McapMessage
 
-from schemas.errors import MessageRejected
+from schemas.errors import BeccaError, MessageRejected
 from schemas.messages import Action, Command, Control, Observation, Reward, Sensors, Stats, decode
-from world_procs.bodies import BODY_QUAT, BODY_XYZ, Scene
+from world_procs.bodies import BODY_QUAT, BODY_XYZ, Scene, scene_for_task
 
 from .reader import LogReader
 from .rerun_bodies import log_poses, log_scene
@@ -250,9 +250,6 @@ class RerunSink:
 
 def task_scene(task: str) -> Scene | None:
     """The body shapes of `task`'s world, or None (no task, no bodies, or a world not here)."""
-    from schemas.errors import BeccaError
-    from world_procs.bodies import scene_for_task
-
     if not task:
         return None
     try:
