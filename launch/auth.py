@@ -23,7 +23,7 @@ from pathlib import Path
 
 from schemas.keys import RunKeys
 
-from .launchfile import LaunchError, RunSpec
+from .launchfile import ROUTER, LaunchError, RunSpec
 from .zenoh_config import ZenohSettings, read_passwords
 
 __all__ = [
@@ -97,13 +97,24 @@ def _allowed(spec: RunSpec) -> dict[str, set[str]]:
     return out
 
 
+def _homes(spec: RunSpec) -> dict[str, str]:
+    """User → the machine whose certificate it must show (`becca status` may run anywhere)."""
+    out = {p.name: p.machine for p in spec.processes}
+    return out | {launcher_user(m): m for m in spec.machines}
+
+
 def access_control(spec: RunSpec) -> dict:
-    """The router's policy: a user's messages under another process's keys are dropped."""
+    """The router's policy: a user's messages under another process's keys are dropped.
+
+    With [tls], so are all of a user's messages in the run that come with another certificate of
+    the run than its machine's: every machine holds the passwords file, but only its own key.
+    """
     prefix = RunKeys(spec.run).prefix
     allowed = _allowed(spec)
     chunks = sorted({c for cs in allowed.values() for c in cs})
     tokens = {p.name: f"{prefix}/@alive/{p.name}" for p in spec.processes}
     tokens |= {launcher_user(m): f"{prefix}/@machine/{m}" for m in spec.machines}
+    homes = _homes(spec)
     rules, subjects, policies = [], [], []
     for user in users(spec):
         denied = [f"{prefix}/{c}/**" for c in chunks if c not in allowed.get(user, set())]
@@ -117,8 +128,30 @@ def access_control(spec: RunSpec) -> dict:
                 "key_exprs": denied,
             }
         )
-        subjects.append({"id": f"user-{user}", "usernames": [user]})
+        home = homes.get(user) if spec.tls_ca is not None else None
+        others = [m for m in (*spec.machines, ROUTER) if m != home] if home is not None else []
+        subject = {"id": f"user-{user}", "usernames": [user]}
+        if home is not None:  # Zenoh applies only one of the subjects that match a session
+            subject["cert_common_names"] = [home]
+        subjects.append(subject)
         policies.append({"rules": [f"deny-{user}"], "subjects": [f"user-{user}"]})
+        if not others:
+            continue
+        rules.append(
+            {
+                "id": f"deny-{user}-elsewhere",
+                "messages": GUARDED,
+                "flows": ["ingress"],
+                "permission": "deny",
+                "key_exprs": [f"{prefix}/**"],
+            }
+        )
+        subjects.append(
+            {"id": f"user-{user}-elsewhere", "usernames": [user], "cert_common_names": others}
+        )
+        policies.append(
+            {"rules": [f"deny-{user}-elsewhere"], "subjects": [f"user-{user}-elsewhere"]}
+        )
     return {
         "enabled": True,
         "default_permission": "allow",

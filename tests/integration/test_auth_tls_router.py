@@ -1,7 +1,8 @@
 """`[auth]` together with `[tls]`: every machine a client of `becca router --launch FILE` over
 mutual TLS (the router with its own certificate from `becca certs`), each process its own user.
 A run completes; a session needs both a certificate of the run's CA and its user's password to
-join; and the router's per-user policy drops actions from every user but the agent's."""
+join; and the router's per-user policy drops actions from every user but the agent's, and from
+the agent's user with another machine's certificate."""
 
 from __future__ import annotations
 
@@ -167,13 +168,14 @@ def _flood(settings: ZenohSettings, key: str, seconds: float = 1.0) -> None:
             time.sleep(0.02)
 
 
-def test_only_the_agents_user_may_publish_actions(guarded):
-    path, _, _ = guarded
+def test_only_the_agents_user_on_the_agents_machine_may_publish_actions(guarded):
+    path, tmp, _ = guarded
     action = RunKeys(RUN).action
     before = _rejected(path, "preprocess")
     _flood(_client(path, "reward"), action)  # machine A's certificate, not the agent's user
+    _flood(_with_cert(_client(path, "agent"), tmp / "certs" / "B.pem"), action)  # nor machine
     assert _rejected(path, "preprocess") == before
-    _flood(_client(path, "agent"), action)  # the agent's user: let through, and then
+    _flood(_client(path, "agent"), action)  # the agent's user on A: let through, and then
     assert _rejected(path, "preprocess") > before  # rejected by the wire contract as garbage
 
 

@@ -135,3 +135,15 @@ def test_the_tls_router_takes_its_own_certificate_and_the_runs_users(tmp_path):
     build_config(replace(listen, cfg=cfg))  # Zenoh takes it
     with pytest.raises(LaunchError, match=r"tls/HOST:PORT.*tcp/0.0.0.0:7447"):
         router_settings(spec, replace(listen, listen=("tcp/0.0.0.0:7447",)))
+
+
+def _subjects(spec) -> dict[str, dict]:
+    return {s["id"]: s for s in access_control(spec)["subjects"]}
+
+
+def test_with_tls_a_user_counts_only_with_its_machines_certificate(tmp_path):
+    subjects = _subjects(tls_spec(tmp_path))
+    assert subjects["user-agent"]["cert_common_names"] == ["robot"]
+    assert subjects["user-agent-elsewhere"]["cert_common_names"] == ["router"]
+    assert "cert_common_names" not in subjects[f"user-{STATUS_USER}"]  # it may run anywhere
+    assert "cert_common_names" not in _subjects(spec_of(tmp_path))["user-agent"]  # without TLS
