@@ -131,7 +131,7 @@ def access_control(spec: RunSpec) -> dict:
         home = homes.get(user) if spec.tls_ca is not None else None
         others = [m for m in (*spec.machines, ROUTER) if m != home] if home is not None else []
         subject = {"id": f"user-{user}", "usernames": [user]}
-        if home is not None:  # Zenoh applies only one of the subjects that match a session
+        if home is not None:  # Zenoh 1.10 applied only one of two overlapping subjects (tried)
             subject["cert_common_names"] = [home]
         subjects.append(subject)
         policies.append({"rules": [f"deny-{user}"], "subjects": [f"user-{user}"]})
