@@ -113,9 +113,9 @@ from a lot, coarse enough that each bin is visited often in a few thousand steps
 ACTION_LEVELS = 5
 """Action channels per Box action element: low, half-low, middle, half-high, high."""
 ACTIVE_THRESHOLD = 0.1
+"""An action channel counts as active above this (BECCA's deliberate actions are 1)."""
 RANDOM_ACTION = int(np.iinfo(np.int64).min)
 """Command value meaning "no channel active, draw an action" (no real action is this low)."""
-"""An action channel counts as active above this (BECCA's deliberate actions are 1)."""
 UNBOUNDED_FALLBACK = 10.0
 """Range (+-) assumed for an infinite Box bound of an environment not in `KNOWN_ENVS`."""
 ORACLE_DISCOUNT = 0.99
