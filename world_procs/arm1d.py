@@ -50,10 +50,17 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from .base import Arrays, Task, World
-from .bodies import BodyPoses, body_specs
-from .lattice import LatticePreprocess, LatticeReward, LatticeWorld, lattice_oracle, one_hot
-from .mujoco_util import import_mujoco, load_model, physics_steps
+from .base import Arrays, Task
+from .lattice import (
+    LatticePreprocess,
+    LatticeReward,
+    LatticeWorld,
+    lattice_oracle,
+    one_hot,
+    step_command_spec,
+)
+from .mujoco_util import ServoPhysics
+from .servo_world import JointServoWorld, observation_spec
 
 __all__ = [
     "Arm1DPhysics",
@@ -88,7 +95,7 @@ KV = 1.6
 TORQUE_LIMIT = 2.0
 """Most servo torque, N m: a two-position move saturates it, so moves take physical time."""
 JOINT = "shoulder"
-ACTUATOR = "shoulder"
+"""The arm's one joint, and its servo."""
 
 
 class Arm1DRules(LatticeWorld):
@@ -104,56 +111,16 @@ class Arm1DRules(LatticeWorld):
     JUMP_PROBABILITY = 0.0
 
 
-class Arm1DPhysics:
-    """The arm's MuJoCo model and data, with named accessors for the one joint and its servo."""
+class Arm1DPhysics(ServoPhysics):
+    """The arm's MuJoCo model and data: the one joint (`joints`, `velocity`) and its servo."""
 
     def __init__(self) -> None:
-        self.mujoco = import_mujoco()
-        self.model = load_model(MODEL_FILE)
-        self.data = self.mujoco.MjData(self.model)
-        self._bodies = BodyPoses(self.model, BODIES)
-        joint = self.model.joint(JOINT)
-        self._qpos = int(joint.qposadr[0])
-        self._qvel = int(joint.dofadr[0])
-        self._act = int(self.model.actuator(ACTUATOR).id)
-
-    def set_servo(self, kp: float, kv: float, torque_limit: float) -> None:
-        """Sets the position servo's gains: force = kp (ctrl - angle) - kv velocity, clipped."""
-        m = self.model
-        m.actuator_gainprm[self._act, 0] = kp
-        m.actuator_biasprm[self._act, 1:3] = (-kp, -kv)
-        m.actuator_forcerange[self._act] = (-torque_limit, torque_limit)
-
-    def body_poses(self) -> Arrays:
-        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
-        return self._bodies.arrays(self.data)
-
-    @property
-    def timestep(self) -> float:
-        """The physics step, s."""
-        return float(self.model.opt.timestep)
+        super().__init__(MODEL_FILE, BODIES, (JOINT,))
 
     @property
     def angle(self) -> float:
         """Joint angle, rad."""
-        return float(self.data.qpos[self._qpos])
-
-    @property
-    def velocity(self) -> float:
-        """Joint angular velocity, rad/s."""
-        return float(self.data.qvel[self._qvel])
-
-    def reset(self, angle: float) -> None:
-        """Puts the arm at rest at `angle`, with the servo holding it there."""
-        self.mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self._qpos] = angle
-        self.data.ctrl[self._act] = angle
-        self.mujoco.mj_forward(self.model, self.data)
-
-    def step(self, target_angle: float, n: int) -> None:
-        """Commands the servo to `target_angle` and advances `n` physics steps."""
-        self.data.ctrl[self._act] = target_angle
-        self.mujoco.mj_step(self.model, self.data, nstep=n)
+        return float(self.joints[0])
 
 
 def nearest_position(angle: float) -> int:
@@ -161,22 +128,19 @@ def nearest_position(angle: float) -> int:
     return int(np.argmin(np.abs(POSITION_ANGLES - angle)))
 
 
-class Arm1DWorld(World):
+class Arm1DWorld(JointServoWorld[Arm1DPhysics]):
     """The physical arm: a servo target on the discrete positions, moved by `Arm1DRules`."""
 
     family = "arm1d"
-    obs_spec: ClassVar[dict[str, ArraySpec]] = {
-        "position": ArraySpec("position", (1,), "int64"),
-        "target": ArraySpec("target", (1,), "int64"),
-        "angle": ArraySpec("angle", (1,), "float64"),
-        "velocity": ArraySpec("velocity", (1,), "float64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-        **body_specs(BODIES),
-    }
-    command_spec: ClassVar[dict[str, ArraySpec]] = {
-        "step": ArraySpec("step", (1,), "int64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-    }
+    obs_spec: ClassVar[dict[str, ArraySpec]] = observation_spec(
+        1,
+        {
+            "angle": ArraySpec("angle", (1,), "float64"),
+            "velocity": ArraySpec("velocity", (1,), "float64"),
+        },
+        BODIES,
+    )
+    command_spec: ClassVar[dict[str, ArraySpec]] = step_command_spec(1)
 
     def __init__(
         self,
@@ -185,54 +149,19 @@ class Arm1DWorld(World):
         kv: float = KV,
         torque_limit: float = TORQUE_LIMIT,
     ) -> None:
-        """Loads the model and checks the step ratio.
+        """Loads the model, sets the servos and checks the step ratio (see `JointServoWorld`)."""
+        super().__init__(Arm1DPhysics(), Arm1DRules(), control_timestep, kp, kv, torque_limit)
 
-        Args:
-            control_timestep: Simulated seconds per agent step, a multiple of the physics step.
-            kp: Servo stiffness, N m/rad.
-            kv: Servo damping, N m s/rad.
-            torque_limit: Most servo torque, N m.
-        """
-        self.physics: Arm1DPhysics | None = Arm1DPhysics()
-        self.physics.set_servo(kp, kv, torque_limit)
-        self.n_physics_steps = physics_steps(control_timestep, self.physics.timestep)
-        self.control_timestep = control_timestep
-        self.rules = Arm1DRules()
-        self._rng = np.random.default_rng()
-        self._target = 0
+    def _joint_angles(self, cell: np.ndarray) -> np.ndarray:
+        """The angle of the discrete position `cell`."""
+        return POSITION_ANGLES[cell]
 
-    def _live(self) -> Arm1DPhysics:
-        if self.physics is None:
-            raise RuntimeError("Arm1DWorld is closed; make a new one")
-        return self.physics
-
-    def _obs(self, effort: float) -> Arrays:
-        p = self._live()
+    def _sense(self, physics: Arm1DPhysics) -> Arrays:
         return {
-            "position": np.array([nearest_position(p.angle)], dtype=np.int64),
-            "target": np.array([self._target], dtype=np.int64),
-            "angle": np.array([p.angle]),
-            "velocity": np.array([p.velocity]),
-            "effort": np.array([effort]),
-            **p.body_poses(),
+            "position": np.array([nearest_position(physics.angle)], dtype=np.int64),
+            "angle": physics.joints,
+            "velocity": physics.velocity,
         }
-
-    def reset(self, *, seed: int | None = None) -> Arrays:
-        """Puts the arm at rest at a position drawn from the seed."""
-        self._rng = np.random.default_rng(seed)
-        self._target = int(self._rng.integers(N_POSITIONS))
-        self._live().reset(float(POSITION_ANGLES[self._target]))
-        return self._obs(0.0)
-
-    def step(self, command: Arrays) -> Arrays:
-        """Moves the servo target by the commanded step and lets the arm follow."""
-        self._target = int(self.rules.move(np.array([self._target]), command["step"])[0])
-        self._live().step(float(POSITION_ANGLES[self._target]), self.n_physics_steps)
-        return self._obs(float(command["effort"][0]))
-
-    def close(self) -> None:
-        """Drops the model and data (idempotent)."""
-        self.physics = None
 
 
 class Arm1DPreprocess(LatticePreprocess):

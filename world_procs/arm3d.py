@@ -54,10 +54,17 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from .base import Arrays, Task, World
-from .bodies import BodyPoses, body_specs
-from .lattice import LatticePreprocess, LatticeReward, LatticeWorld, lattice_oracle, one_hot
-from .mujoco_util import import_mujoco, load_model, physics_steps
+from .base import Arrays, Task
+from .lattice import (
+    LatticePreprocess,
+    LatticeReward,
+    LatticeWorld,
+    lattice_oracle,
+    one_hot,
+    step_command_spec,
+)
+from .mujoco_util import ServoPhysics
+from .servo_world import JointServoWorld, observation_spec
 
 __all__ = [
     "Arm3DPhysics",
@@ -160,50 +167,17 @@ class Arm3DRules(LatticeWorld):
     JUMP_PROBABILITY = 0.0
 
 
-class Arm3DPhysics:
-    """The arm's MuJoCo model and data, with named accessors for its joints, servos and hand."""
+class Arm3DPhysics(ServoPhysics):
+    """The arm's MuJoCo model and data: its joints and servos, its hand and the goal marker."""
 
     def __init__(self) -> None:
-        self.mujoco = import_mujoco()
-        m = self.model = load_model(MODEL_FILE)
-        self.data = self.mujoco.MjData(m)
-        self._bodies = BodyPoses(self.model, BODIES)
-        self._qpos = [int(m.joint(j).qposadr[0]) for j in JOINTS]
-        self._qvel = [int(m.joint(j).dofadr[0]) for j in JOINTS]
-        self._act = [int(m.actuator(j).id) for j in JOINTS]
-        self._hand = int(m.site("hand").id)
-        self._goal = int(m.site("goal").id)
-
-    def set_servos(self, kp: float, kv: float, torque_limit: float) -> None:
-        """Sets every joint servo's gains: torque = kp (target - angle) - kv velocity, clipped."""
-        m = self.model
-        for a in self._act:
-            m.actuator_gainprm[a, 0] = kp
-            m.actuator_biasprm[a, 1:3] = (-kp, -kv)
-            m.actuator_forcerange[a] = (-torque_limit, torque_limit)
+        super().__init__(MODEL_FILE, BODIES, JOINTS)
+        self._hand = int(self.model.site("hand").id)
+        self._goal = int(self.model.site("goal").id)
 
     def place_goal(self, xyz: np.ndarray) -> None:
         """Moves the (visual only) goal marker to `xyz`."""
         self.model.site_pos[self._goal] = xyz
-
-    def body_poses(self) -> Arrays:
-        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
-        return self._bodies.arrays(self.data)
-
-    @property
-    def timestep(self) -> float:
-        """The physics step, s."""
-        return float(self.model.opt.timestep)
-
-    @property
-    def joints(self) -> np.ndarray:
-        """Waist, shoulder and elbow angles, rad."""
-        return self.data.qpos[self._qpos].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """The joints' angular velocities, rad/s."""
-        return self.data.qvel[self._qvel].copy()
 
     @property
     def hand(self) -> np.ndarray:
@@ -217,39 +191,24 @@ class Arm3DPhysics:
         self.mujoco.mju_mat2Quat(quat, self.data.site_xmat[self._hand])
         return quat
 
-    def reset(self, angles: np.ndarray) -> None:
-        """Puts the arm at rest at `angles`, with the servos holding it there."""
-        self.mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self._qpos] = angles
-        self.data.ctrl[self._act] = angles
-        self.mujoco.mj_forward(self.model, self.data)
 
-    def step(self, angles: np.ndarray, n: int) -> None:
-        """Commands the servos to `angles` and advances `n` physics steps."""
-        self.data.ctrl[self._act] = angles
-        self.mujoco.mj_step(self.model, self.data, nstep=n)
-
-
-class Arm3DWorld(World):
+class Arm3DWorld(JointServoWorld[Arm3DPhysics]):
     """The physical arm: a commanded cell moved by `Arm3DRules`, reached by IK and servos."""
 
     family = "arm3d"
     view_camera: ClassVar[str | None] = "view"
     """The camera `becca render` draws an episode from."""
-    obs_spec: ClassVar[dict[str, ArraySpec]] = {
-        "position": ArraySpec("position", (3,), "int64"),
-        "target": ArraySpec("target", (3,), "int64"),
-        "xyz": ArraySpec("xyz", (3,), "float64"),
-        "attitude": ArraySpec("attitude", (4,), "float64"),
-        "joints": ArraySpec("joints", (3,), "float64"),
-        "velocity": ArraySpec("velocity", (3,), "float64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-        **body_specs(BODIES),
-    }
-    command_spec: ClassVar[dict[str, ArraySpec]] = {
-        "step": ArraySpec("step", (3,), "int64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-    }
+    obs_spec: ClassVar[dict[str, ArraySpec]] = observation_spec(
+        3,
+        {
+            "xyz": ArraySpec("xyz", (3,), "float64"),
+            "attitude": ArraySpec("attitude", (4,), "float64"),
+            "joints": ArraySpec("joints", (3,), "float64"),
+            "velocity": ArraySpec("velocity", (3,), "float64"),
+        },
+        BODIES,
+    )
+    command_spec: ClassVar[dict[str, ArraySpec]] = step_command_spec(3)
 
     def __init__(
         self,
@@ -258,63 +217,27 @@ class Arm3DWorld(World):
         kv: float = KV,
         torque_limit: float = TORQUE_LIMIT,
     ) -> None:
-        """Loads the model, sets the servos and checks the step ratio.
-
-        Args:
-            control_timestep: Simulated seconds per agent step, a multiple of the physics step.
-            kp: Servo stiffness, N m/rad.
-            kv: Servo damping, N m s/rad.
-            torque_limit: Most servo torque, N m.
-        """
-        self.physics: Arm3DPhysics | None = Arm3DPhysics()
-        self.physics.set_servos(kp, kv, torque_limit)
-        self.physics.place_goal(cell_to_position(REWARD_CELL))
-        self.n_physics_steps = physics_steps(control_timestep, self.physics.timestep)
-        self.control_timestep = control_timestep
-        self.rules = Arm3DRules()
-        self._rng = np.random.default_rng()
-        self._target = np.zeros(len(SHAPE), dtype=np.int64)
+        """Loads the model, sets the servos and checks the step ratio (see `JointServoWorld`)."""
+        super().__init__(Arm3DPhysics(), Arm3DRules(), control_timestep, kp, kv, torque_limit)
+        self._live().place_goal(cell_to_position(REWARD_CELL))
         self._angles = {
             cell: inverse_kinematics(cell_to_position(cell)) for cell in np.ndindex(SHAPE)
         }
         """Joint angles of every cell's centre, solved once."""
 
-    def _live(self) -> Arm3DPhysics:
-        if self.physics is None:
-            raise RuntimeError("Arm3DWorld is closed; make a new one")
-        return self.physics
+    def _joint_angles(self, cell: np.ndarray) -> np.ndarray:
+        """The inverse kinematics of the cell's centre (from the table)."""
+        return self._angles[tuple(int(i) for i in cell)]
 
-    def _obs(self, effort: float) -> Arrays:
-        p = self._live()
-        xyz = p.hand
+    def _sense(self, physics: Arm3DPhysics) -> Arrays:
+        xyz = physics.hand
         return {
             "position": position_to_cell(xyz),
-            "target": self._target.copy(),
             "xyz": xyz,
-            "attitude": p.hand_quaternion,
-            "joints": p.joints,
-            "velocity": p.velocity,
-            "effort": np.array([effort]),
-            **p.body_poses(),
+            "attitude": physics.hand_quaternion,
+            "joints": physics.joints,
+            "velocity": physics.velocity,
         }
-
-    def reset(self, *, seed: int | None = None) -> Arrays:
-        """Puts the arm at rest with its hand at the centre of a cell drawn from the seed."""
-        self._rng = np.random.default_rng(seed)
-        self._target = self._rng.integers(SHAPE).astype(np.int64)
-        self._live().reset(self._angles[tuple(int(i) for i in self._target)])
-        return self._obs(0.0)
-
-    def step(self, command: Arrays) -> Arrays:
-        """Moves the commanded cell by the step and servos the arm towards it."""
-        self._target = self.rules.move(self._target, command["step"])
-        angles = self._angles[tuple(int(i) for i in self._target)]
-        self._live().step(angles, self.n_physics_steps)
-        return self._obs(float(command["effort"][0]))
-
-    def close(self) -> None:
-        """Drops the model and data (idempotent)."""
-        self.physics = None
 
 
 class Arm3DPreprocess(LatticePreprocess):

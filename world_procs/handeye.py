@@ -52,9 +52,7 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from .base import Arrays, RewardCalc, Task, World
-from .bodies import BodyPoses, body_specs
-from .camera import Camera
+from .base import Arrays, RewardCalc, Task
 from .camera_sensors import (
     FRAME,
     RenderedCellReward,
@@ -63,8 +61,9 @@ from .camera_sensors import (
     retina_sensor_names,
     retina_sensors,
 )
-from .lattice import LatticePreprocess, LatticeWorld, lattice_oracle, one_hot
-from .mujoco_util import import_mujoco, load_model, physics_steps
+from .lattice import LatticePreprocess, LatticeWorld, lattice_oracle, one_hot, step_command_spec
+from .mujoco_util import ServoPhysics
+from .servo_world import JointServoWorld, observation_spec
 
 __all__ = [
     "HandEyePhysics",
@@ -143,100 +142,36 @@ class HandEyeRules(LatticeWorld):
     JUMP_PROBABILITY = 0.0
 
 
-class HandEyePhysics:
-    """The arm's MuJoCo model and data with named accessors, and the eye that renders it.
-
-    The eye's GL context is made on first `render`, so a process that only builds the task
-    (preprocessing, reward) never touches OpenGL.
-    """
+class HandEyePhysics(ServoPhysics):
+    """The arm's MuJoCo model and data: its joints and servos, its hand, and the eye (`render`)."""
 
     def __init__(self) -> None:
-        self.mujoco = import_mujoco()
-        m = self.model = load_model(MODEL_FILE)
-        self.data = self.mujoco.MjData(m)
-        self._bodies = BodyPoses(self.model, BODIES)
-        self._qpos = [int(m.joint(j).qposadr[0]) for j in JOINTS]
-        self._qvel = [int(m.joint(j).dofadr[0]) for j in JOINTS]
-        self._act = [int(m.actuator(j).id) for j in JOINTS]
-        self._hand = int(m.site("hand").id)
-        self._eye: Camera | None = None
-
-    def set_servos(self, kp: float, kv: float, torque_limit: float) -> None:
-        """Sets both servos' gains: torque = kp (target - angle) - kv velocity, clipped."""
-        for a in self._act:
-            self.model.actuator_gainprm[a, 0] = kp
-            self.model.actuator_biasprm[a, 1:3] = (-kp, -kv)
-            self.model.actuator_forcerange[a] = (-torque_limit, torque_limit)
-
-    def body_poses(self) -> Arrays:
-        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
-        return self._bodies.arrays(self.data)
-
-    @property
-    def timestep(self) -> float:
-        """The physics step, s."""
-        return float(self.model.opt.timestep)
-
-    @property
-    def joints(self) -> np.ndarray:
-        """Pan and tilt angles, rad."""
-        return self.data.qpos[self._qpos].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Pan and tilt angular velocities, rad/s."""
-        return self.data.qvel[self._qvel].copy()
+        super().__init__(MODEL_FILE, BODIES, JOINTS, eye=EYE)
+        self._hand = int(self.model.site("hand").id)
 
     @property
     def hand(self) -> np.ndarray:
         """The hand's position in the world frame, m."""
         return self.data.site_xpos[self._hand].copy()
 
-    def reset(self, angles: np.ndarray) -> None:
-        """Puts the arm at rest at `angles`, with the servos holding it there."""
-        self.mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self._qpos] = angles
-        self.data.ctrl[self._act] = angles
-        self.mujoco.mj_forward(self.model, self.data)
 
-    def step(self, angles: np.ndarray, n: int) -> None:
-        """Commands the servos to `angles` and advances `n` physics steps."""
-        self.data.ctrl[self._act] = angles
-        self.mujoco.mj_step(self.model, self.data, nstep=n)
-
-    def render(self) -> np.ndarray:
-        """The eye's frame of the current state."""
-        if self._eye is None:
-            self._eye = Camera(self.model, EYE, FRAME, FRAME)
-        return self._eye.render(self.data)
-
-    def close(self) -> None:
-        """Frees the eye's GL context (idempotent)."""
-        if self._eye is not None:
-            self._eye.close()
-            self._eye = None
-
-
-class HandEyeWorld(World):
+class HandEyeWorld(JointServoWorld[HandEyePhysics]):
     """The arm and its eye: joint targets moved by `HandEyeRules`, reached by the servos."""
 
     family = "handeye"
     view_camera: ClassVar[str | None] = VIEW_CAMERA
     """The camera `becca render` draws an episode from."""
-    obs_spec: ClassVar[dict[str, ArraySpec]] = {
-        "position": ArraySpec("position", (2,), "int64"),
-        "target": ArraySpec("target", (2,), "int64"),
-        "joints": ArraySpec("joints", (2,), "float64"),
-        "velocity": ArraySpec("velocity", (2,), "float64"),
-        "xyz": ArraySpec("xyz", (3,), "float64"),
-        "image": image_spec(),
-        "effort": ArraySpec("effort", (1,), "float64"),
-        **body_specs(BODIES),
-    }
-    command_spec: ClassVar[dict[str, ArraySpec]] = {
-        "step": ArraySpec("step", (2,), "int64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-    }
+    obs_spec: ClassVar[dict[str, ArraySpec]] = observation_spec(
+        2,
+        {
+            "joints": ArraySpec("joints", (2,), "float64"),
+            "velocity": ArraySpec("velocity", (2,), "float64"),
+            "xyz": ArraySpec("xyz", (3,), "float64"),
+            "image": image_spec(),
+        },
+        BODIES,
+    )
+    command_spec: ClassVar[dict[str, ArraySpec]] = step_command_spec(2)
 
     def __init__(
         self,
@@ -245,59 +180,22 @@ class HandEyeWorld(World):
         kv: float = KV,
         torque_limit: float = TORQUE_LIMIT,
     ) -> None:
-        """Loads the model, sets the servos and checks the step ratio.
+        """Loads the model, sets the servos and checks the step ratio (see `JointServoWorld`)."""
+        super().__init__(HandEyePhysics(), HandEyeRules(), control_timestep, kp, kv, torque_limit)
 
-        Args:
-            control_timestep: Simulated seconds per agent step, a multiple of the physics step.
-            kp: Servo stiffness, N m/rad.
-            kv: Servo damping, N m s/rad.
-            torque_limit: Most servo torque, N m.
-        """
-        self.physics: HandEyePhysics | None = HandEyePhysics()
-        self.physics.set_servos(kp, kv, torque_limit)
-        self.n_physics_steps = physics_steps(control_timestep, self.physics.timestep)
-        self.control_timestep = control_timestep
-        self.rules = HandEyeRules()
-        self._rng = np.random.default_rng()
-        self._target = np.zeros(len(SHAPE), dtype=np.int64)
+    def _joint_angles(self, cell: np.ndarray) -> np.ndarray:
+        """The pan and tilt angles of the joint cell."""
+        return cell_angles(cell)
 
-    def _live(self) -> HandEyePhysics:
-        if self.physics is None:
-            raise RuntimeError("HandEyeWorld is closed; make a new one")
-        return self.physics
-
-    def _obs(self, effort: float) -> Arrays:
-        p = self._live()
-        joints = p.joints
+    def _sense(self, physics: HandEyePhysics) -> Arrays:
+        joints = physics.joints
         return {
             "position": nearest_cell(joints),
-            "target": self._target.copy(),
             "joints": joints,
-            "velocity": p.velocity,
-            "xyz": p.hand,
-            "image": p.render(),
-            "effort": np.array([effort]),
-            **p.body_poses(),
+            "velocity": physics.velocity,
+            "xyz": physics.hand,
+            "image": physics.render(),
         }
-
-    def reset(self, *, seed: int | None = None) -> Arrays:
-        """Puts the arm at rest at a joint cell drawn from the seed."""
-        self._rng = np.random.default_rng(seed)
-        self._target = self._rng.integers(SHAPE).astype(np.int64)
-        self._live().reset(cell_angles(self._target))
-        return self._obs(0.0)
-
-    def step(self, command: Arrays) -> Arrays:
-        """Moves the joint targets by the step, lets the arm follow, and looks."""
-        self._target = self.rules.move(self._target, command["step"])
-        self._live().step(cell_angles(self._target), self.n_physics_steps)
-        return self._obs(float(command["effort"][0]))
-
-    def close(self) -> None:
-        """Frees the eye and drops the model and data (idempotent)."""
-        if self.physics is not None:
-            self.physics.close()
-        self.physics = None
 
 
 class HandEyePreprocess(LatticePreprocess):

@@ -34,6 +34,7 @@ __all__ = [
     "TabularOracle",
     "lattice_specs",
     "lattice_oracle",
+    "step_command_spec",
     "one_hot",
     "grid1d_oracle",
 ]
@@ -63,11 +64,15 @@ def lattice_specs(ndim: int, n_noise: int = 0) -> tuple[dict[str, ArraySpec], di
     }
     if n_noise:
         obs["noise"] = ArraySpec("noise", (n_noise,), "float64")
-    command = {
+    return obs, step_command_spec(ndim)
+
+
+def step_command_spec(ndim: int) -> dict[str, ArraySpec]:
+    """The command spec of a world moved by integer steps along `ndim` axes: step and effort."""
+    return {
         "step": ArraySpec("step", (ndim,), "int64"),
         "effort": ArraySpec("effort", (1,), "float64"),
     }
-    return obs, command
 
 
 class LatticeWorld(World):

@@ -7,17 +7,36 @@ runs a world-side controller for `control_timestep` seconds per agent step and o
 The models are MJCF files under `world_procs/models/`, shipped as package data. The camera
 worlds (handeye, visual_search) render through `world_procs.camera` and turn frames into
 sensors with `world_procs.camera_sensors`.
+
+Here live the parts of `Physics` every world repeats: `MujocoPhysics` (the model and data, the
+bodies' poses, the physics step, the eye) and `ServoPhysics` (position servos on named hinge
+joints, for the arms). The `World` part they share is `world_procs.servo_world`.
 """
 
 from __future__ import annotations
 
 import importlib.resources
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from schemas.errors import BeccaError
 
-__all__ = ["DependencyNotInstalled", "import_mujoco", "load_model", "physics_steps"]
+from .base import Arrays
+from .bodies import BodyPoses
+
+if TYPE_CHECKING:  # camera imports this module, so it is imported only when an eye renders
+    from .camera import Camera
+
+__all__ = [
+    "DependencyNotInstalled",
+    "MujocoPhysics",
+    "ServoPhysics",
+    "import_mujoco",
+    "load_model",
+    "physics_steps",
+]
 
 MUJOCO_INSTALL = "uv add mujoco==4.0.1"
 """The install command a missing-MuJoCo error suggests (4.1.0 needs a mujoco-core not indexed)."""
@@ -69,3 +88,109 @@ def physics_steps(control_timestep: float, timestep: float) -> int:
             f"control_timestep={control_timestep}, timestep={timestep}, ratio={ratio:.6g}"
         )
     return n
+
+
+class MujocoPhysics:
+    """One MuJoCo model and its data, with the accessors every world's `Physics` has.
+
+    A world's `Physics` adds named accessors for its own joints, sites and actuators. The eye's
+    GL context is made on first `render`, so a process that only builds the task
+    (preprocessing, reward) never touches OpenGL.
+
+    Args:
+        model_file: The MJCF model under `world_procs/models/`.
+        bodies: The bodies whose world poses go in the observation (`body_poses`).
+        eye: The model's camera the agent sees through (`render`); None: no camera in the loop.
+    """
+
+    def __init__(self, model_file: str, bodies: tuple[str, ...], eye: str | None = None) -> None:
+        self.mujoco = import_mujoco()
+        self.model = load_model(model_file)
+        self.data = self.mujoco.MjData(self.model)
+        self._bodies = BodyPoses(self.model, bodies)
+        self._eye_name = eye
+        self._eye: Camera | None = None
+
+    def body_poses(self) -> Arrays:
+        """The world poses of the bodies, as `body_xyz` and `body_quat`."""
+        return self._bodies.arrays(self.data)
+
+    @property
+    def timestep(self) -> float:
+        """The physics step, s."""
+        return float(self.model.opt.timestep)
+
+    def render(self) -> np.ndarray:
+        """The eye's `FRAME` x `FRAME` RGB frame of the current state.
+
+        Raises:
+            ValueError: The physics has no eye.
+        """
+        if self._eye is None:
+            if self._eye_name is None:
+                raise ValueError(f"{type(self).__name__} has no eye to render from")
+            from .camera import Camera
+            from .camera_sensors import FRAME
+
+            self._eye = Camera(self.model, self._eye_name, FRAME, FRAME)
+        return self._eye.render(self.data)
+
+    def close(self) -> None:
+        """Frees the eye's GL context, if it made one (idempotent)."""
+        if self._eye is not None:
+            self._eye.close()
+            self._eye = None
+
+
+class ServoPhysics(MujocoPhysics):
+    """A MuJoCo model whose hinge joints each carry a position servo: an actuator of its name.
+
+    Args:
+        model_file: The MJCF model under `world_procs/models/`.
+        bodies: The bodies whose world poses go in the observation (`body_poses`).
+        joints: The servoed joints, in the order of `joints` and `velocity`.
+        eye: The model's camera the agent sees through (`render`); None: no camera in the loop.
+    """
+
+    def __init__(
+        self,
+        model_file: str,
+        bodies: tuple[str, ...],
+        joints: tuple[str, ...],
+        eye: str | None = None,
+    ) -> None:
+        super().__init__(model_file, bodies, eye)
+        m = self.model
+        self._qpos = [int(m.joint(j).qposadr[0]) for j in joints]
+        self._qvel = [int(m.joint(j).dofadr[0]) for j in joints]
+        self._act = [int(m.actuator(j).id) for j in joints]
+
+    def set_servos(self, kp: float, kv: float, torque_limit: float) -> None:
+        """Sets every servo's gains: torque = kp (target - angle) - kv velocity, clipped."""
+        m = self.model
+        for a in self._act:
+            m.actuator_gainprm[a, 0] = kp
+            m.actuator_biasprm[a, 1:3] = (-kp, -kv)
+            m.actuator_forcerange[a] = (-torque_limit, torque_limit)
+
+    @property
+    def joints(self) -> np.ndarray:
+        """The joints' angles, rad."""
+        return self.data.qpos[self._qpos].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The joints' angular velocities, rad/s."""
+        return self.data.qvel[self._qvel].copy()
+
+    def reset(self, angles: np.ndarray | float) -> None:
+        """Puts the robot at rest at `angles`, with the servos holding it there."""
+        self.mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._qpos] = angles
+        self.data.ctrl[self._act] = angles
+        self.mujoco.mj_forward(self.model, self.data)
+
+    def step(self, angles: np.ndarray | float, n: int) -> None:
+        """Commands the servos to `angles` and advances `n` physics steps."""
+        self.data.ctrl[self._act] = angles
+        self.mujoco.mj_step(self.model, self.data, nstep=n)

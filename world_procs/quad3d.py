@@ -42,12 +42,11 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from .base import Arrays, Task, World
-from .bodies import BodyPoses, body_specs
-from .mujoco_util import import_mujoco, load_model, physics_steps
+from .base import Arrays, Task
+from .lattice import step_command_spec
+from .mujoco_util import MujocoPhysics
 from .quad_grid import (
     FAMILY,
-    SHAPE,
     QuadGridPreprocess,
     QuadGridReward,
     QuadGridRules,
@@ -55,6 +54,7 @@ from .quad_grid import (
     grid_oracle,
     position_to_cell,
 )
+from .servo_world import ServoCellWorld, observation_spec
 
 __all__ = ["CascadedPid", "Quad3DPhysics", "Quad3DWorld", "make_task"]
 
@@ -101,14 +101,12 @@ KD_YAW = 20.0
 """Yaw loop: angular acceleration per rad/s of yaw rate, 1/s."""
 
 
-class Quad3DPhysics:
+class Quad3DPhysics(MujocoPhysics):
     """The quad's MuJoCo model and data, with named accessors for its state and rotors."""
 
     def __init__(self) -> None:
-        self.mujoco = import_mujoco()
-        m = self.model = load_model(MODEL_FILE)
-        self.data = self.mujoco.MjData(m)
-        self._bodies = BodyPoses(self.model, BODIES)
+        super().__init__(MODEL_FILE, BODIES)
+        m = self.model
         body = m.body(BODY)
         self._body = int(body.id)
         joint = m.joint(JOINT)
@@ -138,15 +136,6 @@ class Quad3DPhysics:
         self.mix = np.array(columns).T
         """Maps the four rotor thrusts to (thrust, torque x, y, z) in the body frame."""
         self.unmix = np.linalg.inv(self.mix)
-
-    def body_poses(self) -> Arrays:
-        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
-        return self._bodies.arrays(self.data)
-
-    @property
-    def timestep(self) -> float:
-        """The physics step, s."""
-        return float(self.model.opt.timestep)
 
     @property
     def position(self) -> np.ndarray:
@@ -286,23 +275,20 @@ class CascadedPid:
         return [b + scale * d for b, d in zip(base, delta, strict=True)]
 
 
-class Quad3DWorld(World):
+class Quad3DWorld(ServoCellWorld[Quad3DPhysics]):
     """The flying quad: a commanded cell moved by `QuadGridRules`, flown to by `CascadedPid`."""
 
     family = FAMILY
-    obs_spec: ClassVar[dict[str, ArraySpec]] = {
-        "position": ArraySpec("position", (3,), "int64"),
-        "target": ArraySpec("target", (3,), "int64"),
-        "xyz": ArraySpec("xyz", (3,), "float64"),
-        "velocity": ArraySpec("velocity", (3,), "float64"),
-        "attitude": ArraySpec("attitude", (4,), "float64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-        **body_specs(BODIES),
-    }
-    command_spec: ClassVar[dict[str, ArraySpec]] = {
-        "step": ArraySpec("step", (3,), "int64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-    }
+    obs_spec: ClassVar[dict[str, ArraySpec]] = observation_spec(
+        3,
+        {
+            "xyz": ArraySpec("xyz", (3,), "float64"),
+            "velocity": ArraySpec("velocity", (3,), "float64"),
+            "attitude": ArraySpec("attitude", (4,), "float64"),
+        },
+        BODIES,
+    )
+    command_spec: ClassVar[dict[str, ArraySpec]] = step_command_spec(3)
 
     def __init__(
         self, control_timestep: float = CONTROL_TIMESTEP, gust_force_std: float = GUST_FORCE_STD
@@ -315,57 +301,34 @@ class Quad3DWorld(World):
         """
         if gust_force_std < 0:
             raise ValueError(f"gust_force_std must be >= 0, got {gust_force_std}")
-        self.physics: Quad3DPhysics | None = Quad3DPhysics()
-        self.controller = CascadedPid(self.physics)
-        self.n_physics_steps = physics_steps(control_timestep, self.physics.timestep)
-        self.control_timestep = control_timestep
+        physics = Quad3DPhysics()
+        super().__init__(physics, QuadGridRules(), control_timestep)
+        self.controller = CascadedPid(physics)
         self.gust_force_std = gust_force_std
-        self.rules = QuadGridRules()
-        self._rng = np.random.default_rng()
-        self._target = np.zeros(len(SHAPE), dtype=np.int64)
 
-    def _live(self) -> Quad3DPhysics:
-        if self.physics is None:
-            raise RuntimeError("Quad3DWorld is closed; make a new one")
-        return self.physics
+    def _place(self, physics: Quad3DPhysics, cell: np.ndarray) -> None:
+        """Puts the quad hovering at the cell's centre, calm, the controller's integral cleared."""
+        physics.reset(cell_to_position(cell))
+        physics.set_gust(np.zeros(3))
+        self.controller.reset()
 
-    def _obs(self, effort: float) -> Arrays:
-        p = self._live()
-        xyz = p.position
+    def _follow(self, physics: Quad3DPhysics, cell: np.ndarray) -> None:
+        """Draws this step's gust, then flies towards the cell's centre with `CascadedPid`."""
+        gust = self._rng.normal(0.0, 1.0, 2) * self.gust_force_std
+        physics.set_gust(np.array([gust[0], gust[1], 0.0]))
+        goal = cell_to_position(cell).tolist()
+        for _ in range(self.n_physics_steps):
+            physics.set_rotors(self.controller.rotor_thrusts(goal))
+            physics.step()
+
+    def _sense(self, physics: Quad3DPhysics) -> Arrays:
+        xyz = physics.position
         return {
             "position": position_to_cell(xyz),
-            "target": self._target.copy(),
             "xyz": xyz,
-            "velocity": p.velocity,
-            "attitude": p.quaternion,
-            "effort": np.array([effort]),
-            **p.body_poses(),
+            "velocity": physics.velocity,
+            "attitude": physics.quaternion,
         }
-
-    def reset(self, *, seed: int | None = None) -> Arrays:
-        """Puts the quad hovering at the centre of a cell drawn from the seed."""
-        self._rng = np.random.default_rng(seed)
-        self._target = self._rng.integers(SHAPE).astype(np.int64)
-        self._live().reset(cell_to_position(self._target))
-        self._live().set_gust(np.zeros(3))
-        self.controller.reset()
-        return self._obs(0.0)
-
-    def step(self, command: Arrays) -> Arrays:
-        """Moves the commanded cell by the step and flies towards it for one control step."""
-        p = self._live()
-        self._target = self.rules.move(self._target, command["step"])
-        gust = self._rng.normal(0.0, 1.0, 2) * self.gust_force_std
-        p.set_gust(np.array([gust[0], gust[1], 0.0]))
-        goal = cell_to_position(self._target).tolist()
-        for _ in range(self.n_physics_steps):
-            p.set_rotors(self.controller.rotor_thrusts(goal))
-            p.step()
-        return self._obs(float(command["effort"][0]))
-
-    def close(self) -> None:
-        """Drops the model and data (idempotent)."""
-        self.physics = None
 
 
 def make_task(**world_kwargs: Any) -> Task:

@@ -62,11 +62,8 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from .base import Arrays, RewardCalc, Task, World
-from .bodies import BodyPoses, body_specs
-from .camera import Camera
+from .base import Arrays, RewardCalc, Task
 from .camera_sensors import (
-    FRAME,
     RenderedCellReward,
     blocks,
     gray,
@@ -74,9 +71,17 @@ from .camera_sensors import (
     retina_sensor_names,
     retina_sensors,
 )
-from .lattice import LatticePreprocess, LatticeWorld, TabularOracle, lattice_oracle, one_hot
-from .mujoco_util import import_mujoco, load_model, physics_steps
+from .lattice import (
+    LatticePreprocess,
+    LatticeWorld,
+    TabularOracle,
+    lattice_oracle,
+    one_hot,
+    step_command_spec,
+)
+from .mujoco_util import MujocoPhysics
 from .retina import VIEW_PIXELS
+from .servo_world import ServoCellWorld, observation_spec
 
 __all__ = [
     "DiffDrive",
@@ -187,30 +192,14 @@ class VisualSearchRules(LatticeWorld):
         return np.array([x, y, h], dtype=np.int64)
 
 
-class VisualSearchPhysics:
-    """The robot's MuJoCo model and data with named accessors, and its forward camera.
-
-    The camera's GL context is made on first `render`, so a process that only builds the task
-    (preprocessing, reward) never touches OpenGL.
-    """
+class VisualSearchPhysics(MujocoPhysics):
+    """The robot's MuJoCo model and data: its planar pose and drive, and its forward camera."""
 
     def __init__(self) -> None:
-        self.mujoco = import_mujoco()
-        m = self.model = load_model(MODEL_FILE)
-        self.data = self.mujoco.MjData(m)
-        self._bodies = BodyPoses(self.model, BODIES)
+        super().__init__(MODEL_FILE, BODIES, eye=EYE)
+        m = self.model
         self._qpos = [int(m.joint(j).qposadr[0]) for j in ("x", "y", "yaw")]
         self._act = slice(int(m.actuator("x").id), int(m.actuator("yaw").id) + 1)
-        self._eye: Camera | None = None
-
-    def body_poses(self) -> Arrays:
-        """The world poses of `BODIES`, as `body_xyz` and `body_quat`."""
-        return self._bodies.arrays(self.data)
-
-    @property
-    def timestep(self) -> float:
-        """The physics step, s."""
-        return float(self.model.opt.timestep)
 
     def pose(self) -> tuple[float, float, float]:
         """(x, y, yaw) of the robot, m and rad."""
@@ -231,18 +220,6 @@ class VisualSearchPhysics:
     def step(self) -> None:
         """Advances one physics step."""
         self.mujoco.mj_step(self.model, self.data)
-
-    def render(self) -> np.ndarray:
-        """The forward camera's frame of the current state."""
-        if self._eye is None:
-            self._eye = Camera(self.model, EYE, FRAME, FRAME)
-        return self._eye.render(self.data)
-
-    def close(self) -> None:
-        """Frees the camera's GL context (idempotent)."""
-        if self._eye is not None:
-            self._eye.close()
-            self._eye = None
 
 
 class DiffDrive:
@@ -274,26 +251,23 @@ class DiffDrive:
         return speed, max(-MAX_TURN_RATE, min(MAX_TURN_RATE, K_TURN * error))
 
 
-class VisualSearchWorld(World):
+class VisualSearchWorld(ServoCellWorld[VisualSearchPhysics]):
     """The robot in the room: a commanded pose moved by `VisualSearchRules`, driven to by `DiffDrive`."""
 
     family = "visual_search"
     view_camera: ClassVar[str | None] = VIEW_CAMERA
     """The camera `becca render` draws an episode from."""
-    obs_spec: ClassVar[dict[str, ArraySpec]] = {
-        "position": ArraySpec("position", (3,), "int64"),
-        "target": ArraySpec("target", (3,), "int64"),
-        "xyz": ArraySpec("xyz", (3,), "float64"),
-        "attitude": ArraySpec("attitude", (4,), "float64"),
-        "image": image_spec(),
-        "seek": ArraySpec("seek", (1,), "int64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-        **body_specs(BODIES),
-    }
-    command_spec: ClassVar[dict[str, ArraySpec]] = {
-        "step": ArraySpec("step", (2,), "int64"),
-        "effort": ArraySpec("effort", (1,), "float64"),
-    }
+    obs_spec: ClassVar[dict[str, ArraySpec]] = observation_spec(
+        3,
+        {
+            "xyz": ArraySpec("xyz", (3,), "float64"),
+            "attitude": ArraySpec("attitude", (4,), "float64"),
+            "image": image_spec(),
+            "seek": ArraySpec("seek", (1,), "int64"),
+        },
+        BODIES,
+    )
+    command_spec: ClassVar[dict[str, ArraySpec]] = step_command_spec(2)
 
     def __init__(
         self, control_timestep: float = CONTROL_TIMESTEP, switch_steps: int = SWITCH_STEPS
@@ -306,61 +280,44 @@ class VisualSearchWorld(World):
         """
         if switch_steps < 1:
             raise ValueError(f"switch_steps must be >= 1, got {switch_steps}")
-        self.physics: VisualSearchPhysics | None = VisualSearchPhysics()
-        self.drive = DiffDrive(self.physics)
-        self.n_physics_steps = physics_steps(control_timestep, self.physics.timestep)
-        self.control_timestep = control_timestep
+        physics = VisualSearchPhysics()
+        super().__init__(physics, VisualSearchRules(), control_timestep)
+        self.drive = DiffDrive(physics)
         self.switch_steps = switch_steps
-        self.rules = VisualSearchRules()
-        self._rng = np.random.default_rng()
-        self._target = np.zeros(len(SHAPE), dtype=np.int64)
         self._steps = 0
-
-    def _live(self) -> VisualSearchPhysics:
-        if self.physics is None:
-            raise RuntimeError("VisualSearchWorld is closed; make a new one")
-        return self.physics
-
-    def _obs(self, effort: float) -> Arrays:
-        p = self._live()
-        x, y, yaw = p.pose()
-        return {
-            "position": nearest_pose(np.array([x, y]), yaw),
-            "target": self._target.copy(),
-            "xyz": np.array([x, y, 0.0]),
-            "attitude": np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]),
-            "image": p.render(),
-            "seek": np.array([(self._steps // self.switch_steps) % 2], dtype=np.int64),
-            "effort": np.array([effort]),
-            **p.body_poses(),
-        }
 
     def reset(self, *, seed: int | None = None) -> Arrays:
         """Puts the robot at rest in a pose drawn from the seed, hiding."""
-        self._rng = np.random.default_rng(seed)
-        self._target = self._rng.integers(SHAPE).astype(np.int64)
         self._steps = 0
-        x, y = cell_to_position(self._target)
-        self._live().reset(float(x), float(y), heading_angle(int(self._target[2])))
-        return self._obs(0.0)
+        return super().reset(seed=seed)
 
     def step(self, command: Arrays) -> Arrays:
         """Moves the commanded pose, drives towards it for one control step, and looks."""
-        p = self._live()
-        self._target = self.rules.move(self._target, command["step"])
-        gx, gy = (float(v) for v in cell_to_position(self._target))
-        gyaw = heading_angle(int(self._target[2]))
-        for _ in range(self.n_physics_steps):
-            p.set_drive(*self.drive.command(gx, gy, gyaw))
-            p.step()
         self._steps += 1
-        return self._obs(float(command["effort"][0]))
+        return super().step(command)
 
-    def close(self) -> None:
-        """Frees the camera and drops the model and data (idempotent)."""
-        if self.physics is not None:
-            self.physics.close()
-        self.physics = None
+    def _place(self, physics: VisualSearchPhysics, cell: np.ndarray) -> None:
+        """Puts the robot at rest on the pose's floor cell, facing its heading."""
+        x, y = cell_to_position(cell)
+        physics.reset(float(x), float(y), heading_angle(int(cell[2])))
+
+    def _follow(self, physics: VisualSearchPhysics, cell: np.ndarray) -> None:
+        """Steers towards the pose with `DiffDrive`, every physics step of the control step."""
+        gx, gy = (float(v) for v in cell_to_position(cell))
+        gyaw = heading_angle(int(cell[2]))
+        for _ in range(self.n_physics_steps):
+            physics.set_drive(*self.drive.command(gx, gy, gyaw))
+            physics.step()
+
+    def _sense(self, physics: VisualSearchPhysics) -> Arrays:
+        x, y, yaw = physics.pose()
+        return {
+            "position": nearest_pose(np.array([x, y]), yaw),
+            "xyz": np.array([x, y, 0.0]),
+            "attitude": np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]),
+            "image": physics.render(),
+            "seek": np.array([(self._steps // self.switch_steps) % 2], dtype=np.int64),
+        }
 
 
 class VisualSearchPreprocess(LatticePreprocess):

@@ -1,34 +1,19 @@
-"""The MuJoCo robot worlds arm3d, handeye and visual_search: models, controllers, seeds, oracles."""
+"""The MuJoCo robot worlds arm3d, handeye and visual_search: models, controllers, seeds, cameras.
+
+Their oracles and whole `becca` runs are tested with the other MuJoCo worlds in test_mujoco_worlds.py.
+"""
 
 from __future__ import annotations
-
-import json
-import os
-import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("mujoco", reason="the MuJoCo worlds need mujoco (uv add mujoco==4.0.1)")
 
-from agent_proc.random_agent import RandomAgent  # noqa: E402
+from mujoco_runs import assert_seeds_reproduce_and_differ, becca, command, summary  # noqa: E402
+
 from world_procs import arm3d, camera, camera_sensors, handeye, visual_search  # noqa: E402
 from world_procs.registry import make  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[2]
-_SCRIPT = Path(sys.executable).with_name("becca")
-BECCA = (
-    [str(_SCRIPT)]
-    if _SCRIPT.is_file()
-    else [sys.executable, "-c", "from launch.cli import main; main()"]
-)
-
-
-def command(step, effort: float = 0.0) -> dict:
-    return {"step": np.asarray(step, dtype=np.int64), "effort": np.array([effort])}
 
 
 def test_arm3d_inverse_kinematics_puts_the_hand_on_every_cell_centre():
@@ -60,20 +45,7 @@ def test_arm3d_reaches_every_cell_in_one_agent_step():
 
 
 def test_arm3d_seeds_reproduce_and_differ():
-    def run(seed: int) -> np.ndarray:
-        world = arm3d.Arm3DWorld()
-        obs = world.reset(seed=seed)
-        rng = np.random.default_rng(0)
-        out = []
-        for _ in range(8):
-            obs = world.step(command(rng.integers(-1, 2, 3)))
-            out.append(np.concatenate([obs["position"], obs["joints"], obs["velocity"]]))
-        world.close()
-        world.close()
-        return np.array(out)
-
-    np.testing.assert_array_equal(run(3), run(3))
-    assert any(not np.array_equal(run(3), run(s)) for s in (4, 5, 6))
+    assert_seeds_reproduce_and_differ(arm3d.Arm3DWorld, ("position", "joints", "velocity"))
 
 
 def test_arm3d_sensors_and_reward():
@@ -88,68 +60,15 @@ def test_arm3d_sensors_and_reward():
     assert calc.reward({"position": np.array([0, 0, 0]), "effort": np.ones(1)}) == -0.01
 
 
-def _score(task, policy, steps: int, seed: int) -> float:
-    obs = task.world.reset(seed=seed)
-    rewards = []
-    for _ in range(steps):
-        reward = task.reward.reward(obs)
-        rewards.append(reward)
-        obs = task.world.step(task.preprocess.command(policy(obs, reward)))
-    return float(np.mean(rewards[steps // 2 :]))
-
-
-@pytest.mark.parametrize("name", ["arm3d", "handeye", "visual_search"])
-def test_oracle_beats_random(name):
-    task = make(name)
-    pre = task.preprocess
-    rnd = RandomAgent(pre.n_sensors, pre.n_actions, seed=0)
-    for seed in (0, 1):
-        oracle = _score(task, lambda obs, r: task.oracle(obs), 40, seed)
-        chance = _score(task, lambda obs, r: rnd.step(pre.sensors(obs), r), 40, seed)
-        assert oracle > 0.8 and oracle > chance + 0.3, (oracle, chance)
-
-
-def _becca(args: list[str], timeout_s: float = 90) -> subprocess.CompletedProcess:
-    proc = subprocess.Popen(
-        [*BECCA, *args],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        out, err = proc.communicate(timeout=timeout_s)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-    assert proc.returncode == 0, f"becca {' '.join(args)} exited {proc.returncode}:\n{err}"
-    return subprocess.CompletedProcess(args, proc.returncode, out, err)
-
-
-@pytest.mark.slow
-@pytest.mark.timeout(120)
-@pytest.mark.parametrize("name", ["arm3d", "handeye"])
-def test_becca_run_completes(name):
-    args = ["run", name, "--agent", "random", "--steps", "40", "--json", "--no-progress"]
-    summary = json.loads(_becca(args).stdout.strip().splitlines()[-1])
-    assert summary["world"] == name and summary["rewards_received"] == 40
-    assert -1.0 <= summary["score"] <= 1.0
-
-
 @pytest.mark.slow
 @pytest.mark.timeout(120)
 def test_visual_search_run_completes_and_its_log_shows_poses_and_frames(tmp_path):
     pytest.importorskip("rerun", reason="the Rerun conversion needs rerun-sdk")
     log = tmp_path / "vs.mcap"
     args = ["run", "visual_search", "--agent", "random", "--steps", "40", "--json"]
-    summary = json.loads(
-        _becca([*args, "--no-progress", "--record", str(log)]).stdout.strip().splitlines()[-1]
-    )
-    assert summary["world"] == "visual_search" and summary["rewards_received"] == 40
-    out = _becca(["replay", str(log), "--rrd", str(tmp_path / "vs.rrd")]).stdout
-    entities = json.loads(out.strip().splitlines()[-1])["entities"]
+    result = summary(becca([*args, "--no-progress", "--record", str(log)]))
+    assert result["world"] == "visual_search" and result["rewards_received"] == 40
+    entities = summary(becca(["replay", str(log), "--rrd", str(tmp_path / "vs.rrd")]))["entities"]
     assert entities["world/robot"] >= 40  # the robot body's pose, every step
     assert entities["obs/image"] == entities["world/robot"]  # and its camera's frame
     assert entities["world/robot/chassis"] == 1  # its shapes, once
@@ -222,22 +141,8 @@ def test_handeye_reaches_every_joint_cell_in_one_agent_step():
 
 
 def test_handeye_seeds_reproduce_and_differ():
-    def run(seed: int) -> list[np.ndarray]:
-        world = handeye.HandEyeWorld()
-        obs = world.reset(seed=seed)
-        rng = np.random.default_rng(0)
-        out = []
-        for _ in range(5):
-            obs = world.step(command(rng.integers(-1, 2, 2)))
-            out += [obs["joints"], obs["image"]]
-        world.close()
-        return out
-
-    a, b = run(3), run(3)
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
-    assert any(
-        not all(np.array_equal(x, y) for x, y in zip(a, run(s), strict=True)) for s in (4, 5)
-    )
+    keys = ("joints", "image")
+    assert_seeds_reproduce_and_differ(handeye.HandEyeWorld, keys, steps=5, others=(4, 5))
 
 
 def _path(rules, start: tuple[int, ...], goal: tuple[int, ...]) -> list[list[int]]:
@@ -367,10 +272,10 @@ def test_render_writes_a_gif_of_frames_that_change(tmp_path):
 @pytest.mark.timeout(120)
 def test_becca_run_realtime_keeps_the_control_rate():
     args = ["run", "arm3d", "--agent", "random", "--steps", "12", "--realtime", "--json"]
-    summary = json.loads(_becca([*args, "--no-progress"]).stdout.strip().splitlines()[-1])
-    assert summary["rewards_received"] == 12
+    result = summary(becca([*args, "--no-progress"]))
+    assert result["rewards_received"] == 12
     # 0.3 s of simulated time per step: 12 steps in 11 periods, about 3.6 steps/s, not hundreds
-    assert 3.0 < summary["steps_per_s"] < 4.0, summary["steps_per_s"]
+    assert 3.0 < result["steps_per_s"] < 4.0, result["steps_per_s"]
 
 
 def test_visual_search_oracle_hides_and_seeks():

@@ -1,35 +1,21 @@
-"""The MuJoCo worlds arm1d and quad3d: models, controllers, seeds, oracles, and whole runs."""
+"""MuJoCo worlds: arm1d and quad3d (models, controllers, seeds), and all of them (oracles, runs).
+
+The robot worlds' own tests (arm3d, handeye, visual_search) are in test_mujoco_robots.py.
+"""
 
 from __future__ import annotations
-
-import json
-import os
-import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("mujoco", reason="the MuJoCo worlds need mujoco (uv add mujoco==4.0.1)")
 
+from mujoco_runs import assert_seeds_reproduce_and_differ, becca, command, summary  # noqa: E402
+
 from agent_proc.random_agent import RandomAgent  # noqa: E402
 from world_procs import arm1d, quad3d, quad_grid  # noqa: E402
 from world_procs.mujoco_util import physics_steps  # noqa: E402
 from world_procs.registry import make  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[2]
-_SCRIPT = Path(sys.executable).with_name("becca")
-BECCA = (
-    [str(_SCRIPT)]
-    if _SCRIPT.is_file()
-    else [sys.executable, "-c", "from launch.cli import main; main()"]
-)
-
-
-def command(step, effort: float = 0.0) -> dict:
-    return {"step": np.asarray(step, dtype=np.int64), "effort": np.array([effort])}
 
 
 def test_step_ratio_is_checked():
@@ -105,21 +91,7 @@ def test_quad_stays_in_its_cell_under_random_moves_and_gusts():
     "world_cls", [arm1d.Arm1DWorld, quad3d.Quad3DWorld], ids=["arm1d", "quad3d"]
 )
 def test_seeds_reproduce_and_differ(world_cls):
-    def run(seed):
-        world = world_cls()
-        obs = world.reset(seed=seed)
-        rng = np.random.default_rng(0)
-        n = len(obs["target"])
-        out = []
-        for _ in range(8):
-            obs = world.step(command(rng.integers(-1, 2, n)))
-            out.append(np.concatenate([obs["position"], obs["velocity"]]))
-        world.close()
-        world.close()
-        return np.array(out)
-
-    np.testing.assert_array_equal(run(3), run(3))
-    assert any(not np.array_equal(run(3), run(s)) for s in (4, 5, 6))
+    assert_seeds_reproduce_and_differ(world_cls, ("position", "velocity"))
 
 
 def test_grid_conversions():
@@ -156,37 +128,35 @@ def _score(task, policy, steps: int, seed: int) -> float:
     return float(np.mean(rewards[steps // 2 :]))
 
 
-@pytest.mark.parametrize("name", ["arm1d", "quad3d"])
+ORACLE_BARS = {
+    "arm1d": (0.95, 0.5),
+    "quad3d": (0.95, 0.5),
+    "arm3d": (0.8, 0.3),
+    "handeye": (0.8, 0.3),
+    "visual_search": (0.8, 0.3),
+}
+"""Per world, the oracle's least score and its least lead over chance (40 steps, second half)."""
+
+
+@pytest.mark.parametrize("name", list(ORACLE_BARS))
 def test_oracle_beats_random(name):
+    least, margin = ORACLE_BARS[name]
     task = make(name)
     pre = task.preprocess
     rnd = RandomAgent(pre.n_sensors, pre.n_actions, seed=0)
     for seed in (0, 1):
         oracle = _score(task, lambda obs, r: task.oracle(obs), 40, seed)
         chance = _score(task, lambda obs, r: rnd.step(pre.sensors(obs), r), 40, seed)
-        assert oracle > 0.95 and oracle > chance + 0.5, (oracle, chance)
+        assert oracle > least and oracle > chance + margin, (oracle, chance)
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("name", ["arm1d", "quad3d"])
-def test_becca_run_completes(name):
-    args = ["run", name, "--agent", "random", "--steps", "100", "--json", "--no-progress"]
-    proc = subprocess.Popen(
-        [*BECCA, *args],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        out, err = proc.communicate(timeout=90)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-    assert proc.returncode == 0, f"becca {' '.join(args)} exited {proc.returncode}:\n{err}"
-    summary = json.loads(out.strip().splitlines()[-1])
-    assert summary["world"] == name and summary["rewards_received"] == 100
-    assert -1.0 <= summary["score"] <= 1.0
+@pytest.mark.parametrize(
+    ("name", "steps"), [("arm1d", 100), ("quad3d", 100), ("arm3d", 40), ("handeye", 40)]
+)
+def test_becca_run_completes(name, steps):
+    args = ["run", name, "--agent", "random", "--steps", str(steps), "--json", "--no-progress"]
+    result = summary(becca(args))
+    assert result["world"] == name and result["rewards_received"] == steps
+    assert -1.0 <= result["score"] <= 1.0
