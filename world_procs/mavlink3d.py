@@ -10,10 +10,12 @@ cell's centre as position setpoints. A step at whose end the vehicle is not yet 
 commanded cell is counted (`incomplete_moves`), as is a step with no command (`missed_commands`,
 the target is held). The geofence is the grid's box plus `FENCE_MARGIN_M`.
 
-Observations: those of `quad3d` (position, target, xyz, velocity, attitude, effort), from
-LOCAL_POSITION_NED and ATTITUDE converted to ENU. Episodes never end. Oracle: the grid's.
+Observations: those of `quad3d` (position, target, xyz, velocity, attitude, effort, and the
+vehicle's pose as the one body `quad` in body_xyz/body_quat), from LOCAL_POSITION_NED and
+ATTITUDE converted to ENU. Episodes never end. Oracle: the grid's.
 
-Version history: v1, first version (pymavlink 2.4.50, ArduCopter and PX4).
+Version history: v1, first version (pymavlink 2.4.50, ArduCopter and PX4); v2, the vehicle's
+pose as `quad3d`'s body pose (`body_xyz`, `body_quat`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import numpy as np
 from schemas.specs import ArraySpec
 
 from .base import Arrays, Task
+from .bodies import BODY_QUAT, BODY_XYZ
 from .quad3d import Quad3DWorld
 from .quad_grid import (
     FAMILY,
@@ -135,6 +138,9 @@ class Mavlink3DWorld(RealTimeWorld):
             "velocity": s.velocity.copy(),
             "attitude": s.attitude.copy(),
             "effort": np.array([self._effort]),
+            # the measured pose as the twin's one body, so recordings and Rerun show the vehicle
+            BODY_XYZ: s.position.astype(np.float32).reshape(1, 3),
+            BODY_QUAT: s.attitude.astype(np.float32).reshape(1, 4),
         }
         self._effort = 0.0
         return obs
