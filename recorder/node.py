@@ -244,7 +244,7 @@ class Recorder:
                 self.node.log.warning("undecodable message #%d on %s: recorded raw", n, key)
             self.writer.write(key, data, log_time, None)
             return
-        verdict = self.tracker.check(key, env.sender, env.seq, log_time)
+        verdict = self.tracker.check(key, env.sender, env.seq, log_time, env.stamp_ns)
         if verdict == "gap":
             g = self.tracker.gaps[-1]
             self.node.log.warning(

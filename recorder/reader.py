@@ -258,7 +258,7 @@ def find_gaps(messages: Iterator[LogMessage]) -> SequenceTracker:
             continue
         env = peek(m.data)
         if env is not None:
-            tracker.check(m.topic, env.sender, env.seq, m.log_time)
+            tracker.check(m.topic, env.sender, env.seq, m.log_time, env.stamp_ns)
     return tracker
 
 
@@ -277,7 +277,7 @@ def info(path: Path) -> dict[str, Any]:
         if m.encoding == "msgpack":
             env = peek(m.data)
             if env is not None:
-                tracker.check(m.topic, env.sender, env.seq, m.log_time)
+                tracker.check(m.topic, env.sender, env.seq, m.log_time, env.stamp_ns)
         elif m.schema == "":
             undecodable += 1
     start = min(first.values(), default=0)
@@ -418,7 +418,7 @@ def repair(path: Path, out: Path | None = None) -> dict[str, Any]:
                 if ch.message_encoding == "msgpack":
                     env = peek(r.data)
                     if env is not None:
-                        tracker.check(ch.topic, env.sender, env.seq, r.log_time)
+                        tracker.check(ch.topic, env.sender, env.seq, r.log_time, env.stamp_ns)
             elif isinstance(r, Metadata):
                 w.add_metadata(r.name, dict(r.metadata))
             elif isinstance(r, Attachment):

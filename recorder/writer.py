@@ -107,27 +107,42 @@ class SequenceTracker:
     """Checks each (sender, key) stream's sequence numbers: new, re-sent, or after a gap.
 
     A stream's first message may have any sequence number (a recorder started late joins an
-    ongoing run); it is noted as the stream's start, not as a gap.
+    ongoing run); it is noted as the stream's start, not as a gap. A re-send is the same bytes,
+    so it carries its original stamp: a lower sequence number with a later stamp is a restarted
+    sender numbering from 0 again, even before its liveliness token reaches `forget`.
     """
 
     last: dict[tuple[str, str], int] = field(default_factory=dict)
     first: dict[tuple[str, str], int] = field(default_factory=dict)
+    stamps: dict[tuple[str, str], int] = field(default_factory=dict)
+    """The sender's stamp (ns) on each stream's latest new message."""
     gaps: list[Gap] = field(default_factory=list)
     missing: int = 0
     repeats: int = 0
 
-    def check(self, key: str, sender: str, seq: int, log_time_ns: int) -> str:
-        """Returns "new", "repeat" (seq already seen) or "gap" (new, after missing ones)."""
+    def check(self, key: str, sender: str, seq: int, log_time_ns: int, stamp_ns: int = 0) -> str:
+        """Returns "new", "repeat" (seq already seen) or "gap" (new, after missing ones).
+
+        Args:
+            key: The message's key.
+            sender: The envelope's sender.
+            seq: The envelope's sequence number on this stream.
+            log_time_ns: When the recorder received it (for the gap's record).
+            stamp_ns: The envelope's send stamp (0 where unknown: no restart detection).
+        """
         stream = (sender, key)
         prev = self.last.get(stream)
-        if prev is None:
+        restarted = prev is not None and seq < prev and stamp_ns > self.stamps.get(stream, 0) > 0
+        if prev is None or restarted:
             self.first[stream] = seq
             self.last[stream] = seq
+            self.stamps[stream] = stamp_ns
             return "new"
         if seq <= prev:
             self.repeats += 1
             return "repeat"
         self.last[stream] = seq
+        self.stamps[stream] = stamp_ns
         if seq == prev + 1:
             return "new"
         n = seq - prev - 1
@@ -139,6 +154,7 @@ class SequenceTracker:
         """Checks `sender`'s streams afresh: a restarted process numbers its messages from 0."""
         for stream in [s for s in self.last if s[0] == sender]:
             del self.last[stream], self.first[stream]
+            self.stamps.pop(stream, None)
 
     def summary(self, since: int = 0) -> dict[str, str]:
         """The gaps metadata record: totals, and gaps from index `since` on (capped)."""

@@ -106,12 +106,17 @@ def test_a_killed_agent_resumes_and_every_action_is_recorded(becca, tmp_path):
     run = becca(["launch", launch_file(tmp_path, "back-agent", steps, log, agent), "--json"])
     run.wait_for_line(r"saved checkpoint .* at step [1-9]", timeout_s=60)
     kill(run, "agent")
-    run.wait_for_line(r"agent INFO joining the run at step \d+", 30)
+    joined = int(run.wait_for_line(r"agent INFO joining the run at step \d+", 30).split()[-1])
     assert run.wait(90) == 0, run.stderr
     assert run.summary()["restarts"] == {"agent": 1}
-    actions = steps_by_topic(log)["becca/back-agent/agent/action"]
-    assert sorted(set(actions)) == list(range(steps))
-    assert len(actions) == steps  # the new agent's action numbered 0.. are not taken for re-sends
+    actions = collections.Counter(steps_by_topic(log)["becca/back-agent/agent/action"])
+    # the killed agent's last action may have reached preprocessing (so the run went on) but not
+    # the recorder, on its own link, before the SIGKILL: it was never sent to be recorded
+    missing = set(range(steps)) - set(actions)
+    assert missing <= {joined - 1}, sorted(missing)
+    assert set(actions) <= set(range(steps))
+    # the new agent's actions, numbered from 0 again, are not taken for re-sends
+    assert all(n == 1 for n in actions.values()), {k: n for k, n in actions.items() if n > 1}
 
 
 def test_a_restarted_recorder_keeps_its_file_and_records_the_rest(becca, tmp_path):

@@ -17,6 +17,16 @@ def test_a_restarted_sender_numbering_from_zero_is_new_not_a_resend():
     assert t.missing == 1 and t.repeats == 2
 
 
+def test_a_restarted_sender_is_known_by_its_later_stamp_before_its_token_comes_back():
+    t = SequenceTracker()
+    assert [t.check(KEY, "agent", s, 0, 100 + s) for s in (0, 1, 2)] == ["new"] * 3
+    assert t.check(KEY, "agent", 1, 0, 101) == "repeat"  # a re-send: the same bytes, its stamp
+    assert t.check(KEY, "agent", 0, 0, 500) == "new"  # numbering again from 0, sent later
+    assert [t.check(KEY, "agent", s, 0, 500 + s) for s in (1, 2)] == ["new", "new"]
+    assert t.check(KEY, "agent", 2, 0, 600) == "repeat"  # the same seq again is never new
+    assert t.repeats == 2 and not t.gaps
+
+
 def test_forget_leaves_other_senders_alone():
     t = SequenceTracker()
     t.check(KEY, "agent", 5, 0)
