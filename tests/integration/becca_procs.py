@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -39,6 +40,44 @@ PROCESS_MODULES = dict(
     )
 )
 """Role → module of the four processes of a lockstep run."""
+
+
+def becca_ok(*args: str) -> subprocess.CompletedProcess[str]:
+    """Runs `becca ARGS` to the end and fails the test unless it exits 0."""
+    r = subprocess.run(
+        [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+        timeout=60,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+def status_rows(*args: str) -> list[dict]:
+    """`becca status --json` rows: one per live process."""
+    return json.loads(becca_ok("status", "--wait", "1.0", "--json", *args).stdout)["processes"]
+
+
+def rejected_by(launch_file: str, name: str) -> int:
+    """How many messages process `name` of the launch file's run has rejected so far."""
+    return {r["process"]: r["rejected"] for r in status_rows("--launch", launch_file)}[name]
+
+
+def flood(settings: Any, key: str, seconds: float = 1.0, settle_s: float = 1.0) -> None:
+    """Opens a Zenoh session with `settings` (a ZenohSettings) and puts garbage on `key`.
+
+    `settle_s` first lets routes form, so a put that never arrives was denied, not early.
+    """
+    import zenoh
+
+    from launch.zenoh_config import build_config
+
+    with zenoh.open(build_config(settings)) as session:
+        time.sleep(settle_s)
+        pub = session.declare_publisher(key)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            pub.put(b"\x00not a message")
+            time.sleep(0.02)
 
 
 def pid_running(pid: int, module: str | None = None) -> bool:

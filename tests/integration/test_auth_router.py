@@ -8,14 +8,20 @@ from __future__ import annotations
 import json
 import shutil
 import signal
-import subprocess
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
 import zenoh
-from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, BeccaProcess, wait_gone
+from becca_procs import (
+    ROLES,
+    SPLIT_ROLES,
+    BeccaProcess,
+    becca_ok,
+    flood,
+    rejected_by,
+    wait_gone,
+)
 
 from launch.auth import STATUS_USER, as_user
 from launch.launchfile import load
@@ -30,15 +36,6 @@ pytestmark = [
 ]
 
 RUN = "auth-run"
-
-
-def _becca(*args: str) -> subprocess.CompletedProcess[str]:
-    r = subprocess.run(
-        [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
-        timeout=60,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    return r
 
 
 def auth_run(tmp: Path, steps: int) -> tuple[str, str]:
@@ -62,7 +59,7 @@ def auth_run(tmp: Path, steps: int) -> tuple[str, str]:
         """)
         + SPLIT_ROLES
     )
-    made = _becca("certs", str(tmp / "secrets"), "--launch", str(path)).stdout.split()
+    made = becca_ok("certs", str(tmp / "secrets"), "--launch", str(path)).stdout.split()
     assert str(tmp / "secrets" / "passwords.txt") in made
     return str(path), router
 
@@ -110,11 +107,6 @@ def client(router: str) -> ZenohSettings:
     return ZenohSettings(mode="client", connect=(router,), multicast=False)
 
 
-def _rejected(path: str, name: str) -> int:
-    out = _becca("status", "--launch", path, "--wait", "1.0", "--json").stdout
-    return {r["process"]: r["rejected"] for r in json.loads(out)["processes"]}[name]
-
-
 def test_a_wrong_password_or_none_cannot_join(guarded):
     path, router = guarded
     spec = load(Path(path))
@@ -127,27 +119,17 @@ def test_a_wrong_password_or_none_cannot_join(guarded):
     for settings in (wrong, client(router)):
         with pytest.raises(zenoh.ZError, match="Unable to connect"):
             zenoh.open(build_config(settings))
-    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
+    rows = json.loads(becca_ok("status", "--launch", path, "--json").stdout)["processes"]
     assert {r["process"] for r in rows} >= set(ROLES)
-
-
-def _flood(settings: ZenohSettings, key: str, seconds: float = 1.0) -> None:
-    with zenoh.open(build_config(settings)) as session:
-        time.sleep(0.5)
-        pub = session.declare_publisher(key)
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            pub.put(b"\x00not a message")
-            time.sleep(0.02)
 
 
 def test_only_the_agents_user_may_publish_actions(guarded):
     path, router = guarded
     spec = load(Path(path))
     action = RunKeys(RUN).action
-    before = _rejected(path, "preprocess")
-    _flood(as_user(spec, client(router), "world"), action)  # a valid user, not the agent: dropped
-    _flood(as_user(spec, client(router), "reward"), action)
-    assert _rejected(path, "preprocess") == before
-    _flood(as_user(spec, client(router), "agent"), action)  # the agent's user: let through, and
-    assert _rejected(path, "preprocess") > before  # then rejected by the wire contract as garbage
+    before = rejected_by(path, "preprocess")
+    flood(as_user(spec, client(router), "world"), action)  # a valid user, not the agent: dropped
+    flood(as_user(spec, client(router), "reward"), action)
+    assert rejected_by(path, "preprocess") == before
+    flood(as_user(spec, client(router), "agent"), action)  # the agent's user: let through, and
+    assert rejected_by(path, "preprocess") > before  # then rejected by the wire contract as garbage

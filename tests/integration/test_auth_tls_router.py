@@ -9,15 +9,21 @@ from __future__ import annotations
 import json
 import shutil
 import signal
-import subprocess
 import textwrap
-import time
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 import zenoh
-from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, BeccaProcess, wait_gone
+from becca_procs import (
+    ROLES,
+    SPLIT_ROLES,
+    BeccaProcess,
+    becca_ok,
+    flood,
+    rejected_by,
+    wait_gone,
+)
 
 from launch.auth import STATUS_USER, as_user
 from launch.launchfile import load
@@ -35,15 +41,6 @@ pytestmark = [
 RUN = "auth-tls-run"
 ROUTER_HOST = "127.0.0.2"
 """Loopback too, but not in every certificate: the router's must name it for clients to connect."""
-
-
-def _becca(*args: str) -> subprocess.CompletedProcess[str]:
-    r = subprocess.run(
-        [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
-        timeout=60,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    return r
 
 
 def auth_tls_run(tmp: Path, steps: int) -> str:
@@ -68,7 +65,7 @@ def auth_tls_run(tmp: Path, steps: int) -> str:
         """)
         + SPLIT_ROLES
     )
-    made = _becca("certs", str(tmp / "certs"), "--launch", str(path)).stdout.split()
+    made = becca_ok("certs", str(tmp / "certs"), "--launch", str(path)).stdout.split()
     assert {p.rsplit("/", 1)[-1] for p in made} >= {"router.pem", "router.key", "passwords.txt"}
     return str(path)
 
@@ -139,7 +136,7 @@ def test_it_takes_the_runs_certificate_and_the_users_password_to_join(guarded):
     for settings in (_client(path, STATUS_USER), _with_cert(right, tmp / "certs" / "B.pem")):
         with zenoh.open(build_config(settings)):
             pass  # the run's certificate and the user's password: joins
-    _becca("certs", str(tmp / "rogue"), "--machine", "A")  # the same machine name, another CA
+    becca_ok("certs", str(tmp / "rogue"), "--machine", "A")  # the same machine name, another CA
     wrong = 'transport/auth/usrpwd:{"user": "agent", "password": "not-it"}'  # applied last
     wrong_password = replace(right, cfg=(*right.cfg, wrong))
     for settings in (
@@ -149,34 +146,19 @@ def test_it_takes_the_runs_certificate_and_the_users_password_to_join(guarded):
     ):
         with pytest.raises(zenoh.ZError, match="Unable to connect"):
             zenoh.open(build_config(settings))
-    rows = json.loads(_becca("status", "--launch", path, "--json").stdout)["processes"]
+    rows = json.loads(becca_ok("status", "--launch", path, "--json").stdout)["processes"]
     assert {r["process"] for r in rows} >= set(ROLES)
-
-
-def _rejected(path: str, name: str) -> int:
-    out = _becca("status", "--launch", path, "--wait", "1.0", "--json").stdout
-    return {r["process"]: r["rejected"] for r in json.loads(out)["processes"]}[name]
-
-
-def _flood(settings: ZenohSettings, key: str, seconds: float = 1.0) -> None:
-    with zenoh.open(build_config(settings)) as session:
-        time.sleep(0.5)
-        pub = session.declare_publisher(key)
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            pub.put(b"\x00not a message")
-            time.sleep(0.02)
 
 
 def test_only_the_agents_user_on_the_agents_machine_may_publish_actions(guarded):
     path, tmp, _ = guarded
     action = RunKeys(RUN).action
-    before = _rejected(path, "preprocess")
-    _flood(_client(path, "reward"), action)  # machine A's certificate, not the agent's user
-    _flood(_with_cert(_client(path, "agent"), tmp / "certs" / "B.pem"), action)  # nor machine
-    assert _rejected(path, "preprocess") == before
-    _flood(_client(path, "agent"), action)  # the agent's user on A: let through, and then
-    assert _rejected(path, "preprocess") > before  # rejected by the wire contract as garbage
+    before = rejected_by(path, "preprocess")
+    flood(_client(path, "reward"), action)  # machine A's certificate, not the agent's user
+    flood(_with_cert(_client(path, "agent"), tmp / "certs" / "B.pem"), action)  # nor machine
+    assert rejected_by(path, "preprocess") == before
+    flood(_client(path, "agent"), action)  # the agent's user on A: let through, and then
+    assert rejected_by(path, "preprocess") > before  # rejected by the wire contract as garbage
 
 
 def test_no_password_is_on_a_process_command_line(guarded):

@@ -8,19 +8,24 @@ from __future__ import annotations
 import json
 import shutil
 import signal
-import subprocess
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
-import zenoh
-from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, BeccaProcess, wait_gone
+from becca_procs import (
+    ROLES,
+    SPLIT_ROLES,
+    BeccaProcess,
+    becca_ok,
+    flood,
+    rejected_by,
+    status_rows,
+    wait_gone,
+)
 
 from launch.launchfile import load
 from launch.machines import machine_settings
 from launch.supervisor import free_port
-from launch.zenoh_config import build_config
 from schemas.keys import RunKeys
 
 pytestmark = [
@@ -28,15 +33,6 @@ pytestmark = [
     pytest.mark.timeout(120),
     pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
 ]
-
-
-def _becca(*args: str) -> subprocess.CompletedProcess[str]:
-    r = subprocess.run(
-        [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
-        timeout=60,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    return r
 
 
 def tls_run(tmp_path: Path, run: str, steps: int) -> tuple[str, int]:
@@ -59,7 +55,7 @@ def tls_run(tmp_path: Path, run: str, steps: int) -> tuple[str, int]:
         """)
         + SPLIT_ROLES
     )
-    made = _becca("certs", str(tmp_path / "certs"), "--launch", str(path)).stdout.split()
+    made = becca_ok("certs", str(tmp_path / "certs"), "--launch", str(path)).stdout.split()
     assert sorted(p.rsplit("/", 1)[-1] for p in made) == sorted(
         ["ca.pem", "ca.key", "A.pem", "A.key", "B.pem", "B.key"]
     )
@@ -96,15 +92,11 @@ def guarded(tmp_path_factory):
         b.cleanup()
 
 
-def _status(*args: str) -> list[dict]:
-    return json.loads(_becca("status", "--wait", "1.0", "--json", *args).stdout)["processes"]
-
-
 def test_only_a_certificate_of_the_runs_ca_joins(guarded):
     path, a_port, tmp = guarded
     rogue = tmp / "rogue"
-    _becca("certs", str(rogue), "--machine", "A")  # the same machine name, another CA
-    assert {r["process"] for r in _status("--launch", path)} >= set(ROLES)
+    becca_ok("certs", str(rogue), "--machine", "A")  # the same machine name, another CA
+    assert {r["process"] for r in status_rows("--launch", path)} >= set(ROLES)
 
     endpoint = f"tls/127.0.0.1:{a_port}"
 
@@ -119,35 +111,20 @@ def test_only_a_certificate_of_the_runs_ca_joins(guarded):
                 ("listen_private_key", "A.key"),
             ]
         ] + ["transport/link/tls/enable_mtls:true"]
-        return _status("--run", "tls-guarded", "--connect", endpoint, "--cfg", *tls)
+        return status_rows("--run", "tls-guarded", "--connect", endpoint, "--cfg", *tls)
 
     assert {r["process"] for r in status_with(tmp / "certs")} >= set(ROLES)
     assert status_with(rogue) == []
     plain = f"tcp/127.0.0.1:{a_port}"  # no TLS at all
-    assert _status("--run", "tls-guarded", "--connect", plain) == []
-
-
-def _flood(settings, key: str, seconds: float = 1.0) -> None:
-    """Opens a session with `settings` and puts garbage on `key` for `seconds`."""
-    with zenoh.open(build_config(settings)) as session:
-        time.sleep(1.0)  # gossip connects it to every process
-        pub = session.declare_publisher(key)
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            pub.put(b"\x00not a message")
-            time.sleep(0.02)
-
-
-def _rejected(path: str, name: str) -> int:
-    return {r["process"]: r["rejected"] for r in _status("--launch", path)}[name]
+    assert status_rows("--run", "tls-guarded", "--connect", plain) == []
 
 
 def test_the_access_control_lets_only_the_agents_machine_publish_actions(guarded):
     path, _, _ = guarded
     spec = load(Path(path))
     action = RunKeys("tls-guarded").action  # preprocessing (on B) reads it; the agent runs on A
-    before = _rejected(path, "preprocess")
-    _flood(machine_settings(spec, "B")[1], action)  # B's certificate: denied on arrival
-    assert _rejected(path, "preprocess") == before
-    _flood(machine_settings(spec, "A")[1], action)  # A's: let through, and then rejected
-    assert _rejected(path, "preprocess") > before  # by the wire contract as garbage
+    before = rejected_by(path, "preprocess")
+    flood(machine_settings(spec, "B")[1], action)  # B's certificate: denied on arrival
+    assert rejected_by(path, "preprocess") == before
+    flood(machine_settings(spec, "A")[1], action)  # A's: let through, and then rejected
+    assert rejected_by(path, "preprocess") > before  # by the wire contract as garbage
