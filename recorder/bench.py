@@ -17,20 +17,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from schemas.keys import LOCKSTEP
+
 from .reader import LogReader
 
 __all__ = ["bench_record"]
 
 log = logging.getLogger("bench")
-
-LOCKSTEP = (
-    "world/obs",
-    "preprocess/sensors",
-    "reward/reward",
-    "agent/action",
-    "preprocess/command",
-)
-"""The five messages of every step."""
 
 
 def _one(steps: int, out: Path | None, camera_fps: float, seed: int = 0) -> dict[str, Any]:

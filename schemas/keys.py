@@ -5,10 +5,18 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-__all__ = ["ROOT", "RunKeys", "validate_name"]
+__all__ = ["LOCKSTEP", "ROOT", "RunKeys", "validate_name"]
 
 ROOT = "becca"
 """First chunk of every key this project uses."""
+LOCKSTEP = (
+    "world/obs",
+    "preprocess/sensors",
+    "reward/reward",
+    "agent/action",
+    "preprocess/command",
+)
+"""The `<process>/<stream>` of the five messages every lockstep step carries, in step order."""
 _NAME = re.compile(r"^[A-Za-z0-9_\-.]+$")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -10,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -224,6 +226,51 @@ agent = "random"
 """
 """Launch-file tables of a run split like a robot and a workstation: the world side on machine B,
 the reward and agent on A (the supervisor's machine)."""
+
+
+def start_routed(
+    path: str, router_args: list[str], listening: str, becca: Any = BeccaProcess
+) -> list[BeccaProcess]:
+    """`becca router ROUTER_ARGS`, then the launch file's machines B and A (A supervises).
+
+    Returns [router, A, B]; `listening` is the router's log line to wait for before the machines.
+    """
+    r = becca(["router", *router_args])
+    r.wait_for_line(listening, 30)
+    b = becca(["launch", path, "--machine", "B"])
+    a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])
+    return [r, a, b]
+
+
+def assert_routed_run_completes(procs: list[BeccaProcess], steps: int) -> None:
+    """Machines A and B of `start_routed` end cleanly and A's summary has every reward."""
+    _, a, b = procs
+    assert a.wait(60) == 0, a.stderr
+    assert b.wait(30) == 0, b.stderr
+    assert a.summary()["rewards_received"] == steps
+
+
+@contextlib.contextmanager
+def long_routed_run(
+    path: str, router_args: list[str], listening: str
+) -> Iterator[list[BeccaProcess]]:
+    """A run of `start_routed` that has taken its first step; on exit Ctrl-C to A stops it all.
+
+    A exits 130 (interrupted), B 1 (its run failed), and no child process is left.
+    """
+    procs = start_routed(path, router_args, listening)
+    _, a, b = procs
+    try:
+        a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+        yield procs
+        children = {**a.child_modules(), **b.child_modules()}
+        a.proc.send_signal(signal.SIGINT)
+        assert a.wait(30) == 130, a.stderr
+        assert b.wait(30) == 1, b.stderr
+        assert not wait_gone(children, 15)
+    finally:
+        for p in procs:
+            p.cleanup()
 
 
 def ip(*args: str) -> None:

@@ -16,10 +16,12 @@ import zenoh
 from becca_procs import (
     ROLES,
     SPLIT_ROLES,
-    BeccaProcess,
+    assert_routed_run_completes,
     becca_ok,
     flood,
+    long_routed_run,
     rejected_by,
+    start_routed,
     wait_gone,
 )
 
@@ -64,20 +66,14 @@ def auth_run(tmp: Path, steps: int) -> tuple[str, str]:
     return str(path), router
 
 
-def start(path: str, router: str, becca=BeccaProcess) -> list[BeccaProcess]:
-    r = becca(["router", "--listen", router, "--launch", path])
-    r.wait_for_line(r"router \S+ listening on", 30)
-    b = becca(["launch", path, "--machine", "B"])
-    a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])
-    return [r, a, b]
+LISTENING = r"router \S+ listening on"
 
 
 def test_a_run_with_a_user_per_process_completes(becca, tmp_path):
     path, router = auth_run(tmp_path, 200)
-    r, a, b = start(path, router, becca)
-    assert a.wait(60) == 0, a.stderr
-    assert b.wait(30) == 0, b.stderr
-    assert a.summary()["rewards_received"] == 200
+    procs = start_routed(path, ["--listen", router, "--launch", path], LISTENING, becca)
+    assert_routed_run_completes(procs, 200)
+    r, a, b = procs
     r.wait_for_line(r"run auth-run: process agent alive", 1)
     r.proc.send_signal(signal.SIGINT)
     assert r.wait(10) == 0
@@ -88,19 +84,8 @@ def test_a_run_with_a_user_per_process_completes(becca, tmp_path):
 def guarded(tmp_path_factory):
     """A long [auth] run through its router: (launch file, router endpoint)."""
     path, router = auth_run(tmp_path_factory.mktemp("auth"), 10_000_000)
-    procs = start(path, router)
-    r, a, b = procs
-    try:
-        a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    with long_routed_run(path, ["--listen", router, "--launch", path], LISTENING):
         yield path, router
-        children = {**a.child_modules(), **b.child_modules()}
-        a.proc.send_signal(signal.SIGINT)
-        assert a.wait(30) == 130, a.stderr
-        assert b.wait(30) == 1, b.stderr
-        assert not wait_gone(children, 15)
-    finally:
-        for p in procs:
-            p.cleanup()
 
 
 def client(router: str) -> ZenohSettings:

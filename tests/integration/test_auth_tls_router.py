@@ -18,10 +18,12 @@ import zenoh
 from becca_procs import (
     ROLES,
     SPLIT_ROLES,
-    BeccaProcess,
+    assert_routed_run_completes,
     becca_ok,
     flood,
+    long_routed_run,
     rejected_by,
+    start_routed,
     wait_gone,
 )
 
@@ -70,20 +72,15 @@ def auth_tls_run(tmp: Path, steps: int) -> str:
     return str(path)
 
 
-def start(path: str, becca=BeccaProcess) -> list[BeccaProcess]:
-    r = becca(["router", "--launch", path])  # listens where [run] router says
-    r.wait_for_line(r"router \S+ listening on tls/", 30)
-    b = becca(["launch", path, "--machine", "B"])
-    a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])
-    return [r, a, b]
+LISTENING = r"router \S+ listening on tls/"
 
 
 def test_a_run_with_users_over_tls_completes(becca, tmp_path):
     path = auth_tls_run(tmp_path, 200)
-    r, a, b = start(path, becca)
-    assert a.wait(60) == 0, a.stderr
-    assert b.wait(30) == 0, b.stderr
-    assert a.summary()["rewards_received"] == 200
+    # the router listens where [run] router says
+    procs = start_routed(path, ["--launch", path], LISTENING, becca)
+    assert_routed_run_completes(procs, 200)
+    r, a, b = procs
     r.proc.send_signal(signal.SIGINT)
     assert r.wait(10) == 0
     assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
@@ -94,19 +91,8 @@ def guarded(tmp_path_factory):
     """A long run through its TLS router: (launch file, its folder, the machines' launchers)."""
     tmp = tmp_path_factory.mktemp("auth-tls")
     path = auth_tls_run(tmp, 10_000_000)
-    procs = start(path)
-    r, a, b = procs
-    try:
-        a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    with long_routed_run(path, ["--launch", path], LISTENING) as (_, a, b):
         yield path, tmp, [a, b]
-        children = {**a.child_modules(), **b.child_modules()}
-        a.proc.send_signal(signal.SIGINT)
-        assert a.wait(30) == 130, a.stderr
-        assert b.wait(30) == 1, b.stderr
-        assert not wait_gone(children, 15)
-    finally:
-        for p in procs:
-            p.cleanup()
 
 
 def _client(path: str, user: str) -> ZenohSettings:

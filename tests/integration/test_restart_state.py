@@ -22,18 +22,11 @@ from test_becca_run import reference
 
 from recorder.envelope import peek
 from recorder.reader import LogReader, info
+from schemas.keys import LOCKSTEP
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 SEED = 2
-LOCKSTEP = (
-    "world/obs",
-    "preprocess/sensors",
-    "reward/reward",
-    "agent/action",
-    "preprocess/command",
-)
-"""Streams with exactly one message per step."""
 RESTARTABLE = 'restart = "on-failure"\nbackoff_s = 0.2\n'
 
 

@@ -14,19 +14,20 @@ import pytest
 import zenoh
 
 from recorder.reader import LogReader, info
+from schemas.keys import LOCKSTEP
 
 ROOT = Path(__file__).resolve().parents[2]
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 
 pytestmark = pytest.mark.slow
 STEPS = 300
-LOCKSTEP = (
-    "world/obs",
-    "preprocess/sensors",
-    "reward/reward",
-    "agent/action",
-    "preprocess/command",
-)
+
+
+def _becca_ok(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    """Runs `becca ARGS` to the end and fails the test unless it exits 0."""
+    r = subprocess.run([*BECCA, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr
+    return r
 
 
 def test_recorded_run_has_one_message_per_step_on_every_lockstep_channel(recorded_run):
@@ -65,20 +66,12 @@ def test_recorded_times_and_sequences_come_from_the_envelope(recorded_run):
 
 def test_log_info_and_echo_commands(recorded_run):
     path, summary, _ = recorded_run
-    out = subprocess.run(
-        [*BECCA, "log", "info", str(path)], cwd=ROOT, capture_output=True, text=True, timeout=30
-    )
-    assert out.returncode == 0, out.stderr
+    out = _becca_ok("log", "info", str(path), timeout=30)
     assert "state:      complete" in out.stdout and "gaps:       none" in out.stdout
     assert f"becca/{summary['run']}/reward/reward" in out.stdout
-    echo = subprocess.run(
-        [*BECCA, "log", "echo", str(path), "--key", "**/reward/reward", "--limit", "3"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=30,
+    echo = _becca_ok(
+        "log", "echo", str(path), "--key", "**/reward/reward", "--limit", "3", timeout=30
     )
-    assert echo.returncode == 0, echo.stderr
     lines = echo.stdout.strip().splitlines()
     assert len(lines) == 3 and all("becca.reward" in line for line in lines)
     assert '"step": 2' in lines[2]
@@ -90,14 +83,7 @@ def _convert(
     """`becca replay LOG --rrd RRD`, then rows, timelines and columns per entity of the .rrd."""
     from rerun.chunk import RrdReader
 
-    out = subprocess.run(
-        [*BECCA, "replay", str(log), "--rrd", str(rrd)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert out.returncode == 0, out.stderr
+    _becca_ok("replay", str(log), "--rrd", str(rrd))
     rows: dict[str, int] = {}
     timelines: dict[str, set[str]] = {}
     columns: dict[str, set[str]] = {}
@@ -138,25 +124,10 @@ def test_replay_at_rate_0_delivers_every_message_in_order(recorded_run, bus):
             got.append(sample.payload.to_bytes())
 
     sub = bus.session.declare_subscriber(f"becca/{summary['run']}/**", on_sample)
-    out = subprocess.run(
-        [
-            *BECCA,
-            "replay",
-            str(path),
-            "--bus",
-            "--rate",
-            "0",
-            "--connect",
-            bus.endpoint,
-            "--wait-subscribers-s",
-            "10",
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert out.returncode == 0, out.stderr
+    out = _becca_ok(
+        "replay", str(path), "--bus", "--rate", "0", "--connect", bus.endpoint,
+        "--wait-subscribers-s", "10",
+    )  # fmt: skip
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["messages"] == len(expected)
     deadline = time.monotonic() + 5
@@ -178,14 +149,7 @@ def test_launch_file_recorder_entry_attaches_the_launch_file(tmp_path):
         "[process.agent]\nagent = 'random'\n\n"
         f"[process.recorder]  # records the run\nmodule = 'recorder.node'\nout = '{out}'\n"
     )
-    proc = subprocess.run(
-        [*BECCA, "launch", str(launch), "--no-progress", "--json", "--quiet"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert proc.returncode == 0, proc.stderr
+    _becca_ok("launch", str(launch), "--no-progress", "--json", "--quiet")
     i = info(out)
     counts = {c["topic"].split("/", 2)[2]: c["messages"] for c in i["channels"]}
     assert all(counts[s] == 50 for s in LOCKSTEP)
@@ -204,14 +168,7 @@ def test_live_rerun_process_streams_the_run(tmp_path):
         "[process.agent]\nagent = 'random'\n\n"
         f"[process.rerun]  # the live view, saved: no viewer here\nmodule = 'recorder.rerun_node'\nsave = '{rrd}'\n"
     )
-    proc = subprocess.run(
-        [*BECCA, "launch", str(launch), "--no-progress", "--json", "--quiet"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert proc.returncode == 0, proc.stderr
+    _becca_ok("launch", str(launch), "--no-progress", "--json", "--quiet")
     rows: dict[str, int] = {}
     for chunk in RrdReader(rrd).stream():
         rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
