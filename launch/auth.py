@@ -29,6 +29,7 @@ from .zenoh_config import ZenohSettings, read_passwords
 __all__ = [
     "STATUS_USER",
     "as_user",
+    "deny_only",
     "launcher_user",
     "make_passwords",
     "router_auth",
@@ -103,6 +104,20 @@ def _homes(spec: RunSpec) -> dict[str, str]:
     return out | {launcher_user(m): m for m in spec.machines}
 
 
+def deny_only(rules: list[dict], subjects: list[dict], policies: list[dict]) -> dict:
+    """A Zenoh `access_control` section that allows all but what `policies` deny their subjects.
+
+    Both generated policies (per machine under [tls], per user under [auth]) have this shape.
+    """
+    return {
+        "enabled": True,
+        "default_permission": "allow",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
 def access_control(spec: RunSpec) -> dict:
     """The router's policy: a user's messages under another process's keys are dropped.
 
@@ -152,13 +167,7 @@ def access_control(spec: RunSpec) -> dict:
         policies.append(
             {"rules": [f"deny-{user}-elsewhere"], "subjects": [f"user-{user}-elsewhere"]}
         )
-    return {
-        "enabled": True,
-        "default_permission": "allow",
-        "rules": rules,
-        "subjects": subjects,
-        "policies": policies,
-    }
+    return deny_only(rules, subjects, policies)
 
 
 def router_auth(spec: RunSpec) -> tuple[str, ...]:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from schemas.keys import RunKeys
 
-from .auth import as_user, launcher_user
+from .auth import as_user, deny_only, launcher_user
 from .launchfile import LaunchError, RunSpec
 from .zenoh_config import LOOPBACK_ANY, ZenohSettings
 
@@ -140,10 +140,4 @@ def access_control(spec: RunSpec) -> dict:
         )
         subjects.append({"id": f"machine-{m}", "cert_common_names": [m]})
         policies.append({"rules": [f"deny-{m}"], "subjects": [f"machine-{m}"]})
-    return {
-        "enabled": True,
-        "default_permission": "allow",
-        "rules": rules,
-        "subjects": subjects,
-        "policies": policies,
-    }
+    return deny_only(rules, subjects, policies)
