@@ -3,7 +3,11 @@
 Working memory seeds predictions: the contexts of the entries that share its head (the
 attended feature) are matched against it (`Model.predict`).
 Each entry's value is what its effect would bring: the goals it reaches (bounded at 1) summed
-boundedly with how much better its reward value is than the current reward. One transition,
+boundedly with how much better its reward value is than a bar. The bar is the current reward
+(as in the 2012 code), or, where not acting has led somewhere worse than the present, what not
+acting leads to: in CartPole the reward is 0 until the pole falls, so no transition ever beat
+the present and the agent never balanced; comparing with the entries whose cause is the
+attended feature, not an action, lets it pick the push that delays the fall. One transition,
 chosen for both similarity and value, wins: its cause becomes a goal, and a goal on an action
 channel is executed at magnitude 1. Goals on features carry plans over several steps: next
 step, transitions whose effects reach those features gain value.
@@ -40,6 +44,24 @@ class Deliberation:
         kept *= self.keep
         self.goals[:n] *= kept
 
+    def bar(
+        self, entries: np.ndarray, similarity: np.ndarray, reward: float, model: Model
+    ) -> float:
+        """What a transition must promise: the reward just received, or what not acting brings.
+
+        The bar drops below the reward only where not acting leads somewhere worse. Not acting
+        is valued by the `entries` (headed by the attended feature) whose cause is that feature
+        rather than an action, each weighted by its context's `similarity` to working memory
+        and by log(count + 1), so one chance visit weighs little.
+        """
+        cause = model.cause[entries]
+        passive = (cause < self.action_slice.start) | (cause >= self.action_slice.stop)
+        weight = similarity[passive] * np.log1p(model.count[entries[passive]])
+        total = float(weight.sum())
+        if total <= 0.0:
+            return reward
+        return min(reward, float(weight @ model.value[entries[passive]]) / total)
+
     def choose(self, prediction: Prediction, n: int, reward: float, model: Model) -> int | None:
         """Picks the best transition for working memory; returns an action or None.
 
@@ -47,7 +69,7 @@ class Deliberation:
             prediction: Working memory matched against the entries headed by the attended
                 feature (`Model.predict`).
             n: Features in use.
-            reward: The reward just received (an entry must promise better than this).
+            reward: The reward just received (see `bar`).
             model: The transition table.
 
         Returns:
@@ -58,7 +80,8 @@ class Deliberation:
         if entries.size == 0:
             return None
         p = self.params
-        improvement = model.value[entries] - reward
+        similarity = model.similarity(prediction, entries)
+        improvement = model.value[entries] - self.bar(entries, similarity, reward, model)
         goals = self.goals
         goal_nz = goals[:n].nonzero()[0]
         if goal_nz.size:
@@ -67,13 +90,12 @@ class Deliberation:
             value = bounded_sum(reached, improvement)
         else:
             value = improvement
-        # Similarity and distance are never negative, so only entries of positive value can
-        # win; matching just those gives the same choice at a fraction of the cost.
+        # Similarity and distance are never negative, so only entries of positive value can win.
         promising = (value > 0.0).nonzero()[0]
         if promising.size == 0:
             return None
         chances = entries[promising]
-        votes = value[promising] * model.similarity(prediction, chances)
+        votes = value[promising] * similarity[promising]
         if goal_nz.size:
             votes *= (1.0 - goals[model.cause[chances]]) ** p.goal_distance_power
         best = int(votes.argmax())

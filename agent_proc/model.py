@@ -3,7 +3,11 @@
 An entry says: in working-memory *context*, attending to (or executing) *cause* was followed by
 the feature activity *effect*. Matching is by angle between contexts and exact for causes. The
 count says how often the transition was seen; the reward value is the trace-discounted reward
-that followed it, learned at a rate that starts at 1 and settles at 0.1.
+that followed it, learned at a rate that starts at 1 and settles at 0.1. A new entry's value
+starts at the reward that came with its effect: the trace credits it only `reward_trace_length`
+steps later, and a neutral 0 in the meantime made a transition that had just been punished
+look like an improvement, so the agent repeated it (in Taxi, an illegal pickup a dozen times in
+a row).
 
 Storage is column-per-entry (features x entries), so matching a sparse state against every
 entry gathers only the state's non-zero rows. Capacity doubles up to `max_entries`; cleaning
@@ -176,7 +180,7 @@ class Model:
             if similarity[best] > p.context_match:
                 entry = int(same[best])
         if entry < 0:
-            entry = self._add(context, norm, cause, effect, n)
+            entry = self._add(context, norm, cause, effect, n, reward)
         else:
             self.count[entry] += 1.0
             rate = (1.0 - RATE_FLOOR) / self.count[entry] + RATE_FLOOR
@@ -189,8 +193,16 @@ class Model:
             self.clean()
         return entry
 
-    def _add(self, context: np.ndarray, norm: float, cause: int, effect: np.ndarray, n: int) -> int:
-        """Appends a new entry with count 1 and a neutral reward value."""
+    def _add(
+        self,
+        context: np.ndarray,
+        norm: float,
+        cause: int,
+        effect: np.ndarray,
+        n: int,
+        reward: float,
+    ) -> int:
+        """Appends a new entry with count 1, valued at the reward that came with its effect."""
         e = self.size
         limit = self.params.max_entries
         if e >= self.cause.shape[0]:
@@ -205,7 +217,7 @@ class Model:
         self.context_norm[e] = norm
         self.cause[e] = cause
         self.count[e] = 1.0
-        self.value[e] = 0.0
+        self.value[e] = reward
         self.size = e + 1
         return e
 

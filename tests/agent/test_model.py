@@ -38,11 +38,12 @@ def test_reward_value_is_trace_discounted_credit():
     model = Model(N, params)
     model.train(_vec((0, 1.0)), 4, _vec((1, 1.0)), 1.0, N)  # entry 0, reward 1 at age 0
     model.train(_vec((1, 1.0)), 4, _vec((2, 1.0)), 0.0, N)  # entry 1
-    assert model.value[0] == 0.0  # credit not yet known
+    assert model.value[0] == 1.0  # credit not yet known: the reward that came with the effect
     model.train(_vec((2, 1.0)), 4, _vec((3, 1.0)), -1.0, N)  # entry 2: now entry 0 is credited
     expected = (1.0 * 1 + 0.0 * 0.5 - 1.0 * 0.25) / 1.75
     np.testing.assert_allclose(model.value[0], expected)  # rate 1 at count 1
     assert model.value[1] == 0.0
+    assert model.value[2] == -1.0
 
 
 def test_reward_value_of_a_visited_entry_tracks_reward():
