@@ -11,7 +11,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -110,10 +110,13 @@ def wait_gone(pids: dict[int, str], timeout_s: float = 10.0) -> list[int]:
 class BeccaProcess:
     """A `becca` subprocess whose stderr is read line by line as it comes."""
 
-    def __init__(self, args: list[str], env: dict[str, str] | None = None) -> None:
+    def __init__(
+        self, args: list[str], env: dict[str, str] | None = None, prefix: Sequence[str] = ()
+    ) -> None:
+        """Starts `becca ARGS`, behind the command `prefix` if one is given (`netns_exec`)."""
         self.args = args
         self.proc = subprocess.Popen(
-            [*BECCA, *args],
+            [*prefix, *BECCA, *args],
             cwd=ROOT,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
@@ -271,6 +274,27 @@ def long_routed_run(
     finally:
         for p in procs:
             p.cleanup()
+
+
+def netns_exec(namespace: str) -> list[str]:
+    """The command prefix that runs a command inside network namespace `namespace`."""
+    return ["ip", "netns", "exec", namespace]
+
+
+def launch_in_netns(
+    becca: Any, path: str, namespaces: Mapping[str, tuple[str, ...]], order: Sequence[str]
+) -> dict[str, BeccaProcess]:
+    """`becca launch PATH --machine M --json` for each machine M of `order`, in its namespace.
+
+    `namespaces` maps a machine to (namespace, ...), as the netns fixtures give it. The last of
+    `order` is the supervisor's machine and starts last, without a progress bar.
+    """
+    procs = {}
+    for m in order:
+        extra = ["--no-progress"] if m == order[-1] else []
+        args = ["launch", path, "--machine", m, "--json", *extra]
+        procs[m] = becca(args, prefix=netns_exec(namespaces[m][0]))
+    return procs
 
 
 def ip(*args: str) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 import pytest
 from becca_procs import BeccaProcess
@@ -13,8 +13,10 @@ def becca() -> Iterator[type[BeccaProcess]]:
     """Starts `becca` subprocesses (`becca(["run", ...])`) and kills any that a test leaves behind."""
     started: list[BeccaProcess] = []
 
-    def start(args: list[str], env: dict[str, str] | None = None) -> BeccaProcess:
-        p = BeccaProcess(args, env)
+    def start(
+        args: list[str], env: dict[str, str] | None = None, prefix: Sequence[str] = ()
+    ) -> BeccaProcess:
+        p = BeccaProcess(args, env, prefix)
         started.append(p)
         return p
 

@@ -15,9 +15,8 @@ import textwrap
 import time
 from collections.abc import Iterator
 
-import becca_procs
 import pytest
-from becca_procs import BECCA, SPLIT_ROLES, delete_netns, ip, require_netns, wait_gone
+from becca_procs import SPLIT_ROLES, delete_netns, ip, launch_in_netns, require_netns, wait_gone
 from test_becca_run import reference
 
 from launch.supervisor import PAUSE_WARN_S
@@ -81,22 +80,15 @@ def _launch_file(tmp_path, two_namespaces, steps: int) -> str:
     return str(path)
 
 
-def _start(becca, monkeypatch, two_namespaces, path: str):
+def _start(becca, two_namespaces, path: str):
     """`becca launch PATH --machine B` in B's namespace, then A in A's; returns (a, b)."""
-
-    def in_ns(ns: str, args: list[str]):
-        with monkeypatch.context() as m:
-            m.setattr(becca_procs, "BECCA", ["ip", "netns", "exec", ns, *BECCA])
-            return becca(args)
-
-    b = in_ns(two_namespaces["B"][0], ["launch", path, "--machine", "B", "--json"])
-    a = in_ns(two_namespaces["A"][0], ["launch", path, "--machine", "A", "--json", "--no-progress"])
-    return a, b
+    procs = launch_in_netns(becca, path, two_namespaces, ("B", "A"))
+    return procs["A"], procs["B"]
 
 
-def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_namespaces):
+def test_a_run_across_two_network_namespaces(becca, tmp_path, two_namespaces):
     path = _launch_file(tmp_path, two_namespaces, STEPS)
-    a, b = _start(becca, monkeypatch, two_namespaces, path)
+    a, b = _start(becca, two_namespaces, path)
     assert a.wait(60) == 0, a.stderr
     assert b.wait(30) == 0, b.stderr
     s = a.summary()
@@ -112,9 +104,9 @@ def test_a_run_across_two_network_namespaces(becca, tmp_path, monkeypatch, two_n
     assert not wait_gone({**a.child_modules(), **b.child_modules()}, 10)
 
 
-def test_a_cut_link_pauses_the_run_and_it_resumes(becca, tmp_path, monkeypatch, two_namespaces):
+def test_a_cut_link_pauses_the_run_and_it_resumes(becca, tmp_path, two_namespaces):
     path = _launch_file(tmp_path, two_namespaces, 10_000_000)
-    a, b = _start(becca, monkeypatch, two_namespaces, path)
+    a, b = _start(becca, two_namespaces, path)
     a.wait_for_line(r"supervisor INFO first step", timeout_s=60)
     ns_a, _, veth_a = two_namespaces["A"]
     ip("-n", ns_a, "link", "set", veth_a, "down")

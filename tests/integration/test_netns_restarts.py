@@ -12,9 +12,8 @@ import re
 import signal
 import textwrap
 
-import becca_procs
 import pytest
-from becca_procs import BECCA
+from becca_procs import launch_in_netns
 from test_netns_three_machines import LOCKSTEP, PORT, namespaces  # noqa: F401 - the fixture
 from test_restart_state import steps_by_topic
 
@@ -29,7 +28,6 @@ RESTART = 'restart = "on-failure"\nbackoff_s = 0.2'
 def test_killed_agent_and_world_come_back_across_namespaces(
     becca,
     tmp_path,
-    monkeypatch,
     namespaces,  # noqa: F811 - the fixture imported above
 ):
     addr = {m: a for m, (_, a) in namespaces.items()}
@@ -69,14 +67,8 @@ def test_killed_agent_and_world_come_back_across_namespaces(
         """)
     )
 
-    def in_ns(machine: str, args: list[str]):
-        with monkeypatch.context() as m:
-            m.setattr(becca_procs, "BECCA", ["ip", "netns", "exec", namespaces[machine][0], *BECCA])
-            return becca(args)
-
-    c = in_ns("C", ["launch", str(path), "--machine", "C", "--json"])
-    b = in_ns("B", ["launch", str(path), "--machine", "B", "--json"])
-    a = in_ns("A", ["launch", str(path), "--machine", "A", "--json", "--no-progress"])
+    procs = launch_in_netns(becca, str(path), namespaces, ("C", "B", "A"))
+    a, b, c = procs["A"], procs["B"], procs["C"]
     a.wait_for_line(r"agent INFO saved checkpoint .* at step [1-9]", timeout_s=60)
     os.kill(a.children["agent"], signal.SIGKILL)
     a.wait_for_line(r"agent INFO resumed from .*agent.becca at agent step [1-9]", 30)

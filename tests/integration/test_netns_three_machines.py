@@ -12,9 +12,8 @@ import secrets
 import textwrap
 from collections.abc import Iterator
 
-import becca_procs
 import pytest
-from becca_procs import BECCA, SPLIT_ROLES, delete_netns, ip, require_netns, wait_gone
+from becca_procs import SPLIT_ROLES, delete_netns, ip, launch_in_netns, require_netns, wait_gone
 from test_becca_run import reference
 
 from recorder.reader import info
@@ -61,7 +60,7 @@ def namespaces() -> Iterator[dict[str, tuple[str, str]]]:
         delete_netns(made)
 
 
-def test_world_agent_and_recorder_in_three_namespaces(becca, tmp_path, monkeypatch, namespaces):
+def test_world_agent_and_recorder_in_three_namespaces(becca, tmp_path, namespaces):
     addr = {m: a for m, (_, a) in namespaces.items()}
     log = tmp_path / "run.mcap"
     path = tmp_path / "three.toml"
@@ -87,14 +86,8 @@ def test_world_agent_and_recorder_in_three_namespaces(becca, tmp_path, monkeypat
         + SPLIT_ROLES
     )
 
-    def in_ns(machine: str, args: list[str]):
-        with monkeypatch.context() as m:
-            m.setattr(becca_procs, "BECCA", ["ip", "netns", "exec", namespaces[machine][0], *BECCA])
-            return becca(args)
-
-    c = in_ns("C", ["launch", str(path), "--machine", "C", "--json"])
-    b = in_ns("B", ["launch", str(path), "--machine", "B", "--json"])
-    a = in_ns("A", ["launch", str(path), "--machine", "A", "--json", "--no-progress"])
+    procs = launch_in_netns(becca, str(path), namespaces, ("C", "B", "A"))
+    a, b, c = procs["A"], procs["B"], procs["C"]
     assert a.wait(60) == 0, a.stderr
     assert b.wait(30) == 0, b.stderr
     assert c.wait(30) == 0, c.stderr
