@@ -6,14 +6,13 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 gymnasium = pytest.importorskip("gymnasium", reason="the Gymnasium bridge needs gymnasium")
 from gymnasium import spaces  # noqa: E402
+from mujoco_runs import BECCA, ROOT  # noqa: E402
 from test_conformance import check_task  # noqa: E402
 
 from agent_proc.random_agent import RandomAgent  # noqa: E402
@@ -30,14 +29,6 @@ from world_procs.gym_bridge import (  # noqa: E402
 )
 from world_procs.inprocess import run_inprocess  # noqa: E402
 from world_procs.registry import TaskNotFound, check, make  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[2]
-_SCRIPT = Path(sys.executable).with_name("becca")
-BECCA = (
-    [str(_SCRIPT)]
-    if _SCRIPT.is_file()
-    else [sys.executable, "-c", "from launch.cli import main; main()"]
-)
 
 
 def test_discrete_observation_is_one_hot():
