@@ -19,46 +19,69 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
         return int(s.getsockname()[1])
 
 
-class SimProcess:
-    """`python -m bridge.vehicle_sim` with its log lines collected as they come."""
+class Proc:
+    """A subprocess whose merged output is collected line by line."""
 
-    def __init__(self, transport: str, *args: str) -> None:
-        kind = socket.SOCK_DGRAM if transport == "udp" else socket.SOCK_STREAM
-        port = free_port(kind)
-        self.listen = f"{transport}in:127.0.0.1:{port}"
-        self.address = f"udpout:127.0.0.1:{port}" if transport == "udp" else f"tcp:127.0.0.1:{port}"
+    name = "process"
+    """What to call it when a line never comes."""
+    wait_s = 60.0
+    """How long `wait_for` waits by default."""
+
+    def __init__(self, argv: list[str]) -> None:
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "bridge.vehicle_sim", "--listen", self.listen, *args],
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
+            argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
         )
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
-        self.wait_for("listening on")
 
     def _read(self) -> None:
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
             self.lines.append(line.rstrip())
 
-    def wait_for(self, text: str, timeout_s: float = 30.0) -> str:
-        """The first log line containing `text`; fails the test after `timeout_s`."""
-        deadline = time.monotonic() + timeout_s
+    def wait_for(self, text: str, timeout_s: float | None = None) -> str:
+        """The first line containing `text`; fails the test after `timeout_s` (default `wait_s`),
+        or as soon as the process has exited and all its output is read without it."""
+        deadline = time.monotonic() + (self.wait_s if timeout_s is None else timeout_s)
         while time.monotonic() < deadline:
+            done = self.proc.poll() is not None and not self._reader.is_alive()
             for line in list(self.lines):
                 if text in line:
                     return line
-            if self.proc.poll() is not None and text not in "\n".join(self.lines):
+            if done:
                 break
             time.sleep(0.02)
-        raise AssertionError(f"vehicle sim never logged {text!r}; log:\n" + "\n".join(self.lines))
+        raise AssertionError(f"{self.name} never logged {text!r}; log:\n" + self.log())
 
     def log(self) -> str:
-        """Everything logged so far."""
+        """Everything it printed so far."""
         return "\n".join(self.lines)
+
+    def finish(self, timeout_s: float = 60.0) -> int:
+        """Waits for the exit code (killing it after `timeout_s`)."""
+        try:
+            return self.proc.wait(timeout=timeout_s)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+
+
+class SimProcess(Proc):
+    """`python -m bridge.vehicle_sim`, started and listening."""
+
+    name = "vehicle sim"
+    wait_s = 30.0
+
+    def __init__(self, transport: str, *args: str) -> None:
+        kind = socket.SOCK_DGRAM if transport == "udp" else socket.SOCK_STREAM
+        port = free_port(kind)
+        self.listen = f"{transport}in:127.0.0.1:{port}"
+        self.address = f"udpout:127.0.0.1:{port}" if transport == "udp" else f"tcp:127.0.0.1:{port}"
+        super().__init__(
+            [sys.executable, "-m", "bridge.vehicle_sim", "--listen", self.listen, *args]
+        )
+        self.wait_for("listening on")
 
     def stop(self) -> int:
         """SIGTERM, then the exit code."""
@@ -69,41 +92,3 @@ class SimProcess:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             return self.proc.wait()
-
-
-class Proc:
-    """A subprocess whose merged output is collected line by line."""
-
-    def __init__(self, argv: list[str]) -> None:
-        self.proc = subprocess.Popen(
-            argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-        )
-        self.lines: list[str] = []
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip())
-
-    def wait_for(self, text: str, timeout_s: float = 60.0) -> str:
-        """The first line containing `text`; fails the test after `timeout_s`."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            for line in list(self.lines):
-                if text in line:
-                    return line
-            time.sleep(0.02)
-        raise AssertionError(f"never logged {text!r}; log:\n" + "\n".join(self.lines))
-
-    def finish(self, timeout_s: float = 60.0) -> int:
-        """Waits for the exit code (killing it after `timeout_s`)."""
-        try:
-            return self.proc.wait(timeout=timeout_s)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
-
-    def log(self) -> str:
-        """Everything it printed so far."""
-        return "\n".join(self.lines)
