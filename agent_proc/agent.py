@@ -1,10 +1,18 @@
 """The BECCA agent: the feature creator and the reinforcement learner composed, one step at a time.
 
 One step (the paper's figure 1): read sensors and reward; update groups and features; express
-the input as feature activity; train the model on the transition that just ended; attend to
-the most salient feature and update working memory; select a deliberate action (or explore),
-add the reactive actions with a bounded sum, and feed the executed action back to working
-memory so it becomes part of the next transition's cause.
+the input as feature activity (`feature_creator.py`); find the situation the sensed state is in
+(`situations.py`) and train the model on the transition that just ended (`model.py`); plan over
+the model within a bounded budget (`planner.py`); attend to the most salient feature and update
+working memory (`attention.py`, `working_memory.py`); select a deliberate action (or explore,
+`exploration.py`), add the reactive actions with a bounded sum (`reaction.py`, off by
+default), and feed the deliberate or exploratory action back to working memory (the paper feeds
+back the deliberate action; soft reactive parts are not fed back). The cause the model learns
+from is the action executed at full strength, or no action.
+
+Where the 2012 design departs: the model's context is the situation rather than working memory,
+and a planner links its transitions instead of a one-step choice with a 10-step reward trace;
+each module's docstring gives the measurements behind it.
 
 Example:
     >>> import numpy as np
@@ -29,15 +37,20 @@ from .checkpoint import CheckpointError, Interface, InterfaceMismatch
 from .deliberation import Deliberation
 from .exploration import Exploration, Mode
 from .feature_creator import FeatureCreator
-from .model import Model, Prediction
+from .model import Model
 from .params import AgentParams
+from .planner import Planner
 from .reaction import Reaction
+from .situations import Situations
 from .working_memory import WorkingMemory
 
 __all__ = ["Agent"]
 
-NO_CAUSE = -1
+NO_SITUATION = -1
 """Marks that no transition is pending (before the first step)."""
+REACTIVE_CAUSE = 0.5
+"""A reactive action at least this strong counts as the step's cause when nothing was chosen
+at full strength (only with deliberation off)."""
 
 
 class Agent:
@@ -93,25 +106,29 @@ class Agent:
         p = self.params
         self.n_sensors, self.n_actions = ns, na
         self.n_base = ns + na
+        self.no_action = na
+        """The cause index of not acting (causes 0..na-1 are the action channels)."""
         self.action_slice = slice(ns, ns + na)
         self.features = FeatureCreator(self.n_base, p)
         cap = self.features.capacity
         self.attention = Attention(self.action_slice, cap, p)
         self.memory = WorkingMemory(cap, p)
-        self.model = Model(cap, p)
-        self.deliberation = Deliberation(self.action_slice, cap, p)
-        self.reaction = Reaction(self.action_slice)
+        self.situations = Situations(ns, p)
+        self.model = Model(na + 1, p)
+        self.planner = Planner(na + 1, p)
+        self.deliberation = Deliberation(na, ns, cap)
+        self.reaction = Reaction(na)
         self.exploration = Exploration(na, p)
         self.step_count = 0
         self._inputs = np.zeros(cap)
         """[sensors, previous action, previous created-feature activity]."""
         self._activity = np.zeros(cap)
         """[sensors, previous action, current created-feature activity]: the feature activity."""
-        self._context = np.zeros(cap)
-        """Working memory when the pending transition's cause happened."""
-        self._cause = NO_CAUSE
-        self._prediction: Prediction | None = None
-        """The context matched against the model this step (None when not deliberating)."""
+        self._situation = NO_SITUATION
+        """The situation the pending transition started in."""
+        self._cause = self.no_action
+        """The cause of the pending transition."""
+        self._value = 0.0
         self._action = np.zeros(na)
         self._attended = -1
         self._mode = Mode.OBSERVE
@@ -144,37 +161,77 @@ class Agent:
             for q in range(n, self.features.n_inputs):
                 self.attention.set_level(q, int(self.features.grouper.level[q]))
         n = self.features.n_inputs
-        if self._cause != NO_CAUSE:
-            self.model.train(self._context, self._cause, f, r, n, self._prediction)
-        self.deliberation.decay_goals(f, n)
+        situation = self._situation_of(s)
+        new_pair = False
+        if self._situation != NO_SITUATION:
+            new_pair = self.model.count[self._situation, self._cause] == 0.0
+            self.model.record(self._situation, self._cause, r, situation)
+        self.planner.observe(r, new_pair)
+        q = self.planner.plan(self.model, self.situations.size, situation)
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
         mode, channel = self.exploration.draw(self.rng)
-        prediction = None
+        cause = self.no_action if channel < 0 else channel
         if mode is Mode.DELIBERATE and self.params.deliberation:
-            prediction = self.model.predict(self.memory.vector, n, attended)
-            chosen = self.deliberation.choose(prediction, n, r, self.model)
-            channel = -1 if chosen is None else chosen
+            cause = self.deliberation.choose(q, self.rng)
+            self.deliberation.set_goals(self.model, situation, cause, self.situations.prototypes)
         if mode is not Mode.OBSERVE and self.params.reaction:
-            action = self.reaction.react(f, attended, n, r, self.model)
+            S = self.situations.size
+            action = self.reaction.react(
+                s,
+                self.situations.prototypes[:S],
+                self.situations.norms[:S],
+                self.planner.q[:S],
+                self.situations.visits[:S],
+            )
         else:
             action = np.zeros(self.n_actions)
-        if channel >= 0:
+        if cause < self.no_action:
             # bounded_sum(reactive, deliberate) where the deliberate action is one channel at 1:
             # that channel becomes 1 and the others keep their reactive value.
-            action[channel] = 1.0
-        self._context[:n] = self.memory.vector[:n]
-        self._prediction = prediction  # matched the context; the next training step reuses it
-        if channel >= 0:
-            self._cause = ns + channel
-            self.memory.feed_back(self._cause)
-        else:
-            self._cause = attended
+            action[cause] = 1.0
+            self.memory.feed_back(ns + cause)
+        elif action.size and action.max() >= REACTIVE_CAUSE:
+            cause = int(action.argmax())
+        self._situation = situation
+        self._cause = cause
+        self._value = float(self.planner.value[situation])
         self._action = action
         self._attended = attended
         self._mode = mode
         self.step_count += 1
         return action.copy()
+
+    def _situation_of(self, sensors: np.ndarray) -> int:
+        """The situation of the sensed state, making room in a full table first."""
+        if self.situations.full:
+            self._forget_situations()
+        situation, new = self.situations.match(sensors)
+        if new:
+            self.model.add_situation()
+            self.planner.add_situation(situation)
+        return situation
+
+    def _forget_situations(self) -> None:
+        """Keeps the most visited `clean_fraction` of a full situation table.
+
+        The pending transition's situation is kept too; the model and planner renumber alike.
+        """
+        size = self.situations.size
+        target = int(self.params.clean_fraction * size)
+        order = np.argsort(-self.situations.visits[:size], kind="stable")
+        keep = np.zeros(size, dtype=bool)
+        keep[order[:target]] = True
+        if self._situation != NO_SITUATION:
+            keep[self._situation] = True
+        kept = np.flatnonzero(keep)
+        remap = np.full(size, -1, dtype=np.int64)
+        remap[kept] = np.arange(kept.size)
+        self.situations.keep(kept)
+        self.model.keep_situations(remap)
+        self.planner.keep_situations(kept)
+        if self._situation != NO_SITUATION:
+            self._situation = int(remap[self._situation])
 
     def _check_sensors(self, sensors: np.ndarray | Sequence[float]) -> np.ndarray:
         """Returns the sensors as float64, or raises ValueError saying what is wrong."""
@@ -216,10 +273,13 @@ class Agent:
             "step": self.step_count,
             **levels,
             "n_features": self.features.n_inputs - self.n_base,
+            "situations": self.situations.size,
             "model_entries": self.model.size,
             "attended": self._attended,
             "mode": self._mode.name.lower(),
-            "deliberate_entry": self.deliberation.chosen,
+            "cause": self._cause,
+            "value": self._value,
+            "backups": self.planner.backups,
             "working_memory_max": float(self.memory.vector.max()),
             "goal_max": float(self.deliberation.goals.max()),
             "action_max": float(self._action.max()),
@@ -261,22 +321,29 @@ class Agent:
             "interface": self.interface.to_dict(),
             "params": self.params.to_dict(),
             "step": self.step_count,
-            "summary": {**levels, "model_entries": self.model.size},
+            "summary": {
+                **levels,
+                "situations": self.situations.size,
+                "model_entries": self.model.size,
+            },
             "rng": self.rng.bit_generator.state,
             "state": {
                 "grouper": self.features.grouper.state(),
                 "feature_map": self.features.feature_map.state(),
+                "situations": self.situations.state(),
                 "model": self.model.state(),
+                "planner": self.planner.state(self.situations.size),
                 "memory": self.memory.vector,
                 "goals": self.deliberation.goals,
                 "inputs": self._inputs,
                 "activity": self._activity,
-                "context": self._context,
+                "situation": self._situation,
                 "cause": self._cause,
+                "value": self._value,
                 "action": self._action,
                 "attended": self._attended,
                 "mode": int(self._mode),
-                "deliberate_entry": self.deliberation.chosen,
+                "chosen": self.deliberation.chosen,
             },
         }
         return ckpt.pack(payload)
@@ -352,29 +419,37 @@ class Agent:
         self.features.feature_map.load_state(state["feature_map"])
         for q in range(self.n_base, self.features.n_inputs):
             self.attention.set_level(q, int(self.features.grouper.level[q]))
+        self.situations.load_state(state["situations"])
         self.model.load_state(state["model"])
+        if self.model.n_situations != self.situations.size:
+            raise CheckpointError(
+                f"checkpoint model covers {self.model.n_situations} situations, the situation "
+                f"table holds {self.situations.size}"
+            )
+        self.planner.load_state(state["planner"], self.situations.size)
         cap = self.features.capacity
         for name, target in (
             ("memory", self.memory.vector),
             ("goals", self.deliberation.goals),
             ("inputs", self._inputs),
             ("activity", self._activity),
-            ("context", self._context),
         ):
             array = np.asarray(state[name], dtype=np.float64)
             if array.shape != (cap,):
                 raise CheckpointError(f"checkpoint {name} has shape {array.shape}, expected {cap}")
             target[:] = array
+        self._situation = int(state["situation"])
         self._cause = int(state["cause"])
+        self._value = float(state["value"])
         self._action = np.asarray(state["action"], dtype=np.float64).copy()
         self._attended = int(state["attended"])
         self._mode = Mode(int(state["mode"]))
-        self.deliberation.chosen = int(state["deliberate_entry"])
+        self.deliberation.chosen = int(state["chosen"])
 
     def __repr__(self) -> str:
         i = self.interface
         return (
             f"Agent(n_sensors={i.n_sensors}, n_actions={i.n_actions}, family={i.family!r}, "
             f"step={self.step_count}, features={self.features.n_inputs - self.n_base}, "
-            f"entries={self.model.size})"
+            f"situations={self.situations.size}, entries={self.model.size})"
         )

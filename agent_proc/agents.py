@@ -13,6 +13,7 @@ __all__ = ["AGENTS", "AgentNotFound", "make_agent"]
 AGENTS: dict[str, str] = {
     "becca": "agent_proc:Agent",
     "random": "agent_proc.random_agent:RandomAgent",
+    "qlearn": "agent_proc.qlearn:QLearner",
 }
 
 

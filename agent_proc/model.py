@@ -1,318 +1,207 @@
-"""The model: a table of cause-effect transitions, each with a count and a reward value.
+"""The model: cause-effect transitions between situations, each with a count and a reward.
 
-An entry says: in working-memory *context*, attending to (or executing) *cause* was followed by
-the feature activity *effect*. Matching is by angle between contexts and exact for causes. The
-count says how often the transition was seen; the reward value is the trace-discounted reward
-that followed it, learned at a rate that starts at 1 and settles at 0.1. A new entry's value
-starts at the reward that came with its effect: the trace credits it only `reward_trace_length`
-steps later, and a neutral 0 in the meantime made a transition that had just been punished
-look like an improvement, so the agent repeated it (in Taxi, an illegal pickup a dozen times in
-a row).
+An entry says: in situation *context*, *cause* (an executed action channel, or no action) was
+followed by situation *effect*, `count` times. The counts of a context and cause over all their
+effects are the paper's frequentist transition probabilities, so a cause with several effects
+(FrozenLake's slippery moves) is valued by how often each happens, not by its best or latest
+one. Each (context, cause) pair also keeps the reward that came with its effects; its mean is
+the pair's immediate reward value. The paper's reward trace is gone: the planner (`planner.py`)
+links the transitions into multi-step plans, which credits reward to the steps that led to it.
 
-Storage is column-per-entry (features x entries), so matching a sparse state against every
-entry gathers only the state's non-zero rows. Capacity doubles up to `max_entries`; cleaning
-(count -= 1/count, drop what reaches zero) keeps the table, and memory, bounded on long runs.
+Storage: per-pair arrays (situations x causes) for counts and rewards, and one flat array per
+entry field, so the planner backs up every entry with one `bincount`. A dict finds the entry an
+experience updates in O(1); a list per situation holds its entries, so one situation's
+predictions gather only its own. The table is bounded by `max_entries`: a full table forgets
+its rarest entries (`clean`), as the 2012 model forgot rarely used ones.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
-from .mathops import angle_similarity, grow
+from .mathops import grow
 from .params import AgentParams
 
-__all__ = ["Model", "Prediction"]
+__all__ = ["Model"]
 
-INITIAL_CAPACITY = 64
-"""Entries allocated at first; the table doubles from here."""
-RATE_FLOOR = 0.1
-"""Long-run learning rate of effects and reward values (2012: rate = 0.9 / count + 0.1)."""
-
-
-def _sparse(state: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """The non-zero features of the first `n` of `state` and their values."""
-    nz = state[:n].nonzero()[0]
-    return nz, state[nz]
-
-
-def _head(nz: np.ndarray, values: np.ndarray) -> int:
-    """The strongest feature of a sparse state (`values` at `nz`); 0 for an empty state."""
-    return int(nz[values.argmax()]) if nz.size else 0
-
-
-class Prediction(NamedTuple):
-    """A working-memory state, in sparse form, with the entries headed by its strongest feature.
-
-    Deliberation matches it (`Model.similarity`) against the candidates that could win; the next
-    step's `Model.train`, whose context is that same state, reuses it to find the entry to
-    update without scanning the table again.
-    """
-
-    version: int
-    """`Model.version` when it was made: valid only while the table is unchanged."""
-    head: int
-    """The feature whose entries were matched (the attended feature)."""
-    active: np.ndarray
-    """Indices of the state's non-zero features."""
-    values: np.ndarray
-    """The state's values there."""
-    norm: float
-    """The state's Euclidean norm."""
-    entries: np.ndarray
-    """Entries headed by `head` (see `Model.candidates`)."""
+INITIAL_CAPACITY = 256
+"""Entries allocated at first; the table doubles from here up to `max_entries`."""
+INITIAL_SITUATIONS = 64
+"""Situation rows allocated at first (they grow with the situation table)."""
 
 
 class Model:
-    """The cause-effect transition table with reward credit along a trace."""
+    """The transition table: entries (context, cause, effect, count) and per-pair rewards."""
 
-    def __init__(self, n_capacity: int, params: AgentParams) -> None:
-        """Starts empty, for states of up to `n_capacity` features."""
+    def __init__(self, n_causes: int, params: AgentParams) -> None:
+        """Starts empty, for `n_causes` causes (the action channels, then no action)."""
         self.params = params
+        self.n_causes = n_causes
         self.size = 0
+        """Entries in use."""
         cap = min(INITIAL_CAPACITY, params.max_entries)
-        self.contexts = np.zeros((n_capacity, cap))
-        self.effects = np.zeros((n_capacity, cap))
-        self.context_norm = np.zeros(cap)
-        self.cause = np.zeros(cap, dtype=np.int64)
-        self.head = np.zeros(cap, dtype=np.int64)
-        """The strongest feature of each context: the feature attended when it was recorded."""
-        self.key_base = n_capacity
-        self.key = np.zeros(cap, dtype=np.int64)
-        """cause * key_base + head: one comparison finds the entries an experience can update."""
-        self.count = np.zeros(cap)
-        self.value = np.zeros(cap)
-        length = params.reward_trace_length
-        weights = params.reward_trace_decay ** np.arange(length, dtype=np.float64)
-        self.trace_weights = weights / weights.sum()
-        """Weight of the reward `age` steps after a transition, normalised to sum to 1."""
-        self.trace_entries = np.full(length, -1, dtype=np.int64)
-        """The last `length` trained entries, oldest first (-1: none or cleaned away)."""
-        self.trace_rewards = np.zeros(length)
-        self.steps_since_clean = 0
-        self.version = 0
-        """Counts changes to the table, so a stale `Prediction` is never reused."""
+        self.source = np.zeros(cap, dtype=np.int64)
+        """context * n_causes + cause of each entry: the pair it belongs to."""
+        self.effect = np.zeros(cap, dtype=np.int64)
+        self.weight = np.zeros(cap)
+        """How often each entry's effect followed its pair."""
+        self.count = np.zeros((INITIAL_SITUATIONS, n_causes))
+        """How often each cause was taken in each situation (the sum of its entries' weights)."""
+        self.reward_sum = np.zeros((INITIAL_SITUATIONS, n_causes))
+        """Sum of the rewards that came with each pair's effects."""
+        self._index: dict[tuple[int, int], int] = {}
+        self._of_situation: list[list[int]] = []
 
-    def candidates(self, head: int) -> np.ndarray:
-        """Entries whose context is headed by feature `head`, the ones a prediction can use.
+    @property
+    def n_situations(self) -> int:
+        """Situations with a row in the table."""
+        return len(self._of_situation)
 
-        A context holds the feature attended at its time at full strength and older ones
-        faded, so contexts headed by another feature lie far off in angle. Matching only the
-        entries that share the current head keeps each step's cost proportional to the entries
-        relevant to it, not to the whole table.
-        """
-        return (self.head[: self.size] == head).nonzero()[0]
+    def add_situation(self) -> None:
+        """Makes room for one more situation (the next index of the situation table)."""
+        s = len(self._of_situation)
+        if s >= self.count.shape[0]:
+            self.count = grow(self.count, s + 1)
+            self.reward_sum = grow(self.reward_sum, s + 1)
+        self._of_situation.append([])
 
-    def match(self, state: np.ndarray, n: int, entries: np.ndarray) -> np.ndarray:
-        """Angle similarity of `state` to the contexts of `entries`: each prediction's strength.
-
-        Args:
-            state: A vector over the first `n` features (working memory or feature activity).
-            n: Features in use.
-            entries: Indices of the entries to match (see `candidates`).
-
-        Returns:
-            One similarity in [0, 1] per entry.
-        """
-        nz, values = _sparse(state, n)
-        return self._similarity(nz, values, float(np.sqrt(values @ values)), entries)
-
-    def predict(self, state: np.ndarray, n: int, head: int | None = None) -> Prediction:
-        """`state` and the entries headed by `head`, ready to match (see `Prediction`).
-
-        `head` defaults to the state's strongest feature (for working memory, the attended one).
-        """
-        nz, values = _sparse(state, n)
-        if head is None:
-            head = _head(nz, values)
-        norm = float(np.sqrt(values @ values))
-        return Prediction(self.version, head, nz, values, norm, self.candidates(head))
-
-    def similarity(self, prediction: Prediction, entries: np.ndarray) -> np.ndarray:
-        """Angle similarity of the prediction's state to the contexts of `entries`."""
-        return self._similarity(prediction.active, prediction.values, prediction.norm, entries)
-
-    def _similarity(
-        self, nz: np.ndarray, values: np.ndarray, norm: float, entries: np.ndarray
-    ) -> np.ndarray:
-        """Angle similarity of the sparse state (`values` at `nz`, norm `norm`) to `entries`."""
-        dots = values @ self.contexts[nz[:, None], entries]
-        return angle_similarity(dots, norm * self.context_norm[entries])
-
-    def train(
-        self,
-        context: np.ndarray,
-        cause: int,
-        effect: np.ndarray,
-        reward: float,
-        n: int,
-        prediction: Prediction | None = None,
-    ) -> int:
-        """Records one experience and credits reward along the trace.
-
-        Args:
-            context: Working memory when the cause happened.
-            cause: The attended or executed feature.
-            effect: The feature activity that followed.
-            reward: The reward that came with `effect`.
-            n: Features in use.
-            prediction: Optionally, `predict(context, ...)` made since the table last changed;
-                it spares matching the context again.
+    def record(self, context: int, cause: int, reward: float, effect: int) -> int:
+        """Counts one experience: `cause` in `context` was followed by `effect` and `reward`.
 
         Returns:
             The index of the entry that was updated or created.
         """
-        p = self.params
-        if (
-            prediction is None
-            or prediction.version != self.version
-            or _head(prediction.active, prediction.values) != prediction.head
-        ):
-            prediction = self.predict(context, n)
-        norm = prediction.norm
-        entry = -1
-        entries = prediction.entries
-        same = entries[self.cause[entries] == cause]
-        if same.size:
-            similarity = self.similarity(prediction, same)
-            best = int(similarity.argmax())
-            if similarity[best] > p.context_match:
-                entry = int(same[best])
-        if entry < 0:
-            entry = self._add(context, norm, cause, effect, n, reward)
-        else:
-            self.count[entry] += 1.0
-            rate = (1.0 - RATE_FLOOR) / self.count[entry] + RATE_FLOOR
-            column = self.effects[:n, entry]
-            column += rate * (effect[:n] - column)
-        self._credit(entry, reward)
-        self.version += 1
-        self.steps_since_clean += 1
-        if self.size >= p.max_entries or self.steps_since_clean >= p.clean_interval:
-            self.clean()
+        pair = context * self.n_causes + cause
+        entry = self._index.get((pair, effect))
+        if entry is None:
+            if self.size >= self.params.max_entries:
+                self.clean()
+            entry = self.size
+            if entry >= self.source.shape[0]:
+                limit = self.params.max_entries
+                self.source = grow(self.source, entry + 1, limit=limit)
+                self.effect = grow(self.effect, entry + 1, limit=limit)
+                self.weight = grow(self.weight, entry + 1, limit=limit)
+            self.source[entry] = pair
+            self.effect[entry] = effect
+            self.size = entry + 1
+            self._index[(pair, effect)] = entry
+            self._of_situation[context].append(entry)
+        self.weight[entry] += 1.0
+        self.count[context, cause] += 1.0
+        self.reward_sum[context, cause] += reward
         return entry
 
-    def _add(
-        self,
-        context: np.ndarray,
-        norm: float,
-        cause: int,
-        effect: np.ndarray,
-        n: int,
-        reward: float,
-    ) -> int:
-        """Appends a new entry with count 1, valued at the reward that came with its effect."""
-        e = self.size
-        limit = self.params.max_entries
-        if e >= self.cause.shape[0]:
-            self.contexts = grow(self.contexts, e + 1, axis=1, limit=limit)
-            self.effects = grow(self.effects, e + 1, axis=1, limit=limit)
-            for name in ("context_norm", "cause", "head", "key", "count", "value"):
-                setattr(self, name, grow(getattr(self, name), e + 1, limit=limit))
-        self.contexts[:n, e] = context[:n]
-        self.head[e] = int(np.argmax(context[:n]))
-        self.key[e] = cause * self.key_base + self.head[e]
-        self.effects[:n, e] = effect[:n]
-        self.context_norm[e] = norm
-        self.cause[e] = cause
-        self.count[e] = 1.0
-        self.value[e] = reward
-        self.size = e + 1
-        return e
+    def entries_of(self, context: int) -> np.ndarray:
+        """The entries whose context is `context`."""
+        return np.array(self._of_situation[context], dtype=np.int64)
 
-    def _credit(self, entry: int, reward: float) -> None:
-        """Pushes (entry, reward) on the trace and credits the entry `length` steps back.
+    def mean_reward(self, n: int) -> np.ndarray:
+        """Mean reward of every pair of the first `n` situations (0 where never tried)."""
+        return self.reward_sum[:n] / np.maximum(self.count[:n], 1.0)
 
-        The credited entry receives the discounted mean of the rewards that followed it, and its
-        reward value moves toward that credit at its learning rate.
+    def predict(self, context: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What each cause in `context` leads to: (causes, effects, probabilities).
+
+        One row per entry; the probabilities of each cause's effects sum to 1.
         """
-        entries, rewards = self.trace_entries, self.trace_rewards
-        entries[:-1] = entries[1:]
-        rewards[:-1] = rewards[1:]
-        entries[-1] = entry
-        rewards[-1] = reward
-        oldest = int(entries[0])
-        if oldest >= 0:
-            credit = float(self.trace_weights @ rewards)
-            rate = (1.0 - RATE_FLOOR) / self.count[oldest] + RATE_FLOOR
-            self.value[oldest] += rate * (credit - self.value[oldest])
+        entries = self.entries_of(context)
+        causes = self.source[entries] - context * self.n_causes
+        probability = self.weight[entries] / self.count[context, causes]
+        return causes, self.effect[entries], probability
 
     def clean(self) -> None:
-        """Forgets rarely used entries: count -= 1/count, entries at zero are dropped.
+        """Forgets the rarest entries of a full table, down to `clean_fraction` of its bound.
 
-        A routine cleaning makes one pass. A full table also drops its least-counted entries
-        until it holds `clean_fraction` of `max_entries`, so there is room to learn again; as
-        c - 1/c is increasing, that is the set repeated passes would drop first.
+        A pair's count and reward sum shrink with the weight it loses, so its mean reward stays.
         """
-        p = self.params
-        E = self.size
-        count = self.count[:E]
-        count -= 1.0 / count
-        keep = count > 1e-9
-        target = int(p.clean_fraction * p.max_entries)
-        if E >= p.max_entries and keep.sum() > target:
-            order = np.argsort(-np.where(keep, count, -np.inf), kind="stable")
-            keep[:] = False
-            keep[order[:target]] = True
+        n = self.size
+        target = int(self.params.clean_fraction * self.params.max_entries)
+        if n <= target:
+            return
+        order = np.argsort(-self.weight[:n], kind="stable")
+        keep = np.zeros(n, dtype=bool)
+        keep[order[:target]] = True
+        self._compact(keep)
+
+    def keep_situations(self, remap: np.ndarray) -> None:
+        """Renumbers situations by `remap` (old index -> new, -1: forgotten).
+
+        Every entry from or to a forgotten situation is dropped (`Situations.keep` forgot it).
+        """
+        n = self.size
+        C = self.n_causes
+        keep = (remap[self.source[:n] // C] >= 0) & (remap[self.effect[:n]] >= 0)
+        kept_rows = np.flatnonzero(remap >= 0)
+        k = kept_rows.size
+        self.count[:k] = self.count[kept_rows]
+        self.reward_sum[:k] = self.reward_sum[kept_rows]
+        self.count[k:] = 0.0
+        self.reward_sum[k:] = 0.0
+        source = self.source[:n]
+        self.source[:n] = remap[source // C].clip(0) * C + source % C
+        self.effect[:n] = remap[self.effect[:n]].clip(0)
+        self._of_situation = [[] for _ in range(k)]
+        self._compact(keep)
+
+    def _compact(self, keep: np.ndarray) -> None:
+        """Keeps the entries marked in `keep`, in order, and rebuilds the lookups and counts."""
+        n = self.size
+        C = self.n_causes
         kept = np.flatnonzero(keep)
-        remap = np.full(E, -1, dtype=np.int64)
-        remap[kept] = np.arange(kept.size)
         k = kept.size
-        self.contexts[:, :k] = self.contexts[:, kept]
-        self.effects[:, :k] = self.effects[:, kept]
-        self.contexts[:, k:E] = 0.0
-        self.effects[:, k:E] = 0.0
-        for name in ("context_norm", "cause", "head", "key", "count", "value"):
+        for name in ("source", "effect", "weight"):
             array = getattr(self, name)
             array[:k] = array[kept]
-            array[k:E] = 0
-        valid = self.trace_entries >= 0
-        self.trace_entries[valid] = remap[self.trace_entries[valid]]
+            array[k:n] = 0
         self.size = k
-        self.version += 1
-        self.steps_since_clean = 0
+        rows = self.count.shape[0]
+        old = self.count.copy()
+        self.count[:] = np.bincount(
+            self.source[:k], weights=self.weight[:k], minlength=rows * C
+        ).reshape(rows, C)
+        ratio = np.divide(self.count, old, out=np.zeros_like(old), where=old > 0)
+        self.reward_sum *= ratio
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        """The entry lookup and the per-situation lists, from the entry arrays."""
+        k = self.size
+        source = self.source[:k].tolist()
+        effect = self.effect[:k].tolist()
+        self._index = {(p, e): i for i, (p, e) in enumerate(zip(source, effect, strict=True))}
+        lists: list[list[int]] = [[] for _ in range(len(self._of_situation))]
+        for i, p in enumerate(source):
+            lists[p // self.n_causes].append(i)
+        self._of_situation = lists
 
     def state(self) -> dict[str, object]:
-        """Arrays and counters that restore this model exactly."""
-        E = self.size
+        """Arrays that restore this table exactly."""
+        n, s = self.size, self.n_situations
         return {
-            "size": E,
-            "capacity": int(self.cause.shape[0]),
-            "contexts": self.contexts[:, :E],
-            "effects": self.effects[:, :E],
-            "context_norm": self.context_norm[:E],
-            "cause": self.cause[:E],
-            "head": self.head[:E],
-            "count": self.count[:E],
-            "value": self.value[:E],
-            "trace_entries": self.trace_entries,
-            "trace_rewards": self.trace_rewards,
-            "steps_since_clean": self.steps_since_clean,
+            "size": n,
+            "situations": s,
+            "source": self.source[:n],
+            "effect": self.effect[:n],
+            "weight": self.weight[:n],
+            "count": self.count[:s],
+            "reward_sum": self.reward_sum[:s],
         }
 
     def load_state(self, state: dict[str, object]) -> None:
-        """Restores what `state()` returned, at the same capacity."""
-        E = int(state["size"])  # type: ignore[arg-type]
-        cap = int(state["capacity"])  # type: ignore[arg-type]
-        n_cap = self.contexts.shape[0]
-        self.size = E
-        for name in ("contexts", "effects"):
-            full = np.zeros((n_cap, cap))
-            full[:, :E] = state[name]
-            setattr(self, name, full)
-        for name, dtype in (
-            ("context_norm", np.float64),
-            ("cause", np.int64),
-            ("head", np.int64),
-            ("count", np.float64),
-            ("value", np.float64),
-        ):
+        """Restores what `state()` returned."""
+        n = int(state["size"])  # type: ignore[call-overload]
+        s = int(state["situations"])  # type: ignore[call-overload]
+        cap = max(min(INITIAL_CAPACITY, self.params.max_entries), n)
+        for name, dtype in (("source", np.int64), ("effect", np.int64), ("weight", np.float64)):
             full = np.zeros(cap, dtype=dtype)
-            full[:E] = state[name]
+            full[:n] = np.asarray(state[name], dtype=dtype)
             setattr(self, name, full)
-        self.key = self.cause * self.key_base + self.head
-        self.trace_entries = np.array(state["trace_entries"], dtype=np.int64)
-        self.trace_rewards = np.array(state["trace_rewards"], dtype=np.float64)
-        self.steps_since_clean = int(state["steps_since_clean"])  # type: ignore[arg-type]
-        self.version += 1
+        rows = max(INITIAL_SITUATIONS, s)
+        for name in ("count", "reward_sum"):
+            full = np.zeros((rows, self.n_causes))
+            full[:s] = np.asarray(state[name], dtype=np.float64).reshape(s, self.n_causes)
+            setattr(self, name, full)
+        self.size = n
+        self._of_situation = [[] for _ in range(s)]
+        self._rebuild()

@@ -50,36 +50,39 @@ class AgentParams:
     """Fraction of working memory lost per step in the leaky integration (2012: 0.4)."""
     working_memory_floor: float = 0.02
     """Working-memory values below this are dropped, keeping the vector sparse and fast."""
-    # --- reinforcement learner: model ----------------------------------------------------------
+    # --- reinforcement learner: situations and the model ---------------------------------------
     context_match: float = 0.9
-    """Angle similarity of contexts above which an experience updates an entry (2012: 0.9)."""
-    reward_trace_length: int = 10
-    """Steps of later reward credited to a transition (2012: 10)."""
-    reward_trace_decay: float = 0.8
-    """Weight of each later step's reward relative to the one before (2012: 0.8)."""
-    max_entries: int = 4096
-    """Bound on model entries; reaching it triggers cleaning (2012: 1e4)."""
-    clean_interval: int = 100_000
-    """Steps between routine cleanings of rarely used entries (2012: 1e5)."""
+    """Angle similarity above which a sensed state is an already known situation, the model's
+    context (2012: the same threshold, on working-memory contexts)."""
+    max_situations: int = 16_384
+    """Bound on known situations; past it the least visited are forgotten."""
+    max_entries: int = 65_536
+    """Bound on the model's cause-effect entries (situation, cause, effect); reaching it forgets
+    the rarest (2012: 1e4 entries)."""
     clean_fraction: float = 0.75
-    """Cleaning repeats until the model holds at most this fraction of `max_entries`."""
-    # --- reinforcement learner: deliberation and reaction --------------------------------------
-    goal_decay: float = 0.05
-    """Fraction of each goal lost per step (2012: 0.05)."""
-    goal_gain: float = 0.5
-    """Share of a chosen transition's value added to the goal on its cause (2012: 0.5)."""
-    goal_distance_power: float = 4.0
-    """Power of (1 - goal) that keeps deliberation from re-choosing a goal (2012: 4)."""
+    """A full table is cleaned down to this fraction of its bound, so there is room to learn."""
+    # --- reinforcement learner: planning, deliberation and reaction ----------------------------
+    discount: float = 0.99
+    """Weight of each further step of a plan (the 2012 trace used 0.8 over 10 steps; planning
+    over the model reaches the 12-20-step plans Taxi and CliffWalking need)."""
+    known_count: int = 1
+    """Times a cause must be tried in a situation before its estimate replaces optimism."""
+    optimism_span: float = 100.0
+    """Causes tried without a better reward turning up over which the hope for an unseen
+    better reward fades (by exp(-tried / span)); see `planner.py`."""
+    novelty_bonus: float = 0.0
+    """Bonus per step for a cause tried n times in its situation, novelty_bonus / sqrt(n)."""
+    planning_budget: int = 4096
+    """Cause-effect entries backed up per step; a larger model is swept over several steps."""
     deliberation: bool = True
     """Whether deliberative action selection runs (the paper runs both)."""
     reaction: bool = False
     """Whether reactive action selection runs. The paper runs both; off by default as in the
-    January 2012 release, because on grid1d it lowered the last-quarter reward (0.47 vs 0.84
-    over 3 seeds): its soft actions move the agent off a rewarded cell. See bench_agent."""
+    January 2012 release (see `reaction.py` for what it measures)."""
     # --- exploration ---------------------------------------------------------------------------
-    explore_probability: float = 0.05
+    explore_probability: float = 0.0
     """Chance per step of one random action at full strength instead of deliberation (2012: 0.1;
-    0.05 scored higher on grid1d, where each random step can leave the rewarded cell)."""
+    the planner's optimism explores where it pays, see `planner.py`)."""
     observe_probability: float = 0.0
     """Chance per step of acting not at all, only observing (2012: 0.5)."""
 
@@ -94,26 +97,29 @@ class AgentParams:
             "working_memory_decay": self.working_memory_decay,
             "working_memory_floor": self.working_memory_floor,
             "context_match": self.context_match,
-            "reward_trace_decay": self.reward_trace_decay,
             "clean_fraction": self.clean_fraction,
-            "goal_decay": self.goal_decay,
-            "goal_gain": self.goal_gain,
+            "discount": self.discount,
             "explore_probability": self.explore_probability,
             "observe_probability": self.observe_probability,
         }
         for name, value in unit.items():
             if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
                 raise ValueError(f"AgentParams.{name} must lie in [0, 1], got {value!r}")
-        for name in ("group_discount", "min_input_size", "salience_noise", "goal_distance_power"):
+        for name in ("group_discount", "min_input_size", "salience_noise", "novelty_bonus"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"AgentParams.{name} must be finite and >= 0, got {value!r}")
+        if not (isinstance(self.optimism_span, int | float) and self.optimism_span > 0.0):
+            raise ValueError(f"AgentParams.optimism_span must be > 0, got {self.optimism_span!r}")
+        if self.discount >= 1.0:
+            raise ValueError(f"AgentParams.discount must be below 1, got {self.discount!r}")
         for name, low in (
             ("max_group_size", 2),
             ("max_features", 0),
-            ("reward_trace_length", 1),
+            ("max_situations", 16),
             ("max_entries", 16),
-            ("clean_interval", 1),
+            ("known_count", 1),
+            ("planning_budget", 16),
         ):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):

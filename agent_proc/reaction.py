@@ -1,58 +1,60 @@
-"""Reactive action selection: the whole feature activity seeds predictions of rewarded actions.
+"""Reactive action selection: soft actions from every situation the present resembles.
 
-Every transition whose cause is an action votes for that action with weight
-log(count + 1) x (reward value - current reward) x similarity(feature activity, context):
-frequent, well-matched transitions that paid better than the present push their action, worse
-ones push against it (the 2012 code used the reward value alone, which makes the agent act, and
-leave, even where it is already rewarded). The action is the
-weighted mean of the positive votes minus that of the negative ones, floored at 0, so each
-magnitude follows the quality of the match (it reaches 1 only when every vote agrees).
+The paper: "the entire feature activity vector is used to seed predictions from the model and
+actions are executed with a magnitude proportional to the quality of match with each
+transition". The sensed state is matched by angle similarity against every known situation;
+each situation it resembles votes for its best action (by the planner's values) with weight
+similarity x log(count + 1), so well-known, well-matched situations weigh most; an action's
+magnitude is its share of the votes (1 only when every resembling situation agrees). Votes for
+"no action" push nothing. It is summed with the deliberate action by the bounded sum.
+
+Off by default (`AgentParams.reaction`), as in the January 2012 release: its soft actions add
+to the lattice worlds' steps and move the agent off a rewarded cell. `becca bench agent`
+measures what it contributes.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .model import Model
+from .mathops import angle_similarity
 
 __all__ = ["Reaction"]
 
 
 class Reaction:
-    """Soft, immediate actions from the model, summed boundedly with the deliberate action."""
+    """Soft, immediate actions from the situations that resemble the present."""
 
-    def __init__(self, action_slice: slice) -> None:
-        """Remembers where the action channels sit in the feature vector."""
-        self.action_slice = action_slice
-        self.n_actions = action_slice.stop - action_slice.start
+    def __init__(self, n_actions: int) -> None:
+        """For `n_actions` action channels (cause `n_actions` is no action)."""
+        self.n_actions = n_actions
 
     def react(
-        self, features: np.ndarray, attended: int, n: int, reward: float, model: Model
+        self,
+        state: np.ndarray,
+        prototypes: np.ndarray,
+        norms: np.ndarray,
+        q: np.ndarray,
+        visits: np.ndarray,
     ) -> np.ndarray:
-        """Returns reactive action magnitudes in [0, 1] for the current feature activity.
+        """Reactive magnitudes in [0, 1] for the sensed `state`.
 
         Args:
-            features: Current feature activity.
-            attended: The attended feature: only entries headed by it are matched.
-            n: Features in use.
-            reward: The reward just received; as in deliberation, a transition pushes its
-                action only by how much better than this it has paid.
-            model: The transition table.
+            state: The sensed state.
+            prototypes: The known situations' states (one row each).
+            norms: Their norms.
+            q: The planner's values of every situation's causes.
+            visits: Steps spent in each situation.
         """
         out = np.zeros(self.n_actions)
-        entries = model.candidates(attended)
-        channel = model.cause[entries] - self.action_slice.start
-        is_action = (channel >= 0) & (channel < self.n_actions)
-        entries, channel = entries[is_action], channel[is_action]
-        if entries.size == 0:
+        if prototypes.shape[0] == 0:
             return out
-        similarity = model.match(features, n, entries)
-        weight = np.log1p(model.count[entries]) * (model.value[entries] - reward) * similarity
-        positive = np.maximum(weight, 0.0)
-        negative = np.maximum(-weight, 0.0)
-        total_pos, total_neg = positive.sum(), negative.sum()
-        if total_pos > 0.0:
-            out += np.bincount(channel, weights=positive, minlength=self.n_actions) / total_pos
-        if total_neg > 0.0:
-            out -= np.bincount(channel, weights=negative, minlength=self.n_actions) / total_neg
-        return np.clip(out, 0.0, 1.0, out=out)  # floored at 0; rounding may pass 1
+        norm = float(np.sqrt(state @ state))
+        similarity = angle_similarity(prototypes @ state, norms * norm)
+        weight = np.maximum(similarity, 0.0) * np.log1p(visits)
+        best = q.argmax(axis=1)
+        acts = best < self.n_actions
+        total = float(weight.sum())
+        if total > 0.0 and acts.any():
+            out += np.bincount(best[acts], weights=weight[acts], minlength=self.n_actions) / total
+        return np.minimum(out, 1.0, out=out)

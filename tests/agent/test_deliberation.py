@@ -1,71 +1,40 @@
-"""Deliberation's bar: the present reward, or what not acting leads to where that is worse."""
-
 import numpy as np
 
 from agent_proc.deliberation import Deliberation
 from agent_proc.model import Model
 from agent_proc.params import AgentParams
 
-N = 6
-HEAD = 0
-ACTIONS = slice(4, 6)
-PUSH = 4
-"""The first action channel, as a feature index."""
+N_ACTIONS = 2
+NONE = N_ACTIONS
 
 
-def _table(passive_value: float, push_value: float) -> tuple[Model, Deliberation, np.ndarray]:
-    """A model where, in one context, not acting has paid `passive_value` and the first
-    action `push_value` (trace length 1: each entry's value is the reward it met)."""
-    params = AgentParams(reward_trace_length=1)
-    model = Model(N, params)
-    context = np.zeros(N)
-    context[HEAD] = 1.0
-    effect = np.zeros(N)
-    effect[1] = 1.0
-    for _ in range(5):
-        model.train(context, HEAD, effect, passive_value, N)
-        model.train(context, PUSH, effect, push_value, N)
-    return model, Deliberation(ACTIONS, N, params), context
+def test_the_cause_of_highest_value_is_chosen():
+    d = Deliberation(N_ACTIONS, 3, 8)
+    rng = np.random.default_rng(0)
+    assert d.choose(np.array([0.1, 0.7, 0.2]), rng) == 1
+    assert d.choose(np.array([0.1, 0.2, 0.7]), rng) == NONE  # not acting can be best
+    assert d.chosen == NONE
 
 
-def test_bar_is_the_reward_where_not_acting_pays_better():
-    model, deliberation, context = _table(passive_value=0.5, push_value=-0.2)
-    prediction = model.predict(context, N, HEAD)
-    assert (
-        deliberation.bar(
-            prediction.entries, model.similarity(prediction, prediction.entries), 0.0, model
-        )
-        == 0.0
-    )
-    assert deliberation.choose(prediction, N, 0.0, model) is None  # nothing beats the present
+def test_ties_are_broken_at_random_by_the_agents_generator():
+    d = Deliberation(N_ACTIONS, 3, 8)
+    picks = {d.choose(np.zeros(3), np.random.default_rng(seed)) for seed in range(40)}
+    assert picks == {0, 1, NONE}
+    a = [d.choose(np.zeros(3), np.random.default_rng(5)) for _ in range(3)]
+    b = [d.choose(np.zeros(3), np.random.default_rng(5)) for _ in range(3)]
+    assert a == b
 
 
-def test_bar_drops_to_not_acting_where_that_leads_somewhere_worse():
-    # CartPole: 0 now, a fall ahead if the agent leaves it to chance; the push that fails less
-    # is chosen although it promises less than the present 0.
-    model, deliberation, context = _table(passive_value=-0.6, push_value=-0.2)
-    prediction = model.predict(context, N, HEAD)
-    np.testing.assert_allclose(
-        deliberation.bar(
-            prediction.entries, model.similarity(prediction, prediction.entries), 0.0, model
-        ),
-        -0.6,
-    )
-    assert deliberation.choose(prediction, N, 0.0, model) == PUSH - ACTIONS.start
-
-
-def test_an_action_worse_than_not_acting_is_never_chosen():
-    model, deliberation, context = _table(passive_value=-0.2, push_value=-0.6)
-    prediction = model.predict(context, N, HEAD)
-    assert deliberation.choose(prediction, N, 0.0, model) is None
-
-
-def test_bar_is_the_reward_without_any_passive_entry():
-    params = AgentParams(reward_trace_length=1)
-    model = Model(N, params)
-    context = np.zeros(N)
-    context[HEAD] = 1.0
-    model.train(context, PUSH, context, -0.3, N)
-    prediction = model.predict(context, N, HEAD)
-    similarity = model.similarity(prediction, prediction.entries)
-    assert Deliberation(ACTIONS, N, params).bar(prediction.entries, similarity, 0.25, model) == 0.25
+def test_goals_are_the_sensed_features_the_chosen_cause_is_expected_to_bring():
+    model = Model(N_ACTIONS + 1, AgentParams())
+    for _ in range(3):
+        model.add_situation()
+    prototypes = np.eye(3)
+    for effect in (1, 1, 1, 2):
+        model.record(0, 0, 0.0, effect)
+    model.record(0, 1, 0.0, 0)
+    d = Deliberation(N_ACTIONS, 3, 8)
+    d.set_goals(model, 0, 0, prototypes)
+    np.testing.assert_allclose(d.goals, [0.0, 0.75, 0.25, 0, 0, 0, 0, 0])
+    d.set_goals(model, 0, NONE, prototypes)  # never tried: nothing expected
+    np.testing.assert_array_equal(d.goals, 0.0)

@@ -1,0 +1,146 @@
+"""Situations: the discrete states the cause-effect model is built on, found by angle.
+
+The paper matches "the current state (either the working memory or the feature activity in its
+entirety)" against the model. Here the current state is the sensed part of the feature activity
+(the sensors and basic features, the paper's level-0 features) and it is matched by the same
+rule the feature creator uses for features: a state within `context_match` angle similarity of
+a known situation *is* that situation; a state farther from all of them becomes a new one. The
+situations tile only the part of the sensor space the agent visits: one-hot worlds get exactly
+their cells, camera worlds a few dozen views.
+
+Working memory and the created features are left out of the situation, as measured
+(in-process, 30,000 steps, 2 seeds): adding the created features splits each state by the
+recent past they carry (grid1d 1,413 situations instead of 9, score 0.65 instead of 0.88; Taxi
+13,876 instead of 704, score -0.17 instead of +0.017), and so does working memory, which holds
+the attended features of the last few steps. Those parts keep their jobs (attention and
+reaction, see `agent.py`); the situation is what the model's transitions link up.
+
+Matching first looks the exact vector up (one-hot worlds repeat their vectors exactly), then
+compares it with every prototype in one product and takes the oldest one within the angle.
+Prototypes never move and newer ones never take a state from an older one, so a vector maps to
+the same situation for the agent's whole life (and after a checkpoint's restore, which does not
+carry the lookup cache).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mathops import HALF_PI, grow
+from .params import AgentParams
+
+__all__ = ["Situations"]
+
+INITIAL_CAPACITY = 64
+"""Situations allocated at first; the table doubles from here up to `max_situations`."""
+MAX_CACHED = 1 << 16
+"""Exact vectors remembered for lookup; the cache is emptied when it reaches this (camera worlds
+never repeat a vector exactly, so it would otherwise grow without bound)."""
+
+
+class Situations:
+    """Prototypes of the sensed states the agent has visited, and the lookup of the current one."""
+
+    def __init__(self, n_inputs: int, params: AgentParams) -> None:
+        """Starts with no situations, for sensed states of `n_inputs` values."""
+        self.n_inputs = n_inputs
+        self.size = 0
+        self.min_cosine = float(np.cos((1.0 - params.context_match) * HALF_PI))
+        """Cosine at the matching angle: at or above it a state is a known situation."""
+        self.limit = params.max_situations
+        cap = min(INITIAL_CAPACITY, self.limit)
+        self.prototypes = np.zeros((cap, n_inputs))
+        """The first state of each situation, one row each."""
+        self.norms = np.zeros(cap)
+        self.visits = np.zeros(cap)
+        """Steps spent in each situation."""
+        self._cache: dict[bytes, int] = {}
+
+    def match(self, state: np.ndarray) -> tuple[int, bool]:
+        """The situation of `state` (`n_inputs` values in [0, 1]), and whether it is new.
+
+        A full table (`max_situations`) must be cleaned (`keep`) before a new situation fits;
+        `full` says when.
+        """
+        key = state.tobytes()
+        found = self._cache.get(key)
+        if found is None:
+            found = self._nearest(state)
+            if found < 0:
+                found = self._add(state)
+                new = True
+            else:
+                new = False
+            if len(self._cache) >= MAX_CACHED:
+                self._cache.clear()
+            self._cache[key] = found
+        else:
+            new = False
+        self.visits[found] += 1.0
+        return found, new
+
+    @property
+    def full(self) -> bool:
+        """True when no new situation fits until `keep` forgets some."""
+        return self.size >= self.limit
+
+    def _nearest(self, state: np.ndarray) -> int:
+        """The oldest known situation within the matching angle of `state`, or -1."""
+        n = self.size
+        if n == 0:
+            return -1
+        norm = float(np.sqrt(state @ state))
+        if norm == 0.0:  # nothing sensed: only the empty situation matches, by exact lookup
+            return -1
+        cosine = self.prototypes[:n] @ state
+        cosine /= np.maximum(self.norms[:n], 1e-300) * norm
+        close = cosine >= self.min_cosine
+        first = int(close.argmax())
+        return first if close[first] else -1
+
+    def _add(self, state: np.ndarray) -> int:
+        s = self.size
+        if s >= self.prototypes.shape[0]:
+            self.prototypes = grow(self.prototypes, s + 1, limit=self.limit)
+            self.norms = grow(self.norms, s + 1, limit=self.limit)
+            self.visits = grow(self.visits, s + 1, limit=self.limit)
+        self.prototypes[s] = state
+        self.norms[s] = np.sqrt(state @ state)
+        self.size = s + 1
+        return s
+
+    def keep(self, kept: np.ndarray) -> None:
+        """Forgets every situation not in `kept` (sorted indices).
+
+        The kept ones are renumbered 0..len(kept)-1 in order, as the model and planner do.
+        """
+        k = kept.size
+        for name in ("prototypes", "norms", "visits"):
+            array = getattr(self, name)
+            array[:k] = array[kept]
+            array[k : self.size] = 0
+        self.size = k
+        self._cache.clear()
+
+    def state(self) -> dict[str, object]:
+        """Arrays that restore this table exactly (the lookup cache is rebuilt as it goes)."""
+        n = self.size
+        return {
+            "size": n,
+            "prototypes": self.prototypes[:n],
+            "visits": self.visits[:n],
+        }
+
+    def load_state(self, state: dict[str, object]) -> None:
+        """Restores what `state()` returned."""
+        n = int(state["size"])  # type: ignore[call-overload]
+        prototypes = np.asarray(state["prototypes"], dtype=np.float64).reshape(n, self.n_inputs)
+        cap = max(min(INITIAL_CAPACITY, self.limit), n)
+        self.prototypes = np.zeros((cap, self.n_inputs))
+        self.prototypes[:n] = prototypes
+        self.norms = np.zeros(cap)
+        self.norms[:n] = np.sqrt((prototypes * prototypes).sum(axis=1))
+        self.visits = np.zeros(cap)
+        self.visits[:n] = np.asarray(state["visits"], dtype=np.float64)
+        self.size = n
+        self._cache.clear()
