@@ -1,4 +1,9 @@
-"""Exploration: now and then act at random, or only observe, instead of deliberating."""
+"""Exploration: now and then act at random, or only observe, instead of deliberating (2012).
+
+Both chances are 0 by default: the planner's optimism about causes not yet tried explores
+where it can pay (`planner.py`), and a random action costs reward in the steps the suite
+scores. They stay for ablations and for worlds where a user wants the 2012 behaviour.
+"""
 
 from __future__ import annotations
 

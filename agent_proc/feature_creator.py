@@ -6,9 +6,10 @@ is what lets groups of features become features of the next level. The feature a
 reinforcement learner sees uses the same layout with the *current* created features, so input
 index i and feature index i always name the same thing.
 
-Sensors pass through as basic features: our worlds deliver binned, preprocessed sensors (the
-paper's "basic features", e.g. one cell per grid position) on one channel, so there is no
-separate basic-feature input.
+Sensors pass through as level-0 features. The preprocessing's engineered basic features (the
+paper's "basic features", `Preprocess.basic`) reach the agent as more sensors: the agent's input
+is the sensors followed by the basic features (`world_procs.base.agent_inputs`), so they pass
+through the same way and are grouped like any sensor.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The agent's parameters: one dataclass, each field with the paper's meaning.
 
 Feature-creator defaults are the paper's (and the 2012 code's) constants. Reinforcement-learner
-defaults start from the 2012 code and were tuned on grid1d; where a value differs from the 2012
-one, the comment gives both.
+defaults are one set for every task of the suite (`becca bench suite`), measured in-process over
+seeds; where a value differs from the 2012 one, the comment gives both.
 """
 
 from __future__ import annotations
