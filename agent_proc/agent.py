@@ -107,15 +107,17 @@ class Agent:
         self.n_sensors, self.n_actions = ns, na
         self.n_base = ns + na
         self.no_action = na
-        """The cause index of not acting (causes 0..na-1 are the action channels)."""
+        """The cause index of not acting (causes 0..na-1 are the action channels); with
+        `idle_cause` off it is never chosen, and a step without any action is not learned from."""
+        n_causes = na + 1 if p.idle_cause else na
         self.action_slice = slice(ns, ns + na)
         self.features = FeatureCreator(self.n_base, p)
         cap = self.features.capacity
         self.attention = Attention(self.action_slice, cap, p)
         self.memory = WorkingMemory(cap, p)
         self.situations = Situations(ns, p)
-        self.model = Model(na + 1, p)
-        self.planner = Planner(na + 1, p)
+        self.model = Model(n_causes, p)
+        self.planner = Planner(n_causes, p)
         self.deliberation = Deliberation(na, ns, cap)
         self.reaction = Reaction(na)
         self.exploration = Exploration(na, p)
@@ -163,7 +165,7 @@ class Agent:
         n = self.features.n_inputs
         situation = self._situation_of(s)
         new_pair = False
-        if self._situation != NO_SITUATION:
+        if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)

@@ -74,6 +74,11 @@ class AgentParams:
     """Bonus per step for a cause tried n times in its situation, novelty_bonus / sqrt(n)."""
     planning_budget: int = 4096
     """Cause-effect entries backed up per step; a larger model is swept over several steps."""
+    idle_cause: bool = True
+    """Whether not acting is one of the causes the agent chooses from. False for a world that
+    acts by itself when no channel is on (the Gymnasium bridge draws a random push in CartPole,
+    which has no no-op): such a cause only adds a noisy third option (CartPole over seeds 0-7:
+    -0.0049 without it, -0.0055 with it). The agent's factory sets it from the interface."""
     deliberation: bool = True
     """Whether deliberative action selection runs (the paper runs both)."""
     reaction: bool = False

@@ -208,3 +208,12 @@ def test_agent_learns_grid1d_far_better_than_random():
     random_level = _random_policy_rewards(steps, seed)[-steps // 4 :].mean()
     assert random_level < 0.05
     assert learned > random_level + 0.5, (learned, random_level)
+
+
+def test_without_the_idle_cause_the_agent_always_acts():
+    agent = Agent(9, 8, seed=0, idle_cause=False)
+    actions = _drive(agent, 400)
+    assert (actions.max(axis=1) == 1.0).all()
+    assert agent.model.n_causes == 8
+    idle = _drive(Agent(9, 8, seed=0), 400)
+    assert (idle.max(axis=1) == 0.0).any()  # with it, not acting is sometimes the choice
