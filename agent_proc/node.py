@@ -17,7 +17,7 @@ from typing import Any
 import tyro
 import zenoh
 
-from launch.node import Node, NodeConfig, configure_logging
+from runtime.node import Node, NodeConfig, configure_logging
 from schemas.messages import Action, Reward, Sensors, Stats
 from world_procs.base import agent_inputs
 from world_procs.registry import make
@@ -104,9 +104,9 @@ class AgentProcess:
         else:
             self.agent = cls(n_inputs, iface.n_actions, seed=cfg.seed)
         self.learns = hasattr(self.agent, "to_bytes")
-        self.action_out = node.stream(node.keys.action)
+        self.action_out = node.publisher(node.keys.action)
         self.internals_out = (
-            node.stream(node.keys.stream(node.name, "internals")) if self.learns else None
+            node.publisher(node.keys.stream(node.name, "internals")) if self.learns else None
         )
         self.next_step = 0
         self.skipped = 0

@@ -21,10 +21,10 @@ import secrets
 from dataclasses import replace
 from pathlib import Path
 
+from runtime.zenoh_config import ZenohSettings, read_passwords
 from schemas.keys import RunKeys
 
 from .launchfile import ROUTER, LaunchError, RunSpec
-from .zenoh_config import ZenohSettings, read_passwords
 
 __all__ = [
     "STATUS_USER",

@@ -17,12 +17,12 @@ from typing import Any
 import zenoh
 
 from agent_proc.random_agent import RandomAgent
+from runtime.zenoh_config import ZenohSettings, build_config
 from world_procs.inprocess import run_inprocess
 from world_procs.registry import make
 
 from .launchfile import default_spec
 from .supervisor import Supervisor, SupervisorConfig, free_port
-from .zenoh_config import ZenohSettings, build_config
 
 PING_BYTES = 160
 """About the size of a grid1d observation message."""

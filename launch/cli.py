@@ -17,9 +17,8 @@ from typing import Annotated, Literal
 
 import tyro
 
+from runtime.zenoh_config import ZenohSettings
 from schemas.errors import BeccaError
-
-from .zenoh_config import ZenohSettings
 
 
 @dataclass

@@ -16,12 +16,12 @@ import time
 
 import zenoh
 
+from runtime.zenoh_config import build_config
 from schemas.messages import Control
 
 from .launchfile import RunSpec
 from .machines import machine_key
 from .supervisor import FAILURE_GRACE_S, RunFailed, Supervisor, SupervisorConfig
-from .zenoh_config import build_config
 
 __all__ = ["MachineAgent"]
 

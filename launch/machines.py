@@ -13,11 +13,11 @@ import json
 import re
 from pathlib import Path
 
+from runtime.zenoh_config import LOOPBACK_ANY, ZenohSettings
 from schemas.keys import RunKeys
 
 from .auth import as_user, deny_only, launcher_user
 from .launchfile import LaunchError, RunSpec
-from .zenoh_config import LOOPBACK_ANY, ZenohSettings
 
 __all__ = ["machine_settings", "machine_key", "all_machines_key", "hosts_of", "tls_cfg"]
 

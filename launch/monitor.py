@@ -13,9 +13,8 @@ from dataclasses import dataclass
 
 import tyro
 
+from runtime.node import Node, NodeConfig, configure_logging
 from schemas.messages import Stats
-
-from .node import Node, NodeConfig, configure_logging
 
 __all__ = ["MonitorConfig", "main"]
 

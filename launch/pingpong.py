@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import tyro
 import zenoh
 
-from .zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config
 
 
 @dataclass

@@ -15,9 +15,8 @@ from typing import Any
 
 import zenoh
 
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.keys import ROOT
-
-from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["run_router"]
 

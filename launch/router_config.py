@@ -12,10 +12,11 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from runtime.zenoh_config import ZenohSettings
+
 from .auth import router_auth
 from .launchfile import ROUTER, LaunchError, RunSpec
 from .machines import tls_cfg
-from .zenoh_config import ZenohSettings
 
 __all__ = ["router_settings"]
 

@@ -13,11 +13,10 @@ from typing import Any
 
 import zenoh
 
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.errors import MessageRejected
 from schemas.keys import ROOT
 from schemas.messages import Stats, decode
-
-from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["gather", "format_table"]
 

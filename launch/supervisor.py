@@ -37,6 +37,7 @@ from typing import Any, TypeVar
 
 import zenoh
 
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.errors import BeccaError, MessageRejected
 from schemas.keys import RunKeys
 from schemas.messages import Control, Message, Reward, Stats, decode, encode
@@ -44,7 +45,6 @@ from schemas.messages import Control, Message, Reward, Stats, decode, encode
 from .auth import as_user
 from .launchfile import ProcessSpec, RunSpec
 from .machines import all_machines_key, machine_key, machine_settings
-from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Supervisor", "RunFailed", "SupervisorConfig"]
 

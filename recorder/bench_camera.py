@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import tyro
 
-from launch.node import Node, NodeConfig, configure_logging
+from runtime.node import Node, NodeConfig, configure_logging
 from schemas.messages import Control, Observation
 
 
@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         rng.integers(0, 256, (cfg.height, cfg.width, 3), dtype=np.uint8) for _ in range(4)
     ]  # noise: a worst case for compression
     with Node("camera", cfg) as node:
-        out = node.stream(node.keys.stream("camera", "image"))
+        out = node.publisher(node.keys.stream("camera", "image"))
         state = {"started": False, "sent": 0, "next": 0.0}
         node.extra_stats = lambda: {"frames_sent": state["sent"]}
 

@@ -117,7 +117,7 @@ def _replay(cmd: Any) -> int:
             stop.wait()
     if not cmd.bus:
         return 0
-    from launch.zenoh_config import ZenohSettings, build_config
+    from runtime.zenoh_config import ZenohSettings, build_config
 
     from .replay import ReplayOptions, parse_remaps, replay
 

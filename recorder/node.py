@@ -42,7 +42,7 @@ from typing import Any
 import tyro
 import zenoh
 
-from launch.node import Node, NodeConfig, configure_logging
+from runtime.node import Node, NodeConfig, configure_logging
 
 from .envelope import Envelope, peek
 from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, SequenceTracker

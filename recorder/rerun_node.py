@@ -19,7 +19,7 @@ from typing import Any
 import tyro
 import zenoh
 
-from launch.node import Node, NodeConfig, configure_logging
+from runtime.node import Node, NodeConfig, configure_logging
 
 from .envelope import peek
 from .rerun_export import APPLICATION_ID, RerunSink, task_scene

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import tyro
 
-from launch.node import Node, NodeConfig, Stream, configure_logging
+from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from schemas.messages import Action, Command, Message, Observation, Sensors
 
 from .registry import make
@@ -35,12 +35,12 @@ def main(argv: list[str] | None = None) -> int:
     task = make(cfg.task)
     pre = task.preprocess
     with Node("preprocess", cfg, task.interface()) as node:
-        sensors_out = node.stream(node.keys.sensors)
-        command_out = node.stream(node.keys.command)
+        sensors_out = node.publisher(node.keys.sensors)
+        command_out = node.publisher(node.keys.command)
         answered: dict[str, tuple[tuple[str, int, int], bytes]] = {}
-        """Stream key → the input it last answered (sender, seq, step) and the answer's bytes."""
+        """Output key → the input it last answered (sender, seq, step) and the answer's bytes."""
 
-        def answer(out: Stream, msg: Message, build: Callable[[], bytes]) -> None:
+        def answer(out: Publisher, msg: Message, build: Callable[[], bytes]) -> None:
             which = (msg.sender, msg.seq, msg.step)
             last = answered.get(out.key)
             if last is not None and last[0] == which:

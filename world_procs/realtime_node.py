@@ -20,7 +20,7 @@ from typing import Any
 import tyro
 import zenoh
 
-from launch.node import Node, NodeConfig, Stream, configure_logging
+from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from schemas.messages import Command, Control, Observation
 
 from .realtime import RealTimeWorld
@@ -63,8 +63,8 @@ class RealtimeWorldProcess:
         self.node = node
         self.cfg = cfg
         self.world = world
-        self.obs_out: Stream = node.stream(node.keys.obs)
-        self.control_out: Stream = node.stream(node.keys.control)
+        self.obs_out: Publisher = node.publisher(node.keys.obs)
+        self.control_out: Publisher = node.publisher(node.keys.control)
         self.step: int | None = None
         self.steps = 0
         self.next_at = 0.0

@@ -21,8 +21,8 @@ from typing import Any, Protocol
 
 import tyro
 
-from launch.journal import Journal, read_journal
-from launch.node import Node, NodeConfig, configure_logging
+from runtime.journal import Journal, read_journal
+from runtime.node import Node, NodeConfig, configure_logging
 from schemas.messages import Control, Observation, Reward
 
 from .base import Arrays, RewardCalc
@@ -110,7 +110,7 @@ class RewardStage:
         self.source = source
         self.period_s = period_s
         self.ledger = RewardLedger()
-        self.out = node.stream(node.keys.reward)
+        self.out = node.publisher(node.keys.reward)
         self.sent: dict[int, bytes] = {}
         self.held: Observation | None = None
         self.last_release = -math.inf

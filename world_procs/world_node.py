@@ -23,8 +23,8 @@ from typing import Any
 
 import tyro
 
-from launch.journal import Journal, read_journal
-from launch.node import Node, NodeConfig, Stream, configure_logging
+from runtime.journal import Journal, read_journal
+from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from schemas.messages import Command, Control, Observation, decode, encode
 
 from .base import Arrays
@@ -65,8 +65,8 @@ class WorldProcess:
         self.pacer = (
             Pacer(control_period(self.world, cfg.task), node.lock) if cfg.realtime else None
         )
-        self.obs_out: Stream = node.stream(node.keys.obs)
-        self.control_out: Stream = node.stream(node.keys.control)
+        self.obs_out: Publisher = node.publisher(node.keys.obs)
+        self.control_out: Publisher = node.publisher(node.keys.control)
         self.step: int | None = None
         self.steps = 0
         self.last_obs = b""

@@ -12,9 +12,9 @@ import pytest
 import zenoh
 
 from agent_proc import Agent
-from launch.node import Node, NodeConfig
 from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings
+from runtime.node import Node, NodeConfig
+from runtime.zenoh_config import ZenohSettings
 from schemas.messages import Action, Reward, Sensors, decode
 from world_procs import make
 
@@ -80,8 +80,8 @@ def test_agent_process_steps_like_the_in_process_agent_and_serves_its_checkpoint
         actions.setdefault(msg.step, []).append(msg.values)
 
     node.subscribe(node.keys.action, Action, on_action)
-    sensors_out = node.stream(node.keys.sensors)
-    reward_out = node.stream(node.keys.reward)
+    sensors_out = node.publisher(node.keys.sensors)
+    reward_out = node.publisher(node.keys.reward)
     twin = Agent(9, 8, seed=3, family="grid1d")
     rng = np.random.default_rng(0)
     for k in range(30):

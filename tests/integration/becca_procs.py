@@ -71,7 +71,7 @@ def flood(settings: Any, key: str, seconds: float = 1.0, settle_s: float = 1.0) 
     """
     import zenoh
 
-    from launch.zenoh_config import build_config
+    from runtime.zenoh_config import build_config
 
     with zenoh.open(build_config(settings)) as session:
         time.sleep(settle_s)

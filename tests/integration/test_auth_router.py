@@ -28,7 +28,7 @@ from becca_procs import (
 from launch.auth import STATUS_USER, as_user
 from launch.launchfile import load
 from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.keys import RunKeys
 
 pytestmark = [

@@ -31,7 +31,7 @@ from launch.auth import STATUS_USER, as_user
 from launch.launchfile import load
 from launch.machines import machine_settings
 from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings, build_config, read_passwords
+from runtime.zenoh_config import ZenohSettings, build_config, read_passwords
 from schemas.keys import RunKeys
 
 pytestmark = [

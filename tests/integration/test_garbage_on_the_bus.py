@@ -14,7 +14,7 @@ import zenoh
 
 from agent_proc.random_agent import RandomAgent
 from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.keys import RunKeys
 from schemas.messages import (
     Action,

@@ -27,7 +27,7 @@ import zenoh
 from becca_procs import pid_running
 
 from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.keys import RunKeys
 from schemas.messages import Reward, decode
 from world_procs.trainer.clicks import ACTIONS, CLICK_STEPS, DECAY

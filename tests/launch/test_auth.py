@@ -13,7 +13,7 @@ from launch.auth import STATUS_USER, access_control, as_user, launcher_user, mak
 from launch.certs import make_certs
 from launch.launchfile import LaunchError, load
 from launch.router_config import router_settings
-from launch.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config
 
 HEAD = """
 [run]

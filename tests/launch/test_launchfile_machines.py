@@ -10,7 +10,7 @@ import pytest
 
 from launch.launchfile import LOCAL, LaunchError, MachineSpec, load
 from launch.machines import machine_settings
-from launch.zenoh_config import LOOPBACK_ANY, build_config
+from runtime.zenoh_config import LOOPBACK_ANY, build_config
 
 ROLES = """
 [process.world]

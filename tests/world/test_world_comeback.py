@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from launch.journal import Journal
-from launch.node import Node
-from launch.zenoh_config import ZenohSettings
+from runtime.journal import Journal
+from runtime.node import Node
+from runtime.zenoh_config import ZenohSettings
 from schemas.messages import Command, encode
 from world_procs.registry import make
 from world_procs.world_node import WorldConfig, WorldProcess

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import tyro
 
-from launch.node import Node, configure_logging
+from runtime.node import Node, configure_logging
 from world_procs.registry import make
 from world_procs.reward_node import RewardConfig, RewardStage
 

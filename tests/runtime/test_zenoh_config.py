@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 
 from agent_proc.node import AgentConfig
 from launch.launchfile import default_spec
-from launch.node import NodeConfig
-from launch.zenoh_config import LOOPBACK_ANY, ZenohSettings, build_config
+from runtime.node import NodeConfig
+from runtime.zenoh_config import LOOPBACK_ANY, ZenohSettings, build_config
 from world_procs.preprocess_node import PreprocessConfig
 from world_procs.reward_node import RewardConfig
 from world_procs.world_node import WorldConfig

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import zenoh
 
-from launch.node import Node, NodeConfig
 from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings, build_config
+from runtime.node import Node, NodeConfig
+from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.messages import Action, Stats, decode, encode
 from world_procs.registry import make
 
@@ -107,7 +107,7 @@ def test_streams_fill_in_the_envelope_and_count_seq(bus):
     other.declare_subscriber(
         node.keys.action, lambda s: received.append(decode(s.payload.to_bytes(), Action, IFACE))
     )
-    out = node.stream(node.keys.action)
+    out = node.publisher(node.keys.action)
     assert wait_until(lambda: bool(received), tick=lambda: out.send(Action, 5, values=np.zeros(8)))
     msg = received[0]
     assert (msg.run, msg.sender, msg.step) == (RUN, "probe", 5)

@@ -30,7 +30,7 @@ from schemas.messages import Control, Message, Stats, decode, encode
 
 from .zenoh_config import ZenohSettings, build_config
 
-__all__ = ["Node", "NodeConfig", "Stream", "configure_logging"]
+__all__ = ["Node", "NodeConfig", "Publisher", "configure_logging"]
 
 M = TypeVar("M", bound=Message)
 
@@ -63,8 +63,12 @@ class NodeConfig:
     """Logging level: DEBUG, INFO, WARNING or ERROR."""
 
 
-class Stream:
-    """A reliable publisher of one message type that fills in the envelope."""
+class Publisher:
+    """Publishes messages on one key, filling in their envelope (run, sender, sequence number).
+
+    Reliable by default: blocking congestion control, so a slow reader slows the writer
+    instead of losing steps; `reliable=False` drops under load instead.
+    """
 
     def __init__(self, node: Node, key: str, *, reliable: bool = True) -> None:
         cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
@@ -108,13 +112,13 @@ class Node:
         self._steps_at_last_stats = (self._t0, 0)
         self._next_stats = 0.0
         self.session: zenoh.Session = None  # type: ignore[assignment]
-        self._stats_stream: Stream | None = None
+        self._stats_out: Publisher | None = None
 
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
         self.session = zenoh.open(build_config(self.cfg.zenoh))
-        self._stats_stream = self.stream(self.keys.stats(self.name))
+        self._stats_out = self.publisher(self.keys.stats(self.name))
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -124,9 +128,9 @@ class Node:
         self.log.info("received %s, stopping", signal.Signals(signum).name)
         self.stopping.set()
 
-    def stream(self, key: str, *, reliable: bool = True) -> Stream:
-        """A publisher on `key`; reliable streams block rather than drop under load."""
-        return Stream(self, key, reliable=reliable)
+    def publisher(self, key: str, *, reliable: bool = True) -> Publisher:
+        """A `Publisher` on `key`; a reliable one blocks rather than drops under load."""
+        return Publisher(self, key, reliable=reliable)
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
         """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
@@ -206,10 +210,10 @@ class Node:
 
     def publish_stats(self, final: bool = False) -> None:
         """Publishes the stats message (`final` marks the last one, sent at exit)."""
-        assert self._stats_stream is not None
+        assert self._stats_out is not None
         with self.lock:
             values = self.stats() | {"final": final}
-            self._stats_stream.send(Stats, max(self.last_step, 0), values=values)
+            self._stats_out.send(Stats, max(self.last_step, 0), values=values)
 
     def run_forever(self, tick: Callable[[], None] | None = None, period_s: float = 0.05) -> int:
         """Waits for stop, calling `tick` (under the lock) every `period_s`; returns an exit code."""

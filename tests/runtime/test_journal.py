@@ -5,7 +5,7 @@ from __future__ import annotations
 import msgpack
 import pytest
 
-from launch.journal import Journal, read_journal
+from runtime.journal import Journal, read_journal
 
 
 def test_records_come_back_in_order_across_reopenings(tmp_path):
