@@ -44,7 +44,7 @@ MEMORY_STEPS = (100_000, 1_000_000)
 def make_strip_task() -> Task:
     """grid1d's ring and rewards, seen as a 25-pixel window of a smooth fixed image."""
     from world_procs.base import Task
-    from world_procs.grid1d import Grid1DPreprocess, Grid1DReward, Grid1DWorld
+    from world_procs.lattice.grid1d import Grid1DPreprocess, Grid1DReward, Grid1DWorld
 
     rng = np.random.default_rng(STRIP_IMAGE_SEED)
     angle = 2 * np.pi * np.arange(STRIP_IMAGE_LENGTH) / STRIP_IMAGE_LENGTH

@@ -4,9 +4,9 @@ The paper's non-reward tasks: the BECCA agent's feature creator (`agent_proc.fea
 with the agent's default parameters) is fed a stream of sensor vectors and builds a hierarchy
 of features, and the features of each level are drawn back in the sensors' own space:
 
-- `vision`: center-surround patches of photographs (`world_procs.vision_features`), each
+- `vision`: center-surround patches of photographs (`world_procs.features.vision`), each
   feature drawn as a small image (on minus off weights per superpixel);
-- `audio`: mel-band frames of espeak-ng speech (`world_procs.audio_features`), each feature
+- `audio`: mel-band frames of espeak-ng speech (`world_procs.features.audio`), each feature
   drawn as a spectrum (weight per band against frequency).
 
 The feature creator runs with the agent's parameters except `FEATURE_PARAMS` (see there why).
@@ -125,7 +125,7 @@ def level_pictures(task: str, weights: np.ndarray, levels: np.ndarray) -> dict[i
     for level in sorted(set(levels.tolist())):
         ids = np.flatnonzero(levels == level)[:MAX_SHOWN]
         if task == "vision":
-            from world_procs.vision_features import to_pixels
+            from world_procs.features.vision import to_pixels
 
             tiles = [to_pixels(w) for w in weights[ids]]
             pictures[level] = _mosaic([t / (np.abs(t).max() or 1.0) for t in tiles], 16)
@@ -163,7 +163,7 @@ def _plot(
             ax.set_yticks([])
             title += " (center-surround weights in pixel space: light = on, dark = off)"
         else:
-            from world_procs.audio_features import band_centres
+            from world_procs.features.audio import band_centres
 
             c = band_centres()
             ax.imshow(
@@ -261,12 +261,12 @@ def bench_features(
     for task in tasks:
         t0 = time.perf_counter()
         if task == "vision":
-            from world_procs.vision_features import PHOTOS, PatchStream
+            from world_procs.features.vision import PHOTOS, PatchStream
 
             stream: SensorStream = PatchStream(seed)
             source = f"skimage.data photos: {', '.join(PHOTOS)}"
         else:
-            from world_procs.audio_features import VOICES, FrameStream
+            from world_procs.features.audio import VOICES, FrameStream
 
             stream = FrameStream()
             source = f"espeak-ng speech, voices {', '.join(VOICES)}"

@@ -81,9 +81,9 @@ __all__ = [
 ]
 
 ROLE_MODULES: dict[str, str] = {
-    "world": "world_procs.world_node",
-    "preprocess": "world_procs.preprocess_node",
-    "reward": "world_procs.reward_node",
+    "world": "world_procs.nodes.world",
+    "preprocess": "world_procs.nodes.preprocess",
+    "reward": "world_procs.nodes.reward",
     "agent": "agent_proc.node",
 }
 """The processes every lockstep run needs, and the module each runs by default."""
@@ -320,10 +320,10 @@ class RunSpec:
 
     def _validate_gym(self, where: str) -> None:
         """A `gym:<EnvId>` task: the id is in Gymnasium's registry and its spaces map."""
-        from world_procs.registry import make
+        from world_procs.registry import interface
 
         try:
-            make(self.task).world.close()
+            interface(self.task)  # reads the environment's spaces (and closes it again)
         except BeccaError as e:
             raise LaunchError(f"{where} {e}") from None
         except ImportError as e:

@@ -86,7 +86,7 @@ def render_gif(
     """
     from PIL import Image
 
-    from world_procs.camera import Camera
+    from world_procs.mujoco.camera import Camera
     from world_procs.registry import make
 
     if steps < 1:

@@ -66,8 +66,8 @@ MAX_BACKOFF_S = 30.0
 TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
 STATE_FILES = {
-    "world_procs.world_node": "journal",
-    "world_procs.reward_node": "ledger",
+    "world_procs.nodes.world": "journal",
+    "world_procs.nodes.reward": "ledger",
     "world_procs.trainer.node": "ledger",  # the reward stage with a trainer's clicks
 }
 """Module → the flag naming the file it journals its state to when it may be restarted."""

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from world_procs.bodies import GeomShape, Scene
+from world_procs.mujoco.bodies import GeomShape, Scene
 
 __all__ = ["WORLD", "body_entity", "log_poses", "log_scene", "shape_archetype"]
 

@@ -11,7 +11,7 @@ it). Entities:
 | `obs/<name>[/<i>]`, `command/<name>[/<i>]` | observation, command | Image for H×W(×C) arrays, Scalars per element for short vectors |
 | `agent/<stat>`, `agent/<stat>/<i>` | agent internals (Stats) | Scalars: groups, features, model entries, attended, ... |
 | `stats/<process>/<stat>` | each process's stats | Scalars: steps/s, last step, ... |
-| `world/<body>`, `world/<body>/<geom>`, `world/scene/<geom>` | a MuJoCo world's `body_xyz` (n, 3) and `body_quat` (n, 4), bodies named by the task's scene (`world_procs.bodies`) | Transform3D per body per step; its geoms as static Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D (`recorder.rerun_bodies`) |
+| `world/<body>`, `world/<body>/<geom>`, `world/scene/<geom>` | a MuJoCo world's `body_xyz` (n, 3) and `body_quat` (n, 4), bodies named by the task's scene (`world_procs.mujoco.bodies`) | Transform3D per body per step; its geoms as static Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D (`recorder.rerun_bodies`) |
 | `world/body`, `world/path` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order) | Transform3D per step (only without `body_xyz`), and the path of `xyz` so far as Points3D |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
@@ -35,7 +35,7 @@ from mcap.records import Message as McapMessage
 
 from schemas.errors import BeccaError, MessageRejected
 from schemas.messages import Action, Command, Control, Observation, Reward, Sensors, Stats, decode
-from world_procs.bodies import BODY_QUAT, BODY_XYZ, Scene, scene_for_task
+from world_procs.mujoco.bodies import BODY_QUAT, BODY_XYZ, Scene, scene_for_task
 
 from .reader import LogReader
 from .rerun_bodies import log_poses, log_scene

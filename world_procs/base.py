@@ -5,21 +5,37 @@ observations and applies commands; preprocessing turns observations into sensors
 the agent's actions in [0, 1] into world commands; the reward calculator turns observations into
 a reward in [-1, 1]. Observations and commands are dicts of named numpy arrays described by
 `ArraySpec`s, so the transport can validate them without knowing the world.
+
+A task module declares its parts in a `TaskSpec` (its id, its world's class, how to make the
+preprocessing, the reward calculator and the oracle); `registry.make` gives a `Task` whose parts
+are made on first use, and `TaskSpec.interface()` gives the run's interface without making the
+world.
 """
 
 from __future__ import annotations
 
 import abc
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from schemas.errors import BeccaError
 from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
-__all__ = ["agent_inputs", "Arrays", "Oracle", "World", "Preprocess", "RewardCalc", "Task"]
+__all__ = [
+    "agent_inputs",
+    "interface_of",
+    "Arrays",
+    "Oracle",
+    "World",
+    "Preprocess",
+    "RewardCalc",
+    "Task",
+    "TaskNotFound",
+    "TaskSpec",
+]
 
 Arrays = dict[str, np.ndarray]
 """Named arrays: the payload of an observation or a command."""
@@ -110,26 +126,183 @@ class RewardCalc(abc.ABC):
         """Returns the reward for the observation."""
 
 
-@dataclass
-class Task:
-    """One world with the preprocessing and reward calculator that define a task on it."""
+class TaskNotFound(BeccaError, KeyError):
+    """No task is registered under the requested id."""
 
-    name: str
-    world: World
-    preprocess: Preprocess
-    reward: RewardCalc
-    oracle: Oracle | None = None
-    """Optional rule-knowing policy for this task (used only to normalise benchmark scores)."""
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def interface_of(world: type[World] | World, preprocess: Preprocess) -> Interface:
+    """The interface of a world (its class or an instance) seen through `preprocess`."""
+    return Interface(
+        n_sensors=preprocess.n_sensors,
+        n_actions=preprocess.n_actions,
+        n_basic=len(preprocess.basic_names),
+        obs_spec=dict(world.obs_spec),
+        command_spec=dict(world.command_spec),
+        sensor_names=tuple(preprocess.sensor_names),
+        action_names=tuple(preprocess.action_names),
+        family=world.family,
+    )
+
+
+class Task:
+    """One world with the preprocessing and reward calculator that define a task on it.
+
+    A task made from its declaration (`TaskSpec`, as `registry.make` does) makes each part on
+    first use, so a process makes only what it needs: the preprocessing and reward processes
+    never load the world's MuJoCo model, and nothing is made twice. Parts given to the
+    constructor are used as they are. `close()` (or `with task:`) closes the world if it was
+    made.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        world: World,
+        preprocess: Preprocess,
+        reward: RewardCalc,
+        oracle: Oracle | None = None,
+    ) -> None:
+        self.name = name
+        self._spec: TaskSpec | None = None
+        self._world_kwargs: dict[str, Any] = {}
+        self._world: World | None = world
+        self._preprocess: Preprocess | None = preprocess
+        self._reward: RewardCalc | None = reward
+        self._oracle: Oracle | None = oracle
+        self._oracle_made = True
+
+    @classmethod
+    def declared(cls, spec: TaskSpec, **world_kwargs: Any) -> Task:
+        """A task whose parts `spec` makes on first use; `world_kwargs` go to its world."""
+        task = cls.__new__(cls)
+        task.name = spec.name
+        task._spec = spec
+        task._world_kwargs = world_kwargs
+        task._world = task._preprocess = task._reward = task._oracle = None
+        task._oracle_made = False
+        return task
+
+    def _declaration(self) -> TaskSpec:
+        assert self._spec is not None  # a task made from parts has them all
+        return self._spec
+
+    @property
+    def world(self) -> World:
+        """The world (made on first use)."""
+        if self._world is None:
+            self._world = self._declaration().make_world(**self._world_kwargs)
+        return self._world
+
+    @property
+    def preprocess(self) -> Preprocess:
+        """The preprocessing (made on first use; it never needs the world)."""
+        if self._preprocess is None:
+            self._preprocess = self._declaration().make_preprocess()
+        return self._preprocess
+
+    @property
+    def reward(self) -> RewardCalc:
+        """The reward calculator (made on first use; it never needs the world)."""
+        if self._reward is None:
+            self._reward = self._declaration().make_reward()
+        return self._reward
+
+    @property
+    def oracle(self) -> Oracle | None:
+        """Optional rule-knowing policy for this task (used only to normalise benchmark scores)."""
+        if not self._oracle_made:
+            self._oracle = self._declaration().make_oracle(self)
+            self._oracle_made = True
+        return self._oracle
+
+    @property
+    def world_made(self) -> bool:
+        """Whether the world exists yet (a declared task makes it on first use)."""
+        return self._world is not None
 
     def interface(self) -> Interface:
-        """The sizes and specs every message of a run on this task must match."""
-        return Interface(
-            n_sensors=self.preprocess.n_sensors,
-            n_actions=self.preprocess.n_actions,
-            n_basic=len(self.preprocess.basic_names),
-            obs_spec=dict(self.world.obs_spec),
-            command_spec=dict(self.world.command_spec),
-            sensor_names=self.preprocess.sensor_names,
-            action_names=self.preprocess.action_names,
-            family=self.world.family,
-        )
+        """The sizes and specs every message of a run on this task must match.
+
+        Read from the world itself once it is made, else from the task's declaration, which
+        builds nothing but the preprocessing.
+        """
+        if self._world is None and self._spec is not None:
+            return self._spec.interface(self.preprocess)
+        return interface_of(self.world, self.preprocess)
+
+    def close(self) -> None:
+        """Closes the world if it was made; idempotent."""
+        if self._world is not None:
+            self._world.close()
+
+    def __enter__(self) -> Task:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+class TaskSpec:
+    """A task's declaration: its id, its world's class and how to make each part.
+
+    Nothing is made until asked for: `interface()` reads the world class's declared specs and
+    family (and makes only the preprocessing), and calling the spec gives a `Task` that makes
+    its parts on first use. A task module assigns one to `make_task`, which the registry names
+    as `"module:make_task"`.
+
+    Args:
+        name: The task id, as registered.
+        world: The `World` subclass; called with the world's keyword arguments.
+        preprocess: Makes the preprocessing (a `Preprocess` subclass, or any function).
+        reward: Makes the reward calculator.
+        oracle: Makes the task's oracle from the task (which makes any part it asks for);
+            None: the task has no oracle.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        world: type[World],
+        preprocess: Callable[[], Preprocess],
+        reward: Callable[[], RewardCalc],
+        oracle: Callable[[Task], Oracle | None] | None = None,
+    ) -> None:
+        self.name = name
+        self.world = world
+        self.preprocess = preprocess
+        self.reward = reward
+        self.oracle = oracle
+
+    def make_world(self, **world_kwargs: Any) -> World:
+        """A new world."""
+        return self.world(**world_kwargs)
+
+    def make_preprocess(self) -> Preprocess:
+        """A new preprocessing."""
+        return self.preprocess()
+
+    def make_reward(self) -> RewardCalc:
+        """A new reward calculator."""
+        return self.reward()
+
+    def make_oracle(self, task: Task) -> Oracle | None:
+        """The oracle of `task` (one of this spec's), or None if the task has none."""
+        return None if self.oracle is None else self.oracle(task)
+
+    def interface(self, preprocess: Preprocess | None = None) -> Interface:
+        """The task's interface, from the world class's declaration; no world is made.
+
+        Args:
+            preprocess: The task's preprocessing, if one is made already.
+        """
+        return interface_of(self.world, preprocess or self.make_preprocess())
+
+    def __call__(self, **world_kwargs: Any) -> Task:
+        """A task of this spec whose parts are made on first use."""
+        return Task.declared(self, **world_kwargs)
+
+    def __repr__(self) -> str:
+        return f"TaskSpec({self.name!r}, {self.world.__name__})"

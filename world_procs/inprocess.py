@@ -1,18 +1,22 @@
-"""Runs a task and an agent in one process, with no transport: the reference loop.
+"""Runs a task and a policy in one process, with no transport: the one reference loop.
 
-The distributed run must produce exactly the rewards this loop produces for the same seed, so
-it doubles as the oracle for the lockstep tests and as bench loop's no-transport baseline.
+Step k: obs(k) → sensors(k), basic(k), reward(k) → action(k) → command(k) → obs(k+1), exactly
+as the world, preprocessing, reward and agent processes pass them over the bus, so a
+distributed run gives the rewards this loop gives for the same seed. Everything that steps a
+task in-process goes through `rollout`: `run_inprocess` (an agent), the suite's oracle runs, the
+benchmarks, `becca render` and the conformance checks (`world_procs.check`, through `on_step`).
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from collections.abc import Callable
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from .base import Task, agent_inputs
+from .base import Arrays, Oracle, Task, agent_inputs
 
-__all__ = ["StepAgent", "run_inprocess"]
+__all__ = ["Act", "Step", "StepAgent", "oracle_policy", "rollout", "run_inprocess"]
 
 
 class StepAgent(Protocol):
@@ -23,17 +27,76 @@ class StepAgent(Protocol):
         ...
 
 
-def run_inprocess(task: Task, agent: StepAgent, steps: int, seed: int | None = None) -> np.ndarray:
-    """Steps `task` with `agent` for `steps` steps and returns the reward of each step.
+Act = Callable[[Arrays, np.ndarray, float], np.ndarray]
+"""A policy of the loop: (obs(k), the agent's inputs(k), reward(k)) → action(k) in [0, 1]."""
 
-    Step k: obs(k) → sensors(k), reward(k) → action(k) → command(k) → obs(k+1).
+
+class Step(NamedTuple):
+    """What one step of the loop saw and did, for an `on_step` observer."""
+
+    k: int
+    obs: Arrays
+    sensors: np.ndarray
+    basic: np.ndarray
+    reward: float
+    action: np.ndarray
+    command: Arrays
+
+
+def rollout(
+    task: Task,
+    steps: int,
+    seed: int | None = None,
+    *,
+    agent: StepAgent | None = None,
+    act: Act | None = None,
+    on_step: Callable[[Step], None] | None = None,
+) -> np.ndarray:
+    """Steps `task` for `steps` steps with an agent or a policy; returns each step's reward.
+
+    Args:
+        task: The task (its world is made here if it is not yet).
+        steps: Steps to run.
+        seed: Seed of the world's reset.
+        agent: Acts on the agent's inputs (the sensors, then the basic features) and the reward.
+        act: Or a policy that also sees the raw observation (an oracle, a scripted sequence).
+        on_step: Called with each `Step` before the world applies its command (so the world's
+            state is still that of obs(k)).
+
+    Raises:
+        ValueError: Not exactly one of `agent` and `act` is given.
     """
-    obs = task.world.reset(seed=seed)
+    if (agent is None) == (act is None):
+        raise ValueError("rollout: give an agent or a policy (act), not both or neither")
+    world = task.world
+    pre, calc = task.preprocess, task.reward
+    agent_step = None if agent is None else agent.step
+    obs = world.reset(seed=seed)
     rewards = np.empty(steps)
     for k in range(steps):
-        reward = task.reward.reward(obs)
+        reward = calc.reward(obs)
         rewards[k] = reward
-        pre = task.preprocess
-        action = agent.step(agent_inputs(pre.sensors(obs), pre.basic(obs)), reward)
-        obs = task.world.step(task.preprocess.command(action))
+        sensors, basic = pre.sensors(obs), pre.basic(obs)
+        inputs = agent_inputs(sensors, basic)
+        action = agent_step(inputs, reward) if agent_step else act(obs, inputs, reward)  # type: ignore[misc]
+        command = pre.command(action)
+        if on_step is not None:
+            on_step(Step(k, obs, sensors, basic, reward, action, command))
+        obs = world.step(command)
     return rewards
+
+
+def run_inprocess(
+    task: Task,
+    agent: StepAgent,
+    steps: int,
+    seed: int | None = None,
+    on_step: Callable[[Step], None] | None = None,
+) -> np.ndarray:
+    """Steps `task` with `agent` for `steps` steps and returns the reward of each step."""
+    return rollout(task, steps, seed, agent=agent, on_step=on_step)
+
+
+def oracle_policy(oracle: Oracle) -> Act:
+    """The loop's policy for a task's oracle, which reads the raw observation."""
+    return lambda obs, inputs, reward: np.asarray(oracle(obs), dtype=np.float64)

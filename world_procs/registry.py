@@ -1,11 +1,14 @@
-"""Task registry: string ids mapped to lazy `module:function` entry points.
+"""Task registry: string ids mapped to lazy `module:make_task` entry points.
 
-The registry never imports a world until it is made, so listing tasks costs nothing and a task
-whose dependency (MuJoCo, pymavlink) is missing fails only when it is asked for.
+The registry never imports a task module until the task is asked for, so listing tasks costs
+nothing and a task whose dependency (MuJoCo, pymavlink) is missing fails only when it is made.
+Each entry names a task module's `make_task`, a `TaskSpec`: `spec(name)` is the declaration,
+`interface(name)` the run's interface (no world is made), `make(name)` a `Task` whose parts are
+made on first use.
 
-`gym:<EnvId>` names any Gymnasium environment through `world_procs.gym_bridge`; gymnasium is
-imported only when such an id is made or checked. The environments of `GYM_SUITE` are also
-registered ids, so they are listed, conformance-tested and run by the suite.
+`gym:<EnvId>` names any Gymnasium environment through `world_procs.gym`; gymnasium is imported
+only when such an id is made or checked. The environments of `GYM_SUITE` are also registered
+ids, so they are listed, conformance-tested and run by the suite.
 """
 
 from __future__ import annotations
@@ -14,21 +17,24 @@ import difflib
 import importlib
 from typing import Any
 
-from schemas.errors import BeccaError
+from schemas.interface import Interface
 
-from .base import Oracle, Task
+from .base import Oracle, Task, TaskNotFound, TaskSpec
 
 __all__ = [
     "GYM_PREFIX",
     "GYM_SUITE",
     "HARDWARE_TASKS",
     "REALTIME_WORLD_MODULE",
+    "LATTICE_TASKS",
     "TASKS",
     "TaskNotFound",
     "check",
+    "interface",
     "make",
     "names",
     "oracle_for",
+    "spec",
 ]
 
 GYM_PREFIX = "gym:"
@@ -42,40 +48,38 @@ GYM_SUITE = (
 )
 """The Gymnasium environments of the suite (issue 4), as the installed gymnasium 1.4 names them."""
 
+LATTICE_TASKS = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
+"""The paper's lattice worlds: task `NAME` is `world_procs/lattice/NAME.py`'s `make_task`."""
+
 TASKS: dict[str, str] = {
-    "grid1d": "world_procs.grid1d:make_task",
-    "grid1d_ms": "world_procs.grid1d_ms:make_task",
-    "grid1d_noise": "world_procs.grid1d_noise:make_task",
-    "grid2d": "world_procs.grid2d:make_task",
-    "grid2d_dc": "world_procs.grid2d_dc:make_task",
-    "image1d": "world_procs.image1d:make_task",
-    "image2d": "world_procs.image2d:make_task",
-    "arm1d": "world_procs.arm1d:make_task",
-    "quad3d": "world_procs.quad3d:make_task",
-    "arm3d": "world_procs.arm3d:make_task",
-    "handeye": "world_procs.handeye:make_task",
-    "visual_search": "world_procs.visual_search:make_task",
-    **dict.fromkeys(GYM_SUITE, "world_procs.gym_bridge:make_gym_task"),
+    **{name: f"world_procs.lattice.{name}:make_task" for name in LATTICE_TASKS},
+    "arm1d": "world_procs.mujoco.arm1d:make_task",
+    "arm3d": "world_procs.mujoco.arm3d:make_task",
+    "handeye": "world_procs.mujoco.handeye:make_task",
+    "visual_search": "world_procs.mujoco.visual_search:make_task",
+    "quad3d": "world_procs.vehicle.quad3d:make_task",
+    **dict.fromkeys(GYM_SUITE, "world_procs.gym:gym_task_spec"),
 }
+"""Every task a run, the suite and the conformance checks take, id → `module:make_task`."""
 
 HARDWARE_TASKS: dict[str, str] = {
-    "mavlink3d": "world_procs.mavlink3d:make_task",
+    "mavlink3d": "world_procs.vehicle.mavlink3d:make_task",
 }
 """Tasks whose world is a vehicle, stepped in real time: they need hardware (or `becca
 vehicle-sim`), so `names()`, the suite and the conformance tests leave them out."""
-REALTIME_WORLD_MODULE = "world_procs.realtime_node"
-"""The world process of every hardware task (the lockstep one is `world_procs.world_node`)."""
+REALTIME_WORLD_MODULE = "world_procs.nodes.realtime_world"
+"""The world process of every hardware task (the lockstep one is `world_procs.nodes.world`)."""
 
 
 def _entry(name: str) -> str | None:
     return TASKS.get(name) or HARDWARE_TASKS.get(name)
 
 
-class TaskNotFound(BeccaError, KeyError):
-    """No task is registered under the requested id."""
-
-    def __str__(self) -> str:
-        return str(self.args[0])
+def _not_found(name: str) -> TaskNotFound:
+    known = [*TASKS, *HARDWARE_TASKS]
+    close = difflib.get_close_matches(name, known, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(sorted(known))})")
 
 
 def names() -> list[str]:
@@ -83,24 +87,42 @@ def names() -> list[str]:
     return sorted(TASKS)
 
 
-def make(name: str, **world_kwargs: Any) -> Task:
-    """Builds the task registered as `name`, suggesting the closest id when it is unknown.
+def spec(name: str) -> TaskSpec:
+    """The declaration of the task registered as `name`; nothing of the task is made.
 
-    A `gym:<EnvId>` id makes the Gymnasium environment `EnvId` through the bridge.
-    `world_kwargs` go to the task's maker (a hardware world's vehicle and period).
+    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge.
+
+    Raises:
+        TaskNotFound: No task is registered as `name` (the message suggests the closest id).
     """
     if name.startswith(GYM_PREFIX):
-        from .gym_bridge import make_gym_task
+        from .gym import gym_task_spec
 
-        return make_gym_task(name[len(GYM_PREFIX) :])
+        return gym_task_spec(name[len(GYM_PREFIX) :])
     entry = _entry(name)
     if entry is None:
-        known = [*TASKS, *HARDWARE_TASKS]
-        close = difflib.get_close_matches(name, known, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(sorted(known))})")
-    module, func = entry.split(":")
-    return getattr(importlib.import_module(module), func)(**world_kwargs)
+        raise _not_found(name)
+    module, attr = entry.split(":")
+    declared = getattr(importlib.import_module(module), attr)
+    if not isinstance(declared, TaskSpec):
+        raise TypeError(f"task {name!r}: {entry} is a {type(declared).__name__}, not a TaskSpec")
+    return declared
+
+
+def make(name: str, **world_kwargs: Any) -> Task:
+    """The task registered as `name`, its parts made on first use.
+
+    `world_kwargs` go to the task's world (a hardware world's vehicle and period).
+
+    Raises:
+        TaskNotFound: No task is registered as `name` (the message suggests the closest id).
+    """
+    return spec(name)(**world_kwargs)
+
+
+def interface(name: str) -> Interface:
+    """The interface of a run on task `name`, from its declaration: no world is made."""
+    return spec(name).interface()
 
 
 def check(name: str) -> None:
@@ -109,13 +131,11 @@ def check(name: str) -> None:
     For a `gym:` id this checks Gymnasium's registry only; it does not make the environment.
     """
     if name.startswith(GYM_PREFIX):
-        from .gym_bridge import check_env_id
+        from .gym import check_env_id
 
         check_env_id(name[len(GYM_PREFIX) :])
     elif _entry(name) is None:
-        close = difflib.get_close_matches(name, [*TASKS, *HARDWARE_TASKS], n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        raise TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(names())})")
+        raise _not_found(name)
 
 
 def oracle_for(name: str, task: Task | None = None) -> Oracle | None:

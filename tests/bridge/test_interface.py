@@ -26,7 +26,7 @@ def test_a_hardware_run_uses_the_real_time_world_process():
     assert spec.process("world").module == REALTIME_WORLD_MODULE
     assert spec.process("world").argv() == ["--vehicle", "tcp:127.0.0.1:5760"]
     assert spec.process("agent").args["realtime"] is True
-    assert default_spec("quad3d").process("world").module == "world_procs.world_node"
+    assert default_spec("quad3d").process("world").module == "world_procs.nodes.world"
 
 
 def test_without_a_vehicle_the_world_says_what_to_pass():

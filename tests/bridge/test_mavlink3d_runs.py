@@ -26,7 +26,7 @@ BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 
 def world_process(address: str, run: str, *args: str) -> Proc:
     return Proc(
-        [sys.executable, "-m", "world_procs.realtime_node", "--run", run, "--vehicle", address,
+        [sys.executable, "-m", "world_procs.nodes.realtime_world", "--run", run, "--vehicle", address,
          "--period", "0.2", "--max-speed", "10", *args]
     )  # fmt: skip
 

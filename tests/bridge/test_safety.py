@@ -13,7 +13,7 @@ from bridge.frames import enu_to_ned, ned_to_enu
 from bridge.link import euler_to_quaternion
 from bridge.mav import check_address, mavlink
 from bridge.safety import CommandRejected, Geofence, check_target, step_towards
-from world_procs import quad_grid
+from world_procs.vehicle import quad_grid
 
 FENCE = Geofence((-0.5, -0.5, 0.5), (2.5, 2.5, 2.5))
 

@@ -33,9 +33,9 @@ PROCESS_MODULES = dict(
     zip(
         ROLES,
         (
-            "world_procs.world_node",
-            "world_procs.preprocess_node",
-            "world_procs.reward_node",
+            "world_procs.nodes.world",
+            "world_procs.nodes.preprocess",
+            "world_procs.nodes.reward",
             "agent_proc.node",
         ),
         strict=True,

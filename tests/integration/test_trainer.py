@@ -48,7 +48,7 @@ SCRIPT_STEPS = 60
 @pytest.fixture
 def trainer_run(becca):
     """`becca` runs whose trainer is killed too if a test fails (the shared fixture knows
-    the reward role only as world_procs.reward_node)."""
+    the reward role only as world_procs.nodes.reward)."""
     runs = []
 
     def start(args):

@@ -18,8 +18,8 @@ from launch.bench_suite import (
     reward_digest,
     run_job,
 )
+from world_procs.nodes.reward import RewardLedger
 from world_procs.registry import TaskNotFound, names
-from world_procs.reward_node import RewardLedger
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

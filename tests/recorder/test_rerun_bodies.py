@@ -13,8 +13,8 @@ import pytest
 from recorder.rerun_bodies import shape_archetype
 from recorder.rerun_export import to_rrd
 from schemas.specs import ArraySpec
-from world_procs.arm3d import BODIES
-from world_procs.bodies import BODY_QUAT, BODY_XYZ, body_specs, scene_for_task
+from world_procs.mujoco.arm3d import BODIES
+from world_procs.mujoco.bodies import BODY_QUAT, BODY_XYZ, body_specs, scene_for_task
 
 pytest.importorskip("mujoco", reason="the arm3d world needs MuJoCo")
 pytest.importorskip("rerun", reason="the conversion needs rerun-sdk")

@@ -15,9 +15,9 @@ from agent_proc.node import AgentConfig
 from launch.launchfile import default_spec
 from runtime.node import NodeConfig
 from runtime.zenoh_config import LOOPBACK_ANY, ZenohSettings, build_config
-from world_procs.preprocess_node import PreprocessConfig
-from world_procs.reward_node import RewardConfig
-from world_procs.world_node import WorldConfig
+from world_procs.nodes.preprocess import PreprocessConfig
+from world_procs.nodes.reward import RewardConfig
+from world_procs.nodes.world import WorldConfig
 
 
 def get(conf: zenoh.Config, key: str):

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from launch.bench_features import bench_features, projections
-from world_procs.audio_features import N_BANDS, EspeakMissing, spectral_frames
-from world_procs.vision_features import N_ACTIVE, PatchStream, load_photos, to_pixels
+from world_procs.features.audio import N_BANDS, EspeakMissing, spectral_frames
+from world_procs.features.vision import N_ACTIVE, PatchStream, load_photos, to_pixels
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 STEPS = 8_000
@@ -95,7 +95,7 @@ def test_projections_expand_features_of_features():
 
 
 def test_missing_espeak_is_a_clear_error(monkeypatch):
-    import world_procs.audio_features as af
+    import world_procs.features.audio as af
 
     monkeypatch.setattr(af.shutil, "which", lambda name: None)
     with pytest.raises(EspeakMissing, match="apt-get install -y espeak-ng"):

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from agent_proc.random_agent import RandomAgent
-from world_procs.grid1d import (
+from world_procs.inprocess import run_inprocess
+from world_procs.lattice.grid1d import (
     ENERGY_COST,
     JUMP_PROBABILITY,
     N_POSITIONS,
@@ -15,7 +16,6 @@ from world_procs.grid1d import (
     Grid1DReward,
     Grid1DWorld,
 )
-from world_procs.inprocess import run_inprocess
 from world_procs.registry import make
 
 

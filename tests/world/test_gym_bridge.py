@@ -18,7 +18,7 @@ from test_conformance import check_task  # noqa: E402
 from agent_proc.random_agent import RandomAgent  # noqa: E402
 from launch.launchfile import LaunchError, default_spec, new_run_id  # noqa: E402
 from schemas.keys import validate_name  # noqa: E402
-from world_procs.gym_bridge import (  # noqa: E402
+from world_procs.gym import (  # noqa: E402
     ACTIVE_THRESHOLD,
     ActionMapping,
     GymEnvNotFound,
@@ -209,7 +209,7 @@ def test_short_bus_run_of_a_gym_world():
 
 def test_no_active_channel_on_an_env_without_a_no_op_draws_a_seeded_random_action():
     """CartPole has no "do nothing": an idle agent must not push one way forever."""
-    from world_procs.gym_bridge import RANDOM_ACTION
+    from world_procs.gym import RANDOM_ACTION
 
     def idle_run(seed):
         task = make("gym:CartPole-v1")

@@ -12,7 +12,7 @@ pytest.importorskip("mujoco", reason="the MuJoCo worlds need mujoco (uv add mujo
 
 from mujoco_runs import assert_seeds_reproduce_and_differ, becca, command, summary  # noqa: E402
 
-from world_procs import arm3d, camera, camera_sensors, handeye, visual_search  # noqa: E402
+from world_procs.mujoco import arm3d, camera, camera_sensors, handeye, visual_search  # noqa: E402
 from world_procs.registry import make  # noqa: E402
 
 
@@ -232,7 +232,7 @@ def test_pacer_holds_each_publish_one_period_after_the_last():
     import threading
     import time
 
-    from world_procs.pacer import Pacer, control_period
+    from world_procs.nodes.pacer import Pacer, control_period
 
     assert control_period(arm3d.Arm3DWorld(), "arm3d") == arm3d.CONTROL_TIMESTEP
     with pytest.raises(ValueError, match="control_timestep.*'grid1d'"):

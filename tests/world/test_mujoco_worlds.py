@@ -13,9 +13,10 @@ pytest.importorskip("mujoco", reason="the MuJoCo worlds need mujoco (uv add mujo
 from mujoco_runs import assert_seeds_reproduce_and_differ, becca, command, summary  # noqa: E402
 
 from agent_proc.random_agent import RandomAgent  # noqa: E402
-from world_procs import arm1d, quad3d, quad_grid  # noqa: E402
-from world_procs.mujoco_util import physics_steps  # noqa: E402
+from world_procs.mujoco import arm1d  # noqa: E402
+from world_procs.mujoco.physics import physics_steps  # noqa: E402
 from world_procs.registry import make  # noqa: E402
+from world_procs.vehicle import quad3d, quad_grid  # noqa: E402
 
 
 def test_step_ratio_is_checked():

@@ -7,8 +7,8 @@ import pytest
 
 from agent_proc.random_agent import RandomAgent
 from world_procs.inprocess import run_inprocess
+from world_procs.nodes.reward import RewardLedger
 from world_procs.registry import make
-from world_procs.reward_node import RewardLedger
 
 
 def booked(rewards, steps):

@@ -15,22 +15,18 @@ import pytest
 
 from agent_proc.random_agent import RandomAgent
 from world_procs.base import Task
-from world_procs.grid1d import Grid1DReward, Grid1DWorld
-from world_procs.grid1d_ms import Grid1DMSPreprocess
 from world_procs.inprocess import run_inprocess
+from world_procs.lattice.grid1d import Grid1DReward, Grid1DWorld
+from world_procs.lattice.grid1d_ms import Grid1DMSPreprocess
+from world_procs.lattice.retina import CS_GAIN, FOV, center_surround, contrast_normalise
 from world_procs.registry import TASKS, make, oracle_for
-from world_procs.retina import CS_GAIN, FOV, center_surround, contrast_normalise
 
 SUITE = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
 
 
 def _no_jumps(task: Task) -> Task:
     """The task with a world of the same class that never jumps."""
-    cls = type(task.world)
-    if cls is Grid1DWorld:
-        world = Grid1DWorld(jump_probability=0.0)
-    else:
-        world = type(f"{cls.__name__}NoJump", (cls,), {"JUMP_PROBABILITY": 0.0})()
+    world = type(task.world)(jump_probability=0.0)
     return Task(task.name, world, task.preprocess, task.reward, task.oracle)
 
 
@@ -80,11 +76,12 @@ def test_every_suite_world_is_registered_with_an_oracle():
         assert oracle_for(name, task) is not None, f"{name} has no oracle"
 
 
-@pytest.mark.parametrize("name", SUITE[1:], ids=SUITE[1:])
+@pytest.mark.parametrize("name", SUITE, ids=SUITE)
 def test_each_world_module_has_a_datasheet(name):
-    doc = importlib.import_module(f"world_procs.{name}").__doc__
+    module = TASKS[name].partition(":")[0]
+    doc = importlib.import_module(module).__doc__
     for part in ("| sensor", "| action", "| reward", "Version history"):
-        assert part in doc, f"world_procs.{name} datasheet lacks {part!r}"
+        assert part in doc, f"{module} datasheet lacks {part!r}"
 
 
 def test_grid1d_ms_rules():

@@ -14,8 +14,8 @@ from runtime.journal import Journal
 from runtime.node import Node
 from runtime.zenoh_config import ZenohSettings
 from schemas.messages import Command, encode
+from world_procs.nodes.world import WorldConfig, WorldProcess
 from world_procs.registry import make
-from world_procs.world_node import WorldConfig, WorldProcess
 
 SEED, STEPS, APPLIED = 4, 50, 7
 
@@ -42,8 +42,7 @@ def come_back(journal, on_restart: str, monkeypatch) -> WorldProcess:
     task = make("grid1d")
     monkeypatch.setattr(type(task.world), "on_restart", on_restart)
     node = Node("world", cfg, task.interface()).__enter__()
-    monkeypatch.setattr("world_procs.world_node.make", lambda _: task)
-    return WorldProcess(node, cfg)
+    return WorldProcess(node, cfg, task.world)
 
 
 @pytest.fixture

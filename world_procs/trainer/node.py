@@ -1,6 +1,6 @@
 """Trainer process: the run's reward stage with a person's (or a script's) clicks added.
 
-It is the reward calculator of `reward_node` (same keys, ledger and digest) with a
+It is the reward calculator of `world_procs.nodes.reward` (same keys, ledger and digest) with a
 `TrainerSource`: reward(k) = clip(world reward + clicks landing on step k, fading over the
 next steps). It serves the trainer's page on --host:--port (loopback unless told otherwise,
 with a token off loopback), and with --period-s holds each reward that long after the
@@ -17,9 +17,9 @@ from pathlib import Path
 import tyro
 
 from runtime.node import Node, configure_logging
-from world_procs.registry import make
-from world_procs.reward_node import RewardConfig, RewardStage
 
+from ..nodes.reward import RewardConfig, RewardStage
+from ..registry import make
 from .clicks import ClickQueue
 from .script import ScriptError, load_script
 from .server import WebServer, is_loopback
@@ -77,18 +77,19 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.trainer.node`."""
     cfg = tyro.cli(TrainerConfig, args=argv)
     log = configure_logging("reward", cfg.log_level)
-    task = make(cfg.task)
+    task = make(cfg.task)  # only its reward calculator is made: never the world
+    iface = task.interface()
     script = None
     if cfg.script is not None:
         try:
             script = load_script(cfg.script)
-            script.check(dict(task.world.obs_spec), str(cfg.script))
+            script.check(dict(iface.obs_spec), str(cfg.script))
         except ScriptError as e:
             log.error("%s", e)
             return 2
     queue = ClickQueue()
     view = TrainerView(cfg.task, cfg.period_s, cfg.world_reward)
-    with Node("reward", cfg, task.interface()) as node:
+    with Node("reward", cfg, iface) as node:
         source = TrainerSource(
             queue, view, script, cfg.world_reward, run_steps=lambda: stage.ledger.steps
         )

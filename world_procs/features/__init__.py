@@ -1,0 +1,1 @@
+"""The feature-learning tasks without reward: natural photographs (vision) and speech (audio)."""

@@ -1,0 +1,122 @@
+"""What the bridge knows about particular Gymnasium environments: reward scales, ranges, names.
+
+`KNOWN_ENVS` is keyed by the environment's family (its id without namespace or version); an
+environment not in it is bridged with `EnvDefaults()`: the raw reward clipped to [-1, 1], the
+space's own bounds, generic names and no oracle.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["KNOWN_ENVS", "EnvDefaults", "RewardScale", "defaults_for", "family_of"]
+
+
+@dataclass(frozen=True)
+class RewardScale:
+    """Maps a raw Gymnasium reward into [-1, 1]: clip(scale * r + offset + terminated_bonus * t)."""
+
+    scale: float = 1.0
+    """Factor on the raw reward."""
+    offset: float = 0.0
+    """Added to every step's reward (e.g. -1 turns CartPole's +1 per step into 0)."""
+    terminated_bonus: float = 0.0
+    """Added on a terminating step (not a truncated one): a goal's prize or a failure's cost."""
+
+    def __call__(self, reward: float, terminated: bool) -> float:
+        """The mapped reward."""
+        value = self.scale * reward + self.offset + (self.terminated_bonus if terminated else 0.0)
+        return float(np.clip(value, -1.0, 1.0))
+
+
+@dataclass(frozen=True)
+class EnvDefaults:
+    """What the bridge knows about one environment family (ids without namespace or version)."""
+
+    reward: RewardScale = RewardScale()
+    """Reward mapping into [-1, 1]."""
+    obs_bounds: tuple[tuple[float, float], ...] | None = None
+    """Binning range of each Box observation element (replaces the space's bounds)."""
+    obs_names: tuple[str, ...] | None = None
+    """Names of the Box observation elements (for sensor names)."""
+    action_names: tuple[str, ...] | None = None
+    """Names of the discrete actions."""
+    default_action: int | None = 0
+    """Discrete action taken when no channel is active (the no-op where there is one); None:
+    a uniformly random action drawn from the world's seeded generator, for environments with
+    no no-op, where any fixed action would bias the run."""
+    oracle: str | None = None
+    """Oracle kind: `value_iteration`, `cartpole` or `mountaincar` (None: no oracle)."""
+
+
+KNOWN_ENVS: dict[str, EnvDefaults] = {
+    "FrozenLake": EnvDefaults(
+        RewardScale(2.0, 0.0, -1.0),
+        action_names=("left", "down", "right", "up"),
+        oracle="value_iteration",
+    ),
+    "FrozenLake8x8": EnvDefaults(
+        RewardScale(2.0, 0.0, -1.0),
+        action_names=("left", "down", "right", "up"),
+        oracle="value_iteration",
+    ),
+    "Taxi": EnvDefaults(
+        RewardScale(0.05),
+        action_names=("south", "north", "east", "west", "pickup", "dropoff"),
+        oracle="value_iteration",
+    ),
+    "CliffWalking": EnvDefaults(
+        RewardScale(0.01, 0.0, 1.0),
+        action_names=("up", "right", "down", "left"),
+        oracle="value_iteration",
+    ),
+    "CliffWalkingSlippery": EnvDefaults(
+        RewardScale(0.01, 0.0, 1.0),
+        action_names=("up", "right", "down", "left"),
+        oracle="value_iteration",
+    ),
+    # Velocities are unbounded in the space; these ranges cover what a balancing run visits.
+    # The position and angle ranges are where the episode terminates (2.4 m, 12 degrees).
+    "CartPole": EnvDefaults(
+        RewardScale(1.0, -1.0, -1.0),
+        obs_bounds=((-2.4, 2.4), (-2.0, 2.0), (-0.21, 0.21), (-2.0, 2.0)),
+        obs_names=("cart_position", "cart_velocity", "pole_angle", "pole_angular_velocity"),
+        action_names=("push_left", "push_right"),
+        default_action=None,
+        oracle="cartpole",
+    ),
+    "MountainCar": EnvDefaults(
+        RewardScale(0.01, 0.0, 1.0),
+        obs_names=("position", "velocity"),
+        action_names=("push_left", "no_push", "push_right"),
+        default_action=1,
+        oracle="mountaincar",
+    ),
+    "Acrobot": EnvDefaults(
+        RewardScale(0.01, 0.0, 1.0),
+        obs_names=("cos1", "sin1", "cos2", "sin2", "omega1", "omega2"),
+        action_names=("torque_neg", "torque_zero", "torque_pos"),
+        default_action=1,
+    ),
+    "MountainCarContinuous": EnvDefaults(RewardScale(0.01), obs_names=("position", "velocity")),
+    "Pendulum": EnvDefaults(
+        RewardScale(1.0 / 16.2736044), obs_names=("cos_theta", "sin_theta", "omega")
+    ),
+    "Blackjack": EnvDefaults(RewardScale(1.0), action_names=("stick", "hit")),
+}
+"""Per-family defaults, keyed by the id without namespace and version (`CartPole-v1` → CartPole)."""
+
+_UNKNOWN = EnvDefaults()
+
+
+def family_of(env_id: str) -> str:
+    """`ns/Name-v3` → `Name`: the key of `KNOWN_ENVS`."""
+    return re.sub(r"-v\d+$", "", env_id.rsplit("/", 1)[-1])
+
+
+def defaults_for(env_id: str) -> EnvDefaults:
+    """The known defaults of `env_id`'s family, or the generic ones."""
+    return KNOWN_ENVS.get(family_of(env_id), _UNKNOWN)

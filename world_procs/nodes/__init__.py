@@ -1,0 +1,1 @@
+"""The world side's process entry points: world (lockstep), realtime_world, preprocess, reward."""

@@ -1,0 +1,207 @@
+"""World process: steps a world in lockstep with the run.
+
+On `start` it resets the world from the seed and publishes obs(0); each command(k) steps it
+and publishes obs(k+1), until the run's step count is reached, when it announces `done`.
+Until the first command arrives it re-sends obs(0) (every stage answers a repeated step with
+the same output), so a peer whose routes are still forming cannot lose the first step. After
+that a missing command is a timeout error naming the step, never a hang.
+
+With `--journal FILE` the world writes its seed and each command to the file before applying
+it. Restarted by its launcher, it reads the file back and goes on at the run's current step
+without a new `start`: a world that declares `on_restart = "resume"` replays the commands from
+the seed (its state is then exactly its previous self's), one that declares "reset" starts
+afresh from the seed.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tyro
+
+from runtime.journal import Journal, read_journal
+from runtime.node import Node, NodeConfig, Publisher, configure_logging
+from schemas.messages import Command, Control, Observation, decode, encode
+
+from ..base import Arrays, World
+from ..registry import make
+from .pacer import Pacer, control_period
+
+FIRST_STEP_RESEND_S = 0.2
+"""Re-send period of obs(0) while no command(0) has come back."""
+STALL_RESEND_S = 1.0
+"""Re-send period of obs(k) when command(k) is late: a stage restarted by its policy joins the
+run by answering it (every stage answers a repeated step with the same output)."""
+
+
+@dataclass
+class WorldConfig(NodeConfig):
+    """World process of a lockstep run."""
+
+    task: str = "grid1d"
+    """Registered task whose world this process steps."""
+    step_timeout_s: float = 10.0
+    """Longest wait for a command before the run is declared stalled."""
+    realtime: bool = False
+    """Step at wall-clock rate: each observation goes out one control_timestep (simulated
+    seconds per agent step) after the previous one (MuJoCo worlds); default: as fast as the
+    run allows."""
+    journal: Path | None = None
+    """Journal the seed and every command here; if the file has records, come back from them
+    (the launcher passes it to a world it restarts by policy)."""
+
+
+class WorldProcess:
+    """The world's side of the lockstep protocol."""
+
+    def __init__(self, node: Node, cfg: WorldConfig, world: World) -> None:
+        self.node = node
+        self.cfg = cfg
+        self.world = world
+        self.pacer = (
+            Pacer(control_period(self.world, cfg.task), node.lock) if cfg.realtime else None
+        )
+        self.obs_out: Publisher = node.publisher(node.keys.obs)
+        self.control_out: Publisher = node.publisher(node.keys.control)
+        self.step: int | None = None
+        self.steps = 0
+        self.last_obs = b""
+        self.last_sent = 0.0
+        self.last_progress = 0.0
+        self.done = False
+        self.applied = 0
+        """Commands this process applied (a restarted one re-sends faster until its first)."""
+        self.rejoin_obs: Arrays | None = None
+        """A restarted world's first observation, published once the node is announced."""
+        self.journal: Journal | None = None
+        if cfg.journal is not None:
+            records = read_journal(cfg.journal)
+            self.journal = Journal(cfg.journal)
+            self._come_back(records)
+        node.follow_control(self.on_control)
+        node.subscribe(node.keys.command, Command, self.on_command)
+
+    def _come_back(self, records: list[Any]) -> None:
+        """Rebuilds (or resets) the world from its previous self's journal, at the run's step."""
+        starts = [i for i, r in enumerate(records) if "start" in r]
+        if not starts:
+            return  # it died before the run started: wait for `start` like a fresh one
+        head = records[starts[-1]]
+        commands = [r["command"] for r in records[starts[-1] + 1 :] if "command" in r]
+        seed, self.steps = head["start"], head["steps"]
+        obs = self.world.reset(seed=seed)
+        if self.world.on_restart == "resume":
+            for data in commands:
+                obs = self.world.step(decode(data, Command, self.node.iface).arrays)
+            how = f"replayed {len(commands)} commands from seed {seed}"
+        else:
+            how = f"reset from seed {seed}"
+        self.step = head["step"] + len(commands)
+        self.node.last_step = self.step - 1
+        if self.world.on_restart == "reset":  # a later restart replays from this point
+            self.journal_start(seed)
+        if self.steps and self.step >= self.steps:
+            self.done = True
+        else:
+            self.rejoin_obs = obs
+        self.node.log.info("came back at step %d (%s)", self.step, how)
+
+    def journal_start(self, seed: int | None) -> None:
+        """Journals where the world's state starts from: a seed at the current step."""
+        if self.journal is not None:
+            self.journal.append({"start": seed, "steps": self.steps, "step": self.step})
+
+    def _publish(self, obs: dict) -> None:
+        assert self.step is not None
+        self.last_obs = self.obs_out.send(Observation, self.step, arrays=obs)
+        self.last_sent = self.last_progress = time.monotonic()
+
+    def on_control(self, msg: Control) -> None:
+        """Starts once: later starts are re-sends."""
+        if msg.kind == "start" and self.step is None:
+            self.steps = msg.steps or 0
+            self.step = msg.step
+            self.node.log.info("start: seed %s, %d steps", msg.seed, self.steps)
+            self.journal_start(msg.seed)
+            self._publish(self.world.reset(seed=msg.seed))
+            if self.pacer is not None:
+                self.pacer.mark()
+
+    def on_command(self, msg: Command) -> None:
+        """Applies command(k) for the current step; older steps are re-sends and ignored."""
+        if self.step is None or self.done or msg.step != self.step:
+            return
+        if self.journal is not None:  # before applying: a restart replays every applied command
+            self.journal.append({"command": encode(msg)})
+        obs = self.world.step(msg.arrays)
+        self.applied += 1
+        self.node.last_step = self.step
+        self.step += 1
+        if self.steps and self.step >= self.steps:
+            self.done = True
+            self.control_out.send(Control, self.step, kind="done")
+            self.node.log.info("done after %d steps", self.step)
+        elif self.pacer is not None:
+            self.pacer.publish(lambda: self._publish_unless_stopped(obs))
+        else:
+            self._publish(obs)
+
+    def close(self) -> None:
+        """Drops a paced observation still waiting and closes the journal (idempotent)."""
+        if self.pacer is not None:
+            self.pacer.cancel()
+        if self.journal is not None:
+            self.journal.close()
+
+    def _publish_unless_stopped(self, obs: dict) -> None:
+        if not self.node.stopping.is_set():
+            self._publish(obs)
+
+    def tick(self) -> None:
+        """Re-sends an unanswered observation; fails the run on a stalled step."""
+        if self.step is None or self.done:
+            return
+        if self.rejoin_obs is not None:
+            obs, self.rejoin_obs = self.rejoin_obs, None
+            self._publish(obs)
+            return
+        now = time.monotonic()
+        period = FIRST_STEP_RESEND_S if not self.applied else STALL_RESEND_S
+        if now - self.last_progress > self.cfg.step_timeout_s:
+            self.node.fail(
+                f"timed out after {self.cfg.step_timeout_s:g} s waiting for command({self.step}) "
+                f"on {self.node.keys.command}"
+            )
+        elif now - self.last_sent > period:
+            if self.node.last_step >= 0:
+                self.node.log.warning(
+                    "no command(%d) for %.0f s: re-sending obs(%d)",
+                    self.step,
+                    now - self.last_progress,
+                    self.step,
+                )
+            self.obs_out.put_raw(self.last_obs)
+            self.last_sent = now
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `python -m world_procs.nodes.world`."""
+    cfg = tyro.cli(WorldConfig, args=argv)
+    configure_logging("world", cfg.log_level)
+    with make(cfg.task) as task:
+        world = task.world  # the process's one world; the interface is read from it
+        with Node("world", cfg, task.interface()) as node:
+            proc = WorldProcess(node, cfg, world)
+            try:
+                node.announce()
+                return node.run_forever(proc.tick)
+            finally:
+                proc.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
