@@ -1,4 +1,9 @@
-"""Agent registry: names for `--agent`, mapped to lazy `module:Class` entry points."""
+"""Agent registry and the one agent factory: names for `--agent`, mapped to lazy entry points.
+
+`make_agent` builds any registered agent for a run's interface the same way, wherever it runs:
+the agent process, the suite, the benchmarks. The agent's inputs are the paper's figure 1: the
+sensors, then the preprocessing's basic features (`inputs_of`).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +12,17 @@ import importlib
 from typing import Any
 
 from schemas.errors import BeccaError
+from schemas.interface import Interface
 
-__all__ = ["AGENTS", "AgentNotFound", "make_agent"]
+__all__ = ["AGENTS", "AgentNotFound", "agent_class", "inputs_of", "make_agent"]
 
 AGENTS: dict[str, str] = {
     "becca": "agent_proc:Agent",
     "random": "agent_proc.random_agent:RandomAgent",
 }
+"""Every agent `--agent` takes, name → `module:Class`. A class is built as
+`Class(n_inputs, n_actions, seed=..., sensor_names=..., action_names=..., family=..., **params)`
+and steps as `.step(inputs, reward) -> actions`."""
 
 
 class AgentNotFound(BeccaError, KeyError):
@@ -37,6 +46,35 @@ def agent_class(name: str) -> Any:
     return getattr(importlib.import_module(module), cls)
 
 
-def make_agent(name: str, n_sensors: int, n_actions: int, seed: int | None, **kwargs: Any) -> Any:
-    """Builds the agent registered as `name` for the given interface."""
-    return agent_class(name)(n_sensors, n_actions, seed=seed, **kwargs)
+def inputs_of(iface: Interface) -> tuple[int, tuple[str, ...]]:
+    """How many inputs an agent of this interface reads, and their names.
+
+    The sensors, then the basic features (named `basic_<i>`), as the agent process pairs them.
+    """
+    n_inputs = iface.n_sensors + iface.n_basic
+    names = iface.sensor_names + tuple(f"basic_{i}" for i in range(iface.n_basic))
+    return n_inputs, names
+
+
+def make_agent(name: str, iface: Interface, seed: int | None = None, **params: Any) -> Any:
+    """A fresh agent registered as `name` for a run's interface.
+
+    Args:
+        name: A key of `AGENTS`.
+        iface: The run's interface (the agent reads its sensors, then its basic features).
+        seed: Seed of the agent's random generator.
+        **params: The agent's parameter overrides.
+
+    Raises:
+        AgentNotFound: No agent is registered as `name`.
+    """
+    n_inputs, names = inputs_of(iface)
+    return agent_class(name)(
+        n_inputs,
+        iface.n_actions,
+        seed=seed,
+        sensor_names=names or None,
+        action_names=iface.action_names or None,
+        family=iface.family or None,
+        **params,
+    )

@@ -17,15 +17,17 @@ import os
 import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import msgpack
 import numpy as np
+import tyro
 
 from schemas.errors import BeccaError
 
 __all__ = [
     "CheckpointError",
+    "CheckpointCommand",
     "InterfaceMismatch",
     "Interface",
     "FORMAT_VERSION",
@@ -295,3 +297,18 @@ def _names(names: list[str] | None, shown: int = 6) -> str:
         return ""
     more = f", ... (+{len(names) - shown})" if len(names) > shown else ""
     return " (" + ", ".join(names[:shown]) + more + ")"
+
+
+@dataclass
+class CheckpointCommand:
+    """Checkpoint files: `becca checkpoint inspect FILE` prints one's metadata and model sizes."""
+
+    action: tyro.conf.Positional[Literal["inspect"]]
+    """What to do with the file: inspect (its interface, parameters, step count, model sizes)."""
+    file: tyro.conf.Positional[Path]
+    """The checkpoint file."""
+
+    def main(self) -> int:
+        """Prints the inspection; returns the exit code."""
+        print(format_inspection(inspect_checkpoint(self.file)))
+        return 0

@@ -1,8 +1,14 @@
 """Agent process: pairs sensors(k) with reward(k), steps the agent once, publishes action(k).
 
+The agent knows no world: it asks the run's preprocessing for the run's interface
+(`becca/<run>/preprocess/interface`) and builds the agent for it, or checks that the checkpoint
+it starts from was trained on it. A workstation that runs only the agent needs neither MuJoCo
+nor Gymnasium, and a new world needs no change here.
+
 A repeated input for the step just acted on is answered with the same action (the lockstep
 protocol's re-send rule), so the agent never steps twice for one step. A learning agent also
-answers queries for its checkpoint, can start from a checkpoint file, saves one every N steps
+answers queries for its checkpoint (from the moment it has one, so an agent started from a file
+serves it even with no run to join), can start from a checkpoint file, saves one every N steps
 and at exit, and publishes its internals (groups, features, model size) for plots.
 """
 
@@ -18,33 +24,26 @@ import tyro
 import zenoh
 
 from runtime.node import Node, NodeConfig, configure_logging
+from schemas.interface import agent_inputs
 from schemas.messages import Action, Reward, Sensors, Stats
-from world_procs.base import agent_inputs
-from world_procs.registry import make
 
-from .agents import agent_class
+from .agents import agent_class, inputs_of, make_agent
 from .checkpoint import CheckpointError
 
 
 @dataclass
 class AgentConfig(NodeConfig):
-    """Agent process of a run."""
+    """Agent process of a run (its seed is the run's `--seed`)."""
 
-    task: str = "grid1d"
-    """Registered task: gives the sensor and action counts the agent faces."""
     agent: str = "becca"
     """Agent to run: becca (the paper's agent) or random (the chance baseline)."""
-    seed: int = 0
-    """Seed of the agent's random generator."""
     checkpoint: Path | None = None
     """Start from this checkpoint file instead of a fresh agent."""
     save_to: Path | None = None
     """Write the agent's checkpoint here every `save_every` steps and at exit."""
     save_every: int = 0
-    """Steps between checkpoint saves (0: only at exit)."""
-    resume: bool = False
-    """Start from `save_to` if it exists and join the run at whatever step it is at (the
-    supervisor sets this when it restarts a dead agent)."""
+    """Steps between checkpoint saves (0: only at exit). Restarted (`--restarted`), the agent
+    starts from `save_to` if it exists and joins the run at whatever step it is at."""
     internals_every: int = 1
     """Publish the agent's internals every this many steps (0: never)."""
     checkpoint_from: str | None = None
@@ -58,52 +57,50 @@ class AgentConfig(NodeConfig):
 
 
 class AgentProcess:
-    """The agent's side of the lockstep protocol."""
+    """The agent's side of the lockstep protocol; `start()` once the run's interface is known."""
 
     def __init__(self, node: Node, cfg: AgentConfig) -> None:
         self.node = node
         self.cfg = cfg
-        iface = node.iface
-        assert iface is not None
-        # the paper's agent input: sensors, then the preprocessing's basic features
-        n_inputs = iface.n_sensors + iface.n_basic
-        input_names = iface.sensor_names + tuple(f"basic_{i}" for i in range(iface.n_basic))
-        cls = agent_class(cfg.agent)
-        self.joining = cfg.resume
+        self.cls = agent_class(cfg.agent)
+        self.joining = cfg.restarted and cfg.save_to is not None
         """True until the first step: a restarted agent takes the run's current step as its own."""
-        if cfg.resume and cfg.save_to is not None and cfg.save_to.is_file():
+        if self.joining and cfg.save_to is not None and cfg.save_to.is_file():
             cfg.checkpoint = cfg.save_to
+        self.agent: Any = None
+        self.learns = False
         if cfg.checkpoint is not None or cfg.checkpoint_from is not None:
-            if not hasattr(cls, "load"):
+            if not hasattr(self.cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
             if cfg.checkpoint is not None:
-                self.agent = cls.load(cfg.checkpoint)
+                self.agent = self.cls.load(cfg.checkpoint)
             else:
-                self.agent = cls.from_bytes(self._pull(), source=cfg.checkpoint_from)
+                self.agent = self.cls.from_bytes(self._pull(), source=cfg.checkpoint_from)
+            self._serve_checkpoint()  # at once: even with no run to join
+        node.follow_control()  # a `stop` ends the wait for the interface, too
+
+    def start(self) -> None:
+        """Builds (or checks) the agent for the node's interface and joins the step loop.
+
+        Raises:
+            CheckpointError: The checkpoint was trained on another interface.
+        """
+        node, cfg = self.node, self.cfg
+        iface = node.iface
+        assert iface is not None
+        if self.agent is not None:
+            n_inputs, input_names = inputs_of(iface)
             self.agent.check_interface(
-                n_inputs,
-                iface.n_actions,
-                input_names,
-                iface.action_names,
-                iface.family,
+                n_inputs, iface.n_actions, input_names, iface.action_names, iface.family
             )
             node.log.info(
                 "resumed from %s at agent step %d",
                 cfg.checkpoint or cfg.checkpoint_from,
                 self.agent.step_count,
             )
-        elif cfg.agent == "becca":
-            self.agent = cls(
-                n_inputs,
-                iface.n_actions,
-                seed=cfg.seed,
-                sensor_names=input_names,
-                action_names=iface.action_names,
-                family=iface.family,
-            )
         else:
-            self.agent = cls(n_inputs, iface.n_actions, seed=cfg.seed)
-        self.learns = hasattr(self.agent, "to_bytes")
+            self.agent = make_agent(cfg.agent, iface, seed=cfg.seed)
+            self._serve_checkpoint()
         self.action_out = node.publisher(node.keys.action)
         self.internals_out = (
             node.publisher(node.keys.stream(node.name, "internals")) if self.learns else None
@@ -116,10 +113,13 @@ class AgentProcess:
         self.acted: tuple[int, bytes] | None = None
         node.subscribe(node.keys.sensors, Sensors, self.on_sensors)
         node.subscribe(node.keys.reward, Reward, self.on_reward)
-        node.follow_control()
+
+    def _serve_checkpoint(self) -> None:
+        """Answers checkpoint queries, if this agent learns (has a checkpoint to give)."""
+        self.learns = hasattr(self.agent, "to_bytes")
         if self.learns:
-            self.queryable = node.session.declare_queryable(
-                node.keys.checkpoint, self.on_checkpoint_query
+            self.queryable = self.node.session.declare_queryable(
+                self.node.keys.checkpoint, self.on_checkpoint_query
             )
 
     def _pull(self) -> bytes:
@@ -207,19 +207,24 @@ class AgentProcess:
 
     def extra_stats(self) -> dict[str, Any]:
         """The agent's model size in the 1 Hz stats."""
-        return {"agent": self.cfg.agent, "skipped_steps": self.skipped} | (
-            {"model_entries": self.agent.stats()["model_entries"]} if self.learns else {}
-        )
+        checkpoint = self.cfg.save_to if self.learns else None
+        return {
+            "agent": self.cfg.agent,
+            "skipped_steps": self.skipped,
+            "checkpoint": None if checkpoint is None else str(checkpoint),
+        } | ({"model_entries": self.agent.stats()["model_entries"]} if self.learns else {})
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m agent_proc.node`."""
     cfg = tyro.cli(AgentConfig, args=argv)
     configure_logging("agent", cfg.log_level)
-    iface = make(cfg.task).interface()
-    with Node("agent", cfg, iface) as node:
+    with Node("agent", cfg) as node:
         try:
             proc = AgentProcess(node, cfg)
+            if node.await_interface() is None:  # stopped before the run's preprocessing answered
+                return 0
+            proc.start()
         except CheckpointError as e:  # unreadable, or trained on another interface
             node.log.error("cannot start from the checkpoint: %s", e)
             return 2

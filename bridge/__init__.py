@@ -6,7 +6,23 @@ at the end; `MavLink` is the connection under it; `vehicle_sim` is a simulated a
 tests. Frames: callers speak z-up ENU metres; the bridge converts to NED on the wire.
 """
 
-from .safety import CommandRejected, Geofence
-from .vehicle import StartupError, Vehicle, VehicleConfig
+from typing import Any
 
 __all__ = ["CommandRejected", "Geofence", "StartupError", "Vehicle", "VehicleConfig"]
+
+_HOMES = {
+    "CommandRejected": "safety",
+    "Geofence": "safety",
+    "StartupError": "vehicle",
+    "Vehicle": "vehicle",
+    "VehicleConfig": "vehicle",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """The public names, imported on first use: importing `bridge` does not import pymavlink."""
+    if name not in _HOMES:
+        raise AttributeError(f"module 'bridge' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f".{_HOMES[name]}", __name__), name)

@@ -19,13 +19,12 @@ import logging
 import signal
 import sys
 import time
-from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import tyro
 
 from .mav import mavlink, mavutil
+from .sim_config import SimConfig
 
 __all__ = ["SimConfig", "VehicleSim", "main"]
 
@@ -58,37 +57,6 @@ ESTIMATOR_STARTING = mavlink.EKF_ATTITUDE | mavlink.EKF_CONST_POS_MODE
 """EKF flags before: attitude only, constant-position mode (no position yet)."""
 FORCE_DISARM = 21196
 """COMPONENT_ARM_DISARM param2 that disarms in flight (ArduPilot's magic number)."""
-
-
-@dataclass
-class SimConfig:
-    """A MAVLink 2 vehicle simulator that answers as ArduCopter (or PX4) does; for tests only."""
-
-    listen: str = "tcpin:127.0.0.1:5760"
-    """Where to listen: tcpin:HOST:PORT (one client at a time) or udpin:HOST:PORT."""
-    autopilot: Literal["ardupilot", "px4"] = "ardupilot"
-    """Which autopilot to answer as."""
-    estimator_delay_s: float = 2.0
-    """Seconds after start before the estimator's flags report a position."""
-    arm_delay_s: float = 1.0
-    """Further seconds during which arming is still refused with "Need Position Estimate"
-    although the flags look fine (as ArduCopter does while its EKF settles)."""
-    kp: float = 3.0
-    """Position gain: desired speed per metre of error, 1/s."""
-    max_speed: float = 5.0
-    """Largest speed, m/s."""
-    max_accel: float = 10.0
-    """Largest acceleration, m/s^2."""
-    land_speed: float = 1.0
-    """Descent rate in LAND, m/s."""
-    mute_after_s: float = 0.0
-    """Stop sending anything this many seconds after the first arming (0: never)."""
-    mute_for_s: float = 0.0
-    """How long the silence lasts."""
-    report_every_s: float = 5.0
-    """Log the setpoint rate received this often while setpoints come."""
-    log_level: str = "INFO"
-    """Logging level."""
 
 
 class VehicleSim:
@@ -378,8 +346,12 @@ class VehicleSim:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `becca vehicle-sim` and `python -m bridge.vehicle_sim`."""
-    cfg = tyro.cli(SimConfig, args=argv)
+    """Entry point of `python -m bridge.vehicle_sim`."""
+    return run_sim(tyro.cli(SimConfig, args=argv))
+
+
+def run_sim(cfg: SimConfig) -> int:
+    """Runs the simulator until SIGINT or SIGTERM (`becca vehicle-sim`); returns the exit code."""
     logging.basicConfig(
         level=cfg.log_level.upper(),
         format="%(asctime)s.%(msecs)03d vehicle-sim %(levelname)s %(message)s",

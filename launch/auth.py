@@ -45,7 +45,7 @@ GUARDED = ["put", "delete", "declare_queryable", "reply", "liveliness_token"]
 
 
 def launcher_user(machine: str) -> str:
-    """The user of a machine's launcher (the supervisor or a machine agent)."""
+    """The user of a machine's launcher (the supervisor or a machine launcher)."""
     return f"launcher-{machine}"
 
 

@@ -17,11 +17,14 @@ import ipaddress
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+
+import tyro
 
 from schemas.errors import BeccaError
 
-__all__ = ["CertsError", "make_certs"]
+__all__ = ["Certs", "CertsError", "make_certs"]
 
 CA_DAYS = 3650
 """Validity of the CA: ten years."""
@@ -31,6 +34,49 @@ CERT_DAYS = 825
 
 class CertsError(BeccaError, RuntimeError):
     """The certificates could not be made."""
+
+
+@dataclass
+class Certs:
+    """Make a CA and a certificate per machine for a TLS run (`[tls]` in the launch file).
+
+    Writes ca.pem, ca.key and NAME.pem, NAME.key per machine into OUT (an existing CA there is
+    kept). Copy ca.pem and a machine's own pair to each machine; keep ca.key private.
+    """
+
+    out: tyro.conf.Positional[Path]
+    """Folder for the certificates."""
+    machine: tuple[str, ...] = ()
+    """Machines as NAME or NAME=HOST,HOST (hosts the certificate names besides localhost)."""
+    launch: Path | None = None
+    """Take the machines, and the hosts of their listen endpoints, from this launch file (with
+    [tls] and a `[run] router`, also router.pem/router.key for `becca router`); with its [auth]
+    table, also write a password for each of its users into the file it names."""
+
+    def main(self) -> int:
+        """Writes the certificates (and passwords); prints their paths; returns the exit code."""
+        from .launchfile import ROUTER, LaunchError, load
+        from .machines import hosts_of
+
+        machines: dict[str, list[str]] = {}
+        spec = None
+        if self.launch is not None:
+            spec = load(self.launch)
+            machines = {name: hosts_of(m.listen) for name, m in spec.machines.items()}
+            if spec.tls_ca is not None and spec.router:
+                machines[ROUTER] = hosts_of(spec.router)  # clients check the router's name
+        for item in self.machine:
+            name, _, hosts = item.partition("=")
+            machines[name] = [h for h in hosts.split(",") if h]
+        if not machines:
+            raise LaunchError("becca certs: name the machines (--machine NAME) or --launch FILE")
+        for path in make_certs(self.out, machines):
+            print(path)
+        if spec is not None and spec.passwords is not None:
+            from .auth import make_passwords
+
+            print(make_passwords(spec))
+        return 0
 
 
 def _openssl(*args: str) -> None:

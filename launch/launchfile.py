@@ -50,7 +50,7 @@ NAME's processes:
 
 A process may also have a restart policy: `restart = "on-failure"` (or "always"; default
 "never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart). Its
-launcher (the supervisor, or the machine agent of its machine) starts it again when it dies.
+launcher (the supervisor, or the machine launcher of its machine) starts it again when it dies.
 """
 
 from __future__ import annotations

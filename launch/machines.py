@@ -1,6 +1,6 @@
 """How the processes of one machine of a multi-machine run join the bus.
 
-Each machine's launcher (the supervisor, or a machine agent) opens a session on the machine's
+Each machine's launcher (the supervisor, or a machine launcher) opens a session on the machine's
 own endpoints from the launch file and connects to the other machines' (and the router's). In
 peer mode its processes listen on the same host as the launcher, on ports the OS picks, and
 connect to the launcher: gossip then meshes every process of every machine. In client mode every
@@ -11,15 +11,23 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
-from runtime.zenoh_config import LOOPBACK_ANY, ZenohSettings
+from runtime.zenoh_config import LOOPBACK_ANY, ZenohSettings, free_port
 from schemas.keys import RunKeys
 
 from .auth import as_user, deny_only, launcher_user
 from .launchfile import LaunchError, RunSpec
 
-__all__ = ["machine_settings", "machine_key", "all_machines_key", "hosts_of", "tls_cfg"]
+__all__ = [
+    "all_machines_key",
+    "hosts_of",
+    "launcher_settings",
+    "machine_key",
+    "machine_settings",
+    "tls_cfg",
+]
 
 _ENDPOINT = re.compile(r"^(?P<proto>[a-z0-9]+)/(?P<host>\[[^\]]*\]|[^:\[\]]*):(?P<port>[^?#]*)")
 """`proto/host:port`, an IPv6 host in brackets, optional `?metadata` or `#config` after."""
@@ -71,6 +79,37 @@ def machine_settings(spec: RunSpec, machine: str) -> tuple[ZenohSettings, ZenohS
         connect=(*to_launcher, *upstream),
         multicast=False,
         cfg=tls,
+    )
+    return own, kids
+
+
+def launcher_settings(
+    spec: RunSpec, machine: str | None, zenoh: ZenohSettings | None
+) -> tuple[ZenohSettings, ZenohSettings]:
+    """Settings of a launcher's own session and of the processes it starts.
+
+    Args:
+        spec: The run.
+        machine: The launcher's machine across machines; None: every process here.
+        zenoh: Settings given on the command line (across machines only its config file is
+            used, under the machine's endpoints); None: the embedded default.
+
+    With neither a machine nor settings, the launcher listens on a free loopback port and every
+    child connects there, so the children find each other by gossip with no router and no
+    multicast.
+    """
+    if machine is not None:
+        own, kids = machine_settings(spec, machine)
+        if zenoh is not None and zenoh.config_file is not None:
+            file = zenoh.config_file  # e.g. TLS settings, under the machine's endpoints
+            own, kids = replace(own, config_file=file), replace(kids, config_file=file)
+        return own, kids
+    if zenoh is not None:
+        return zenoh, zenoh
+    port = free_port()
+    own = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
+    kids = ZenohSettings(
+        connect=(f"tcp/127.0.0.1:{port}",), listen=(LOOPBACK_ANY,), multicast=False
     )
     return own, kids
 

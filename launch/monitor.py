@@ -23,8 +23,6 @@ __all__ = ["MonitorConfig", "main"]
 class MonitorConfig(NodeConfig):
     """Monitor process of a run."""
 
-    task: str = ""
-    """The run's task (given to every process; unused here)."""
     every_s: float = 5.0
     """Seconds between two progress lines."""
 

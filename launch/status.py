@@ -7,9 +7,12 @@ messages it rejected. Machine launchers (`becca/<run>/@machine/<name>`) are list
 
 from __future__ import annotations
 
+import json
 import threading
 import time
-from typing import Any
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
 
 import zenoh
 
@@ -18,7 +21,7 @@ from schemas.errors import MessageRejected
 from schemas.keys import ROOT
 from schemas.messages import Stats, decode
 
-__all__ = ["gather", "format_table"]
+__all__ = ["Status", "gather", "format_table"]
 
 COLUMNS = (
     ("run", "RUN"),
@@ -31,6 +34,57 @@ COLUMNS = (
     ("uptime_s", "UPTIME S"),
 )
 """Table columns: row key and heading."""
+
+
+@dataclass
+class Status:
+    """List the live processes of runs on the bus, with their latest stats (like `dora top`).
+
+    Reads the liveliness tokens `becca/<run>/@alive/<process>` and each process's stats stream
+    for --wait seconds, then prints one row per process.
+    """
+
+    run: str | None = None
+    """Only this run (default: every run seen)."""
+    connect: tuple[str, ...] = ()
+    """Endpoints to connect to: a machine's `listen` endpoint of the launch file, or the router."""
+    mode: Literal["peer", "client"] = "peer"
+    """Zenoh mode of the status session (client: through a router)."""
+    wait: float = 1.5
+    """Seconds to listen for tokens and stats (processes send stats twice a second)."""
+    json: bool = False
+    """Print the processes as one JSON object instead of a table."""
+    launch: Path | None = None
+    """Join as a process of this launch file's --machine would (its endpoints, its TLS
+    certificates) instead of --connect; --run defaults to the file's run."""
+    machine: str | None = None
+    """With --launch: the machine to join as (default: the supervisor's)."""
+    cfg: tuple[str, ...] = ()
+    """Zenoh config overrides KEY:VALUE (JSON5 value), e.g. TLS certificate paths."""
+
+    def main(self) -> int:
+        """Prints the live processes; returns the exit code."""
+        run = self.run
+        if self.launch is not None:
+            from .auth import STATUS_USER, as_user
+            from .launchfile import load
+            from .machines import machine_settings
+
+            spec = load(self.launch)
+            _, settings = machine_settings(spec, self.machine or spec.supervisor)
+            settings = as_user(spec, settings, STATUS_USER)
+            settings.cfg += self.cfg
+            run = run or spec.run
+        else:
+            settings = ZenohSettings(
+                self.mode,
+                self.connect,
+                multicast=None if not self.connect else False,
+                cfg=self.cfg,
+            )
+        rows = gather(settings, run, self.wait)
+        print(json.dumps({"processes": rows}) if self.json else format_table(rows))
+        return 0
 
 
 def gather(settings: ZenohSettings, run: str | None = None, wait_s: float = 1.5) -> list[dict]:

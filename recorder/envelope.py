@@ -93,6 +93,7 @@ _BODIES: dict[str, dict[str, Any]] = {
         "reason": {"type": "string"},
     },
     "becca.stats": {"values": {"type": "object"}},
+    "becca.interface": {"interface": {"type": "object"}},
 }
 
 

@@ -18,7 +18,7 @@ On `stop` (control) it lingers until the other processes are gone (their final s
 last messages of a run), queries the agent's checkpoint when the world announced `done`,
 attaches it, and finishes the file with its summary; SIGINT/SIGTERM finish the file too.
 
-A recorder restarted mid-run (`--resume`, from its launcher) keeps what its previous self wrote
+A recorder restarted mid-run (`--restarted`, from its launcher) keeps what its previous self wrote
 and writes FILE_r1.mcap (the first free FILE_rN.mcap) beside it. When another process comes back
 on the bus after it left (a restart), its sequence numbers start again from 0: its streams are
 then checked afresh, so the new process's messages are recorded, not dropped as re-sends.
@@ -63,8 +63,6 @@ class RecorderConfig(NodeConfig):
 
     out: Path = Path("becca.mcap")
     """The MCAP file to write (splits go beside it: FILE_001.mcap, ...)."""
-    task: str = ""
-    """The run's task (the supervisor passes it to every process); recorded as metadata."""
     chunk_size: int = DEFAULT_CHUNK_SIZE
     """Uncompressed bytes per zstd chunk; a SIGKILL loses at most the chunk being built."""
     flush_interval_s: float = DEFAULT_FLUSH_INTERVAL_S
@@ -81,8 +79,6 @@ class RecorderConfig(NodeConfig):
     """Query the agent's checkpoint at the end of the run and attach it."""
     linger_s: float = 2.0
     """After `stop`, longest wait for the other processes' last messages."""
-    resume: bool = False
-    """Restarted mid-run: keep `out` and write the first free FILE_rN.mcap beside it."""
 
     def __post_init__(self) -> None:
         if self.chunk_size < 1024:
@@ -160,7 +156,7 @@ class Recorder:
             "flush_interval_s": str(cfg.flush_interval_s),
         }
         self.writer = LogWriter(
-            restart_path(cfg.out) if cfg.resume else cfg.out,
+            restart_path(cfg.out) if cfg.restarted else cfg.out,
             meta,
             chunk_size=cfg.chunk_size,
             flush_interval_s=cfg.flush_interval_s,

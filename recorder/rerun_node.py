@@ -31,8 +31,6 @@ _STOP = object()
 class RerunNodeConfig(NodeConfig):
     """Live Rerun viewer feed of a run."""
 
-    task: str = ""
-    """The run's task (passed to every process): its world's body shapes are drawn."""
     connect: str | None = None
     """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) instead of spawning one."""
     save: Path | None = None

@@ -19,6 +19,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
 
 import zenoh
@@ -26,7 +27,7 @@ import zenoh
 from schemas.errors import MessageRejected
 from schemas.interface import Interface
 from schemas.keys import RunKeys
-from schemas.messages import Control, Message, Stats, decode, encode
+from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
 from .zenoh_config import ZenohSettings, build_config
 
@@ -39,6 +40,10 @@ STATS_PERIOD_S = 0.5
 REJECT_LOG_FIRST = 5
 """Rejections of one reason on one key logged in full before logging every REJECT_LOG_EVERY-th."""
 REJECT_LOG_EVERY = 1000
+INTERFACE_QUERY_S = 1.0
+"""Longest wait for one answer to the interface query; the query is repeated until one comes."""
+INTERFACE_LOG_EVERY_S = 10.0
+"""How often a process still waiting for the run's interface says so."""
 
 
 def configure_logging(process: str, level: str = "INFO") -> logging.Logger:
@@ -53,14 +58,30 @@ def configure_logging(process: str, level: str = "INFO") -> logging.Logger:
 
 @dataclass
 class NodeConfig:
-    """What every process of a run needs to join it."""
+    """What every process of a run needs to join it, and what its launcher tells every process.
+
+    The launcher (the supervisor, or a machine's launcher) gives every process the run's id,
+    task and seed, and a process it starts again by its restart policy `--restarted` and a
+    state folder; it knows no process's own flags.
+    """
 
     run: str = "demo"
     """Run id: the key prefix `becca/<run>` that isolates this run's traffic."""
+    task: str = ""
+    """The run's task (the launch file's `[run] task`): the world's processes make its parts,
+    the others only report it."""
+    seed: int = 0
+    """The run's seed: a process that draws random numbers (the agent) seeds them from it."""
     zenoh: ZenohSettings = field(default_factory=ZenohSettings)
     """How to join the bus."""
     log_level: str = "INFO"
     """Logging level: DEBUG, INFO, WARNING or ERROR."""
+    restarted: bool = False
+    """This process replaces one of the run that died: it comes back where that one stopped
+    (its launcher sets this when a restart policy starts it again)."""
+    state_dir: Path | None = None
+    """A folder for what this process needs to come back after a crash (its launcher gives
+    one to every process with a restart policy, and deletes it at the end of the run)."""
 
 
 class Publisher:
@@ -184,6 +205,56 @@ class Node:
             self.failure = why
             self.log.error("%s", why)
         self.stopping.set()
+
+    def serve_interface(self) -> None:
+        """Answers queries on `becca/<run>/preprocess/interface` with this node's interface.
+
+        The preprocessing process serves it: it knows the task, and a process that knows no
+        world (the agent) learns the run's interface there (`await_interface`).
+        """
+        assert self.iface is not None, "serve_interface needs the node's interface"
+        data = encode(
+            RunInterface(run=self.keys.run, step=0, sender=self.name, interface=self.iface)
+        )
+
+        def reply(query: zenoh.Query) -> None:
+            query.reply(self.keys.interface, data)
+
+        self._subs.append(self.session.declare_queryable(self.keys.interface, reply))
+
+    def await_interface(self) -> Interface | None:
+        """Asks the run's preprocessing for the interface until it answers; None once stopping.
+
+        Sets `iface`, so every message this node receives afterwards is checked against it.
+        """
+        key, t0, said = self.keys.interface, time.monotonic(), 0.0
+        while not self.stopping.is_set():
+            for reply in self.session.get(key, timeout=INTERFACE_QUERY_S):
+                if reply.ok is None:
+                    continue
+                try:
+                    msg = decode(reply.ok.payload.to_bytes(), RunInterface)
+                except MessageRejected as e:
+                    self._count_rejection(key, e)
+                    continue
+                if msg.run != self.keys.run:
+                    continue
+                self.iface = msg.interface
+                self.log.info(
+                    "interface from %s after %.2f s: %d sensors, %d basic, %d actions, family %s",
+                    msg.sender,
+                    time.monotonic() - t0,
+                    self.iface.n_sensors,
+                    self.iface.n_basic,
+                    self.iface.n_actions,
+                    self.iface.family or "-",
+                )
+                return self.iface
+            if time.monotonic() - t0 - said >= INTERFACE_LOG_EVERY_S:
+                said = time.monotonic() - t0
+                self.log.info("waiting for the run's interface on %s (%.0f s)", key, said)
+            self.stopping.wait(0.05)
+        return None
 
     def announce(self) -> None:
         """Declares the liveliness token: call once every subscriber and publisher exists."""

@@ -9,13 +9,14 @@ and is often unavailable on real networks); gossip over the given endpoints find
 from __future__ import annotations
 
 import json
+import socket
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 import zenoh
 
-__all__ = ["ZenohSettings", "build_config", "read_passwords", "LOOPBACK_ANY"]
+__all__ = ["ZenohSettings", "build_config", "free_port", "read_passwords", "LOOPBACK_ANY"]
 
 LOOPBACK_ANY = "tcp/127.0.0.1:0"
 """Listen on loopback, on a port the OS picks."""
@@ -62,6 +63,13 @@ class ZenohSettings:
         if self.passwords is not None:
             args += ["--zenoh.passwords", str(self.passwords)]
         return args
+
+
+def free_port() -> int:
+    """A TCP port on loopback that is free right now (for a listen endpoint picked in advance)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def read_passwords(path: Path) -> dict[str, str]:

@@ -102,6 +102,11 @@ class RunKeys:
         """Queryable: the agent's current checkpoint."""
         return self.stream("agent", "checkpoint")
 
+    @property
+    def interface(self) -> str:
+        """Queryable: the run's interface (`becca.interface`), served by the preprocessing."""
+        return self.stream("preprocess", "interface")
+
     def process_of_alive(self, key: str) -> str:
         """The process name in a liveliness key."""
         return key.rsplit("/", 1)[-1]

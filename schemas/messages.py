@@ -30,6 +30,7 @@ __all__ = [
     "Command",
     "Control",
     "Stats",
+    "RunInterface",
     "MESSAGE_TYPES",
     "encode",
     "decode",
@@ -342,8 +343,33 @@ class Stats(Message):
         return cls(**head, values=values)
 
 
+@dataclass(frozen=True, kw_only=True)
+class RunInterface(Message):
+    """Preprocessing → whoever asks (the agent): the run's interface, as a query's reply.
+
+    The agent knows no world: it learns the sensor, basic-feature and action counts and names,
+    the world's specs and its family from this reply (`becca/<run>/preprocess/interface`).
+    """
+
+    SCHEMA = "becca.interface"
+    interface: Interface
+
+    def body(self) -> dict[str, Any]:
+        """The interface's wire form (`Interface.to_wire`)."""
+        return {"interface": self.interface.to_wire()}
+
+    @classmethod
+    def from_body(cls, head, body, iface):  # noqa: D102
+        try:
+            interface = Interface.from_wire(_field(body, "interface"))
+        except ValueError as e:
+            raise MessageRejected("bad_field", str(e)) from None
+        return cls(**head, interface=interface)
+
+
 MESSAGE_TYPES: dict[str, type[Message]] = {
-    t.SCHEMA: t for t in (Observation, Command, Sensors, Reward, Action, Control, Stats)
+    t.SCHEMA: t
+    for t in (Observation, Command, Sensors, Reward, Action, Control, Stats, RunInterface)
 }
 """Every message type by schema name."""
 

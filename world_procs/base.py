@@ -21,7 +21,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from schemas.errors import BeccaError
-from schemas.interface import Interface
+from schemas.interface import Interface, agent_inputs
 from schemas.specs import ArraySpec
 
 __all__ = [
@@ -46,11 +46,6 @@ Oracle = Callable[[Arrays], np.ndarray]
 
 It sees the world's raw observation, so it runs only in-process; the suite uses its score as the
 best achievable one when it normalises an agent's score."""
-
-
-def agent_inputs(sensors: np.ndarray, basic: np.ndarray) -> np.ndarray:
-    """What the agent reads (the paper's figure 1): the sensors, then the basic features."""
-    return np.concatenate((sensors, basic)) if basic.size else sensors
 
 
 class World(abc.ABC):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import difflib
 import importlib
+from dataclasses import dataclass
 from typing import Any
 
 from schemas.interface import Interface
@@ -29,6 +30,7 @@ __all__ = [
     "LATTICE_TASKS",
     "TASKS",
     "TaskNotFound",
+    "Tasks",
     "check",
     "interface",
     "make",
@@ -146,3 +148,13 @@ def oracle_for(name: str, task: Task | None = None) -> Oracle | None:
         task: The task already made for `name` (made afresh when omitted).
     """
     return (make(name) if task is None else task).oracle
+
+
+@dataclass
+class Tasks:
+    """List the registered tasks (`becca tasks`): paper worlds, robots, gym:<EnvId> bridges."""
+
+    def main(self) -> int:
+        """Prints one task id a line, the hardware tasks last; returns the exit code."""
+        print("\n".join(names() + [f"{t} (hardware: --vehicle)" for t in HARDWARE_TASKS]))
+        return 0

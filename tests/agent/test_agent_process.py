@@ -12,9 +12,8 @@ import pytest
 import zenoh
 
 from agent_proc import Agent
-from launch.supervisor import free_port
 from runtime.node import Node, NodeConfig
-from runtime.zenoh_config import ZenohSettings
+from runtime.zenoh_config import ZenohSettings, free_port
 from schemas.messages import Action, Reward, Sensors, decode
 from world_procs import make
 

@@ -18,7 +18,7 @@ import pytest
 from becca_procs import BECCA, ROLES, ROOT, SPLIT_ROLES, wait_gone
 from test_becca_run import reference
 
-from launch.supervisor import free_port
+from runtime.zenoh_config import free_port
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 

@@ -27,8 +27,7 @@ from becca_procs import (
 
 from launch.auth import STATUS_USER, as_user
 from launch.launchfile import load
-from launch.supervisor import free_port
-from runtime.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.keys import RunKeys
 
 pytestmark = [

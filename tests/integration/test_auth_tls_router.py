@@ -30,8 +30,7 @@ from becca_procs import (
 from launch.auth import STATUS_USER, as_user
 from launch.launchfile import load
 from launch.machines import machine_settings
-from launch.supervisor import free_port
-from runtime.zenoh_config import ZenohSettings, build_config, read_passwords
+from runtime.zenoh_config import ZenohSettings, build_config, free_port, read_passwords
 from schemas.keys import RunKeys
 
 pytestmark = [

@@ -17,12 +17,12 @@ def _run(cmd: list[str], timeout: float = 60) -> subprocess.CompletedProcess[str
     )
 
 
-@pytest.mark.parametrize("module", [*PROCESS_MODULES.values(), "launch.pingpong"])
+@pytest.mark.parametrize("module", [*PROCESS_MODULES.values(), "launch.bench.pingpong"])
 def test_process_module_help(module):
     r = _run([sys.executable, "-m", module, "--help"])
     assert r.returncode == 0, r.stderr
     assert "--zenoh.connect" in r.stdout and "--zenoh.mode" in r.stdout
-    if module != "launch.pingpong":
+    if module != "launch.bench.pingpong":
         assert "--run" in r.stdout and "--task" in r.stdout
 
 

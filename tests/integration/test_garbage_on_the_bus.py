@@ -13,8 +13,7 @@ import pytest
 import zenoh
 
 from agent_proc.random_agent import RandomAgent
-from launch.supervisor import free_port
-from runtime.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.keys import RunKeys
 from schemas.messages import (
     Action,

@@ -1,5 +1,5 @@
 """Restarts across three network namespaces: the agent (on the supervisor's machine A) and the
-world (on machine B, restarted by B's machine agent) are killed with SIGKILL mid-run; the agent
+world (on machine B, restarted by B's machine launcher) are killed with SIGKILL mid-run; the agent
 resumes from its checkpoint, the world replays its journal, the run completes, and the recorder
 on machine C holds every step of every lockstep stream. Needs root, like the other netns tests.
 """

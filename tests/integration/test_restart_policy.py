@@ -1,5 +1,5 @@
 """Restart policies: a killed process with `restart = "on-failure"` is started again by its
-launcher (the supervisor, or the machine agent of its machine) and the run completes; past
+launcher (the supervisor, or the machine launcher of its machine) and the run completes; past
 `max_restarts` its death fails the run, naming it.
 
 Off the step path the restarted process is the monitor (`launch.monitor`). On the step path a
@@ -17,7 +17,7 @@ import textwrap
 import pytest
 from becca_procs import wait_gone
 
-from launch.supervisor import free_port
+from runtime.zenoh_config import free_port
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
@@ -88,7 +88,7 @@ def test_past_max_restarts_the_death_fails_the_run(becca, tmp_path):
     assert "after 1 restart" in failure, failure
 
 
-def test_a_machine_agent_restarts_its_process(becca, tmp_path):
+def test_a_machine_launcher_restarts_its_process(becca, tmp_path):
     path = write(tmp_path, "restart-remote", 4000, 2, machines=True)
     b = becca(["launch", path, "--machine", "B", "--json"])
     a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])

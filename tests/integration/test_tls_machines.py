@@ -25,7 +25,7 @@ from becca_procs import (
 
 from launch.launchfile import load
 from launch.machines import machine_settings
-from launch.supervisor import free_port
+from runtime.zenoh_config import free_port
 from schemas.keys import RunKeys
 
 pytestmark = [

@@ -26,8 +26,7 @@ import pytest
 import zenoh
 from becca_procs import pid_running
 
-from launch.supervisor import free_port
-from runtime.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.keys import RunKeys
 from schemas.messages import Reward, decode
 from world_procs.trainer.clicks import ACTIONS, CLICK_STEPS, DECAY

@@ -28,7 +28,7 @@ step_timeout_s = 5.0
 agent = "random"
 internals_every = 0
 [process.probe]
-module = "launch.pingpong"
+module = "launch.bench.pingpong"
 sub = ["a", "b"]
 verbose = true
 quiet = false
@@ -53,7 +53,7 @@ def test_valid_file(write):
     assert [p.name for p in spec.processes] == ["world", "preprocess", "reward", "agent", "probe"]
     for role, module in ROLE_MODULES.items():
         assert spec.process(role).module == module
-    assert spec.process("probe").module == "launch.pingpong"
+    assert spec.process("probe").module == "launch.bench.pingpong"
     assert spec.process("agent").args == {"agent": "random", "internals_every": 0}
     assert spec.process("world").args == {"step_timeout_s": 5.0}
 
@@ -175,7 +175,7 @@ def test_empty_run_name_means_a_fresh_one(write):
 
 
 def test_bad_process_name(write):
-    msg = _error(write(ROLES + '\n["process"."my probe"]\nmodule = "launch.pingpong"\n'))
+    msg = _error(write(ROLES + '\n["process"."my probe"]\nmodule = "launch.bench.pingpong"\n'))
     assert "process name 'my probe'" in msg
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from launch.supervisor import free_port
+from runtime.zenoh_config import free_port
 from schemas.keys import RunKeys
 from schemas.messages import Message, encode
 

@@ -215,7 +215,7 @@ def test_replay_serves_the_log_in_the_rerun_web_viewer(recorded_run):
     import signal
     import urllib.request
 
-    from launch.supervisor import free_port
+    from runtime.zenoh_config import free_port
 
     mcap_path = recorded_run[0]
     port = free_port()

@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 import zenoh
 
-from launch.supervisor import free_port
 from runtime.node import Node, NodeConfig
-from runtime.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.messages import Action, Stats, decode, encode
 from world_procs.registry import make
 

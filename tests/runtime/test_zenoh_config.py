@@ -112,7 +112,7 @@ class TestBuildConfig:
 
     def test_sessions_built_from_settings_talk_on_loopback(self):
         """A listener and a connector with multicast off find each other through the endpoint."""
-        from launch.supervisor import free_port
+        from runtime.zenoh_config import free_port
 
         port = free_port()
         a = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)

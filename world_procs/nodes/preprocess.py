@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe(node.keys.obs, Observation, on_obs)
         node.subscribe(node.keys.action, Action, on_action)
         node.follow_control()
+        node.serve_interface()  # the agent knows no world: it learns the interface here
         node.announce()
         return node.run_forever()
 

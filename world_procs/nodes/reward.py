@@ -2,7 +2,7 @@
 
 It also keeps the run's reward bookkeeping (sum, last-quarter mean, a digest of the whole
 sequence) and reports it in its stats, so the supervisor never has to sit on the per-step path.
-With `--ledger FILE` every booked reward is journaled before it is sent, so a calculator killed
+With a ledger (`--ledger FILE`, or one in its state folder) every booked reward is journaled before it is sent, so a calculator killed
 and restarted by its launcher rebuilds the ledger from the file and the run's summary stays that
 of a clean run.
 """
@@ -40,7 +40,14 @@ class RewardConfig(NodeConfig):
     """Registered task whose reward calculator this process runs."""
     ledger: Path | None = None
     """Journal every booked reward here; if the file has records, rebuild the ledger from them
-    first (the launcher passes it to a calculator it restarts by policy)."""
+    first (default: `ledger` in the state folder its launcher gives a calculator with a restart
+    policy)."""
+
+    def ledger_path(self) -> Path | None:
+        """The ledger journal: `--ledger`, else one in the state folder, else none."""
+        if self.ledger is not None:
+            return self.ledger
+        return None if self.state_dir is None else self.state_dir / "ledger"
 
 
 class RewardLedger:
@@ -190,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging("reward", cfg.log_level)
     task = make(cfg.task)  # only its reward calculator is made: never the world
     with Node("reward", cfg, task.interface()) as node:
-        RewardStage(node, task.reward, journal=cfg.ledger)
+        RewardStage(node, task.reward, journal=cfg.ledger_path())
         node.announce()
         return node.run_forever()
 

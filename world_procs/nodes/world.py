@@ -6,8 +6,8 @@ Until the first command arrives it re-sends obs(0) (every stage answers a repeat
 the same output), so a peer whose routes are still forming cannot lose the first step. After
 that a missing command is a timeout error naming the step, never a hang.
 
-With `--journal FILE` the world writes its seed and each command to the file before applying
-it. Restarted by its launcher, it reads the file back and goes on at the run's current step
+With a journal (`--journal FILE`, or one in the state folder its launcher gives a world with a
+restart policy) the world writes its seed and each command to the file before applying it. Restarted by its launcher, it reads the file back and goes on at the run's current step
 without a new `start`: a world that declares `on_restart = "resume"` replays the commands from
 the seed (its state is then exactly its previous self's), one that declares "reset" starts
 afresh from the seed.
@@ -52,7 +52,13 @@ class WorldConfig(NodeConfig):
     run allows."""
     journal: Path | None = None
     """Journal the seed and every command here; if the file has records, come back from them
-    (the launcher passes it to a world it restarts by policy)."""
+    (default: `journal` in the state folder its launcher gives a world with a restart policy)."""
+
+    def journal_path(self) -> Path | None:
+        """The journal this world keeps: `--journal`, else one in its state folder, else none."""
+        if self.journal is not None:
+            return self.journal
+        return None if self.state_dir is None else self.state_dir / "journal"
 
 
 class WorldProcess:
@@ -78,9 +84,10 @@ class WorldProcess:
         self.rejoin_obs: Arrays | None = None
         """A restarted world's first observation, published once the node is announced."""
         self.journal: Journal | None = None
-        if cfg.journal is not None:
-            records = read_journal(cfg.journal)
-            self.journal = Journal(cfg.journal)
+        path = cfg.journal_path()
+        if path is not None:
+            records = read_journal(path)
+            self.journal = Journal(path)
             self._come_back(records)
         node.follow_control(self.on_control)
         node.subscribe(node.keys.command, Command, self.on_command)

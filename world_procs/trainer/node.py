@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         source = TrainerSource(
             queue, view, script, cfg.world_reward, run_steps=lambda: stage.ledger.steps
         )
-        stage = RewardStage(node, task.reward, source, cfg.period_s, cfg.ledger)
+        stage = RewardStage(node, task.reward, source, cfg.period_s, cfg.ledger_path())
         node.extra_stats = lambda: stage.ledger.stats() | source.stats()
         log.info(
             "trainer: %s%s, %s, one reward per %g s",

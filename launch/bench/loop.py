@@ -8,21 +8,15 @@ overhead of (b) over (a) against the raw floor (c).
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from typing import Any
 
-import zenoh
-
-from agent_proc.random_agent import RandomAgent
-from runtime.zenoh_config import ZenohSettings, build_config
-from world_procs.inprocess import run_inprocess
-from world_procs.registry import make
-
-from .launchfile import default_spec
-from .supervisor import Supervisor, SupervisorConfig, free_port
+__all__ = ["BenchLoop", "bench_loop"]
 
 PING_BYTES = 160
 """About the size of a grid1d observation message."""
@@ -30,21 +24,49 @@ HOPS = ("obs", "sensors", "action", "command")
 """The loop's critical path: world → preprocess → agent → preprocess → world."""
 
 
+@dataclass
+class BenchLoop:
+    """Steps/s of grid1d with the random agent: in one process, over Zenoh, and a raw Zenoh ping-pong."""
+
+    steps: int = 5_000
+    """Steps of each measurement."""
+    json: bool = False
+    """Print the numbers as JSON on the last line."""
+
+    def main(self) -> int:
+        """Runs the three measurements and prints them; returns the exit code."""
+        result = bench_loop(self.steps)
+        if self.json:
+            print(json.dumps(result))
+        return 0
+
+
 def _inprocess(steps: int) -> float:
+    from agent_proc.agents import make_agent
+    from world_procs.inprocess import run_inprocess
+    from world_procs.registry import make
+
     task = make("grid1d")
-    agent = RandomAgent(task.preprocess.n_sensors, task.preprocess.n_actions, seed=0)
+    agent = make_agent("random", task.interface(), seed=0)
     t0 = time.perf_counter()
     run_inprocess(task, agent, steps, seed=0)
     return steps / (time.perf_counter() - t0)
 
 
 def _distributed(steps: int) -> tuple[float, dict[str, Any]]:
+    from ..launchfile import default_spec
+    from ..supervisor import Supervisor, SupervisorConfig
+
     spec = default_spec("grid1d", "random", steps, seed=0)
     summary = Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False)).run()
     return summary["steps_per_s"], summary
 
 
 def _pingpong(steps: int) -> float:
+    import zenoh
+
+    from runtime.zenoh_config import ZenohSettings, build_config, free_port
+
     port = free_port()
     own = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
     kids = ZenohSettings(
@@ -65,7 +87,7 @@ def _pingpong(steps: int) -> float:
             cmd = [
                 sys.executable,
                 "-m",
-                "launch.pingpong",
+                "launch.bench.pingpong",
                 "--sub",
                 *subs,
                 "--pub",

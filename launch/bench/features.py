@@ -27,12 +27,14 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
 __all__ = [
+    "BenchFeatures",
     "FEATURE_PARAMS",
     "FEATURE_TASKS",
     "SensorStream",
@@ -221,6 +223,30 @@ def log_rrd(path: Path, pictures: dict[str, dict[int, np.ndarray]], steps: int) 
         for level, picture in levels.items():
             rec.log(f"features/{task}/level_{level}", rr.Image(to_rgb(task, picture)))
     rec.disconnect()
+
+
+@dataclass
+class BenchFeatures:
+    """Features the feature creator learns from natural photos (vision) and speech (audio).
+
+    Writes <task>_features.png under --out: the features per level, drawn in pixel or spectral
+    space; with --rrd, the same pictures as images in a Rerun recording. See
+    launch/bench/features.py.
+    """
+
+    task: tuple[Literal["vision", "audio"], ...] = ("vision", "audio")
+    """Tasks to run."""
+    steps: int = 20_000
+    """Sensor vectors fed to the feature creator per task."""
+    out: Path = Path("runs/features")
+    """Folder for <task>_features.png."""
+    rrd: Path | None = None
+    """Also write the pictures, as images per task and level, to this Rerun recording."""
+
+    def main(self) -> int:
+        """Runs the tasks and writes the pictures; returns the exit code."""
+        bench_features(self.task, self.steps, self.out, rrd=self.rrd)
+        return 0
 
 
 def bench_features(

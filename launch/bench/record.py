@@ -14,27 +14,45 @@ import json
 import logging
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from schemas.keys import LOCKSTEP
 
-from .reader import LogReader
-
-__all__ = ["bench_record"]
+__all__ = ["BenchRecord", "bench_record"]
 
 log = logging.getLogger("bench")
 
 
+@dataclass
+class BenchRecord:
+    """Messages/s and MB/s the recorder keeps and loses at grid1d's loop rate, with a camera."""
+
+    steps: int = 5_000
+    """Steps of each run."""
+    fps: float = 30.0
+    """Frame rate of the 320×240 RGB camera-like stream beside the loop (0: no camera run)."""
+    keep: Path | None = None
+    """Keep the logs in this folder (default: removed after)."""
+
+    def main(self) -> int:
+        """Runs the three measurements and prints them; returns the exit code."""
+        bench_record(self.steps, self.fps, self.keep)
+        return 0
+
+
 def _one(steps: int, out: Path | None, camera_fps: float, seed: int = 0) -> dict[str, Any]:
-    from launch.launchfile import ProcessSpec, default_spec
-    from launch.supervisor import Supervisor, SupervisorConfig
+    from recorder.reader import LogReader
+
+    from ..launchfile import ProcessSpec, default_spec
+    from ..supervisor import Supervisor, SupervisorConfig
 
     spec = default_spec("grid1d", "random", steps, seed)
     if out is not None:
         spec.processes.append(ProcessSpec("recorder", "recorder.node", {"out": str(out)}))
     if camera_fps:
-        spec.processes.append(ProcessSpec("camera", "recorder.bench_camera", {"fps": camera_fps}))
+        spec.processes.append(ProcessSpec("camera", "launch.bench.camera", {"fps": camera_fps}))
     sup = Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False))
     summary = sup.run()
     result: dict[str, Any] = {"steps": steps, "steps_per_s": summary["steps_per_s"]}

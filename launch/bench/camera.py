@@ -22,8 +22,6 @@ from schemas.messages import Control, Observation
 class CameraConfig(NodeConfig):
     """Synthetic camera of the recorder benchmark."""
 
-    task: str = ""
-    """The run's task (passed to every process; unused)."""
     width: int = 320
     """Frame width in pixels."""
     height: int = 240
@@ -33,7 +31,7 @@ class CameraConfig(NodeConfig):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `python -m recorder.bench_camera`."""
+    """Entry point of `python -m launch.bench.camera`."""
     cfg = tyro.cli(CameraConfig, args=argv)
     configure_logging("camera", cfg.log_level)
     rng = np.random.default_rng(0)

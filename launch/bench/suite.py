@@ -12,9 +12,11 @@ steps and seeds, and reports:
   normalised score and counts as not adequate).
 
 Every run is one job of a process pool with one worker per core. With `in_process=True` a job
-steps task and agent in one process (`world_procs.inprocess.run_inprocess`). Otherwise the
+steps task and agent in one process (the one loop, `world_procs.inprocess.rollout`, with the
+agent from the one factory, `agent_proc.agents.make_agent`, as the agent process builds it).
+Otherwise the
 BECCA and random jobs run over the bus like `becca run` (world, preprocess, reward and agent
-processes under `launch.supervisor.Supervisor`), and the score is the reward process's own
+processes under the supervisor), and the score is the reward process's own
 ledger. The learning curves of a bus run come from the in-process reference loop of the same
 task, agent and seed, and the job checks that the two give the same reward sequence (the reward
 process's sha256 digest), so a bus run that drifts from its reference is flagged. The oracle
@@ -48,6 +50,7 @@ import numpy as np
 
 __all__ = [
     "ADEQUATE",
+    "BenchSuite",
     "AGENT_NAMES",
     "BLOCK_STEPS",
     "Job",
@@ -71,7 +74,7 @@ BLOCK_STEPS = 1000
 class Job:
     """One run of the suite."""
 
-    world: str
+    task: str
     """Registered task id."""
     agent: str
     """becca, random or oracle."""
@@ -83,6 +86,31 @@ class Job:
     """Run over the bus (processes under a supervisor) rather than in one process."""
     block_steps: int = BLOCK_STEPS
     """Steps per point of the learning curve."""
+
+
+@dataclass
+class BenchSuite:
+    """Every reward task with the BECCA agent, the random agent and the oracle; the breadth score.
+
+    Prints the table (agent, random and oracle scores, normalised score, adequate) and writes
+    suite.json, suite.md and curves.png under --out. See launch/bench/suite.py.
+    """
+
+    steps: int = 30_000
+    """Steps per run."""
+    seeds: int = 1
+    """Seeds per task and agent."""
+    tasks: tuple[str, ...] = ()
+    """Tasks to run (default: every registered task)."""
+    in_process: bool = False
+    """Run without the bus (fast); by default the BECCA and random runs go over the bus."""
+    out: Path = Path("runs/suite")
+    """Folder for suite.json, suite.md and curves.png."""
+
+    def main(self) -> int:
+        """Runs the suite; returns 1 if any run failed."""
+        result = bench_suite(self.steps, self.seeds, self.tasks, self.in_process, self.out)
+        return 1 if result["failures"] else 0
 
 
 def last_quarter(rewards: np.ndarray) -> float:
@@ -106,43 +134,28 @@ def reward_digest(rewards: np.ndarray) -> str:
 
 def _inprocess_rewards(job: Job) -> np.ndarray:
     """The job's rewards from the in-process reference loop."""
-    from agent_proc.agents import agent_class
-    from world_procs.inprocess import run_inprocess
+    from agent_proc.agents import make_agent
+    from world_procs.inprocess import oracle_policy, rollout, run_inprocess
     from world_procs.registry import make, oracle_for
 
-    task = make(job.world)
-    pre = task.preprocess
-    if job.agent == "oracle":
-        oracle = oracle_for(job.world, task)
-        if oracle is None:
-            raise ValueError(f"task {job.world!r} has no oracle")
-        obs = task.world.reset(seed=job.seed)
-        rewards = np.empty(job.steps)
-        for k in range(job.steps):
-            rewards[k] = task.reward.reward(obs)
-            obs = task.world.step(pre.command(np.asarray(oracle(obs), dtype=np.float64)))
-        return rewards
-    cls = agent_class(job.agent)
-    if job.agent == "becca":  # built as the agent process builds it, so the runs match
-        agent = cls(
-            pre.n_sensors,
-            pre.n_actions,
-            seed=job.seed,
-            sensor_names=pre.sensor_names,
-            action_names=pre.action_names,
-            family=task.world.family,
-        )
-    else:
-        agent = cls(pre.n_sensors, pre.n_actions, seed=job.seed)
-    return run_inprocess(task, agent, job.steps, seed=job.seed)
+    with make(job.task) as task:
+        task.world  # noqa: B018 - made first: the other parts then read its own spaces
+        if job.agent == "oracle":
+            oracle = oracle_for(job.task, task)
+            if oracle is None:
+                raise ValueError(f"task {job.task!r} has no oracle")
+            return rollout(task, job.steps, job.seed, act=oracle_policy(oracle))
+        # built as the agent process builds it, so the runs match
+        agent = make_agent(job.agent, task.interface(), seed=job.seed)
+        return run_inprocess(task, agent, job.steps, seed=job.seed)
 
 
 def _bus_run(job: Job) -> dict[str, Any]:
     """Runs the job over the bus; returns the supervisor's summary."""
-    from .launchfile import default_spec
-    from .supervisor import Supervisor, SupervisorConfig
+    from ..launchfile import default_spec
+    from ..supervisor import Supervisor, SupervisorConfig
 
-    spec = default_spec(job.world, job.agent, job.steps, job.seed)
+    spec = default_spec(job.task, job.agent, job.steps, job.seed)
     return Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False)).run()
 
 
@@ -180,13 +193,13 @@ def run_job(job: Job) -> dict[str, Any]:
     return out
 
 
-def _aggregate(worlds: Sequence[str], results: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per world: mean scores over seeds, normalised score, adequacy, mean curves."""
+def _aggregate(tasks: Sequence[str], results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per task: mean scores over seeds, normalised score, adequacy, mean curves."""
     rows = []
-    for world in worlds:
-        row: dict[str, Any] = {"world": world}
+    for task in tasks:
+        row: dict[str, Any] = {"task": task}
         for agent in AGENT_NAMES:
-            mine = [r for r in results if r["job"]["world"] == world and r["job"]["agent"] == agent]
+            mine = [r for r in results if r["job"]["task"] == task and r["job"]["agent"] == agent]
             ok = [r for r in mine if r["error"] is None and r["score"] is not None]
             row[agent] = (
                 float(np.mean([r["score"] for r in ok])) if ok and len(ok) == len(mine) else None
@@ -217,7 +230,7 @@ def _fmt(x: float | None, spec: str = "+.3f") -> str:
 
 def format_table(result: dict[str, Any], markdown: bool = False) -> str:
     """The suite's table and breadth score, as plain text or Markdown."""
-    head = ("world", "agent", "random", "oracle", "normalised", "adequate")
+    head = ("task", "agent", "random", "oracle", "normalised", "adequate")
     lines = []
     mode = "in-process" if result["in_process"] else "over the bus (oracle in-process)"
     title = (
@@ -226,7 +239,7 @@ def format_table(result: dict[str, Any], markdown: bool = False) -> str:
     )
     rows = [
         (
-            r["world"],
+            r["task"],
             _fmt(r["becca"]),
             _fmt(r["random"]),
             _fmt(r["oracle"]),
@@ -265,10 +278,10 @@ def format_table(result: dict[str, Any], markdown: bool = False) -> str:
     for r in result["rows"]:
         for agent in AGENT_NAMES:
             for msg in r[f"{agent}_errors"]:
-                notes.append(f"{r['world']}/{agent} failed: {msg}")
+                notes.append(f"{r['task']}/{agent} failed: {msg}")
             if r.get(f"{agent}_bus_matches_inprocess") is False:
                 notes.append(
-                    f"{r['world']}/{agent}: the bus run's rewards differ from the in-process "
+                    f"{r['task']}/{agent}: the bus run's rewards differ from the in-process "
                     f"reference (curve shown is the reference's)"
                 )
     if notes:
@@ -304,7 +317,7 @@ def plot_curves(result: dict[str, Any], path: Path) -> None:
                     marker="." if len(curve) < 5 else None,
                 )
         norm = row["normalised"]
-        ax.set_title(f"{row['world']} (normalised {_fmt(norm, '.2f')})", fontsize=10)
+        ax.set_title(f"{row['task']} (normalised {_fmt(norm, '.2f')})", fontsize=10)
         ax.set_ylim(-1.05, 1.05)
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(rows) :]:
@@ -324,7 +337,7 @@ def plot_curves(result: dict[str, Any], path: Path) -> None:
 def bench_suite(
     steps: int = 30_000,
     seeds: int = 1,
-    worlds: Sequence[str] = (),
+    tasks: Sequence[str] = (),
     in_process: bool = False,
     out: Path = Path("runs/suite"),
     workers: int | None = None,
@@ -337,7 +350,7 @@ def bench_suite(
     Args:
         steps: Steps per run.
         seeds: Seeds per task and agent (seeds 0 .. seeds - 1).
-        worlds: Task ids to run (any `gym:<EnvId>` too); empty: every registered task, which
+        tasks: Task ids to run (any `gym:<EnvId>` too); empty: every registered task, which
             includes the Gymnasium set `world_procs.registry.GYM_SUITE`.
         in_process: Run every job in one process, without the bus.
         out: Folder for the outputs (created).
@@ -353,17 +366,17 @@ def bench_suite(
         TaskNotFound: For an unknown task id (before anything runs).
         ValueError: For a non-positive step or seed count.
     """
-    from world_procs.registry import make, names
+    from world_procs.registry import names, spec
 
     if steps < 1 or seeds < 1:
         raise ValueError(f"bench_suite: steps and seeds must be >= 1, got {steps=} and {seeds=}")
-    worlds = tuple(worlds) or tuple(names())
-    for w in worlds:
-        make(w)  # unknown ids fail here, with a suggestion, before any job starts
+    tasks = tuple(tasks) or tuple(names())
+    for w in tasks:
+        spec(w)  # unknown ids fail here, with a suggestion, before any job starts
     jobs = [
         Job(w, a, s, steps, not in_process, block_steps)
         for a in AGENT_NAMES  # BECCA jobs first: they are the longest
-        for w in worlds
+        for w in tasks
         for s in range(seeds)
     ]
     workers = workers or os.cpu_count() or 1
@@ -381,10 +394,10 @@ def bench_suite(
             r = fut.result()
             results.append(r)
             j = r["job"]
-            bar.set_postfix_str(f"{j['world']}/{j['agent']} {_fmt(r['score'])}", refresh=False)
+            bar.set_postfix_str(f"{j['task']}/{j['agent']} {_fmt(r['score'])}", refresh=False)
             bar.update(1)
     bar.close()
-    rows = _aggregate(worlds, results)
+    rows = _aggregate(tasks, results)
     result: dict[str, Any] = {
         "steps": steps,
         "seeds": seeds,
@@ -402,7 +415,7 @@ def bench_suite(
         "wall_s": round(time.perf_counter() - t0, 1),
         "jobs": sorted(
             ({k: v for k, v in r.items() if k != "curve"} for r in results),
-            key=lambda r: (r["job"]["world"], r["job"]["agent"], r["job"]["seed"]),
+            key=lambda r: (r["job"]["task"], r["job"]["agent"], r["job"]["seed"]),
         ),
     }
     out = Path(out)

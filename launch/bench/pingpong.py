@@ -33,7 +33,7 @@ class RelayConfig:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `python -m launch.pingpong`."""
+    """Entry point of `python -m launch.bench.pingpong`."""
     cfg = tyro.cli(RelayConfig, args=argv)
     if len(cfg.sub) != len(cfg.pub):
         raise SystemExit(f"--sub has {len(cfg.sub)} keys but --pub has {len(cfg.pub)}")

@@ -1,4 +1,4 @@
-"""In-process agent benchmark: speed, learning and memory flatness, without any transport.
+"""`becca bench agent`: the agent's speed, learning and memory flatness, without any transport.
 
 `bench_agent()` runs the agent on grid1d and on a 25-sensor image-like world through
 `world_procs.inprocess.run_inprocess`, and reports steps per second, the last-quarter mean
@@ -16,16 +16,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .agent import Agent
-
 if TYPE_CHECKING:
     from world_procs.base import Task
 
-__all__ = ["bench_agent", "format_bench", "make_strip_task", "agent_memory_bytes"]
+__all__ = ["BenchAgent", "bench_agent", "format_bench", "make_strip_task", "agent_memory_bytes"]
 
 STRIP_PIXELS = 25
 """Sensors of the image-like world: a 25-pixel window."""
@@ -39,6 +38,30 @@ LEARNING_STEPS = 30_000
 """Steps per learning run (the issue's protocol)."""
 MEMORY_STEPS = (100_000, 1_000_000)
 """Points of the long run at which the agent's memory is compared."""
+
+
+@dataclass
+class BenchAgent:
+    """In-process agent speed, learning over seeds, and memory flatness on long runs."""
+
+    seeds: int = LEARNING_SEEDS
+    """Seeds averaged per learning score."""
+    steps: int = LEARNING_STEPS
+    """Steps per learning run."""
+    memory: bool = True
+    """Measure memory at step 100,000 and 1,000,000 of one long run (takes minutes)."""
+    modes: bool = True
+    """Also score grid1d with reactive and deliberative selection switched on and off."""
+
+    def main(self) -> int:
+        """Runs the benchmark and prints its table; returns the exit code."""
+        bench_agent(
+            seeds=self.seeds,
+            steps=self.steps,
+            memory_steps=MEMORY_STEPS if self.memory else None,
+            compare_modes=self.modes,
+        )
+        return 0
 
 
 def make_strip_task() -> Task:
@@ -73,7 +96,14 @@ def _grid_task() -> Task:
     return world_procs.make("grid1d")
 
 
-def agent_memory_bytes(agent: Agent) -> int:
+def _becca(task: Task, seed: int, params: dict[str, Any]) -> Any:
+    """The BECCA agent for `task`, built by the one agent factory."""
+    from agent_proc.agents import make_agent
+
+    return make_agent("becca", task.interface(), seed=seed, **params)
+
+
+def agent_memory_bytes(agent: Any) -> int:
     """Bytes held by every numpy array inside the agent's parts (its whole learned state)."""
     seen: set[int] = set()
     total = 0
@@ -102,17 +132,11 @@ def _learning(
     """Runs `seeds` fresh agents for `steps` steps; returns speed and last-quarter rewards."""
     scores, rates = [], []
     for seed in range(seeds):
-        task = make_task()
-        agent = Agent(
-            task.preprocess.n_sensors,
-            task.preprocess.n_actions,
-            seed=seed,
-            family=task.world.family,
-            **params,
-        )
-        start = time.perf_counter()
         from world_procs.inprocess import run_inprocess
 
+        task = make_task()
+        agent = _becca(task, seed, params)
+        start = time.perf_counter()
         rewards = run_inprocess(task, agent, steps, seed=seed)
         rates.append(steps / (time.perf_counter() - start))
         scores.append(float(rewards[-(steps // 4) :].mean()))
@@ -130,7 +154,7 @@ def _memory(steps: Sequence[int], params: dict[str, Any]) -> dict[str, Any]:
     from world_procs.inprocess import run_inprocess
 
     task = _grid_task()
-    agent = Agent(task.preprocess.n_sensors, task.preprocess.n_actions, seed=0, **params)
+    agent = _becca(task, 0, params)
     points, done = {}, 0
     start = time.perf_counter()
     for target in sorted(steps):
