@@ -121,6 +121,7 @@ class AgentProcess:
             self.queryable = self.node.session.declare_queryable(
                 self.node.keys.checkpoint, self.on_checkpoint_query
             )
+            self.node.log.info("serving the checkpoint on %s", self.node.keys.checkpoint)
 
     def _pull(self) -> bytes:
         """The checkpoint bytes served on `checkpoint_from`; raises SystemExit when none come."""

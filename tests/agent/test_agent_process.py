@@ -1,4 +1,7 @@
-"""The agent process on a real bus: lockstep stepping, re-send answers, checkpoint query."""
+"""The agent process on a real bus: lockstep stepping, re-send answers, checkpoint query.
+
+The test peer stands in for the run's preprocessing: it serves the run's interface, which the
+agent process (knowing no world) asks for before it announces itself."""
 
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ def bus():
     )
     iface = make("grid1d").interface()
     with Node("tester", cfg, iface) as node:
+        node.serve_interface()
         kids = ZenohSettings(
             connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False
         )
@@ -125,3 +129,45 @@ def test_agent_process_rejects_bad_sensors_and_keeps_running(bus):
     assert stats[-1]["rejected"].get("not_msgpack") == 1
     assert stats[-1]["rejected"].get("out_of_range") == 1
     assert proc.poll() is None, "the agent process died on bad input"
+
+
+def test_the_agent_process_imports_no_world_code():
+    """A workstation that runs only the agent needs neither MuJoCo nor Gymnasium."""
+    code = (
+        "import sys, agent_proc.node\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in"
+        " ('world_procs', 'mujoco', 'gymnasium', 'bridge', 'pymavlink', 'launch'))\n"
+        "assert not bad, bad\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_an_agent_waits_for_the_interface_and_serves_its_checkpoint_meanwhile(tmp_path):
+    """Started from a file with no run to join, the agent still serves its checkpoint."""
+    path = tmp_path / "a.becca"
+    Agent(9, 8, seed=1, family="grid1d").save(path)
+    port = free_port()
+    run = f"serveonly{port}"
+    cfg = NodeConfig(
+        run=run, zenoh=ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), multicast=False)
+    )
+    with Node("tester", cfg) as node:
+        kids = ZenohSettings(
+            connect=(f"tcp/127.0.0.1:{port}",), listen=("tcp/127.0.0.1:0",), multicast=False
+        )
+        cmd = [sys.executable, "-m", "agent_proc.node", "--run", run, "--checkpoint", str(path)]
+        proc = subprocess.Popen([*cmd, *kids.to_args()], stderr=subprocess.PIPE)
+        try:
+            deadline, data = time.monotonic() + 20, None
+            while data is None and time.monotonic() < deadline:
+                for reply in node.session.get(node.keys.checkpoint, timeout=1.0):
+                    if reply.ok is not None:
+                        data = reply.ok.payload.to_bytes()
+            assert data is not None, "the agent did not serve its checkpoint"
+            assert Agent.from_bytes(data).to_bytes() == Agent.load(path).to_bytes()
+            alive = list(node.session.liveliness().get(node.keys.alive("agent"), timeout=1.0))
+            assert not alive, "the agent announced itself without knowing the run's interface"
+        finally:
+            proc.terminate()
+            _, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err.decode()

@@ -64,7 +64,9 @@ def test_world_whose_agent_vanishes_holds_then_lands(vehicle_sim):
     sim = vehicle_sim("udp", *SIM_ARGS)
     run = f"t-{secrets.token_hex(3)}"
     world = world_process(sim.address, run, "--agent-timeout-s", "30", "--land-after-s", "1")
-    agent = Proc([sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--run", run])
+    module = "world_procs.nodes.preprocess"  # the agent learns the run's interface there
+    preprocess = Proc([sys.executable, "-m", module, "--task", "mavlink3d", "--run", run])
+    agent = Proc([sys.executable, "-m", "agent_proc.node", "--run", run])
     try:
         world.wait_for("agent present")
         agent.proc.kill()  # no goodbye: its liveliness token times out
@@ -75,7 +77,9 @@ def test_world_whose_agent_vanishes_holds_then_lands(vehicle_sim):
         sim.wait_for("disarmed after landing")
     finally:
         world.proc.send_signal(signal.SIGTERM)
+        preprocess.proc.send_signal(signal.SIGTERM)
         assert world.finish(60) == 0, world.log()
+        assert preprocess.finish(20) == 0, preprocess.log()
 
 
 def becca_run(*args: str) -> tuple[dict, str]:
@@ -89,7 +93,7 @@ def becca_run(*args: str) -> tuple[dict, str]:
 def sim_checkpoint(tmp_path_factory) -> Path:
     """A BECCA agent trained on quad3d in lockstep."""
     out = tmp_path_factory.mktemp("transfer") / "sim.ckpt"
-    summary, _ = becca_run("quad3d", "--steps", "100", "--checkpoint-out", str(out), "--quiet")
+    summary, _ = becca_run("quad3d", "--steps", "100", "--save", str(out), "--quiet")
     assert summary["steps"] == 100 and out.is_file()
     return out
 
@@ -100,7 +104,7 @@ def test_quad3d_checkpoint_flies_mavlink3d_by_file(vehicle_sim, sim_checkpoint):
         "mavlink3d", "--vehicle", sim.address, "--period", "0.2", "--steps", "15",
         "--checkpoint", str(sim_checkpoint),
     )  # fmt: skip
-    assert summary["world"] == "mavlink3d" and summary["steps"] == 15
+    assert summary["task"] == "mavlink3d" and summary["steps"] == 15
     assert summary["rewards_received"] == 15
     assert f"resumed from {sim_checkpoint} at agent step 100" in log
     assert "landed and disarmed" in log
@@ -113,19 +117,23 @@ def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
     to it, pulls the checkpoint from its queryable, verifies it and starts from it."""
     sim_run = f"sim-{secrets.token_hex(3)}"
     endpoint = f"tcp/127.0.0.1:{free_port()}"
+    # the sim run is over: its agent, started from the file, serves the checkpoint alone
     server = Proc(
-        [sys.executable, "-m", "agent_proc.node", "--task", "quad3d", "--run", sim_run,
+        [sys.executable, "-m", "agent_proc.node", "--run", sim_run,
          "--checkpoint", str(sim_checkpoint), "--zenoh.listen", endpoint,
          "--zenoh.multicast", "False"]
     )  # fmt: skip
     key = f"becca/{sim_run}/agent/checkpoint"
+    hw_run = f"hw-{secrets.token_hex(3)}"
+    bus = ["--run", hw_run, "--zenoh.connect", endpoint, "--zenoh.multicast", "False"]
+    preprocess = Proc(
+        [sys.executable, "-m", "world_procs.nodes.preprocess", "--task", "mavlink3d", *bus]
+    )  # the hardware run's interface
     try:
-        server.wait_for("ready on")
+        server.wait_for(f"serving the checkpoint on {key}")
         hardware = Proc(
-            [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--realtime",
-             "--run", f"hw-{secrets.token_hex(3)}", "--checkpoint-from", key,
-             "--zenoh.connect", endpoint, "--zenoh.multicast", "False"]
-        )  # fmt: skip
+            [sys.executable, "-m", "agent_proc.node", "--realtime", "--checkpoint-from", key, *bus]
+        )
         hardware.wait_for("ready on")
         hardware.proc.send_signal(signal.SIGINT)
         assert hardware.finish(10) == 0, hardware.log()
@@ -135,11 +143,13 @@ def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
     finally:
         server.proc.send_signal(signal.SIGINT)
         server.finish(10)
+        preprocess.proc.send_signal(signal.SIGINT)
+        preprocess.finish(10)
 
 
 def test_no_checkpoint_on_the_key_is_a_clear_error():
     p = Proc(
-        [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--checkpoint-from",
+        [sys.executable, "-m", "agent_proc.node", "--checkpoint-from",
          f"becca/nobody-{secrets.token_hex(3)}/agent/checkpoint", "--checkpoint-timeout-s", "1"]
     )  # fmt: skip
     assert p.finish(30) != 0
@@ -156,10 +166,16 @@ def test_a_checkpoint_of_another_interface_is_refused(tmp_path):
         action_names=iface.action_names,
         family=iface.family,
     ).save(wrong)
-    p = Proc(
-        [sys.executable, "-m", "agent_proc.node", "--task", "mavlink3d", "--checkpoint", str(wrong)]
-    )
-    assert p.finish(30) == 2
+    run = ["--run", f"wrong-{secrets.token_hex(3)}"]
+    preprocess = Proc(
+        [sys.executable, "-m", "world_procs.nodes.preprocess", "--task", "mavlink3d", *run]
+    )  # the run's interface, which the agent checks the checkpoint against
+    p = Proc([sys.executable, "-m", "agent_proc.node", "--checkpoint", str(wrong), *run])
+    try:
+        assert p.finish(30) == 2
+    finally:
+        preprocess.proc.send_signal(signal.SIGINT)
+        preprocess.finish(10)
     refusal = p.wait_for("cannot start from the checkpoint")
     assert "n_sensors: checkpoint has" in refusal and "n_actions" in refusal
     assert "family" in refusal

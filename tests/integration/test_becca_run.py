@@ -49,7 +49,7 @@ def test_summary(seed0):
     run, s = seed0
     for key in (
         "run",
-        "world",
+        "task",
         "agent",
         "steps",
         "seed",
@@ -64,7 +64,7 @@ def test_summary(seed0):
         "supervisor",
     ):
         assert key in s, key
-    assert (s["world"], s["agent"], s["steps"], s["seed"]) == ("grid1d", "random", STEPS, 0)
+    assert (s["task"], s["agent"], s["steps"], s["seed"]) == ("grid1d", "random", STEPS, 0)
     assert s["rewards_received"] == STEPS
     assert isinstance(s["steps_per_s"], float) and s["steps_per_s"] > 0
     assert isinstance(s["score"], float) and -1.0 <= s["score"] <= 1.0
@@ -150,7 +150,7 @@ def test_launch_file(tmp_path):
     """)
     )
     run, s = finished(["launch", str(path), "--json", "--no-progress"])
-    assert (s["run"], s["world"], s["agent"], s["steps"], s["seed"]) == (
+    assert (s["run"], s["task"], s["agent"], s["steps"], s["seed"]) == (
         "launchtest",
         "grid1d",
         "random",

@@ -82,10 +82,27 @@ def test_unknown_agent_is_refused_before_anything_spawns():
         ("log", ["info", "echo", "repair"]),
     ],
 )
-def test_a_command_group_alone_lists_its_commands(group, commands):
+def test_a_command_group_lists_its_commands_and_nests_them(group, commands):
     asked = _run([*BECCA, group, "--help"])
     assert asked.returncode == 0
-    listed = [line.split()[0] for line in asked.stdout.splitlines() if line.startswith("  ")]
-    assert listed == commands
+    assert f"usage: becca {group} [-h] {{{','.join(commands)}}}" in asked.stdout
     bare = _run([*BECCA, group])
-    assert bare.returncode == 2 and f"usage: becca {group} COMMAND" in bare.stderr
+    assert bare.returncode == 2 and "Expected one of" in bare.stdout + bare.stderr
+    for command in commands:
+        usage = _run([*BECCA, group, command, "--help"]).stdout
+        assert usage.startswith(f"usage: becca {group} {command} "), usage[:80]
+        assert f"{group}-{command}" not in usage
+
+
+def test_one_flag_per_meaning():
+    """--save is where the checkpoint goes; the old --checkpoint-out is gone, said clearly."""
+    r = _run([*BECCA, "run", "--checkpoint-out", "x.becca", "--steps", "1"])
+    assert r.returncode == 2 and "--checkpoint-out" in r.stdout + r.stderr
+
+
+def test_becca_check_runs_the_conformance_checks():
+    r = _run([*BECCA, "check", "grid1d", "gym:FrozenLake-v1"])
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[0].startswith("grid1d: ok (")
+    bad = _run([*BECCA, "check", "grid1dd"])
+    assert bad.returncode == 2 and "did you mean 'grid1d'" in bad.stderr

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from launch import cli
-from launch.bench_suite import (
+from launch.bench.suite import (
     ADEQUATE,
     Job,
     bench_suite,
@@ -48,14 +48,14 @@ def test_a_failing_job_comes_back_as_an_error():
     assert "no agent" in r["error"]["message"] and "Traceback" in r["error"]["traceback"]
 
 
-def test_unknown_world_is_refused_before_anything_runs(tmp_path):
+def test_unknown_task_is_refused_before_anything_runs(tmp_path):
     with pytest.raises(TaskNotFound, match="did you mean 'grid2d'"):
-        bench_suite(steps=10, worlds=("grid2e",), out=tmp_path, progress=False, verbose=False)
+        bench_suite(steps=10, tasks=("grid2e",), out=tmp_path, progress=False, verbose=False)
     assert not any(tmp_path.iterdir())
 
 
-def _row(world, becca, random, oracle):
-    row = {"world": world, "becca": becca, "random": random, "oracle": oracle}
+def _row(task, becca, random, oracle):
+    row = {"task": task, "becca": becca, "random": random, "oracle": oracle}
     for a in ("becca", "random", "oracle"):
         row[f"{a}_errors"] = []
     row["normalised"] = None if oracle is None else (becca - random) / (oracle - random)
@@ -75,7 +75,7 @@ def test_table_formats_missing_values_and_breadth():
     text = format_table(result)
     assert "0.50" in text and "n/a" in text and "breadth score: 1/2" in text
     md = format_table(result, markdown=True)
-    assert md.splitlines()[2] == "| world | agent | random | oracle | normalised | adequate |"
+    assert md.splitlines()[2] == "| task | agent | random | oracle | normalised | adequate |"
     assert "| a | +0.500 | +0.000 | +1.000 | 0.50 | yes |" in md
     assert "| b | +0.100 | +0.000 | n/a | n/a | no |" in md
 
@@ -85,14 +85,14 @@ def test_short_suite_in_process_writes_table_json_and_png(tmp_path, capsys):
         steps=300, in_process=True, out=tmp_path, workers=2, block_steps=100, progress=False
     )
     printed = capsys.readouterr().out
-    assert [r["world"] for r in result["rows"]] == names()
+    assert [r["task"] for r in result["rows"]] == names()
     assert "breadth score:" in printed and "normalised" in printed
     assert result["failures"] == 0
     for row in result["rows"]:
         a, rnd, orc = row["becca"], row["random"], row["oracle"]
         assert row["normalised"] == pytest.approx((a - rnd) / (orc - rnd))
         assert row["adequate"] == (row["normalised"] >= ADEQUATE)
-        assert orc > rnd, f"{row['world']}: oracle {orc} does not beat random {rnd}"
+        assert orc > rnd, f"{row['task']}: oracle {orc} does not beat random {rnd}"
         assert len(row["becca_curve"]) == 3  # 300 steps in blocks of 100
     b = result["breadth"]
     assert b["total"] == len(names()) and b["adequate"] == sum(
@@ -102,14 +102,14 @@ def test_short_suite_in_process_writes_table_json_and_png(tmp_path, capsys):
     saved = json.loads((tmp_path / "suite.json").read_text())
     assert saved["breadth"] == b and len(saved["jobs"]) == 3 * len(names())
     md = (tmp_path / "suite.md").read_text()
-    assert "| world | agent | random | oracle | normalised | adequate |" in md
+    assert "| task | agent | random | oracle | normalised | adequate |" in md
     assert f"{b['adequate']}/{b['total']}" in md
     assert (tmp_path / "curves.png").read_bytes()[:8] == PNG_MAGIC
 
 
 def test_bus_runs_match_their_in_process_reference(tmp_path):
     result = bench_suite(
-        steps=200, worlds=("grid1d_ms",), out=tmp_path, progress=False, verbose=False
+        steps=200, tasks=("grid1d_ms",), out=tmp_path, progress=False, verbose=False
     )
     row = result["rows"][0]
     assert result["failures"] == 0, row
@@ -122,7 +122,7 @@ def test_bus_runs_match_their_in_process_reference(tmp_path):
 
 
 def test_cli_bench_suite(tmp_path, capsys):
-    argv = ["bench", "suite", "--steps", "200", "--in-process", "--worlds", "grid1d", "grid2d"]
+    argv = ["bench", "suite", "--steps", "200", "--in-process", "--tasks", "grid1d", "grid2d"]
     with pytest.raises(SystemExit) as exit_info:
         cli.main([*argv, "--out", str(tmp_path)])
     assert exit_info.value.code == 0

@@ -15,6 +15,7 @@ def test_streams_of_a_run():
     assert k.command == "becca/demo/preprocess/command"
     assert k.control == "becca/demo/supervisor/control"
     assert k.checkpoint == "becca/demo/agent/checkpoint"
+    assert k.interface == "becca/demo/preprocess/interface"
     assert k.stats("world") == "becca/demo/world/stats"
     assert k.stream("agent", "internals") == "becca/demo/agent/internals"
 

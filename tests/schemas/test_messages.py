@@ -24,11 +24,13 @@ from schemas.messages import (
     Message,
     Observation,
     Reward,
+    RunInterface,
     Sensors,
     Stats,
     decode,
     encode,
 )
+from schemas.specs import ArraySpec, BoundedArraySpec
 from world_procs.registry import make
 
 IFACE = make("grid1d").interface()
@@ -53,6 +55,7 @@ VALID: dict[str, Message] = {
     "reward": Reward(**HEAD, value=-0.25),
     "action": Action(**HEAD, values=one_hot(8, 6)),
     "control": Control(**HEAD, kind="start", seed=5, steps=1000, reason="go"),
+    "interface": RunInterface(**HEAD, interface=IFACE),
     "stats": Stats(
         **HEAD,
         values={
@@ -271,10 +274,54 @@ def test_round_trip_property(head, data):
             steps=data.draw(maybe_int),
             reason=data.draw(st.text(max_size=20)),
         )
+    elif cls is RunInterface:
+        msg = cls(**head, interface=IFACE)
     else:
         msg = cls(**head, values=data.draw(STATS_VALUES))
     back = decode(encode(msg), cls)
     assert_same(msg, back)
+
+
+@pytest.mark.parametrize("name", ["grid1d", "handeye", "gym:FrozenLake-v1"])
+def test_a_task_interface_round_trips_on_the_wire(name):
+    iface = make(name).interface()
+    back = decode(encode(RunInterface(**HEAD, interface=iface)), RunInterface)
+    assert back.interface == iface
+
+
+def test_bounded_specs_and_labels_round_trip_in_an_interface():
+    from schemas.interface import Interface
+
+    iface = Interface(
+        n_sensors=2,
+        n_actions=1,
+        n_basic=1,
+        obs_spec={
+            "b": BoundedArraySpec("b", (2,), "float32", minimum=-2.0, maximum=3.0),
+            "p": ArraySpec("p", (2, 3), "float32", labels=("x", "y")),
+        },
+        command_spec={"c": ArraySpec("c", (1,), "int64")},
+        sensor_names=("s0", "s1"),
+        action_names=("a",),
+        family="f",
+    )
+    assert Interface.from_wire(iface.to_wire()) == iface
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"n_sensors": "9"},
+        {"obs_spec": [1, 2]},
+        {"sensor_names": "position_0"},
+        {"family": None},
+    ],
+    ids=["count", "specs", "names", "family"],
+)
+def test_a_malformed_interface_is_rejected(change):
+    obj = unpacked(VALID["interface"])
+    obj["body"]["interface"].update(change)
+    assert reason_of(packed(obj), RunInterface) == "bad_field"
 
 
 @settings(max_examples=40)

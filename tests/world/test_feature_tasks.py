@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from launch.bench_features import bench_features, projections
+from launch.bench.features import bench_features, projections
 from world_procs.features.audio import N_BANDS, EspeakMissing, spectral_frames
 from world_procs.features.vision import N_ACTIVE, PatchStream, load_photos, to_pixels
 
@@ -76,7 +76,7 @@ def test_audio_run_writes_a_png_and_creates_features(tmp_path):
 
 
 def test_projections_expand_features_of_features():
-    from launch.bench_features import learn_features
+    from launch.bench.features import learn_features
 
     class Alternating:  # two patterns in turn: level-2 features group level-1 ones over time
         n_sensors = 4

@@ -203,7 +203,7 @@ def test_short_bus_run_of_a_gym_world():
     )
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads(r.stdout.strip().splitlines()[-1])
-    assert summary["world"] == "gym:FrozenLake-v1" and summary["rewards_received"] == 200
+    assert summary["task"] == "gym:FrozenLake-v1" and summary["rewards_received"] == 200
     assert summary["rejected"] and not any(any(c.values()) for c in summary["rejected"].values())
 
 

@@ -67,7 +67,7 @@ def test_visual_search_run_completes_and_its_log_shows_poses_and_frames(tmp_path
     log = tmp_path / "vs.mcap"
     args = ["run", "visual_search", "--agent", "random", "--steps", "40", "--json"]
     result = summary(becca([*args, "--no-progress", "--record", str(log)]))
-    assert result["world"] == "visual_search" and result["rewards_received"] == 40
+    assert result["task"] == "visual_search" and result["rewards_received"] == 40
     entities = summary(becca(["replay", str(log), "--rrd", str(tmp_path / "vs.rrd")]))["entities"]
     assert entities["world/robot"] >= 40  # the robot body's pose, every step
     assert entities["obs/image"] == entities["world/robot"]  # and its camera's frame
@@ -253,7 +253,7 @@ def test_pacer_holds_each_publish_one_period_after_the_last():
 def test_render_writes_a_gif_of_frames_that_change(tmp_path):
     from PIL import Image
 
-    from launch.render_gif import render_gif
+    from launch.bench.render import render_gif
 
     result = render_gif("handeye", tmp_path / "he.gif", steps=6, size=64)
     assert result["frames"] == 6 and 0 < result["bytes"] < 1_000_000

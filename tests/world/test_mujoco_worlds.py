@@ -159,5 +159,5 @@ def test_oracle_beats_random(name):
 def test_becca_run_completes(name, steps):
     args = ["run", name, "--agent", "random", "--steps", str(steps), "--json", "--no-progress"]
     result = summary(becca(args))
-    assert result["world"] == name and result["rewards_received"] == steps
+    assert result["task"] == name and result["rewards_received"] == steps
     assert -1.0 <= result["score"] <= 1.0
