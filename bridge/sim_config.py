@@ -1,6 +1,6 @@
-"""The vehicle simulator's options: `becca vehicle-sim` and `python -m bridge.vehicle_sim`.
+"""The vehicle simulator's options (`python -m bridge.vehicle_sim`, `becca vehicle-sim`).
 
-Apart from `vehicle_sim` (which imports pymavlink) so that `becca --help` stays quick.
+Apart from `vehicle_sim`, which imports pymavlink, so the command line can read them cheaply.
 """
 
 from __future__ import annotations
@@ -40,9 +40,3 @@ class SimConfig:
     """Log the setpoint rate received this often while setpoints come."""
     log_level: str = "INFO"
     """Logging level."""
-
-    def main(self) -> int:
-        """Runs the simulator until SIGINT or SIGTERM; returns the exit code."""
-        from .vehicle_sim import run_sim
-
-        return run_sim(self)

@@ -67,7 +67,7 @@ def use_trainer(spec: RunSpec, choice: TrainerChoice) -> None:
             " (e.g. --trainer script:world_procs/trainer/scripts/arm1d_position1.toml)"
         )
     args["world_reward"] = choice.world_reward
-    from world_procs.trainer.node import TrainerConfig
+    from world_procs.trainer.config import TrainerConfig
 
     try:
         TrainerConfig(task=spec.task, **args)  # the trainer's own checks, before anything starts

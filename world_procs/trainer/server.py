@@ -6,7 +6,6 @@ from a dying thread) and lets `port = 0` pick a free one.
 
 from __future__ import annotations
 
-import ipaddress
 import logging
 import socket
 import threading
@@ -15,7 +14,7 @@ import time
 import uvicorn
 from starlette.applications import Starlette
 
-__all__ = ["WebServer", "is_loopback"]
+__all__ = ["WebServer"]
 
 log = logging.getLogger("reward")
 
@@ -30,16 +29,6 @@ STOP_TIMEOUT_S = 3.0
 START_TIMEOUT_S = 10.0
 """Longest wait for the server to serve (it takes about 0.5 s on a busy 2-core machine)."""
 START_POLL_S = 0.01
-
-
-def is_loopback(host: str) -> bool:
-    """True for localhost and loopback addresses, where only this machine can reach the page."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 class WebServer:
