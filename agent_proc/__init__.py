@@ -1,4 +1,4 @@
-"""The BECCA agent: feature creator and model-based reinforcement learner, in plain numpy."""
+"""The BECCA agent in plain numpy, its checkpoints, the agent registry and factory, and the agent process; it knows no world."""
 
 from .agent import Agent
 from .checkpoint import (

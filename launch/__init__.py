@@ -1,1 +1,1 @@
-"""The `becca` command line, launch files, the supervisor, Zenoh configuration and the node runtime."""
+"""The roof: the `becca` command line, launch files, the supervisor and machine launchers, certificates, router, status, benchmarks."""

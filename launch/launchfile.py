@@ -3,7 +3,7 @@
     # becca launch file
     [run]
     name = "demo"        # key prefix becca/demo
-    task = "grid1d"      # registered task; every process gets it
+    task = "grid1d"      # registered task; every process gets it (--task), and --run and --seed
     steps = 10000
     seed = 0
 
@@ -88,6 +88,17 @@ ROLE_MODULES: dict[str, str] = {
 }
 """The processes every lockstep run needs, and the module each runs by default."""
 
+
+MOVED_MODULES: dict[str, str] = {
+    "world_procs.world_node": "world_procs.nodes.world",
+    "world_procs.preprocess_node": "world_procs.nodes.preprocess",
+    "world_procs.reward_node": "world_procs.nodes.reward",
+    "world_procs.realtime_node": "world_procs.nodes.realtime_world",
+    "recorder.bench_camera": "launch.bench.camera",
+    "launch.pingpong": "launch.bench.pingpong",
+}
+"""Process modules that moved when the house was reshaped (issue 15): a launch file naming the
+old one is told the new name."""
 
 LOCAL = "local"
 """The one machine of a launch file that names none: every process runs here."""
@@ -230,7 +241,11 @@ class RunSpec:
         self._validate_machines(where)
         for p in self.processes:
             if not _module_exists(p.module):
-                raise LaunchError(f"{where} process {p.name!r}: module {p.module!r} not found")
+                moved = MOVED_MODULES.get(p.module)
+                hint = f"; it is {moved!r} now" if moved else ""
+                raise LaunchError(
+                    f"{where} process {p.name!r}: module {p.module!r} not found{hint}"
+                )
         agent = self.process("agent").args.get("agent")
         if agent is not None:
             from agent_proc.agents import agent_class

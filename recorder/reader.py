@@ -39,7 +39,7 @@ from schemas.errors import BeccaError
 from .envelope import peek
 from .writer import SequenceTracker
 
-__all__ = ["LogError", "LogMessage", "LogReader", "info", "format_info", "repair", "find_gaps"]
+__all__ = ["LogError", "LogMessage", "LogReader", "info", "format_info", "repair"]
 
 log = logging.getLogger("recorder")
 
@@ -248,18 +248,6 @@ class LogReader:
             self.size,
             self.path,
         )
-
-
-def find_gaps(messages: Iterator[LogMessage]) -> SequenceTracker:
-    """Re-checks per-sender sequence numbers of the msgpack messages of a log."""
-    tracker = SequenceTracker()
-    for m in messages:
-        if m.encoding != "msgpack":
-            continue
-        env = peek(m.data)
-        if env is not None:
-            tracker.check(m.topic, env.sender, env.seq, m.log_time, env.stamp_ns)
-    return tracker
 
 
 def info(path: Path) -> dict[str, Any]:

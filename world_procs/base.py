@@ -213,11 +213,6 @@ class Task:
             self._oracle_made = True
         return self._oracle
 
-    @property
-    def world_made(self) -> bool:
-        """Whether the world exists yet (a declared task makes it on first use)."""
-        return self._world is not None
-
     def interface(self) -> Interface:
         """The sizes and specs every message of a run on this task must match.
 

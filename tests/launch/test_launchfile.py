@@ -236,3 +236,11 @@ class TestDefaultSpec:
     def test_process_lookup(self):
         with pytest.raises(LaunchError, match="no process 'recorder'"):
             default_spec().process("recorder")
+
+
+def test_a_moved_process_module_is_named_in_the_error(tmp_path):
+    path = tmp_path / "old.toml"
+    others = "\n".join(f"[process.{r}]" for r in ROLE_MODULES if r != "world")
+    path.write_text(others + '\n[process.world]\nmodule = "world_procs.world_node"\n')
+    with pytest.raises(LaunchError, match="it is 'world_procs.nodes.world' now"):
+        load(path)

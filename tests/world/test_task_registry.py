@@ -48,3 +48,34 @@ def test_task_not_found_is_a_becca_key_error_with_a_readable_message():
         make("nope")
     except TaskNotFound as e:
         assert str(e).startswith("no task 'nope'")  # not KeyError's quoted repr
+
+
+def test_a_declared_task_makes_only_the_parts_asked_for(monkeypatch):
+    """The preprocessing and reward processes never load the world's MuJoCo model, the world
+    process loads it once, and the interface needs none of it."""
+    pytest.importorskip("mujoco", reason="MuJoCo worlds need the mujoco package")
+    import world_procs.mujoco.physics as physics
+
+    loaded = []
+    real = physics.load_model
+    monkeypatch.setattr(physics, "load_model", lambda f: loaded.append(f) or real(f))
+    task = make("handeye")
+    declared = task.interface()
+    assert task.preprocess and task.reward and loaded == []
+    assert task.world is task.world and loaded == ["handeye.xml"]
+    assert task.interface() == declared
+    task.close()
+
+
+def test_a_gym_reward_calculator_makes_no_environment(monkeypatch):
+    gymnasium = pytest.importorskip("gymnasium", reason="gym: tasks need gymnasium")
+    made = []
+    real = gymnasium.make
+    monkeypatch.setattr(gymnasium, "make", lambda *a, **k: made.append(a) or real(*a, **k))
+    task = make("gym:FrozenLake-v1")
+    assert task.reward.reward is not None and made == []
+    task.interface()  # Gymnasium declares spaces on an instance: one is made and closed
+    assert len(made) == 1
+    task.world  # noqa: B018
+    assert len(made) == 2
+    task.close()

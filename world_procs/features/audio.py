@@ -5,7 +5,7 @@ by Debian's `espeak-ng` (a formant synthesiser: real speech sounds, no recording
 download), reading Aesop's "The North Wind and the Sun" in several English voices. Each
 step is one frame of the sound, in order, so consecutive frames carry the slow changes of
 phonemes, and features of later frames can group with those of earlier ones into higher levels;
-at the end of the audio the stream starts again. `launch.bench_features` feeds it to the BECCA
+at the end of the audio the stream starts again. `launch.bench.features` feeds it to the BECCA
 agent's feature creator and draws the learned features per level back in spectral space.
 
 Frame (one step): `FRAME_SAMPLES` samples (Hann window) every `HOP_SAMPLES`; power spectrum by

@@ -4,7 +4,7 @@ Not a reward task: there is no action and no reward. A window wanders over real 
 that scikit-image ships inside its wheel (`skimage.data`: camera, astronaut, coffee, chelsea;
 read from the installed package, never downloaded), and each step's view becomes the same
 5x5 center-surround field of view, with on and off channels, that the image worlds use
-(`world_procs.lattice.retina.center_surround`). `launch.bench_features` feeds the stream to the BECCA
+(`world_procs.lattice.retina.center_surround`). `launch.bench.features` feeds the stream to the BECCA
 agent's feature creator and draws the features it builds, per level, back in pixel space.
 
 Stream (one step):

@@ -1,10 +1,4 @@
-"""The Gymnasium bridge: any Gymnasium environment as the task `gym:<EnvId>`.
-
-`bridge` holds the world, preprocessing and reward calculator and the task's declaration,
-`spaces` the mappings of Gymnasium spaces to sensors and action channels, `known` what the
-bridge knows of particular environments (reward scales, ranges, names), `oracles` their
-known-good policies. Gymnasium is imported only when an environment is made or checked.
-"""
+"""The Gymnasium bridge: any Gymnasium environment as the task `gym:<EnvId>` (spaces, known environments, oracles)."""
 
 from .bridge import (
     GYM_PREFIX,

@@ -1,6 +1,1 @@
-"""The quadcopter on its grid: quad3d simulated in MuJoCo, and its twin mavlink3d, a real vehicle.
-
-`quad_grid` is what the twins share (grid, ENU/NED frames, sensors, actions, reward, oracle),
-so a checkpoint trained on quad3d loads on mavlink3d; `realtime` is the world stepped by the
-clock rather than in lockstep.
-"""
+"""The quadcopter on its grid: quad3d in MuJoCo, its real-vehicle twin mavlink3d over MAVLink, what they share (`quad_grid`), real-time stepping."""

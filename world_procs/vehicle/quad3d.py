@@ -152,11 +152,6 @@ class Quad3DPhysics(MujocoPhysics):
         """Linear velocity in the world frame, m/s."""
         return self.data.qvel[self._qvel : self._qvel + 3].copy()
 
-    @property
-    def body_rates(self) -> np.ndarray:
-        """Angular velocity in the body frame, rad/s."""
-        return self.data.qvel[self._qvel + 3 : self._qvel + 6].copy()
-
     def state(self) -> tuple[list[float], list[float]]:
         """(qpos, qvel) of the free joint as lists of floats: the controller's fast read."""
         qpos = self.data.qpos[self._qpos : self._qpos + 7].tolist()
