@@ -68,8 +68,8 @@ class NodeConfig:
     run: str = "demo"
     """Run id: the key prefix `becca/<run>` that isolates this run's traffic."""
     task: str = ""
-    """The run's task (the launch file's `[run] task`): the world's processes make its parts,
-    the others only report it."""
+    """The run's task (the launch file's `[run] task`): the world's processes make its parts;
+    the others know no world and at most record its name (the recorder)."""
     seed: int = 0
     """The run's seed: a process that draws random numbers (the agent) seeds them from it."""
     zenoh: ZenohSettings = field(default_factory=ZenohSettings)

@@ -102,6 +102,9 @@ class LatticeWorld(World):
     """Random binary distractor values in each observation."""
     EXTRA_OBS: ClassVar[bool] = False
     """True when the subclass adds observation fields (`_extra_obs`)."""
+    WALLS: ClassVar[frozenset[tuple[int, ...]]] = frozenset()
+    """Cells no move enters and no reset or jump lands in (a maze's walls): a move into one
+    stays where it was."""
 
     def __init__(self, jump_probability: float | None = None) -> None:
         p = self.JUMP_PROBABILITY if jump_probability is None else float(jump_probability)
@@ -123,14 +126,20 @@ class LatticeWorld(World):
         return np.array(self._moved(cell, step), dtype=np.int64)
 
     def _moved(self, cell: list[int], step: np.ndarray) -> list[int]:
-        """`move` on plain ints: wrapping around on a ring or torus, else stopping at the edge."""
+        """`move` on plain ints: round a ring or torus, else stopping at the edge (and walls)."""
         moves = np.asarray(step, dtype=np.int64).tolist()
         if len(cell) == 1:  # a ring or a line, most of the suite: the cheapest path
             c, n = cell[0] + moves[0], self.SHAPE[0]
-            return [c % n if self.WRAP else min(max(c, 0), n - 1)]
-        if self.WRAP:
-            return [(c + s) % n for c, s, n in zip(cell, moves, self.SHAPE, strict=True)]
-        return [min(max(c + s, 0), n - 1) for c, s, n in zip(cell, moves, self.SHAPE, strict=True)]
+            target = [c % n if self.WRAP else min(max(c, 0), n - 1)]
+        elif self.WRAP:
+            target = [(c + s) % n for c, s, n in zip(cell, moves, self.SHAPE, strict=True)]
+        else:
+            target = [
+                min(max(c + s, 0), n - 1) for c, s, n in zip(cell, moves, self.SHAPE, strict=True)
+            ]
+        if self.WALLS and tuple(target) in self.WALLS:
+            return cell
+        return target
 
     def _extra_obs(self) -> Arrays:
         """Further observation fields of a subclass that sets `EXTRA_OBS` (an image world's view)."""
@@ -161,8 +170,11 @@ class LatticeWorld(World):
         return self._obs(float(command["effort"][0]))
 
     def _random_cell(self) -> list[int]:
-        """A cell drawn uniformly, one axis after the other (the stream `integers(SHAPE)` gives)."""
-        return [int(self._rng.integers(n)) for n in self.SHAPE]
+        """A cell drawn uniformly, axis after axis (as `integers(SHAPE)` draws), but no wall."""
+        while True:
+            cell = [int(self._rng.integers(n)) for n in self.SHAPE]
+            if not self.WALLS or tuple(cell) not in self.WALLS:
+                return cell
 
 
 class LatticePreprocess(Preprocess):
@@ -327,7 +339,7 @@ def lattice_oracle(
         effort = preprocess.command(action)["effort"]
         return reward.reward({"position": np.array(cell), "effort": effort})
 
-    cells = list(itertools.product(*(range(n) for n in world.SHAPE)))
+    cells = [c for c in itertools.product(*(range(n) for n in world.SHAPE)) if c not in world.WALLS]
     return TabularOracle(
         cells, _candidates(preprocess.STEPS), move, landing, world.jump_probability
     )
