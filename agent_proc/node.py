@@ -69,6 +69,9 @@ class AgentProcess:
             cfg.checkpoint = cfg.save_to
         self.agent: Any = None
         self.learns = False
+        self.next_step = 0
+        self.skipped = 0
+        """Steps a real-time world moved past before this agent had both inputs."""
         if cfg.checkpoint is not None or cfg.checkpoint_from is not None:
             if not hasattr(self.cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
@@ -105,9 +108,6 @@ class AgentProcess:
         self.internals_out = (
             node.publisher(node.keys.stream(node.name, "internals")) if self.learns else None
         )
-        self.next_step = 0
-        self.skipped = 0
-        """Steps a real-time world moved past before this agent had both inputs."""
         self.sensors: Sensors | None = None
         self.reward: Reward | None = None
         self.acted: tuple[int, bytes] | None = None

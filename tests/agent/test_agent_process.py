@@ -171,3 +171,4 @@ def test_an_agent_waits_for_the_interface_and_serves_its_checkpoint_meanwhile(tm
             proc.terminate()
             _, err = proc.communicate(timeout=20)
         assert proc.returncode == 0, err.decode()
+        assert "served checkpoint" in err.decode() and "Traceback" not in err.decode()

@@ -139,7 +139,7 @@ def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
         assert hardware.finish(10) == 0, hardware.log()
         assert f"pulled checkpoint from {key}" in hardware.log()
         assert f"resumed from {key} at agent step 100" in hardware.log()
-        server.wait_for("served checkpoint")
+        server.wait_for("agent INFO served checkpoint")
     finally:
         server.proc.send_signal(signal.SIGINT)
         server.finish(10)

@@ -127,16 +127,18 @@ class LatticeWorld(World):
 
     def _moved(self, cell: list[int], step: np.ndarray) -> list[int]:
         """`move` on plain ints: round a ring or torus, else stopping at the edge (and walls)."""
-        moves = np.asarray(step, dtype=np.int64).tolist()
         if len(cell) == 1:  # a ring or a line, most of the suite: the cheapest path
-            c, n = cell[0] + moves[0], self.SHAPE[0]
+            c, n = cell[0] + int(step[0]), self.SHAPE[0]
             target = [c % n if self.WRAP else min(max(c, 0), n - 1)]
-        elif self.WRAP:
-            target = [(c + s) % n for c, s, n in zip(cell, moves, self.SHAPE, strict=True)]
         else:
-            target = [
-                min(max(c + s, 0), n - 1) for c, s, n in zip(cell, moves, self.SHAPE, strict=True)
-            ]
+            moves = np.asarray(step, dtype=np.int64).tolist()
+            if self.WRAP:
+                target = [(c + s) % n for c, s, n in zip(cell, moves, self.SHAPE, strict=True)]
+            else:
+                target = [
+                    min(max(c + s, 0), n - 1)
+                    for c, s, n in zip(cell, moves, self.SHAPE, strict=True)
+                ]
         if self.WALLS and tuple(target) in self.WALLS:
             return cell
         return target
