@@ -21,10 +21,10 @@ import secrets
 from dataclasses import replace
 from pathlib import Path
 
+from runtime.zenoh_config import ZenohSettings, read_passwords
 from schemas.keys import RunKeys
 
 from .launchfile import ROUTER, LaunchError, RunSpec
-from .zenoh_config import ZenohSettings, read_passwords
 
 __all__ = [
     "STATUS_USER",
@@ -45,7 +45,7 @@ GUARDED = ["put", "delete", "declare_queryable", "reply", "liveliness_token"]
 
 
 def launcher_user(machine: str) -> str:
-    """The user of a machine's launcher (the supervisor or a machine agent)."""
+    """The user of a machine's launcher (the supervisor or a machine launcher)."""
     return f"launcher-{machine}"
 
 

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 
 import tyro
 
+from runtime.node import Node, NodeConfig, configure_logging
 from schemas.messages import Stats
-
-from .node import Node, NodeConfig, configure_logging
 
 __all__ = ["MonitorConfig", "main"]
 
@@ -24,8 +23,6 @@ __all__ = ["MonitorConfig", "main"]
 class MonitorConfig(NodeConfig):
     """Monitor process of a run."""
 
-    task: str = ""
-    """The run's task (given to every process; unused here)."""
     every_s: float = 5.0
     """Seconds between two progress lines."""
 

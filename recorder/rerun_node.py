@@ -19,7 +19,7 @@ from typing import Any
 import tyro
 import zenoh
 
-from launch.node import Node, NodeConfig, configure_logging
+from runtime.node import Node, NodeConfig, configure_logging
 
 from .envelope import peek
 from .rerun_export import APPLICATION_ID, RerunSink, task_scene
@@ -31,8 +31,6 @@ _STOP = object()
 class RerunNodeConfig(NodeConfig):
     """Live Rerun viewer feed of a run."""
 
-    task: str = ""
-    """The run's task (passed to every process): its world's body shapes are drawn."""
     connect: str | None = None
     """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) instead of spawning one."""
     save: Path | None = None

@@ -26,8 +26,7 @@ import pytest
 import zenoh
 from becca_procs import pid_running
 
-from launch.supervisor import free_port
-from launch.zenoh_config import ZenohSettings, build_config
+from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.keys import RunKeys
 from schemas.messages import Reward, decode
 from world_procs.trainer.clicks import ACTIONS, CLICK_STEPS, DECAY
@@ -48,7 +47,7 @@ SCRIPT_STEPS = 60
 @pytest.fixture
 def trainer_run(becca):
     """`becca` runs whose trainer is killed too if a test fails (the shared fixture knows
-    the reward role only as world_procs.reward_node)."""
+    the reward role only as world_procs.nodes.reward)."""
     runs = []
 
     def start(args):

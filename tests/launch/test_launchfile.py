@@ -28,7 +28,7 @@ step_timeout_s = 5.0
 agent = "random"
 internals_every = 0
 [process.probe]
-module = "launch.pingpong"
+module = "launch.bench.pingpong"
 sub = ["a", "b"]
 verbose = true
 quiet = false
@@ -53,7 +53,7 @@ def test_valid_file(write):
     assert [p.name for p in spec.processes] == ["world", "preprocess", "reward", "agent", "probe"]
     for role, module in ROLE_MODULES.items():
         assert spec.process(role).module == module
-    assert spec.process("probe").module == "launch.pingpong"
+    assert spec.process("probe").module == "launch.bench.pingpong"
     assert spec.process("agent").args == {"agent": "random", "internals_every": 0}
     assert spec.process("world").args == {"step_timeout_s": 5.0}
 
@@ -175,7 +175,7 @@ def test_empty_run_name_means_a_fresh_one(write):
 
 
 def test_bad_process_name(write):
-    msg = _error(write(ROLES + '\n["process"."my probe"]\nmodule = "launch.pingpong"\n'))
+    msg = _error(write(ROLES + '\n["process"."my probe"]\nmodule = "launch.bench.pingpong"\n'))
     assert "process name 'my probe'" in msg
 
 
@@ -236,3 +236,11 @@ class TestDefaultSpec:
     def test_process_lookup(self):
         with pytest.raises(LaunchError, match="no process 'recorder'"):
             default_spec().process("recorder")
+
+
+def test_a_moved_process_module_is_named_in_the_error(tmp_path):
+    path = tmp_path / "old.toml"
+    others = "\n".join(f"[process.{r}]" for r in ROLE_MODULES if r != "world")
+    path.write_text(others + '\n[process.world]\nmodule = "world_procs.world_node"\n')
+    with pytest.raises(LaunchError, match="it is 'world_procs.nodes.world' now"):
+        load(path)

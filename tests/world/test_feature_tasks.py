@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from launch.bench_features import bench_features, projections
-from world_procs.audio_features import N_BANDS, EspeakMissing, spectral_frames
-from world_procs.vision_features import N_ACTIVE, PatchStream, load_photos, to_pixels
+from launch.bench.features import bench_features, projections
+from world_procs.features.audio import N_BANDS, EspeakMissing, spectral_frames
+from world_procs.features.vision import N_ACTIVE, PatchStream, load_photos, to_pixels
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 STEPS = 8_000
@@ -76,7 +76,7 @@ def test_audio_run_writes_a_png_and_creates_features(tmp_path):
 
 
 def test_projections_expand_features_of_features():
-    from launch.bench_features import learn_features
+    from launch.bench.features import learn_features
 
     class Alternating:  # two patterns in turn: level-2 features group level-1 ones over time
         n_sensors = 4
@@ -95,7 +95,7 @@ def test_projections_expand_features_of_features():
 
 
 def test_missing_espeak_is_a_clear_error(monkeypatch):
-    import world_procs.audio_features as af
+    import world_procs.features.audio as af
 
     monkeypatch.setattr(af.shutil, "which", lambda name: None)
     with pytest.raises(EspeakMissing, match="apt-get install -y espeak-ng"):

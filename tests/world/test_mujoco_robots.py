@@ -12,7 +12,7 @@ pytest.importorskip("mujoco", reason="the MuJoCo worlds need mujoco (uv add mujo
 
 from mujoco_runs import assert_seeds_reproduce_and_differ, becca, command, summary  # noqa: E402
 
-from world_procs import arm3d, camera, camera_sensors, handeye, visual_search  # noqa: E402
+from world_procs.mujoco import arm3d, camera, camera_sensors, handeye, visual_search  # noqa: E402
 from world_procs.registry import make  # noqa: E402
 
 
@@ -67,7 +67,7 @@ def test_visual_search_run_completes_and_its_log_shows_poses_and_frames(tmp_path
     log = tmp_path / "vs.mcap"
     args = ["run", "visual_search", "--agent", "random", "--steps", "40", "--json"]
     result = summary(becca([*args, "--no-progress", "--record", str(log)]))
-    assert result["world"] == "visual_search" and result["rewards_received"] == 40
+    assert result["task"] == "visual_search" and result["rewards_received"] == 40
     entities = summary(becca(["replay", str(log), "--rrd", str(tmp_path / "vs.rrd")]))["entities"]
     assert entities["world/robot"] >= 40  # the robot body's pose, every step
     assert entities["obs/image"] == entities["world/robot"]  # and its camera's frame
@@ -232,7 +232,7 @@ def test_pacer_holds_each_publish_one_period_after_the_last():
     import threading
     import time
 
-    from world_procs.pacer import Pacer, control_period
+    from world_procs.nodes.pacer import Pacer, control_period
 
     assert control_period(arm3d.Arm3DWorld(), "arm3d") == arm3d.CONTROL_TIMESTEP
     with pytest.raises(ValueError, match="control_timestep.*'grid1d'"):
@@ -253,7 +253,7 @@ def test_pacer_holds_each_publish_one_period_after_the_last():
 def test_render_writes_a_gif_of_frames_that_change(tmp_path):
     from PIL import Image
 
-    from launch.render_gif import render_gif
+    from launch.bench.render import render_gif
 
     result = render_gif("handeye", tmp_path / "he.gif", steps=6, size=64)
     assert result["frames"] == 6 and 0 < result["bytes"] < 1_000_000
