@@ -4,6 +4,7 @@ import pytest
 from agent_proc.agents import AGENTS, make_agent
 from agent_proc.qlearn import QLearner
 from agent_proc.random_agent import RandomAgent
+from schemas.interface import Interface
 
 
 def _chain(agent, length=10, steps=20000):
@@ -39,7 +40,7 @@ def test_the_update_is_the_textbook_one():
 
 def test_qlearn_is_a_registered_agent_and_refuses_bad_parameters():
     assert AGENTS["qlearn"] == "agent_proc.qlearn:QLearner"
-    agent = make_agent("qlearn", 3, 2, seed=1)
+    agent = make_agent("qlearn", Interface(3, 2), seed=1)
     out = agent.step(np.array([1.0, 0.0, 0.0]), 0.0)
     assert out.sum() == 1.0 and set(out) <= {0.0, 1.0}
     for bad in ({"alpha": 0.0}, {"gamma": 1.0}, {"epsilon": 1.5}):
