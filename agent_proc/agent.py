@@ -64,6 +64,7 @@ class Agent:
         sensor_names: Sequence[str] | None = None,
         action_names: Sequence[str] | None = None,
         family: str | None = None,
+        idle_action: bool = True,
         **params: Any,
     ) -> None:
         """Builds a fresh agent.
@@ -75,6 +76,8 @@ class Agent:
             sensor_names: Optional names of the sensor channels (recorded in checkpoints).
             action_names: Optional names of the action channels.
             family: Optional world family the agent is trained on.
+            idle_action: Whether the world leaves itself alone when no channel is on (the
+                interface's `idle_action`); when it does not, `idle_cause` defaults to off.
             **params: Overrides of `AgentParams` fields.
 
         Raises:
@@ -96,6 +99,8 @@ class Agent:
         self.interface = Interface(
             int(n_sensors), int(n_actions), names["sensor_names"], names["action_names"], family
         )
+        if not idle_action:
+            params.setdefault("idle_cause", False)
         self.params = AgentParams.from_dict(params)
         self.rng = np.random.default_rng(seed)
         self._build()

@@ -22,7 +22,8 @@ AGENTS: dict[str, str] = {
     "qlearn": "agent_proc.qlearn:QLearner",
 }
 """Every agent `--agent` takes, name → `module:Class`. A class is built as
-`Class(n_inputs, n_actions, seed=..., sensor_names=..., action_names=..., family=..., **params)`
+`Class(n_inputs, n_actions, seed=..., sensor_names=..., action_names=..., family=...,
+idle_action=..., **params)`
 and steps as `.step(inputs, reward) -> actions`."""
 
 
@@ -77,5 +78,6 @@ def make_agent(name: str, iface: Interface, seed: int | None = None, **params: A
         sensor_names=names or None,
         action_names=iface.action_names or None,
         family=iface.family or None,
+        idle_action=iface.idle_action,
         **params,
     )

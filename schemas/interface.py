@@ -76,6 +76,10 @@ class Interface:
     sensor_names: tuple[str, ...] = ()
     action_names: tuple[str, ...] = ()
     family: str = ""
+    idle_action: bool = True
+    """Whether a step with no action channel on leaves the world alone (its no-op); False
+    where the world then acts by itself (the Gymnasium bridge draws a random action for an
+    environment without a no-op, such as CartPole)."""
 
     def __post_init__(self) -> None:
         for name in ("n_sensors", "n_actions", "n_basic"):
@@ -99,6 +103,7 @@ class Interface:
             "sensor_names": list(self.sensor_names),
             "action_names": list(self.action_names),
             "family": self.family,
+            "idle_action": self.idle_action,
         }
 
     @classmethod
@@ -125,4 +130,7 @@ class Interface:
         family = obj.get("family")
         if not isinstance(family, str):
             raise ValueError(f"interface: family must be text, got {family!r}")
-        return cls(**counts, **specs, **names, family=family)
+        idle = obj.get("idle_action")
+        if not isinstance(idle, bool):
+            raise ValueError(f"interface: idle_action must be true or false, got {idle!r}")
+        return cls(**counts, **specs, **names, family=family, idle_action=idle)

@@ -88,6 +88,8 @@ class Preprocess(abc.ABC):
     sensor_names: ClassVar[tuple[str, ...]]
     action_names: ClassVar[tuple[str, ...]]
     basic_names: ClassVar[tuple[str, ...]] = ()
+    idle_action: ClassVar[bool] = True
+    """Whether `command` of all-zero actions leaves the world alone (see `Interface`)."""
     """Names of the engineered basic features `basic()` returns (none by default)."""
 
     @property
@@ -139,6 +141,7 @@ def interface_of(world: type[World] | World, preprocess: Preprocess) -> Interfac
         sensor_names=tuple(preprocess.sensor_names),
         action_names=tuple(preprocess.action_names),
         family=world.family,
+        idle_action=preprocess.idle_action,
     )
 
 

@@ -227,3 +227,15 @@ def test_no_active_channel_on_an_env_without_a_no_op_draws_a_seeded_random_actio
     pushes = idle_run(4)
     assert 10 < sum(pushes) < 50, "an idle agent should push both ways about equally"
     assert pushes == idle_run(4)
+
+
+def test_the_interface_says_whether_no_active_channel_leaves_the_world_alone():
+    from schemas.interface import Interface
+    from world_procs.registry import interface
+
+    assert interface("gym:CartPole-v1").idle_action is False  # no no-op: a random push
+    assert interface("gym:MountainCar-v0").idle_action is True  # the no-push action
+    assert interface("grid1d").idle_action is True
+    iface = interface("gym:CartPole-v1")
+    assert Interface.from_wire(iface.to_wire()) == iface
+    assert make("gym:CartPole-v1").interface().idle_action is False  # also from a made world

@@ -219,6 +219,7 @@ class GymPreprocess(Preprocess):
         self.action_map = action_map
         self.sensor_names = (*obs_map.sensor_names, "episode_start")
         self.action_names = tuple(action_map.names)
+        self.idle_action = action_map.idle_is_noop
 
     def sensors(self, obs: Arrays) -> np.ndarray:
         """One-hot and binned sensors, then `episode_start`."""
@@ -325,6 +326,7 @@ class GymTaskSpec(TaskSpec):
             sensor_names=tuple(pre.sensor_names),
             action_names=tuple(pre.action_names),
             family=f"{GYM_PREFIX}{self.env_id}",
+            idle_action=pre.idle_action,
         )
 
     def __repr__(self) -> str:

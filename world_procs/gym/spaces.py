@@ -287,6 +287,11 @@ class ActionMapping:
                 f"bridge maps Discrete, MultiDiscrete, MultiBinary and bounded Box"
             )
         self.n_channels = len(self.names)
+        self.idle_is_noop = not (
+            self.kind == "discrete" and bool((self.defaults + self.starts == RANDOM_ACTION).any())
+        )
+        """Whether no active channel gives a fixed action (a no-op or a documented default)
+        rather than a random one."""
 
     def command(self, action: np.ndarray) -> np.ndarray:
         """The world command (`action` array) for action channels in [0, 1]."""
