@@ -116,11 +116,24 @@ class Preprocess(abc.ABC):
 
 
 class RewardCalc(abc.ABC):
-    """Computes the task's reward in [-1, 1] from an observation."""
+    """Computes the task's reward in [-1, 1] from an observation, and counts its events.
+
+    Events are what a person would count to tell whether the task is being done (FrozenLake's
+    goals and holes, a grid's visits to its rewarded cell): `event_names` lists them, and
+    `events(obs)` says which happened in the step that led to `obs`. Each task's datasheet
+    defines its own; the suite reports them over the last quarter of a run.
+    """
+
+    event_names: tuple[str, ...] = ()
+    """The task's events, in the order `events` gives them."""
 
     @abc.abstractmethod
     def reward(self, obs: Arrays) -> float:
         """Returns the reward for the observation."""
+
+    def events(self, obs: Arrays) -> tuple[bool, ...]:
+        """Which of `event_names` happened in the step that led to `obs` (none by default)."""
+        return ()
 
 
 class TaskNotFound(BeccaError, KeyError):

@@ -61,6 +61,15 @@ normalise benchmark scores): value iteration on the environment's own transition
 (`env.unwrapped.P`: FrozenLake, Taxi, CliffWalking) under the mapped reward; CartPole a
 hand-written balance rule; MountainCar energy pumping (push the way it already moves).
 
+Events (`becca bench suite`, `known.EVENTS`): FrozenLake `goals`, `holes`; Taxi `deliveries`,
+`illegal_moves` (a pickup or drop-off refused, -10); CliffWalking `goals`, `falls` (into the
+cliff, -100); CartPole `falls`; MountainCar `flags`; any other environment `episodes` (ended or
+truncated).
+
+An action space without a no-op (CartPole: no active channel draws a random push) says so in
+the interface (`Interface.idle_action` is False), so an agent need not count "no action" as a
+choice of its own.
+
 Observation of the world: `obs` (the flattened raw observation), `reward` (raw reward of the
 step into it), `terminated`, `truncated`, `episode_start` (each 0 or 1). Command: `action`.
 
@@ -80,7 +89,7 @@ from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
 from ..base import Arrays, Preprocess, RewardCalc, Task, TaskNotFound, TaskSpec, World
-from .known import RewardScale, defaults_for
+from .known import EVENTS, RewardScale, defaults_for
 from .oracles import make_oracle
 from .spaces import RANDOM_ACTION, ActionMapping, ObsMapping
 
@@ -231,16 +240,27 @@ class GymPreprocess(Preprocess):
 
 
 class GymReward(RewardCalc):
-    """The raw reward mapped into [-1, 1] by the environment's `RewardScale`."""
+    """The raw reward mapped into [-1, 1] by the environment's `RewardScale`.
 
-    def __init__(self, scale: RewardScale) -> None:
+    Events: the environment family's (`known.EVENTS`), from the raw reward and the episode flags.
+    """
+
+    def __init__(self, scale: RewardScale, events: str = "episodes") -> None:
         self.scale = scale
+        self.event_names, self._rule = EVENTS[events]
 
     def reward(self, obs: Arrays) -> float:
         """Mapped reward of the step that led to `obs`; 0 on an episode's first observation."""
         if obs["episode_start"][0] > 0.5:
             return 0.0  # no step led here: the scale's offset must not count
         return self.scale(float(obs["reward"][0]), bool(obs["terminated"][0] > 0.5))
+
+    def events(self, obs: Arrays) -> tuple[bool, ...]:
+        """The family's events in the step that led to `obs` (none on an episode's first)."""
+        if obs["episode_start"][0] > 0.5:
+            return (False,) * len(self.event_names)
+        terminated, truncated = obs["terminated"][0] > 0.5, obs["truncated"][0] > 0.5
+        return self._rule(float(obs["reward"][0]), bool(terminated), bool(truncated))
 
 
 def _world_specs(obs_map: ObsMapping, action_map: ActionMapping) -> tuple[dict, dict]:
@@ -287,7 +307,10 @@ class GymTaskSpec(TaskSpec):
         self._kwargs = kwargs
         self._maps: tuple[ObsMapping, ActionMapping] | None = None
         super().__init__(
-            f"{GYM_PREFIX}{env_id}", GymWorld, self._preprocess, lambda: GymReward(self.scale)
+            f"{GYM_PREFIX}{env_id}",
+            GymWorld,
+            self._preprocess,
+            lambda: GymReward(self.scale, defaults_for(self.env_id).events),
         )
 
     def make_world(self, **world_kwargs: Any) -> GymWorld:

@@ -8,11 +8,12 @@ space's own bounds, generic names and no oracle.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["KNOWN_ENVS", "EnvDefaults", "RewardScale", "defaults_for", "family_of"]
+__all__ = ["EVENTS", "KNOWN_ENVS", "EnvDefaults", "RewardScale", "defaults_for", "family_of"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,25 @@ class EnvDefaults:
     no no-op, where any fixed action would bias the run."""
     oracle: str | None = None
     """Oracle kind: `value_iteration`, `cartpole` or `mountaincar` (None: no oracle)."""
+    events: str = "episodes"
+    """Which events the reward calculator counts: a key of `EVENTS`."""
+
+
+EventRule = Callable[[float, bool, bool], tuple[bool, ...]]
+"""(raw reward, terminated, truncated) of a step -> which of its events happened."""
+
+EVENTS: dict[str, tuple[tuple[str, ...], EventRule]] = {
+    "frozenlake": (("goals", "holes"), lambda r, term, trunc: (term and r > 0, term and r <= 0)),
+    "taxi": (("deliveries", "illegal_moves"), lambda r, term, trunc: (r == 20.0, r == -10.0)),
+    "cliffwalking": (("goals", "falls"), lambda r, term, trunc: (term, r == -100.0)),
+    "cartpole": (("falls",), lambda r, term, trunc: (term,)),
+    "mountaincar": (("flags",), lambda r, term, trunc: (term,)),
+    "episodes": (("episodes",), lambda r, term, trunc: (term or trunc,)),
+}
+"""Each environment family's events, what a person counts to see whether the task is done:
+FrozenLake's goals and holes, Taxi's deliveries (+20) and illegal pickups or drop-offs (-10),
+CliffWalking's goals and falls off the cliff (-100), CartPole's falls, MountainCar's flags; any
+other environment counts its finished episodes."""
 
 
 KNOWN_ENVS: dict[str, EnvDefaults] = {
@@ -57,26 +77,31 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         RewardScale(2.0, 0.0, -1.0),
         action_names=("left", "down", "right", "up"),
         oracle="value_iteration",
+        events="frozenlake",
     ),
     "FrozenLake8x8": EnvDefaults(
         RewardScale(2.0, 0.0, -1.0),
         action_names=("left", "down", "right", "up"),
         oracle="value_iteration",
+        events="frozenlake",
     ),
     "Taxi": EnvDefaults(
         RewardScale(0.05),
         action_names=("south", "north", "east", "west", "pickup", "dropoff"),
         oracle="value_iteration",
+        events="taxi",
     ),
     "CliffWalking": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
         action_names=("up", "right", "down", "left"),
         oracle="value_iteration",
+        events="cliffwalking",
     ),
     "CliffWalkingSlippery": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
         action_names=("up", "right", "down", "left"),
         oracle="value_iteration",
+        events="cliffwalking",
     ),
     # Velocities are unbounded in the space; these ranges cover what a balancing run visits.
     # The position and angle ranges are where the episode terminates (2.4 m, 12 degrees).
@@ -87,6 +112,7 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         action_names=("push_left", "push_right"),
         default_action=None,
         oracle="cartpole",
+        events="cartpole",
     ),
     "MountainCar": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
@@ -94,6 +120,7 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         action_names=("push_left", "no_push", "push_right"),
         default_action=1,
         oracle="mountaincar",
+        events="mountaincar",
     ),
     "Acrobot": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),

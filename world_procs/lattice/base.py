@@ -210,7 +210,11 @@ class LatticePreprocess(Preprocess):
 
 
 class LatticeReward(RewardCalc):
-    """The value of the occupied cell minus `energy_cost` per unit of effort, clipped to [-1, 1]."""
+    """The value of the occupied cell minus `energy_cost` per unit of effort, clipped to [-1, 1].
+
+    Events: `rewarded_cell` (a step in a cell of positive value) and, where some cell has a
+    negative value, `punished_cell`.
+    """
 
     def __init__(self, cell_values: np.ndarray, energy_cost: float) -> None:
         self.cell_values = np.asarray(cell_values, dtype=np.float64)
@@ -222,12 +226,20 @@ class LatticeReward(RewardCalc):
         if energy_cost < 0.0:
             raise ValueError(f"LatticeReward: energy_cost must be >= 0, got {energy_cost}")
         self.energy_cost = energy_cost
+        self.event_names = ("rewarded_cell",) + (
+            ("punished_cell",) if (self.cell_values < 0.0).any() else ()
+        )
 
     def reward(self, obs: Arrays) -> float:
         """Reward for being where the observation says, after the effort it reports."""
         value = float(self.cell_values[tuple(obs["position"].tolist())])
         value -= self.energy_cost * float(obs["effort"][0])
         return min(1.0, max(-1.0, value))
+
+    def events(self, obs: Arrays) -> tuple[bool, ...]:
+        """In a rewarded cell, in a punished one."""
+        value = float(self.cell_values[tuple(obs["position"].tolist())])
+        return (value > 0.0, value < 0.0)[: len(self.event_names)]
 
 
 def one_hot(index: int, size: int) -> np.ndarray:

@@ -21,6 +21,7 @@ per step of a jump to a random cell, so the agent must keep acting.
 Observation: position (the cell), effort (the total step size the last command asked for).
 Episodes never end. Oracle: the cheapest move to cell 3 (value iteration over the rules), then
 stay.
+Events (`becca bench suite`): `rewarded_cell` (a step in cell 3), `punished_cell` (cell 8).
 
 Version history: v1, first version; v2, built on `LatticeWorld` like the other lattice worlds
 (the same observations and rewards for the same seed and actions).

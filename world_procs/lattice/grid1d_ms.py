@@ -20,6 +20,7 @@ chain. Both channels on cancel out (no move, effort 2).
 | +1 at cell 3, -1 at cell 8, minus 0.01 per unit of step    | [-1, 1] |
 
 Episodes never end. Oracle: the shortest way to cell 3, which never crosses cell 8.
+Events (`becca bench suite`): `rewarded_cell` (a step in cell 3), `punished_cell` (cell 8).
 
 Version history: v1, first version.
 """

@@ -22,6 +22,8 @@ and the agent must learn to ignore them.
 | +1 in cell 1, -1 in cells 0 and 2, minus 0.1 per unit of step | [-1, 1] |
 
 Episodes never end. Oracle: step toward the middle, then stay.
+Events (`becca bench suite`): `rewarded_cell` (a step in the middle cell), `punished_cell`
+(either end).
 
 Version history: v1, first version.
 """

@@ -25,6 +25,8 @@ Sensor index = 5 * row + column.
 | +1 at (1,1), (3,3); -1 at (1,3), (3,1); minus 0.05 per unit of step   | [-1, 1] |
 
 Episodes never end. Oracle: one (possibly diagonal) move to the nearest rewarded cell, then stay.
+Events (`becca bench suite`): `rewarded_cell` (a step in (1,1) or (3,3)), `punished_cell`
+((1,3) or (3,1)).
 
 Version history: v1, first version.
 """

@@ -24,6 +24,7 @@ Sensors 0..4 are the rows, 5..9 the columns.
 | +1 at (1,1), (3,3); -1 at (1,3), (3,1); minus 0.05 per unit of step   | [-1, 1] |
 
 Episodes never end. Oracle: grid2d's.
+Events (`becca bench suite`): grid2d's.
 
 Version history: v1, first version.
 """

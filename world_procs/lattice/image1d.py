@@ -27,6 +27,7 @@ strongest, so it is 1 (contrast gain control, see `world_procs.lattice.retina`).
 
 Observation: position (column offset), effort, view (the window's 10x10 pixels in [0, 1]).
 Episodes never end. Oracle: one saccade (several channels at once if needed) to position 8.
+Events (`becca bench suite`): `rewarded_cell` (a step fixating position 8).
 
 Version history: v1, first version; v2, contrast-normalised sensors.
 """

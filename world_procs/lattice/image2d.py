@@ -29,6 +29,7 @@ strongest, so it is 1 (contrast gain control, see `world_procs.lattice.retina`).
 
 Observation: position (row, column offset), effort, view (the window's 10x10 pixels).
 Episodes never end. Oracle: the cheapest saccades to (4, 1), at most two steps away.
+Events (`becca bench suite`): `rewarded_cell` (a step fixating position (4, 1)).
 
 Version history: v1, first version; v2, contrast-normalised sensors.
 """

@@ -37,6 +37,7 @@ teleport) and no camera.
 
 Episodes never end. Oracle: value iteration over the discrete positions with the same rules
 (`lattice.lattice_oracle` on `Arm1DRules`): step to position 3, then stay.
+Events (`becca bench suite`): `rewarded_cell` (a step nearest position 3).
 
 Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
 `body_quat`) in the observation, for the recorder and Rerun.

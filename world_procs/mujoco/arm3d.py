@@ -40,6 +40,7 @@ camera only renders GIFs).
 
 Episodes never end. Oracle: value iteration over the grid's rules (`lattice.lattice_oracle` on
 `Arm3DRules`).
+Events (`becca bench suite`): `rewarded_cell` (a step with the hand in cell (3, 1, 1)).
 
 Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
 `body_quat`) in the observation, for the recorder and Rerun.

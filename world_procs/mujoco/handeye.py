@@ -39,6 +39,7 @@ the seed: the arm starts at rest at a pair of target angles drawn from it.
 
 Episodes never end. Oracle: value iteration over the 25 joint cells (`lattice.lattice_oracle`),
 each cell worth the reward its own frame gives, rendered once at rest on first use.
+Events (`becca bench suite`): `covered` (a step with at least half the window covered).
 
 Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
 `body_quat`) in the observation, for the recorder and Rerun.
@@ -103,6 +104,8 @@ STEPS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], dtype=np.int64)
 ACTION_NAMES = ("pan+", "pan-", "tilt+", "tilt-")
 ENERGY_COST = 0.01
 """Reward lost per unit of step asked for (grid1d's cost: acting is not free)."""
+COVERED = 0.5
+"""Fraction of the central window a step must have covered to count as `covered`."""
 CONTROL_TIMESTEP = 0.25
 """Simulated seconds per agent step: a one-step move of both joints settles in about 0.2 s."""
 KP = 20.0
@@ -228,7 +231,12 @@ class HandEyePreprocess(LatticePreprocess):
 
 
 class HandEyeReward(RewardCalc):
-    """The covered fraction of the eye's central window, minus the energy cost."""
+    """The covered fraction of the eye's central window, minus the energy cost.
+
+    Event: `covered`, a step with at least `COVERED` of the window covered.
+    """
+
+    event_names = ("covered",)
 
     def __init__(self, energy_cost: float = ENERGY_COST) -> None:
         if energy_cost < 0.0:
@@ -239,6 +247,10 @@ class HandEyeReward(RewardCalc):
         """Occlusion of the frame in the observation, after the effort it reports."""
         value = occlusion(obs["image"]) - self.energy_cost * float(obs["effort"][0])
         return min(1.0, max(-1.0, value))
+
+    def events(self, obs: Arrays) -> tuple[bool, ...]:
+        """Whether the hand covers most of the window."""
+        return (occlusion(obs["image"]) >= COVERED,)
 
 
 def rendered_cell_values() -> np.ndarray:

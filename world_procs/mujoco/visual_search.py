@@ -48,6 +48,7 @@ rest in a pose drawn from it, hiding.
 Episodes never end. Oracle: value iteration over the 72 poses for each mode, each pose worth
 its rendered frame's reward at rest (rendered once on first use); it follows the current
 mode's plan and ignores the coming switch (a switch every few hundred steps costs it little).
+Events (`becca bench suite`): `good_view` (a step whose view pays at least 0.75 in the mode).
 
 Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
 `body_quat`) in the observation, for the recorder and Rerun.
@@ -121,6 +122,8 @@ FULL_CONTRAST = 0.25
 squares reaches it; plain walls and the floor stay below 0.1."""
 ENERGY_COST = 0.01
 """Reward lost per unit of action asked for (grid1d's cost: acting is not free)."""
+GOOD_VIEW = 0.75
+"""What a view must pay in the current mode (before the energy cost) to count as a `good_view`."""
 CONTROL_TIMESTEP = 1.0
 """Simulated seconds per agent step: a diagonal move with a turn (0.85 m, 45 degrees) ends
 within a few centimetres of its cell by then."""
@@ -354,7 +357,12 @@ def mode_reward(view_contrast: float, seek: bool) -> float:
 
 
 class VisualSearchReward(RewardCalc):
-    """Contrast (seeking) or its complement (hiding) of the frame, minus the energy cost."""
+    """Contrast (seeking) or its complement (hiding) of the frame, minus the energy cost.
+
+    Event: `good_view`, a step whose view pays at least `GOOD_VIEW` in the current mode.
+    """
+
+    event_names = ("good_view",)
 
     def __init__(self, energy_cost: float = ENERGY_COST) -> None:
         if energy_cost < 0.0:
@@ -366,6 +374,10 @@ class VisualSearchReward(RewardCalc):
         value = mode_reward(contrast(obs["image"]), bool(obs["seek"][0]))
         value -= self.energy_cost * float(obs["effort"][0])
         return min(1.0, max(-1.0, value))
+
+    def events(self, obs: Arrays) -> tuple[bool, ...]:
+        """Whether the view suits the mode (before the energy cost)."""
+        return (mode_reward(contrast(obs["image"]), bool(obs["seek"][0])) >= GOOD_VIEW,)
 
 
 def rendered_contrasts() -> np.ndarray:

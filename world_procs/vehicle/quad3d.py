@@ -28,6 +28,7 @@ Frames: z-up ENU (MuJoCo's); the MAVLink world converts its NED positions with
 Sensors, actions and reward: see `world_procs.vehicle.quad_grid` (8 sensors, 6 actions).
 
 Episodes never end. Oracle: value iteration over the grid's rules (`quad_grid.grid_oracle`).
+Events (`becca bench suite`): `rewarded_cell` (a step in cell (2, 2, 1)).
 
 Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
 `body_quat`) in the observation, for the recorder and Rerun.
