@@ -36,7 +36,7 @@ class AgentConfig(NodeConfig):
     """Agent process of a run (its seed is the run's `--seed`)."""
 
     agent: str = "becca"
-    """Agent to run: becca (the paper's agent) or random (the chance baseline)."""
+    """Agent to run: becca (the paper's agent), qlearn (tabular Q-learning) or random (chance)."""
     checkpoint: Path | None = None
     """Start from this checkpoint file instead of a fresh agent."""
     save_to: Path | None = None

@@ -42,7 +42,8 @@ class Run:
     task: tyro.conf.Positional[str] = "grid1d"
     """Registered task to run (see `becca tasks`)."""
     agent: str = "becca"
-    """Agent: becca (the paper's agent) or random (the chance baseline)."""
+    """Agent: becca (the paper's agent), qlearn (tabular Q-learning, the textbook baseline) or
+    random (the chance baseline)."""
     steps: int = 10_000
     """Steps to run."""
     seed: int = 0

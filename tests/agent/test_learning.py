@@ -1,0 +1,62 @@
+"""Learning, asserted as behaviour with clear margins on fixed seeds (not exact scores).
+
+Each test runs the agent the way the suite does (the one factory, the one loop) and checks it
+beats the best trivial policy of the task (never acting, or any one action held, or chance)
+by a margin, and does what the task's events say the task is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agent_proc.agents import make_agent
+from world_procs.inprocess import Step, rollout
+from world_procs.registry import make
+
+
+def _run(task_name: str, policy, steps: int, seed: int = 0):
+    """Last-quarter score and events of an agent (a name) or a held channel (an int, -1: idle)."""
+    with make(task_name) as task:
+        iface = task.interface()
+        counts = np.zeros(len(task.reward.event_names), dtype=np.int64)
+        first = steps - steps // 4
+
+        def count(step: Step) -> None:
+            if step.k >= first:
+                counts[:] += np.asarray(task.reward.events(step.obs), dtype=np.int64)
+
+        if isinstance(policy, str):
+            agent = make_agent(policy, iface, seed=seed)
+            rewards = rollout(task, steps, seed, agent=agent, on_step=count)
+        else:
+            action = np.zeros(iface.n_actions)
+            if policy >= 0:
+                action[policy] = 1.0
+            rewards = rollout(task, steps, seed, act=lambda o, i, r: action, on_step=count)
+        events = dict(zip(task.reward.event_names, counts.tolist(), strict=True))
+        return float(rewards[first:].mean()), events
+
+
+def _best_trivial(task_name: str, steps: int) -> float:
+    n_actions = make(task_name).interface().n_actions
+    held = [_run(task_name, c, steps)[0] for c in range(-1, n_actions)]
+    return max(*held, _run(task_name, "random", steps)[0])
+
+
+def test_cliffwalking_the_agent_walks_to_the_goal_and_never_falls():
+    score, events = _run("gym:CliffWalking-v1", "becca", 20_000)
+    assert events["goals"] >= 300 and events["falls"] == 0, events  # 13 steps a goal at best
+    assert score > _best_trivial("gym:CliffWalking-v1", 20_000) + 0.04
+
+
+def test_taxi_the_agent_delivers_where_qlearning_has_barely_started():
+    score, events = _run("gym:Taxi-v4", "becca", 30_000)
+    q_score, q_events = _run("gym:Taxi-v4", "qlearn", 30_000)
+    assert events["deliveries"] >= 200 and events["deliveries"] > 4 * q_events["deliveries"]
+    assert score > q_score + 0.05
+
+
+def test_grid2d_dc_the_agent_combines_a_row_and_a_column():
+    score, events = _run("grid2d_dc", "becca", 10_000)
+    assert score > _best_trivial("grid2d_dc", 10_000) + 0.5
+    assert events["rewarded_cell"] > 20 * max(1, events["punished_cell"])
