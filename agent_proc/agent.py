@@ -5,14 +5,16 @@ the input as feature activity (`feature_creator.py`); find the situation the sen
 (`situations.py`) and train the model on the transition that just ended (`model.py`); plan over
 the model within a bounded budget (`planner.py`); attend to the most salient feature and update
 working memory (`attention.py`, `working_memory.py`); select a deliberate action (or explore,
-`exploration.py`), add the reactive actions with a bounded sum (`reaction.py`, off by
+`exploration.py`: a random action held for a while when the running reward sits near the worst
+seen), add the reactive actions with a bounded sum (`reaction.py`, off by
 default), and feed the deliberate or exploratory action back to working memory (the paper feeds
 back the deliberate action; soft reactive parts are not fed back). The cause the model learns
 from is the action executed at full strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
-and a planner links its transitions instead of a one-step choice with a 10-step reward trace;
-each module's docstring gives the measurements behind it.
+a planner links its transitions instead of a one-step choice with a 10-step reward trace, equally
+good choices persist for a while, and a dissatisfied agent holds random actions; each module's
+docstring gives the measurements behind it.
 
 Example:
     >>> import numpy as np
@@ -123,7 +125,7 @@ class Agent:
         self.situations = Situations(ns, p)
         self.model = Model(n_causes, p)
         self.planner = Planner(n_causes, p)
-        self.deliberation = Deliberation(na, ns, cap)
+        self.deliberation = Deliberation(na, ns, cap, p.tie_tolerance, p.tie_persistence)
         self.reaction = Reaction(na)
         self.exploration = Exploration(na, p)
         self.step_count = 0
@@ -177,7 +179,7 @@ class Agent:
         q = self.planner.plan(self.model, self.situations.size, situation)
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
-        mode, channel = self.exploration.draw(self.rng)
+        mode, channel = self.exploration.draw(self.rng, r)
         cause = self.no_action if channel < 0 else channel
         if mode is Mode.DELIBERATE and self.params.deliberation:
             cause = self.deliberation.choose(q, self.rng)
@@ -351,6 +353,7 @@ class Agent:
                 "attended": self._attended,
                 "mode": int(self._mode),
                 "chosen": self.deliberation.chosen,
+                "exploration": self.exploration.state(),
             },
         }
         return ckpt.pack(payload)
@@ -452,6 +455,7 @@ class Agent:
         self._attended = int(state["attended"])
         self._mode = Mode(int(state["mode"]))
         self.deliberation.chosen = int(state["chosen"])
+        self.exploration.load_state(state["exploration"])
 
     def __repr__(self) -> str:
         i = self.interface

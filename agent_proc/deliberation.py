@@ -3,9 +3,17 @@
 The paper: "actions from a single transition, chosen both for its similarity to the current
 state and for its expected reward, are executed with a magnitude of one". The planner
 (`planner.py`) has valued every cause of the current situation over the whole model, so the
-choice is the cause of highest value; ties (every cause untried, say) are broken at random by
-the agent's generator. A chosen action is executed at magnitude 1; choosing "no action" leaves
-the world to itself for a step.
+choice is the cause of highest value. A chosen action is executed at magnitude 1; choosing "no
+action" leaves the world to itself for a step.
+
+Ties persist. Causes within `tie_tolerance` of the best count as equally good; among them the
+agent keeps its last choice, and draws another at random with chance 1 / `tie_persistence` per
+step (or when its last choice is no longer among the best). Why: where the model sees no
+difference, a fresh coin each step makes the agent dither, and dithering explores nothing; a
+choice kept for a while carries the agent somewhere its model has not been. CartPole over
+seeds 0-1, in-process at 30,000 steps: -0.0033 to -0.0039 against -0.0048 with a fresh draw
+each step (the pole drifts one way for a while, the model learns where that leads, and the
+values part before it falls). Elsewhere the values rarely tie within the tolerance.
 
 The chosen transition also sets the goals: the sensed features its effects are expected to
 bring (the model's frequencies times each effect situation's features). Goals raise those
@@ -22,25 +30,37 @@ from .model import Model
 
 __all__ = ["Deliberation"]
 
-TIE = 1e-9
-"""Values this close to the best count as tied."""
-
 
 class Deliberation:
     """The choice of one cause per step, and the goals it sets for attention."""
 
-    def __init__(self, n_actions: int, n_sensed: int, capacity: int) -> None:
+    def __init__(
+        self,
+        n_actions: int,
+        n_sensed: int,
+        capacity: int,
+        tie_tolerance: float = 1e-3,
+        tie_persistence: float = 20.0,
+    ) -> None:
         """Prepares goals over `capacity` features, of which the first `n_sensed` are sensed."""
         self.n_actions = n_actions
         self.n_sensed = n_sensed
+        self.tolerance = tie_tolerance
+        self.switch = 1.0 / tie_persistence
+        """Chance per step of drawing afresh among equally good causes."""
         self.goals = np.zeros(capacity)
         self.chosen = -1
         """Cause chosen at the last deliberation (`n_actions`: no action; -1: none yet)."""
 
     def choose(self, q: np.ndarray, rng: np.random.Generator) -> int:
         """The cause of highest value in `q` (one per action channel, then no action)."""
-        best = np.flatnonzero(q >= q.max() - TIE)
-        cause = int(best[0] if best.size == 1 else best[rng.integers(best.size)])
+        best = np.flatnonzero(q >= q.max() - self.tolerance)
+        if best.size == 1:
+            cause = int(best[0])
+        elif self.chosen in best and rng.random() >= self.switch:
+            cause = self.chosen
+        else:
+            cause = int(best[rng.integers(best.size)])
         self.chosen = cause
         return cause
 

@@ -81,6 +81,12 @@ class AgentParams:
     -0.0049 without it, -0.0055 with it). The agent's factory sets it from the interface."""
     deliberation: bool = True
     """Whether deliberative action selection runs (the paper runs both)."""
+    tie_tolerance: float = 1e-3
+    """Causes whose values lie this close to the best count as equally good (values are in
+    reward units summed over the discounted future, so up to 1 / (1 - discount))."""
+    tie_persistence: float = 20.0
+    """Mean steps the agent keeps the same one of equally good causes before drawing another
+    at random; see `deliberation.py`."""
     reaction: bool = False
     """Whether reactive action selection runs. The paper runs both; off by default as in the
     January 2012 release (see `reaction.py` for what it measures)."""
@@ -90,6 +96,14 @@ class AgentParams:
     the planner's optimism explores where it pays, see `planner.py`)."""
     observe_probability: float = 0.0
     """Chance per step of acting not at all, only observing (2012: 0.5)."""
+    restless_probability: float = 0.05
+    """Chance per step, when fully dissatisfied, of starting to hold one random action for a
+    while; see `exploration.py`."""
+    restless_steps: float = 20.0
+    """Mean steps a restless random action is held."""
+    dissatisfaction_horizon: float = 1000.0
+    """Time constant, in steps, of the running average reward that dissatisfaction compares
+    with the worst reward seen."""
 
     def __post_init__(self) -> None:
         unit = {
@@ -106,16 +120,27 @@ class AgentParams:
             "discount": self.discount,
             "explore_probability": self.explore_probability,
             "observe_probability": self.observe_probability,
+            "restless_probability": self.restless_probability,
         }
         for name, value in unit.items():
             if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
                 raise ValueError(f"AgentParams.{name} must lie in [0, 1], got {value!r}")
-        for name in ("group_discount", "min_input_size", "salience_noise", "novelty_bonus"):
+        for name in (
+            "group_discount",
+            "min_input_size",
+            "salience_noise",
+            "novelty_bonus",
+            "tie_tolerance",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"AgentParams.{name} must be finite and >= 0, got {value!r}")
         if not (isinstance(self.optimism_span, int | float) and self.optimism_span > 0.0):
             raise ValueError(f"AgentParams.optimism_span must be > 0, got {self.optimism_span!r}")
+        for name in ("tie_persistence", "restless_steps", "dissatisfaction_horizon"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 1.0):
+                raise ValueError(f"AgentParams.{name} must be finite and >= 1, got {value!r}")
         if self.discount >= 1.0:
             raise ValueError(f"AgentParams.discount must be below 1, got {self.discount!r}")
         for name, low in (
@@ -129,10 +154,12 @@ class AgentParams:
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
                 raise ValueError(f"AgentParams.{name} must be an integer >= {low}, got {value!r}")
-        if self.explore_probability + self.observe_probability > 1.0:
+        chances = self.explore_probability + self.observe_probability + self.restless_probability
+        if chances > 1.0:
             raise ValueError(
-                "AgentParams.explore_probability + observe_probability must not exceed 1, got "
-                f"{self.explore_probability} + {self.observe_probability}"
+                "AgentParams.explore_probability + observe_probability + restless_probability "
+                f"must not exceed 1, got {self.explore_probability} + "
+                f"{self.observe_probability} + {self.restless_probability}"
             )
 
     @classmethod

@@ -119,6 +119,9 @@ class BenchSuite:
     floor_from: Path | None = None
     """Take the trivial policies' runs (random, idle, every hold) from this earlier suite.json
     (same steps, seeds and block size) instead of running them again."""
+    reuse: tuple[str, ...] = ()
+    """Further policies to take from --floor-from (qlearn, oracle): none depends on BECCA, so
+    after a change to BECCA only its own runs need to run again."""
 
     def main(self) -> int:
         """Runs the suite; returns 1 if any run failed."""
@@ -129,6 +132,7 @@ class BenchSuite:
             self.in_process,
             self.out,
             floor_from=self.floor_from,
+            reuse=self.reuse,
         )
         return 1 if result["failures"] else 0
 
@@ -244,11 +248,13 @@ def run_job(job: Job) -> dict[str, Any]:
     return out
 
 
-def _reused_runs(path: Path, steps: int, seeds: int, block_steps: int) -> list[dict[str, Any]]:
-    """The trivial policies' runs of an earlier suite.json of the same settings.
+def _reused_runs(
+    path: Path, steps: int, seeds: int, block_steps: int, reuse: Sequence[str] = ()
+) -> list[dict[str, Any]]:
+    """The trivial policies' runs, and those of the `reuse` policies, of an earlier suite.json.
 
     Raises:
-        ValueError: The file's steps, seeds or block size differ, or it lacks the runs.
+        ValueError: The file's steps, seeds or block size differ.
     """
     earlier = json.loads(Path(path).read_text())
     settings = (earlier.get("steps"), earlier.get("seeds"), earlier.get("block_steps"))
@@ -257,7 +263,11 @@ def _reused_runs(path: Path, steps: int, seeds: int, block_steps: int) -> list[d
             f"bench_suite: {path} was run with steps, seeds, block size {settings}, not "
             f"{(steps, seeds, block_steps)}: its floor does not apply"
         )
-    return [r for r in earlier.get("runs", []) if is_trivial(r["job"]["policy"])]
+    return [
+        r
+        for r in earlier.get("runs", [])
+        if is_trivial(r["job"]["policy"]) or r["job"]["policy"] in reuse
+    ]
 
 
 def bench_suite(
@@ -271,6 +281,7 @@ def bench_suite(
     progress: bool = True,
     verbose: bool = True,
     floor_from: Path | None = None,
+    reuse: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Runs the suite and writes `suite.json`, `suite.md` and `curves.png` under `out`.
 
@@ -286,13 +297,15 @@ def bench_suite(
         progress: Show a progress bar (jobs done) on stderr.
         verbose: Print the table.
         floor_from: An earlier suite.json whose trivial policies' runs are reused.
+        reuse: Further policies whose runs are taken from `floor_from` (not "becca").
 
     Returns:
         The result written to `suite.json`: settings, rows, breadths, runs, paths.
 
     Raises:
         TaskNotFound: For an unknown task id (before anything runs).
-        ValueError: For a non-positive step or seed count, or a `floor_from` of other settings.
+        ValueError: For a non-positive step or seed count, a `floor_from` of other settings,
+            or `reuse` without `floor_from`, or naming BECCA or an unknown policy.
     """
     from world_procs.registry import interface, names
 
@@ -300,11 +313,17 @@ def bench_suite(
         raise ValueError(f"bench_suite: steps and seeds must be >= 1, got {steps=} and {seeds=}")
     tasks = tuple(tasks) or tuple(names())
     actions = {t: interface(t).n_actions for t in tasks}  # unknown ids fail here, with a hint
+    reusable = {name for name in (*LEARNERS, "oracle") if name != "becca"}
+    if reuse and (floor_from is None or not set(reuse) <= reusable):
+        raise ValueError(
+            f"bench_suite: reuse takes policies from floor_from, among {sorted(reusable)}; "
+            f"got {list(reuse)} with floor_from={floor_from}"
+        )
     reused: list[dict[str, Any]] = []
     if floor_from is not None:
         reused = [
             r
-            for r in _reused_runs(floor_from, steps, seeds, block_steps)
+            for r in _reused_runs(floor_from, steps, seeds, block_steps, reuse)
             if r["job"]["task"] in actions
         ]
     have = {(r["job"]["task"], r["job"]["policy"], r["job"]["seed"]) for r in reused}

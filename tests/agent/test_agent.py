@@ -90,6 +90,9 @@ def test_bad_arguments_raise_and_leave_state_unchanged(sensors, reward, match):
         ((9, 8), {"context_macth": 0.5}, "did you mean 'context_match'"),
         ((9, 8), {"context_match": 1.5}, "context_match must lie in"),
         ((9, 8), {"max_entries": 2}, "max_entries must be an integer"),
+        ((9, 8), {"restless_steps": 0.5}, "restless_steps must be finite and >= 1"),
+        ((9, 8), {"tie_tolerance": -1.0}, "tie_tolerance must be finite"),
+        ((9, 8), {"restless_probability": 0.6, "explore_probability": 0.5}, "must not exceed 1"),
     ],
 )
 def test_bad_construction_is_refused(args, kwargs, match):

@@ -14,7 +14,7 @@ from world_procs.inprocess import Step, rollout
 from world_procs.registry import make
 
 
-def _run(task_name: str, policy, steps: int, seed: int = 0):
+def _run(task_name: str, policy, steps: int, seed: int = 0, **params):
     """Last-quarter score and events of an agent (a name) or a held channel (an int, -1: idle)."""
     with make(task_name) as task:
         iface = task.interface()
@@ -26,7 +26,7 @@ def _run(task_name: str, policy, steps: int, seed: int = 0):
                 counts[:] += np.asarray(task.reward.events(step.obs), dtype=np.int64)
 
         if isinstance(policy, str):
-            agent = make_agent(policy, iface, seed=seed)
+            agent = make_agent(policy, iface, seed=seed, **params)
             rewards = rollout(task, steps, seed, agent=agent, on_step=count)
         else:
             action = np.zeros(iface.n_actions)
@@ -60,3 +60,11 @@ def test_grid2d_dc_the_agent_combines_a_row_and_a_column():
     score, events = _run("grid2d_dc", "becca", 10_000)
     assert score > _best_trivial("grid2d_dc", 10_000) + 0.5
     assert events["rewarded_cell"] > 20 * max(1, events["punished_cell"])
+
+
+def test_mountaincar_the_restless_agent_reaches_the_flag_and_learns_to_swing():
+    score, events = _run("gym:MountainCar-v0", "becca", 30_000, seed=1)
+    assert events["flags"] >= 10, events  # holding no action, or any one, never gets there
+    assert score > _best_trivial("gym:MountainCar-v0", 30_000) + 0.002
+    calm, calm_events = _run("gym:MountainCar-v0", "becca", 30_000, 1, restless_probability=0.0)
+    assert calm_events["flags"] == 0 and score > calm + 0.002  # without restlessness: no flag

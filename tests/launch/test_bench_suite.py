@@ -190,6 +190,27 @@ def test_short_suite_in_process_writes_table_json_and_png(tmp_path, capsys):
     for row, first in zip(again["rows"], result["rows"][:2], strict=False):
         assert (row["floor"], row["floor_policy"]) == (first["floor"], first["floor_policy"])
     assert "read from" in format_table(again)
+    becca_only = bench_suite(  # qlearn and the oracle from the first too: only BECCA runs
+        steps=300,
+        tasks=tasks[:1],
+        in_process=True,
+        out=tmp_path / "becca_only",
+        block_steps=100,
+        progress=False,
+        verbose=False,
+        floor_from=tmp_path / "suite.json",
+        reuse=("qlearn", "oracle"),
+    )
+    key = lambda r: (r["job"]["task"], r["job"]["policy"], r["job"]["seed"])  # noqa: E731
+    earlier = {key(r): r for r in result["runs"]}
+    for run in becca_only["runs"]:
+        if run["job"]["policy"] != "becca":  # the very runs, wall time and all
+            assert run == earlier[key(run)]
+    assert {r["job"]["policy"] for r in becca_only["runs"]} >= {"becca", "qlearn", "oracle"}
+    with pytest.raises(ValueError, match="reuse takes policies"):
+        bench_suite(
+            steps=300, tasks=tasks[:1], reuse=("becca",), floor_from=tmp_path / "suite.json"
+        )
     with pytest.raises(ValueError, match="does not apply"):
         bench_suite(
             steps=200,
