@@ -11,9 +11,10 @@ agent keeps its last choice, and draws another at random with chance 1 / `tie_pe
 step (or when its last choice is no longer among the best). Why: where the model sees no
 difference, a fresh coin each step makes the agent dither, and dithering explores nothing; a
 choice kept for a while carries the agent somewhere its model has not been. CartPole over
-seeds 0-1, in-process at 30,000 steps: -0.0033 to -0.0039 against -0.0048 with a fresh draw
-each step (the pole drifts one way for a while, the model learns where that leads, and the
-values part before it falls). Elsewhere the values rarely tie within the tolerance.
+seeds 0-7, in-process at 30,000 steps: -0.0039 against -0.0052 with a fresh draw each step (the
+pole drifts one way for a while, the model learns where that leads, and the values part before
+it falls); a tolerance of 1e-2 gave -0.0044, 1e-4 -0.0042, a persistence of 50 steps -0.0040.
+Elsewhere the values rarely tie within the tolerance, and no other task's score moved.
 
 The chosen transition also sets the goals: the sensed features its effects are expected to
 bring (the model's frequencies times each effect situation's features). Goals raise those
