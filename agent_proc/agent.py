@@ -182,7 +182,8 @@ class Agent:
         mode, channel = self.exploration.draw(self.rng, r)
         cause = self.no_action if channel < 0 else channel
         if mode is Mode.DELIBERATE and self.params.deliberation:
-            cause = self.deliberation.choose(q, self.rng)
+            tried = self.model.count[situation] >= self.params.known_count
+            cause = self.deliberation.choose(q, self.rng, tried)
             self.deliberation.set_goals(self.model, situation, cause, self.situations.prototypes)
         if mode is not Mode.OBSERVE and self.params.reaction:
             S = self.situations.size

@@ -7,14 +7,16 @@ choice is the cause of highest value. A chosen action is executed at magnitude 1
 action" leaves the world to itself for a step.
 
 Ties persist. Causes within `tie_tolerance` of the best count as equally good; among them the
-agent keeps its last choice, and draws another at random with chance 1 / `tie_persistence` per
-step (or when its last choice is no longer among the best). Why: where the model sees no
-difference, a fresh coin each step makes the agent dither, and dithering explores nothing; a
-choice kept for a while carries the agent somewhere its model has not been. CartPole over
-seeds 0-7, in-process at 30,000 steps: -0.0039 against -0.0052 with a fresh draw each step (the
-pole drifts one way for a while, the model learns where that leads, and the values part before
-it falls); a tolerance of 1e-2 gave -0.0044, 1e-4 -0.0042, a persistence of 50 steps -0.0040.
-Elsewhere the values rarely tie within the tolerance, and no other task's score moved.
+agent keeps its last choice if it has been tried here, and draws another at random with chance
+1 / `tie_persistence` per step (or when its last choice is no longer among the best). Why: where
+the model sees no difference, a fresh coin each step makes the agent dither, and dithering
+explores nothing; a choice kept for a while carries the agent somewhere its model has not been.
+CartPole over seeds 0-4, in-process at 30,000 steps: -0.0032 against -0.0053 with a fresh draw
+each step (the pole drifts one way for a while, the model learns where that leads, and the
+values part before it falls). Over seeds 0-7 a tolerance of 1e-2 did worse (-0.0044 against
+-0.0039), as did 1e-4 (-0.0042) and a persistence of 50 steps (-0.0040). Causes not yet tried
+tie at the planner's optimism; those ties are broken afresh, since keeping the last action there
+as well led image1d on seed 2 into a two-step loop (0.44 instead of 0.85).
 
 The chosen transition also sets the goals: the sensed features its effects are expected to
 bring (the model's frequencies times each effect situation's features). Goals raise those
@@ -53,12 +55,23 @@ class Deliberation:
         self.chosen = -1
         """Cause chosen at the last deliberation (`n_actions`: no action; -1: none yet)."""
 
-    def choose(self, q: np.ndarray, rng: np.random.Generator) -> int:
-        """The cause of highest value in `q` (one per action channel, then no action)."""
+    def choose(
+        self, q: np.ndarray, rng: np.random.Generator, tried: np.ndarray | None = None
+    ) -> int:
+        """The cause of highest value in `q` (one per action channel, then no action).
+
+        Args:
+            q: Planned value of each cause in the current situation.
+            rng: The agent's generator (ties).
+            tried: Per cause, whether it has been tried here (None: all have); only a tried
+                last choice persists.
+        """
         best = np.flatnonzero(q >= q.max() - self.tolerance)
+        last = self.chosen
+        keep = last in best and (tried is None or bool(tried[last]))
         if best.size == 1:
             cause = int(best[0])
-        elif self.chosen in best and rng.random() >= self.switch:
+        elif keep and rng.random() >= self.switch:
             cause = self.chosen
         else:
             cause = int(best[rng.integers(best.size)])

@@ -60,3 +60,14 @@ def test_goals_are_the_sensed_features_the_chosen_cause_is_expected_to_bring():
     np.testing.assert_allclose(d.goals, [0.0, 0.75, 0.25, 0, 0, 0, 0, 0])
     d.set_goals(model, 0, NONE, prototypes)  # never tried: nothing expected
     np.testing.assert_array_equal(d.goals, 0.0)
+
+
+def test_ties_among_untried_causes_are_drawn_afresh():
+    d = Deliberation(N_ACTIONS, 3, 8, tie_tolerance=1e-3, tie_persistence=1e9)
+    rng = np.random.default_rng(2)
+    untried = np.zeros(3, dtype=bool)
+    picks = {d.choose(np.zeros(3), rng, untried) for _ in range(60)}
+    assert picks == {0, 1, NONE}  # optimism's ties: a fresh draw each time
+    tried = np.ones(3, dtype=bool)
+    first = d.choose(np.zeros(3), rng, tried)
+    assert all(d.choose(np.zeros(3), rng, tried) == first for _ in range(50))
