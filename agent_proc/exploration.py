@@ -12,11 +12,12 @@ Two kinds:
   `restless_probability * dissatisfaction**2`, with dissatisfaction = average / worst in [0, 1]
   (0 while the average is not negative). Why held: MountainCar's flag needs a swing built over
   many steps in one direction; single random steps never leave the valley. Holding random
-  actions for 20 steps (no agent) reaches the flag 10-14 times in 30,000 steps, one step at a
-  time 0 times. With this rule the planner then learns to swing: 7-43 flags in the last
-  quarter over seeds 0-5, none without it. Why the square: an agent halfway out of its worst
-  (MountainCar once it swings) explores a quarter as often. Where the average is positive or
-  far from the worst (every other task of the suite) it does not fire after the first steps.
+  actions for 20 steps (no agent) reaches the flag 12-16 times in 30,000 steps, one step at a
+  time 0 times. With this rule the planner then learns to swing: 8-40 flags in the last quarter
+  over seeds 0-4 (`becca bench suite`), none without it (a learning test checks both). Why the
+  square: an agent halfway out of its worst (MountainCar once it swings) explores a quarter as
+  often. Where the average is positive or far from the worst (every other task of the suite)
+  it does not fire after the first steps, and their scores did not move.
   This is the temporally extended epsilon-greedy idea, gated by dissatisfaction.
 """
 
