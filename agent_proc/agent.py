@@ -456,7 +456,8 @@ class Agent:
         self._attended = int(state["attended"])
         self._mode = Mode(int(state["mode"]))
         self.deliberation.chosen = int(state["chosen"])
-        self.exploration.load_state(state["exploration"])
+        if "exploration" in state:  # absent from checkpoints before restlessness: start calm
+            self.exploration.load_state(state["exploration"])
 
     def __repr__(self) -> str:
         i = self.interface

@@ -220,3 +220,14 @@ def test_without_the_idle_cause_the_agent_always_acts():
     assert agent.model.n_causes == 8
     idle = _drive(Agent(9, 8, seed=0), 400)
     assert (idle.max(axis=1) == 0.0).any()  # with it, not acting is sometimes the choice
+
+
+def test_a_checkpoint_from_before_restlessness_loads_with_calm_exploration():
+    from agent_proc import checkpoint as ckpt
+
+    agent = _trained_agent(steps=300)
+    payload = ckpt.unpack(agent.to_bytes())
+    del payload["state"]["exploration"]
+    older = Agent.from_bytes(ckpt.pack(payload))
+    assert older.exploration.state() == {"average": 0.0, "worst": 0.0, "held": -1, "left": 0}
+    assert older.step(np.zeros(9), 0.0).shape == (8,)
