@@ -72,7 +72,7 @@ class Deliberation:
         if best.size == 1:
             cause = int(best[0])
         elif keep and rng.random() >= self.switch:
-            cause = self.chosen
+            cause = last
         else:
             cause = int(best[rng.integers(best.size)])
         self.chosen = cause

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .mathops import grow
+
 __all__ = ["QLearner"]
 
 ALPHA = 0.1
@@ -59,16 +61,12 @@ class QLearner:
             raise ValueError(
                 f"QLearner needs at least one action channel, got n_actions={n_actions}"
             )
-        for name, value, low, high in (
-            ("alpha", alpha, 0.0, 1.0),
-            ("gamma", gamma, 0.0, 1.0),
-            ("epsilon", epsilon, 0.0, 1.0),
+        for name, value, in_range in (
+            ("alpha", alpha, 0.0 < alpha <= 1.0),
+            ("gamma", gamma, 0.0 <= gamma < 1.0),
+            ("epsilon", epsilon, 0.0 <= epsilon <= 1.0),
         ):
-            if (
-                not low <= value <= high
-                or (name == "alpha" and value == 0.0)
-                or (name == "gamma" and value == 1.0)
-            ):
+            if not in_range:
                 raise ValueError(f"QLearner: {name}={value} is out of range")
         self.n_sensors = n_sensors
         self.n_actions = n_actions
@@ -90,8 +88,7 @@ class QLearner:
         row = self._rows.get(key)
         if row is None:
             row = len(self._rows)
-            if row >= self.q.shape[0]:
-                self.q = np.concatenate([self.q, np.zeros_like(self.q)])
+            self.q = grow(self.q, row + 1)
             self._rows[key] = row
         return row
 

@@ -23,7 +23,8 @@ from the in-process reference run of the same task, agent and seed, and the job 
 two gave the same reward sequence (the reward process's sha256 digest). The oracle and the
 held and idle policies run in-process: they are not agent processes. The trivial policies do
 not depend on the agent, so `floor_from` can take their runs from an earlier `suite.json` of the
-same steps, seeds and block size instead of running them again.
+same steps, seeds and block size instead of running them again, and `reuse` qlearn's and the
+oracle's too.
 
 Outputs under `out`: `suite.json` (settings, the table's rows with every policy's per-seed
 scores, curves and events, the bus checks, timings), `suite.md` (the table) and `curves.png`
@@ -181,6 +182,7 @@ def _inprocess_run(job: Job) -> tuple[np.ndarray, dict[str, int]]:
                 counts[:] += np.asarray(calc.events(step.obs), dtype=np.int64)
 
         iface = task.interface()
+        agent, act = None, None
         if job.policy == "oracle":
             oracle = oracle_for(job.task, task)
             if oracle is None:
@@ -192,9 +194,7 @@ def _inprocess_run(job: Job) -> tuple[np.ndarray, dict[str, int]]:
             act = _held(int(job.policy[len(HOLD) :]), iface.n_actions)
         else:  # an agent, built as the agent process builds it, so the runs match
             agent = make_agent(job.policy, iface, seed=job.seed)
-            rewards = rollout(task, job.steps, job.seed, agent=agent, on_step=count)
-            return rewards, dict(zip(calc.event_names, counts.tolist(), strict=True))
-        rewards = rollout(task, job.steps, job.seed, act=act, on_step=count)
+        rewards = rollout(task, job.steps, job.seed, agent=agent, act=act, on_step=count)
         return rewards, dict(zip(calc.event_names, counts.tolist(), strict=True))
 
 
