@@ -55,10 +55,14 @@ def assert_seeds_reproduce_and_differ(
     assert any(not _same(run, seeded_run(world_cls, s, keys, steps)) for s in others)
 
 
-def becca(args: list[str], timeout_s: float = 90) -> subprocess.CompletedProcess:
+def becca(
+    args: list[str], timeout_s: float = 90, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
+    """Runs `becca ARGS` (with `env` added to the environment) and fails unless it exits 0."""
     proc = subprocess.Popen(
         [*BECCA, *args],
         cwd=ROOT,
+        env={**os.environ, **(env or {})},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -87,6 +87,23 @@ def test_camera_backend_and_frames():
         eye.render(physics.data)
 
 
+def test_a_camera_made_in_one_thread_renders_in_another_and_closes_in_the_first():
+    import threading
+
+    physics = handeye.HandEyePhysics()
+    physics.reset(handeye.cell_angles(np.array([1, 2])))
+    eye = camera.Camera(physics.model, handeye.EYE, 16, 16)  # as a world: made in main
+    here = eye.render(physics.data)
+    frames = []
+    stepper = threading.Thread(target=lambda: frames.append(eye.render(physics.data)))
+    stepper.start()  # stepped from the bus's callback thread
+    stepper.join()
+    eye.close()  # and closed in main again, once, with no EGL_BAD_ACCESS
+    eye.close()
+    assert np.array_equal(frames[0], here) and here.std() > 10
+    assert not any(t.name.startswith("gl-") for t in threading.enumerate())  # its thread ended
+
+
 def test_camera_backend_error_names_the_choices(monkeypatch):
     monkeypatch.setattr(camera, "_chosen", None)
     monkeypatch.setenv("MUJOCO_GL", "glx")

@@ -8,8 +8,16 @@ swapped for another. The choice is logged once and written back to `MUJOCO_GL`, 
 started from this one skip the probe. Neither working is a `RenderingUnavailable` error that
 says what to install.
 
-`Camera` owns its GL context, scene and render context, and renders one camera of a model (frames are uint8 H x W x 3, row 0 at the top). Models keep `<quality shadowsize="0"
+`Camera` owns its GL context, scene and render context, and renders one camera of a model
+(frames are uint8 H x W x 3, row 0 at the top). Models keep `<quality shadowsize="0"
 offsamples="0"/>` so a 64 x 64 frame costs well under a millisecond on the CPU.
+
+Every GL call of a camera runs in one thread of its own (`GLThread`), from making the context
+to freeing it. A GL context is current in one thread at a time, and a world is made in a
+process's main thread, stepped from the bus's callback thread and closed in the main thread
+again: EGL refuses to make the context current in a second thread while the first still holds
+it (`EGL_BAD_ACCESS`). Releasing it after every frame instead costs about 0.3 ms a frame
+(64 x 64, Mesa's software EGL), handing the frame to the GL thread about 0.02 ms.
 """
 
 from __future__ import annotations
@@ -18,10 +26,14 @@ import atexit
 import importlib
 import logging
 import os
+import queue
 import subprocess
 import sys
+import threading
 import weakref
-from typing import Any
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -29,7 +41,7 @@ from schemas.errors import BeccaError
 
 from .model import import_mujoco
 
-__all__ = ["BACKENDS", "Camera", "RenderingUnavailable", "gl_backend"]
+__all__ = ["BACKENDS", "Camera", "GLThread", "RenderingUnavailable", "gl_backend"]
 
 log = logging.getLogger("camera")
 
@@ -46,6 +58,7 @@ QUIET_LOGGERS = ("OpenGL.acceleratesupport",)
 """PyOpenGL loggers that announce, at INFO on every import, an optional module it lacks."""
 
 _chosen: str | None = None
+T = TypeVar("T")
 
 
 class RenderingUnavailable(BeccaError, RuntimeError):
@@ -111,6 +124,42 @@ def gl_backend() -> str:
     )
 
 
+class GLThread:
+    """One thread that runs every call given to it, in order: the only thread a GL context sees.
+
+    A daemon, so a camera left open does not hold the interpreter at exit; `stop()` ends it.
+    """
+
+    def __init__(self, name: str) -> None:
+        self._calls: queue.SimpleQueue[tuple[Callable[[], Any], Future] | None] = (
+            queue.SimpleQueue()
+        )
+        self._thread = threading.Thread(target=self._serve, name=name, daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        while (item := self._calls.get()) is not None:
+            fn, done = item
+            try:
+                done.set_result(fn())
+            except BaseException as e:  # handed to the caller, who raises it
+                done.set_exception(e)
+
+    def call(self, fn: Callable[[], T]) -> T:
+        """Runs `fn` in this thread and returns its result (or raises its exception)."""
+        if threading.current_thread() is self._thread:
+            return fn()
+        done: Future[T] = Future()
+        self._calls.put((fn, done))
+        return done.result()
+
+    def stop(self) -> None:
+        """Ends the thread once the calls already given have run."""
+        self._calls.put(None)
+        if threading.current_thread() is not self._thread:
+            self._thread.join()
+
+
 class Camera:
     """Renders one camera of a model to uint8 RGB frames of a fixed size.
 
@@ -121,6 +170,8 @@ class Camera:
             frames the whole model (for models without a camera of their own).
         width: Frame width, pixels.
         height: Frame height, pixels.
+
+    Any thread may render and close it: the GL work runs in the camera's own `GLThread`.
     """
 
     def __init__(self, model: Any, camera: str | None, width: int, height: int) -> None:
@@ -128,14 +179,8 @@ class Camera:
         backend = gl_backend()
         for name in QUIET_LOGGERS:
             logging.getLogger(name).setLevel(logging.WARNING)
-        gl = importlib.import_module(f"mujoco.{backend}")
         self.model = model
         self.shape = (height, width, 3)
-        self._gl: Any = gl.GLContext(width, height)
-        self._gl.make_current()
-        self._context: Any = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
-        self._scene = mujoco.MjvScene(model, maxgeom=MAX_GEOMS)
         self._option = mujoco.MjvOption()
         self._camera = mujoco.MjvCamera()
         if camera is None:
@@ -145,14 +190,36 @@ class Camera:
             self._camera.fixedcamid = int(model.camera(camera).id)
         self._rect = mujoco.MjrRect(0, 0, width, height)
         self._pixels = np.empty(self.shape, dtype=np.uint8)
+        self._lock = threading.Lock()
+        """Held while a frame renders or the camera closes: no frame meets a freed context."""
+        self._thread: GLThread | None = GLThread(f"gl-{camera or 'free'}")
+        try:
+            self._thread.call(lambda: self._open(backend, width, height))
+        except BaseException:
+            self._thread.stop()
+            self._thread = None
+            raise
         atexit.register(_close_at_exit, weakref.ref(self))
+
+    def _open(self, backend: str, width: int, height: int) -> None:
+        """Makes the GL context, current in the GL thread for good, and the scene (GL thread)."""
+        mujoco = self.mujoco
+        gl = importlib.import_module(f"mujoco.{backend}")
+        self._gl: Any = gl.GLContext(width, height)
+        self._gl.make_current()
+        self._context: Any = mujoco.MjrContext(self.model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._scene = mujoco.MjvScene(self.model, maxgeom=MAX_GEOMS)
 
     def render(self, data: Any) -> np.ndarray:
         """The camera's view of `data`'s current state: a new uint8 array of `shape`."""
-        if self._gl is None:
-            raise RuntimeError("Camera is closed; make a new one")
+        with self._lock:
+            if self._thread is None:
+                raise RuntimeError("Camera is closed; make a new one")
+            return self._thread.call(lambda: self._render(data))
+
+    def _render(self, data: Any) -> np.ndarray:
         mujoco = self.mujoco
-        self._gl.make_current()
         mujoco.mjv_updateScene(
             self.model,
             data,
@@ -167,12 +234,19 @@ class Camera:
         return np.flipud(self._pixels).copy()  # OpenGL's row 0 is the bottom
 
     def close(self) -> None:
-        """Frees the render and GL contexts (idempotent)."""
-        if self._gl is not None:
-            self._gl.make_current()
-            self._context.free()
-            self._gl.free()
-        self._gl = None
+        """Frees the render and GL contexts in the GL thread, and ends it (idempotent)."""
+        with self._lock:
+            thread, self._thread = self._thread, None
+            if thread is None:
+                return
+            try:
+                thread.call(self._free)
+            finally:
+                thread.stop()
+
+    def _free(self) -> None:
+        self._context.free()
+        self._gl.free()
 
     def __enter__(self) -> Camera:
         return self
