@@ -20,6 +20,7 @@ import tyro
 from runtime.zenoh_config import ZenohSettings
 from schemas.errors import BeccaError
 
+from .children import exit_text
 from .launchfile import RunSpec
 
 __all__ = ["Launch", "Run", "format_summary"]
@@ -290,6 +291,7 @@ def format_summary(s: dict[str, Any]) -> str:
     rejected = {n: sum(c.values()) for n, c in s["rejected"].items() if c}
     t = s.get("trainer")
     mean = "n/a" if s["mean_reward"] is None else f"{s['mean_reward']:+.4f}"
+    unclean = [p for p in s["processes"] if p["exit_code"] not in (0, None)]  # None: elsewhere
     return (
         f"run {s['run']}: {s['task']} with agent {s['agent']}, {s['steps']} steps, seed {s['seed']}\n"
         f"  score (mean reward, last quarter) {score}   mean reward {mean}\n"
@@ -298,4 +300,9 @@ def format_summary(s: dict[str, Any]) -> str:
         f"  rejected messages: {rejected or 'none'}"
         + (f"\n  trainer: clicks {t['clicks']}, refused {t['rejected_clicks']}" if t else "")
         + (f"\n  agent checkpoint: {s['checkpoint']}" if s.get("checkpoint") else "")
+        + "".join(
+            f"\n  warning: process {p['name']} (pid {p['pid']}) {exit_text(p['exit_code'])}"
+            " after the last step (the log above has its last lines)"
+            for p in unclean
+        )
     )

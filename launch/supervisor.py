@@ -238,9 +238,21 @@ class Supervisor:
                 raise
             self.children.stop(self.cfg.stop_timeout_s)
             self.children.remove_state()
+            self._warn_unclean_exits()
             self._wait_final_stats()
             del token
         return self._summary(t_launch, t_ready, t_first, t_done)
+
+    def _warn_unclean_exits(self) -> None:
+        """Logs each process that exited non-zero after the last step, with its last lines.
+
+        The run still counts, but a traceback at exit (a resource freed badly, a file not
+        finished) must not go unseen.
+        """
+        for c in self.children.all:
+            if c.proc.returncode != 0:
+                report = self.children.death_report(c, "after the last step", self.watch.steps())
+                log.warning("%s", report)
 
     def _wait_ready(self) -> None:
         names = {p.name for p in self.spec.processes}
