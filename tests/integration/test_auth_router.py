@@ -6,7 +6,6 @@ agent cannot publish actions (its puts never reach the preprocessing)."""
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import textwrap
 from pathlib import Path
@@ -30,11 +29,7 @@ from launch.launchfile import load
 from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.keys import RunKeys
 
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.timeout(120),
-    pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
-]
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 RUN = "auth-run"
 

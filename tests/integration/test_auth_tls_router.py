@@ -7,7 +7,6 @@ the agent's user with another machine's certificate."""
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import textwrap
 from dataclasses import replace
@@ -36,7 +35,6 @@ from schemas.keys import RunKeys
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.timeout(120),
-    pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
 ]
 
 RUN = "auth-tls-run"

@@ -6,7 +6,6 @@ control generated from the launch file drops actions from a machine that does no
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import textwrap
 from pathlib import Path
@@ -31,7 +30,6 @@ from schemas.keys import RunKeys
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.timeout(120),
-    pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
 ]
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import textwrap
 from dataclasses import replace
 
@@ -120,7 +119,6 @@ def test_auth_with_tls_loads_without_the_per_machine_acl(tmp_path):
         tls_spec(tmp_path, name="router")
 
 
-@pytest.mark.skipif(shutil.which("openssl") is None, reason="`make_certs` needs openssl")
 def test_the_tls_router_takes_its_own_certificate_and_the_runs_users(tmp_path):
     spec = tls_spec(tmp_path)
     certs = tmp_path / "certs"
