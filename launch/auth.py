@@ -1,11 +1,15 @@
 """User/password authentication with one Zenoh user per process, and the router's access policy.
 
 With `[auth]` in the launch file every process joins the bus as its own user (its process name;
-machine launchers as `launcher-<machine>`, `becca status` as `status`) with a password from the
-file `[auth] passwords` names (`user:password` lines; `becca certs DIR --launch FILE` makes it).
-`becca router --launch FILE` then accepts only those users and drops, on arrival, every put,
-delete, queryable, reply and liveliness token a user sends under another process's keys: only
-the agent publishes actions, only the preprocessing sensors and commands, and so on.
+machine launchers as `launcher-<machine>`, `becca status` as `status`). `becca certs DIR --launch
+FILE` writes the passwords (`user:password` lines, mode 0600): every user's into the file
+`[auth] passwords` names, which only the router reads, and into each machine's own file
+(`passwords-NAME.txt` beside it) only the users of that machine: its processes, its launcher
+and `becca status`. A machine that is taken over then cannot join as a process of another
+machine, the agent included. `becca router --launch FILE` accepts only the run's users and
+drops, on arrival, every put, delete, queryable, reply and liveliness token a user sends under
+another process's keys: only the agent publishes actions, only the preprocessing sensors and
+commands, and so on.
 
 Why through a router: in Zenoh 1.x only the side that accepts a connection checks the user
 (the opening side sends it, and learns nothing of the other's), so in a mesh of peers half of
@@ -31,6 +35,7 @@ __all__ = [
     "as_user",
     "deny_only",
     "launcher_user",
+    "machine_users",
     "make_passwords",
     "router_auth",
     "users",
@@ -58,33 +63,63 @@ def users(spec: RunSpec) -> list[str]:
     ]
 
 
-def make_passwords(spec: RunSpec) -> Path:
-    """Writes a random password for every user of `spec` missing from its passwords file."""
-    assert spec.passwords is not None
-    path = Path(spec.passwords)
-    known = read_passwords(path)
-    for user in users(spec):
-        known.setdefault(user, secrets.token_urlsafe(PASSWORD_BYTES))
+def machine_users(spec: RunSpec, machine: str) -> list[str]:
+    """The users whose passwords `machine` holds: its processes, its launcher, `becca status`.
+
+    `status` publishes nothing under the run (the router's policy), so every machine may hold it.
+    """
+    return [*(p.name for p in spec.on(machine)), launcher_user(machine), STATUS_USER]
+
+
+def _write_passwords(path: Path, passwords: dict[str, str]) -> Path:
+    """Writes `user:password` lines to `path`, readable by its owner only from the start."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w") as f:
-        f.writelines(f"{u}:{p}\n" for u, p in known.items())
+        f.writelines(f"{u}:{p}\n" for u, p in passwords.items())
+    path.chmod(0o600)  # an older file keeps its mode through O_TRUNC
     return path
 
 
-def as_user(spec: RunSpec, settings: ZenohSettings, user: str) -> ZenohSettings:
-    """`settings` joining as `user` (unchanged without `[auth]`).
+def make_passwords(spec: RunSpec) -> list[Path]:
+    """Writes the router's file with every user, and each machine's with only its own.
 
-    They name the user and the passwords file, not the password: a child process reads it from
-    the file, so no password shows on a command line (`ps`).
+    A user already in the router's file keeps its password, so machines can be added later;
+    returns the router's file first, then each machine's.
+    """
+    assert spec.passwords is not None
+    known = read_passwords(Path(spec.passwords))
+    for user in users(spec):
+        known.setdefault(user, secrets.token_urlsafe(PASSWORD_BYTES))
+    written = [_write_passwords(Path(spec.passwords), known)]
+    for name, m in spec.machines.items():
+        assert m.passwords is not None  # set for every machine with [auth]
+        own = {u: known[u] for u in machine_users(spec, name)}
+        written.append(_write_passwords(Path(m.passwords), own))
+    return written
+
+
+def as_user(spec: RunSpec, settings: ZenohSettings, user: str, machine: str) -> ZenohSettings:
+    """`settings` joining as `user` with `machine`'s own secrets file (unchanged without `[auth]`).
+
+    They name the user and the file, not the password: a child process reads it from the file,
+    so no password shows on a command line (`ps`). Only the machine's own file is read: the
+    router's, with every user, need not be on the machine.
     """
     if spec.passwords is None:
         return settings
-    path = Path(spec.passwords).resolve()
+    own = spec.machine(machine).passwords
+    assert own is not None  # set for every machine with [auth]
+    path = Path(own).resolve()
     if user not in read_passwords(path):
+        where = (
+            f"machine {machine!r} runs no process {user!r}"
+            if user not in machine_users(spec, machine)
+            else f"make it with `becca certs DIR --launch {spec.source}` and copy it there"
+        )
         raise LaunchError(
-            f"{spec.source}: no password for user {user!r} in {spec.passwords}; make it with"
-            f" `becca certs DIR --launch {spec.source}` and copy it to this machine"
+            f"{spec.source}: no password for user {user!r} in {own}, machine {machine!r}'s own"
+            f" secrets file; {where}"
         )
     return replace(settings, user=user, passwords=path)
 
@@ -122,7 +157,7 @@ def access_control(spec: RunSpec) -> dict:
     """The router's policy: a user's messages under another process's keys are dropped.
 
     With [tls], so are all of a user's messages in the run that come with another certificate of
-    the run than its machine's: every machine holds the passwords file, but only its own key.
+    the run than its machine's: a password that leaks to another machine is of no use there.
     """
     prefix = RunKeys(spec.run).prefix
     allowed = _allowed(spec)
@@ -175,10 +210,11 @@ def router_auth(spec: RunSpec) -> tuple[str, ...]:
     if spec.passwords is None:
         return ()
     path = Path(spec.passwords)
-    if not read_passwords(path):
+    missing = sorted(set(users(spec)) - set(read_passwords(path)))
+    if missing:
         raise LaunchError(
-            f"{spec.source}: passwords file {path} is missing or empty; make it with"
-            f" `becca certs DIR --launch {spec.source}`"
+            f"{spec.source}: the router's passwords file {path} lacks users {missing}; make it"
+            f" with `becca certs DIR --launch {spec.source}` (it keeps the passwords it has)"
         )
     return (
         f"transport/auth/usrpwd/dictionary_file:{json.dumps(str(path.resolve()))}",

@@ -9,7 +9,8 @@ same files. Writes, into one folder:
 Each machine certificate is for both TLS server and client (Zenoh uses mutual TLS: every
 process proves it holds a certificate of the run's CA), and names `localhost`, 127.0.0.1, the
 machine name and the hosts given for it. Copy `ca.pem` and a machine's own pair to that machine;
-`ca.key` stays where the certificates are made.
+`ca.key` stays where the certificates are made. With a launch file's [auth], the passwords too:
+the router's file with every user, and one per machine with only its own (`launch.auth`).
 """
 
 from __future__ import annotations
@@ -75,7 +76,8 @@ class Certs:
     launch: Path | None = None
     """Take the machines, and the hosts of their listen endpoints, from this launch file (with
     [tls] and a `[run] router`, also router.pem/router.key for `becca router`); with its [auth]
-    table, also write a password for each of its users into the file it names."""
+    table, also a password for each of its users: all of them into the file it names (the
+    router's), and each machine's own users into passwords-NAME.txt beside it (that machine's)."""
 
     def main(self) -> int:
         """Writes the certificates (and passwords); prints their paths; returns the exit code."""
@@ -99,7 +101,8 @@ class Certs:
         if spec is not None and spec.passwords is not None:
             from .auth import make_passwords
 
-            print(make_passwords(spec))
+            for path in make_passwords(spec):
+                print(path)
         return 0
 
 

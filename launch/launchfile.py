@@ -43,10 +43,12 @@ NAME's processes:
     machine = "robot"
 
     [auth]                         # optional: one Zenoh user per process, through a router
-    passwords = "certs/passwords.txt"  # `user:password` lines, from `becca certs`; needs every
-                                   # machine in client mode and `becca router --launch FILE`,
-                                   # which lets a user publish only under its own process's keys;
-                                   # with [tls] the router uses certs/router.pem and router.key
+    passwords = "certs/passwords.txt"  # `user:password` lines, from `becca certs`: the router's,
+                                   # with every user; machine NAME holds only its own users in
+                                   # certs/passwords-NAME.txt (or its table's `passwords`); needs
+                                   # every machine in client mode and `becca router --launch
+                                   # FILE`, which lets a user publish only under its own
+                                   # process's keys; with [tls] it uses certs/router.pem and .key
 
 A process may also have a restart policy: `restart = "on-failure"` (or "always"; default
 "never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart). Its
@@ -132,6 +134,10 @@ class MachineSpec:
     """With [tls]: the machine's certificate (default: NAME.pem beside the CA)."""
     key: str | None = None
     """With [tls]: the machine's private key (default: NAME.key beside the CA)."""
+    passwords: str | None = None
+    """With [auth]: the machine's own secrets file, the passwords of its processes' users, its
+    launcher's and `becca status`'s only (default: passwords-NAME.txt beside the router's file,
+    for `[auth] passwords = "certs/passwords.txt"`)."""
 
 
 @dataclass
@@ -188,7 +194,9 @@ class RunSpec:
     """With [tls]: every process refuses messages under `becca/<run>/<process>/` from any
     machine but the one that runs <process> (a certificate's common name is its machine)."""
     passwords: str | None = None
-    """With an [auth] table: the `user:password` file; every process joins as its own user."""
+    """With an [auth] table: the router's `user:password` file, the only one with every user;
+    each machine holds its own (`MachineSpec.passwords`), and every process joins as its own
+    user."""
 
     def on(self, machine: str) -> list[ProcessSpec]:
         """The processes that run on `machine`."""
@@ -300,6 +308,13 @@ class RunSpec:
                         f" [machine.{m.name}] has {ep!r}"
                     )
         if self.passwords is not None:
+            files = [self.passwords, *(m.passwords for m in self.machines.values() if m.passwords)]
+            shared = sorted({f for f in files if files.count(f) > 1})
+            if shared:
+                raise LaunchError(
+                    f"{where} each machine needs a secrets file of its own, apart from the"
+                    f" router's [auth] passwords; shared: {shared}"
+                )
             peers = sorted(m.name for m in self.machines.values() if m.mode != "client")
             if peers or not self.router:
                 raise LaunchError(
@@ -422,7 +437,8 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
     run.update(given)
     task = run.pop("task", "grid1d")
     tls_ca, acl = _tls(path, doc.get("tls"), acl_default="auth" not in doc)
-    machines = _machines(path, doc.get("machine", {}), tls_ca)
+    passwords = _auth(path, doc.get("auth"))
+    machines = _machines(path, doc.get("machine", {}), tls_ca, passwords)
     supervisor = str(run.pop("supervisor", next(iter(machines))))
     router = _endpoints(path, "[run] router", run.pop("router", []))
     procs = []
@@ -456,7 +472,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
         run_named=bool(run_name),
         tls_ca=tls_ca,
         acl=acl,
-        passwords=_auth(path, doc.get("auth")),
+        passwords=passwords,
     )
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
@@ -511,8 +527,14 @@ def _auth(path: Path, table: dict[str, Any] | None) -> str | None:
     return str(path.parent / passwords)
 
 
+def _machine_passwords(passwords: str, machine: str) -> str:
+    """Where a machine's own secrets file is by default: passwords-NAME.txt beside the router's."""
+    full = Path(passwords)
+    return str(full.with_name(f"{full.stem}-{machine}{full.suffix}"))
+
+
 def _machines(
-    path: Path, tables: dict[str, Any], tls_ca: str | None = None
+    path: Path, tables: dict[str, Any], tls_ca: str | None = None, passwords: str | None = None
 ) -> dict[str, MachineSpec]:
     """The `[machine.NAME]` tables; one local machine when there are none."""
     if not tables:
@@ -536,9 +558,19 @@ def _machines(
             elif tls_ca is not None:
                 ext = "pem" if attr == "cert" else "key"
                 setattr(out[name], attr, str(Path(tls_ca).parent / f"{name}.{ext}"))
+        own = table.pop("passwords", None)
+        if own is not None and (passwords is None or not isinstance(own, str)):
+            raise LaunchError(
+                f"{path}: {where} passwords must be the path of the machine's own secrets file,"
+                f" with an [auth] table; got {own!r}" + ("" if passwords else " and no [auth]")
+            )
+        if passwords is not None:
+            out[name].passwords = (
+                str(path.parent / own) if own else _machine_passwords(passwords, name)
+            )
         if table:
             raise LaunchError(
                 f"{path}: unknown keys in {where}: {sorted(table)}"
-                " (expected listen, connect, mode, cert, key)"
+                " (expected listen, connect, mode, cert, key, passwords)"
             )
     return out

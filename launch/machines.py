@@ -64,7 +64,7 @@ def machine_settings(spec: RunSpec, machine: str) -> tuple[ZenohSettings, ZenohS
     tls = _tls_cfg(spec, machine)
     if m.mode == "client":
         own = ZenohSettings(mode="client", connect=upstream, multicast=False, cfg=tls)
-        return as_user(spec, own, launcher_user(machine)), own  # each process: its own user
+        return as_user(spec, own, launcher_user(machine), machine), own  # each: its own user
     own = ZenohSettings(mode="peer", listen=m.listen, connect=upstream, multicast=False, cfg=tls)
     kid_listen: list[str] = []
     to_launcher: list[str] = []

@@ -71,8 +71,9 @@ class Status:
             from .machines import machine_settings
 
             spec = load(self.launch)
-            _, settings = machine_settings(spec, self.machine or spec.supervisor)
-            settings = as_user(spec, settings, STATUS_USER)
+            machine = self.machine or spec.supervisor
+            _, settings = machine_settings(spec, machine)
+            settings = as_user(spec, settings, STATUS_USER, machine)
             settings.cfg += self.cfg
             run = run or spec.run
         else:

@@ -91,11 +91,11 @@ def process_settings(
 ) -> Callable[[ProcessSpec], ZenohSettings]:
     """The bus settings of each process a launcher starts.
 
-    Across machines with [auth], each process joins as its own user.
+    Across machines with [auth], each process joins as its own user, from its machine's file.
     """
 
     def settings(p: ProcessSpec) -> ZenohSettings:
-        return kids if machine is None else as_user(spec, kids, p.name)
+        return kids if machine is None else as_user(spec, kids, p.name, machine)
 
     return settings
 

@@ -232,16 +232,23 @@ the reward and agent on A (the supervisor's machine)."""
 
 
 def start_routed(
-    path: str, router_args: list[str], listening: str, becca: Any = BeccaProcess
+    path: str,
+    router_args: list[str],
+    listening: str,
+    becca: Any = BeccaProcess,
+    copies: Mapping[str, str] | None = None,
 ) -> list[BeccaProcess]:
     """`becca router ROUTER_ARGS`, then the launch file's machines B and A (A supervises).
 
     Returns [router, A, B]; `listening` is the router's log line to wait for before the machines.
+    `copies`: machine → its own copy of the launch file, in a folder with only its own secrets
+    (default: every machine runs `path`).
     """
+    own = copies or {}
     r = becca(["router", *router_args])
     r.wait_for_line(listening, 30)
-    b = becca(["launch", path, "--machine", "B"])
-    a = becca(["launch", path, "--machine", "A", "--json", "--no-progress"])
+    b = becca(["launch", own.get("B", path), "--machine", "B"])
+    a = becca(["launch", own.get("A", path), "--machine", "A", "--json", "--no-progress"])
     return [r, a, b]
 
 
@@ -255,13 +262,13 @@ def assert_routed_run_completes(procs: list[BeccaProcess], steps: int) -> None:
 
 @contextlib.contextmanager
 def long_routed_run(
-    path: str, router_args: list[str], listening: str
+    path: str, router_args: list[str], listening: str, copies: Mapping[str, str] | None = None
 ) -> Iterator[list[BeccaProcess]]:
     """A run of `start_routed` that has taken its first step; on exit Ctrl-C to A stops it all.
 
     A exits 130 (interrupted), B 1 (its run failed), and no child process is left.
     """
-    procs = start_routed(path, router_args, listening)
+    procs = start_routed(path, router_args, listening, copies=copies)
     _, a, b = procs
     try:
         a.wait_for_line(r"supervisor INFO first step", timeout_s=60)

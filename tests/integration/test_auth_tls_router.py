@@ -95,7 +95,7 @@ def guarded(tmp_path_factory):
 def _client(path: str, user: str) -> ZenohSettings:
     """A session of machine A (its certificate) as `user` (its password)."""
     spec = load(Path(path))
-    return as_user(spec, machine_settings(spec, "A")[1], user)
+    return as_user(spec, machine_settings(spec, "A")[1], user, "A")
 
 
 def _with_cert(settings: ZenohSettings, cert: Path | None) -> ZenohSettings:

@@ -1,4 +1,5 @@
-"""`[auth]` in a launch file: validation, the passwords file, and the router's access policy."""
+"""`[auth]` in a launch file: validation, the router's and each machine's passwords files, and
+the router's access policy."""
 
 from __future__ import annotations
 
@@ -8,7 +9,15 @@ from dataclasses import replace
 
 import pytest
 
-from launch.auth import STATUS_USER, access_control, as_user, launcher_user, make_passwords, users
+from launch.auth import (
+    STATUS_USER,
+    access_control,
+    as_user,
+    launcher_user,
+    machine_users,
+    make_passwords,
+    users,
+)
 from launch.certs import make_certs
 from launch.launchfile import LaunchError, load
 from launch.router_config import router_settings
@@ -45,30 +54,74 @@ def test_auth_needs_every_machine_in_client_mode(tmp_path):
         spec_of(tmp_path, robot_mode="peer")
 
 
-def test_the_passwords_file_has_every_user_and_keeps_its_passwords(tmp_path):
+def _passwords(path) -> dict[str, str]:
+    return dict(line.split(":", 1) for line in path.read_text().splitlines())
+
+
+def test_the_router_holds_every_user_and_each_machine_only_its_own(tmp_path):
     spec = spec_of(tmp_path)
-    path = make_passwords(spec)
-    assert path == tmp_path / "secrets" / "passwords.txt"
-    assert path.stat().st_mode & 0o777 == 0o600
-    first = dict(line.split(":", 1) for line in path.read_text().splitlines())
+    full, ws, robot = make_passwords(spec)
+    secrets = tmp_path / "secrets"
+    assert (full, ws, robot) == tuple(
+        secrets / f for f in ("passwords.txt", "passwords-ws.txt", "passwords-robot.txt")
+    )
+    assert all(f.stat().st_mode & 0o777 == 0o600 for f in (full, ws, robot))
+    first = _passwords(full)
     assert sorted(first) == sorted(
         ["world", "preprocess", "reward", "agent", "launcher-ws", "launcher-robot", STATUS_USER]
     )
     assert len(set(first.values())) == len(first)
-    make_passwords(spec)
-    assert dict(line.split(":", 1) for line in path.read_text().splitlines()) == first
+    assert sorted(_passwords(robot)) == sorted(
+        ["world", "preprocess", "launcher-robot", STATUS_USER]
+    )
+    assert sorted(_passwords(ws)) == sorted(machine_users(spec, "ws"))
+    assert sorted(machine_users(spec, "ws")) == sorted(
+        ["reward", "agent", "launcher-ws", STATUS_USER]
+    )
+    assert all(first[u] == p for f in (ws, robot) for u, p in _passwords(f).items())
+    make_passwords(spec)  # again: every password kept
+    assert _passwords(full) == first and set(_passwords(robot).items()) <= set(first.items())
 
 
-def test_a_process_joins_as_its_own_user_with_no_password_on_its_command_line(tmp_path):
+def test_a_process_joins_as_its_own_user_from_its_machines_file_alone(tmp_path):
     spec = spec_of(tmp_path)
-    path = make_passwords(spec)
-    s = as_user(spec, ZenohSettings(mode="client", connect=("tcp/10.0.0.9:7447",)), "agent")
-    password = dict(line.split(":", 1) for line in path.read_text().splitlines())["agent"]
+    full, ws, _ = make_passwords(spec)
+    full.unlink()  # the router's file is not on the machines
+    s = as_user(spec, ZenohSettings(mode="client", connect=("tcp/10.0.0.9:7447",)), "agent", "ws")
+    password = _passwords(ws)["agent"]
     argv = s.to_args()
-    assert argv[-4:] == ["--zenoh.user", "agent", "--zenoh.passwords", str(path)]
+    assert argv[-4:] == ["--zenoh.user", "agent", "--zenoh.passwords", str(ws)]
     assert not any(password in a for a in argv)
     creds = json.loads(str(build_config(s).get_json("transport/auth/usrpwd")))
     assert creds["user"] == "agent" and creds["password"] == password
+    with pytest.raises(LaunchError, match=r"passwords-robot.txt.*'robot' runs no process 'agent'"):
+        as_user(spec, ZenohSettings(), "agent", "robot")
+
+
+def test_a_machine_may_name_its_own_secrets_file_but_not_share_one(tmp_path):
+    path = tmp_path / "run.toml"
+    text = textwrap.dedent(HEAD.format(robot_mode="client"))
+    path.write_text(text.replace("[machine.robot]\n", '[machine.robot]\npasswords = "robot.txt"\n'))
+    assert load(path).machine("robot").passwords == str(tmp_path / "robot.txt")
+    path.write_text(
+        text.replace(
+            "[machine.robot]\n", '[machine.robot]\npasswords = "secrets/passwords-ws.txt"\n'
+        )
+    )
+    with pytest.raises(LaunchError, match=r"a secrets file of its own.*passwords-ws.txt"):
+        load(path)
+    no_auth = text.replace('[auth]\npasswords = "secrets/passwords.txt"\n', "")
+    path.write_text(no_auth.replace("[machine.robot]\n", '[machine.robot]\npasswords = "r.txt"\n'))
+    with pytest.raises(LaunchError, match=r"\[machine.robot\] passwords .*no \[auth\]"):
+        load(path)
+
+
+def test_the_router_refuses_a_passwords_file_that_lacks_a_user(tmp_path):
+    spec = spec_of(tmp_path)
+    full, *_ = make_passwords(spec)
+    full.write_text("".join(f"{u}:{p}\n" for u, p in _passwords(full).items() if u != "agent"))
+    with pytest.raises(LaunchError, match=r"lacks users \['agent'\]"):
+        router_settings(spec, ZenohSettings("router", listen=spec.router, multicast=False))
 
 
 def _denied(policy: dict, user: str) -> list[str]:
