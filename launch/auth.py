@@ -39,6 +39,7 @@ __all__ = [
     "make_passwords",
     "router_auth",
     "users",
+    "write_private",
 ]
 
 STATUS_USER = "status"
@@ -71,14 +72,19 @@ def machine_users(spec: RunSpec, machine: str) -> list[str]:
     return [*(p.name for p in spec.on(machine)), launcher_user(machine), STATUS_USER]
 
 
-def _write_passwords(path: Path, passwords: dict[str, str]) -> Path:
-    """Writes `user:password` lines to `path`, readable by its owner only from the start."""
+def write_private(path: Path, data: bytes) -> Path:
+    """Writes a secret (passwords, a key) to `path`, readable by its owner only from the start."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w") as f:
-        f.writelines(f"{u}:{p}\n" for u, p in passwords.items())
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
     path.chmod(0o600)  # an older file keeps its mode through O_TRUNC
     return path
+
+
+def _write_passwords(path: Path, passwords: dict[str, str]) -> Path:
+    """Writes `user:password` lines to `path` (mode 0600)."""
+    return write_private(path, "".join(f"{u}:{p}\n" for u, p in passwords.items()).encode())
 
 
 def make_passwords(spec: RunSpec) -> list[Path]:

@@ -18,8 +18,8 @@ from launch.auth import (
     make_passwords,
     users,
 )
-from launch.certs import make_certs
 from launch.launchfile import LaunchError, load
+from launch.pki import make_certs
 from launch.router_config import router_settings
 from runtime.zenoh_config import ZenohSettings, build_config
 

@@ -9,7 +9,7 @@ import pytest
 from cryptography import x509
 from cryptography.x509.verification import PolicyBuilder, Store
 
-from launch.certs import CertsError, make_certs
+from launch.pki import CertsError, make_certs
 
 
 def _load(path) -> x509.Certificate:
