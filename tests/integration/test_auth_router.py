@@ -10,6 +10,7 @@ import json
 import shutil
 import signal
 import textwrap
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -133,8 +134,9 @@ def test_machine_bs_file_joins_as_bs_users_only_and_publishes_no_actions(guarded
             zenoh.open(build_config(as_password(router, "agent", password)))
     action = RunKeys(RUN).action
     before = rejected_by(copies["A"], "preprocess")
-    for user in machine_users(spec, "B"):  # B's own users join (flood opens a session) ...
-        flood(as_user(spec, client(router), user, "B"), action, seconds=0.5)
+    b_users = [as_user(spec, client(router), user, "B") for user in machine_users(spec, "B")]
+    with ThreadPoolExecutor(len(b_users)) as pool:  # B's own users join (flood opens a session)
+        list(pool.map(lambda settings: flood(settings, action, seconds=0.5), b_users))
     assert rejected_by(copies["A"], "preprocess") == before  # ... and their actions are dropped
     agent = as_user(load(Path(copies["A"])), client(router), "agent", "A")
     flood(agent, action, seconds=0.5)  # the agent's user, from A's file: let through, and then
