@@ -153,9 +153,13 @@ class Replay:
     spawn: bool = False
     """Show the log in a spawned Rerun viewer (needs a display)."""
     serve: bool = False
-    """Serve the log in the Rerun web viewer on --web-port until interrupted."""
+    """Serve the log in the Rerun web viewer on --web-port until interrupted (prints its URL)."""
     web_port: int = 9090
-    """Port of the web viewer for --serve."""
+    """Port of the web viewer's page for --serve."""
+    grpc_port: int = 9876
+    """Port of the gRPC server that holds the served recording."""
+    web_host: str = "127.0.0.1"
+    """Interface the served viewer binds; any other than loopback lets other machines watch."""
     rate: float = 1.0
     """Playback speed factor (2: twice as fast); 0: as fast as possible, nothing dropped."""
     loop: bool = False
@@ -196,14 +200,17 @@ def _replay(cmd: Replay) -> int:
         print(json.dumps(result))
     if cmd.spawn or cmd.serve:
         from .rerun_export import to_viewer
+        from .rerun_serve import ServedViewer
 
         stop = threading.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-        print(json.dumps(to_viewer(cmd.file, serve=cmd.serve, web_port=cmd.web_port)), flush=True)
-        if cmd.serve:
-            log.info("serving the web viewer on port %d; Ctrl-C to stop", cmd.web_port)
-            stop.wait()
+        served = ServedViewer(cmd.web_host, cmd.web_port, cmd.grpc_port) if cmd.serve else None
+        with to_viewer(cmd.file, served) as shown:
+            print(json.dumps(shown.info), flush=True)
+            if served is not None:
+                log.info("serving the log at %s; Ctrl-C to stop", served.web_url)
+                stop.wait()
     if not cmd.bus:
         return 0
     import zenoh

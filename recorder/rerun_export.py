@@ -15,7 +15,9 @@ it). Entities:
 | `world/body`, `world/path` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order) | Transform3D per step (only without `body_xyz`), and the path of `xyz` so far as Points3D |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
-`RerunSink` turns messages into these entities; `to_rrd` feeds it a log, and the live viewer
+`RerunSink` turns messages into these entities and sends them with the layout of
+`recorder.rerun_blueprint` (at the end of a conversion; live, whenever a new kind of entity
+appears); `to_rrd` feeds it a log, `to_viewer` shows one in a viewer, and the live viewer
 process (`recorder.rerun_node`, `becca run --rerun`) feeds it the bus. Both build the body
 shapes from the run's task (the log's `becca.recording` metadata, or the node's `--task`).
 Converting, scalars go in with `send_columns` (one call per series) at the end; live, each is
@@ -38,9 +40,11 @@ from schemas.messages import Action, Command, Control, Observation, Reward, Sens
 from world_procs.mujoco.bodies import BODY_QUAT, BODY_XYZ, Scene, scene_for_task
 
 from .reader import LogReader
+from .rerun_blueprint import Contents, layout
 from .rerun_bodies import log_poses, log_scene
+from .rerun_serve import ServedViewer, analytics_off
 
-__all__ = ["to_rrd", "to_viewer", "task_scene", "RerunSink", "APPLICATION_ID"]
+__all__ = ["to_rrd", "to_viewer", "task_scene", "RerunSink", "APPLICATION_ID", "ShownLog"]
 
 log = logging.getLogger("replay")
 
@@ -116,8 +120,22 @@ class RerunSink:
         self._recent: collections.deque[float] = collections.deque(maxlen=RECENT)
         self._path: collections.deque[np.ndarray] = collections.deque(maxlen=PATH_POINTS)
         self._body_names = list(scene.bodies) if scene else []
+        self.images: set[str] = set()
+        self._known = 0
+        self.layout_sent: Contents | None = None
         if scene is not None:
             self.counts.update(log_scene(rec, self.rr, scene))
+
+    def contents(self) -> Contents:
+        """What the recording holds so far, for its layout."""
+        return Contents.of(set(self.counts) | set(self.series), self.images)
+
+    def send_layout(self) -> None:
+        """Sends the layout for what the recording holds, if it changed since the last one."""
+        contents = self.contents()
+        if contents != self.layout_sent:
+            self.rec.send_blueprint(layout(contents), make_active=True, make_default=True)
+            self.layout_sent = contents
 
     def _at(self, step: int, t: int) -> None:
         self.rec.set_time("step", sequence=step)
@@ -211,6 +229,7 @@ class RerunSink:
                     self._at(k, t)
                     self.rec.log(f"{root}/{name}", rr.Image(arr))
                     self.counts[f"{root}/{name}"] += 1
+                    self.images.add(f"{root}/{name}")
                 elif arr.size == 1:
                     batch[f"{root}/{name}"].add(k, t, float(arr.ravel()[0]))
                 elif arr.size <= MAX_SERIES_PER_ARRAY:
@@ -227,6 +246,9 @@ class RerunSink:
             self.text("logs/control", k, t, f"{msg.sender}: {msg.kind}{extra}{detail}")
         if batch:
             self._scalars(k, t, batch)
+        if self.live and len(self.counts) != self._known:  # a new entity: maybe a new view
+            self._known = len(self.counts)
+            self.send_layout()
 
     def finish(self) -> dict[str, int]:
         """Sends the collected scalar columns and flushes; returns rows per entity."""
@@ -244,6 +266,7 @@ class RerunSink:
             )
             self.counts[entity] += len(s.values)
         self.series.clear()
+        self.send_layout()
         self.rec.flush()
         return dict(sorted(self.counts.items()))
 
@@ -309,22 +332,57 @@ def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, 
     return {"rrd": str(out), **result}
 
 
-def to_viewer(path: Path, serve: bool = False, web_port: int | None = None) -> dict[str, Any]:
-    """Shows the log at `path` in a Rerun viewer: a spawned native one, or (`serve`) the web viewer.
+class ShownLog:
+    """A log shown in a Rerun viewer; `close()` (or leaving `with`) stops serving it.
 
-    With `serve` the recording is held by an in-process gRPC server and the web viewer is
-    served on `web_port`; the caller keeps the process alive while people look.
+    Attributes:
+        info: What to print: where the viewer is, and what was sent (entities, rows).
     """
+
+    def __init__(self, rec: Any, served: ServedViewer | None, info: dict[str, Any]) -> None:
+        self.rec, self.served, self.info = rec, served, info
+
+    def close(self) -> None:
+        """Disconnects the recording and stops the servers (idempotent)."""
+        self.rec.disconnect()
+        if self.served is not None:
+            self.served.close()
+
+    def __enter__(self) -> ShownLog:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def to_viewer(path: Path, served: ServedViewer | None = None) -> ShownLog:
+    """Shows the log at `path` in a Rerun viewer: a spawned native one, or the web viewer `served`.
+
+    The served viewer (started here) holds the recording for as long as the returned
+    `ShownLog` is open: the caller keeps it open while people look.
+
+    Raises:
+        LogError: `path` is not an MCAP log.
+        ViewerNotServed: the web viewer could not be started.
+    """
+    analytics_off()
     import rerun as rr
 
     path = Path(path)
     LogReader(path)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=path.stem)
-    if serve:
-        url = rec.serve_grpc()
-        rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
-        where = {"grpc": url, "web_port": web_port or 9090}
+    if served is not None:
+        served.start()
+        rec.connect_grpc(served.grpc_url)
+        where = served.info()
     else:
         rec.spawn()
         where = {"viewer": "spawned"}
-    return {**where, **_feed(path, rec, None)}
+    try:
+        info = {**where, **_feed(path, rec, None)}
+    except BaseException:
+        rec.disconnect()
+        if served is not None:
+            served.close()
+        raise
+    return ShownLog(rec, served, info)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
 import signal
 import struct
 import subprocess
@@ -21,20 +20,19 @@ import threading
 import time
 import urllib.request
 from pathlib import Path
+from typing import Any
 
 import pytest
 import zenoh
 from becca_procs import pid_running
+from browser import chromium
+from selenium.webdriver.common.by import By
+from selenium.webdriver.support.ui import WebDriverWait
 
 from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.keys import RunKeys
 from schemas.messages import Reward, decode
 from world_procs.trainer.clicks import ACTIONS, CLICK_STEPS, DECAY
-
-webdriver = pytest.importorskip("selenium.webdriver", reason="the browser test needs selenium")
-from selenium.webdriver.chrome.service import Service  # noqa: E402
-from selenium.webdriver.common.by import By  # noqa: E402
-from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 STEPS = 70
@@ -61,27 +59,7 @@ def trainer_run(becca):
             os.kill(pid, signal.SIGKILL)
 
 
-def chromium() -> webdriver.Chrome:
-    """Headless Debian chromium through its chromedriver: nothing fetched from the network."""
-    binary, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    if not binary or not driver:
-        pytest.skip(
-            "needs Debian's chromium and chromium-driver (apt-get install -y chromium chromium-driver)"
-        )
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = binary
-    for arg in (
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-dev-shm-usage",
-        "--window-size=1000,760",
-    ):
-        opts.add_argument(arg)
-    return webdriver.Chrome(service=Service(executable_path=driver), options=opts)
-
-
-def landed_at(browser: webdriver.Chrome, action: str) -> str | None:
+def landed_at(browser: Any, action: str) -> str | None:
     """The step the page lists a click of `action` at, read in one go (the list is redrawn on
     every state, so an element found first may be gone when read)."""
     step = browser.execute_script(

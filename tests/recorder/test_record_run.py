@@ -210,38 +210,6 @@ def test_replay_selects_keys_and_window_and_renames_the_run(recorded_run, bus):
         parse_remaps(["nonsense"])
 
 
-@pytest.mark.timeout(90)
-def test_replay_serves_the_log_in_the_rerun_web_viewer(recorded_run):
-    import signal
-    import urllib.request
-
-    from runtime.zenoh_config import free_port
-
-    mcap_path = recorded_run[0]
-    port = free_port()
-    proc = subprocess.Popen(
-        [*BECCA, "replay", str(mcap_path), "--serve", "--web-port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        status = None
-        while time.monotonic() < deadline and status is None:
-            try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=2) as page:
-                    status = page.status
-            except OSError:
-                assert proc.poll() is None, proc.stderr.read().decode()
-                time.sleep(0.3)
-        assert status == 200, "the web viewer never answered"
-    finally:
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err.decode()
-    assert json.loads(out.decode().strip().splitlines()[-1])["entities"]["reward/value"] > 0
-
-
 @pytest.mark.timeout(120)
 def test_rrd_of_a_quad3d_run_holds_the_body_pose_every_step(tmp_path):
     log = tmp_path / "quad.mcap"
