@@ -78,6 +78,13 @@ class Run:
     """Record every message of the run to this MCAP file (starts the recorder process)."""
     rerun: bool = False
     """Stream the run live to a spawned Rerun viewer (starts the rerun process)."""
+    rerun_serve: bool = False
+    """Stream the run live to the Rerun web viewer served from this machine instead (no display
+    needed; its URL is logged; the page lives as long as the run)."""
+    rerun_web_port: int = 9090
+    """Port of the web viewer's page for --rerun-serve."""
+    rerun_host: str = "127.0.0.1"
+    """Interface of the --rerun-serve viewer; any other than loopback lets other machines watch."""
     realtime: bool = False
     """MuJoCo worlds: step at wall-clock rate, one agent step per control_timestep seconds
     (default: as fast as the processes allow)."""
@@ -113,7 +120,10 @@ class Run:
             spec.processes.append(
                 ProcessSpec("recorder", "recorder.node", {"out": str(self.record)})
             )
-        if self.rerun:
+        if self.rerun_serve:
+            serve = {"serve": True, "web_port": self.rerun_web_port, "web_host": self.rerun_host}
+            spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node", serve))
+        elif self.rerun:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
         if self.realtime:
             spec.process("world").args["realtime"] = True

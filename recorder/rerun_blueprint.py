@@ -17,9 +17,10 @@ view sends it again when a new kind of entity appears (the first camera frame, a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-__all__ = ["Contents", "layout"]
+__all__ = ["Contents", "layout", "view_names"]
 
 MAIN_SHARE = 3.0
 """Width of the main (robot or camera) view against the 2 of the reward/agent column."""
@@ -60,14 +61,12 @@ class Contents:
 
 
 def _main_view(rrb: Any, c: Contents) -> Any:
-    """The large view: the robot in 3D, its camera, both stacked, or the observation series."""
+    """The large view: the robot in 3D, its camera, both in halves, or the observation series."""
     camera = [rrb.Spatial2DView(origin=img, name=f"Camera ({img})") for img in c.images]
     if c.world:
         robot = rrb.Spatial3DView(origin="world", name="Robot")
         return (
-            rrb.Vertical(robot, *camera, row_shares=[2.0] + [1.0] * len(camera))
-            if camera
-            else robot
+            rrb.Vertical(robot, *camera, row_shares=[1.0] * (1 + len(camera))) if camera else robot
         )
     if camera:
         return camera[0] if len(camera) == 1 else rrb.Vertical(*camera)
@@ -90,7 +89,9 @@ def _side(rrb: Any, c: Contents) -> Any:
 def _processes(rrb: Any, c: Contents) -> Any:
     left_out = [f"- $origin/{s}" for s in STATS_LEFT_OUT]
     views = [
-        rrb.TimeSeriesView(origin=f"stats/{p}", contents=["+ $origin/**", *left_out], name=f"{p} process")
+        rrb.TimeSeriesView(
+            origin=f"stats/{p}", contents=["+ $origin/**", *left_out], name=f"{p} process"
+        )
         for p in c.processes
     ]
     views.append(rrb.TextLogView(origin="logs", name="Logs"))
@@ -123,3 +124,18 @@ def layout(c: Contents) -> Any:
         rrb.TimePanel(timeline="step", state="collapsed"),
         auto_views=False,
     )
+
+
+def view_names(rrd: Path) -> set[str]:
+    """The names of the views and tabs of the layout stored in the .rrd file `rrd` (none: empty)."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(rrd)
+    names: set[str] = set()
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            for col in batch.schema.names:
+                if col.endswith(":display_name"):
+                    names.update(n for row in batch.column(col).to_pylist() if row for n in row)
+    return names

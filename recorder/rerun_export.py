@@ -12,7 +12,7 @@ it). Entities:
 | `agent/<stat>`, `agent/<stat>/<i>` | agent internals (Stats) | Scalars: groups, features, model entries, attended, ... |
 | `stats/<process>/<stat>` | each process's stats | Scalars: steps/s, last step, ... |
 | `world/<body>`, `world/<body>/<geom>`, `world/scene/<geom>` | a MuJoCo world's `body_xyz` (n, 3) and `body_quat` (n, 4), bodies named by the task's scene (`world_procs.mujoco.bodies`) | Transform3D per body per step; its geoms as static Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D (`recorder.rerun_bodies`) |
-| `world/body`, `world/path` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order) | Transform3D per step (only without `body_xyz`), and the path of `xyz` so far as Points3D |
+| `world/body`, `world/path` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order) | Transform3D per step (only without `body_xyz`), and the path of `xyz` so far as a thin LineStrips3D |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
 `RerunSink` turns messages into these entities and sends them with the layout of
@@ -56,6 +56,8 @@ RECORDING_METADATA = "becca.recording"
 """The recorder's metadata record naming the run's task."""
 PATH_POINTS = 200
 """Most recent positions drawn as a body's path."""
+PATH_RADIUS = 0.003
+"""Metres: a line thin beside the robot's links (balls of 2 cm hid the arm)."""
 MAX_SERIES_PER_ARRAY = 32
 """Observation and command vectors up to this size become one scalar series per element;
 longer non-image arrays are left out (bar charts cost ~1 ms each to log)."""
@@ -174,7 +176,7 @@ class RerunSink:
             self.rec.log("world/body", rr.Transform3D(translation=xyz, quaternion=rotation))
             self.counts["world/body"] += 1
         self._path.append(np.asarray(xyz, dtype=np.float32))
-        self.rec.log("world/path", rr.Points3D(np.stack(self._path), radii=0.02))
+        self.rec.log("world/path", rr.LineStrips3D([np.stack(self._path)], radii=PATH_RADIUS))
 
     def _bodies(self, step: int, t: int, xyz: np.ndarray, quat: np.ndarray) -> None:
         """One transform per body; rows the scene does not name are `body_<i>`."""

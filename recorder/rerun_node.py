@@ -2,8 +2,11 @@
 
 It subscribes to `becca/<run>/**` and the liveliness tokens like the recorder (Zenoh's thread
 only queues the bytes, a worker thread logs them) and sends them to a Rerun viewer: a spawned
-one (the default), one at `--connect URL`, or a `.rrd` file (`--save`, for headless machines).
-It stops on the run's `stop` control, or SIGINT/SIGTERM.
+one (the default), the web viewer served from this machine (`--serve`: loopback unless
+`--web-host` names another interface; its URL is logged), one at `--connect URL`, or a `.rrd`
+file (`--save`). Every recording carries our layout (`recorder.rerun_blueprint`), and Rerun's
+analytics are off (`recorder.rerun_serve.rerun_env`). It stops on the run's `stop` control, or
+SIGINT/SIGTERM; a served viewer stops with it.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from runtime.node import Node, NodeConfig, configure_logging
 
 from .envelope import peek
 from .rerun_export import APPLICATION_ID, RerunSink, task_scene
+from .rerun_serve import DEFAULT_HOST, DEFAULT_WEB_PORT, ServedViewer, analytics_off
 
 _STOP = object()
 
@@ -35,20 +39,33 @@ class RerunNodeConfig(NodeConfig):
     """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) instead of spawning one."""
     save: Path | None = None
     """Write a .rrd file instead of streaming to a viewer."""
+    serve: bool = False
+    """Serve the run in the Rerun web viewer on --web-port (for machines without a display)."""
+    web_port: int = DEFAULT_WEB_PORT
+    """Port of the served web viewer's page."""
+    grpc_port: int = 0
+    """Port of the served recording's gRPC server (0: any free one)."""
+    web_host: str = DEFAULT_HOST
+    """Interface the served viewer binds; any other than loopback lets other machines watch."""
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m recorder.rerun_node`."""
     cfg = tyro.cli(RerunNodeConfig, args=argv)
     configure_logging("rerun", cfg.log_level)
+    analytics_off()  # before the SDK starts anything, and for the viewer it spawns
     import rerun as rr
 
+    served = ServedViewer(cfg.web_host, cfg.web_port, cfg.grpc_port) if cfg.serve else None
     with Node("rerun", cfg) as node:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=node.keys.run)
         if cfg.save is not None:
             rec.save(str(cfg.save))
         elif cfg.connect is not None:
             rec.connect_grpc(cfg.connect)
+        elif served is not None:
+            rec.connect_grpc(served.start().grpc_url)
+            node.log.info("the run is live at %s (until it ends)", served.web_url)
         else:
             rec.spawn()
         sink = RerunSink(rec, live=True, scene=task_scene(cfg.task))
@@ -99,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
             worker.join()
             counts = sink.finish()
             rec.disconnect()
+            if served is not None:
+                served.close()
             node.log.info("sent %d rows to Rerun", sum(counts.values()))
     return code
 

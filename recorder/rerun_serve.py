@@ -142,8 +142,8 @@ class ServedViewer:
 
     Args:
         host: Interface both servers bind (a browser elsewhere must reach both).
-        web_port: Port of the page.
-        grpc_port: Port of the gRPC server.
+        web_port: Port of the page (0: any free one).
+        grpc_port: Port of the gRPC server (0: any free one).
         memory_limit: What the server buffers for viewers that connect late.
     """
 
@@ -188,6 +188,8 @@ class ServedViewer:
         """
         if self._proc is not None:
             return self
+        self.web_port = self.web_port or free_port()
+        self.grpc_port = self.grpc_port or free_port()
         if not is_loopback(self.host):
             log.warning(
                 "serving the Rerun viewer on %s: anyone who reaches this machine can watch the run",

@@ -22,6 +22,7 @@ from pathlib import Path
 import pytest
 from browser import chromium, off_machine_requests
 
+from recorder.rerun_blueprint import view_names
 from recorder.rerun_export import to_rrd
 from runtime.zenoh_config import free_port
 
@@ -57,20 +58,6 @@ def _rows(rrd: Path) -> dict[str, int]:
         if not chunk.entity_path.startswith("/__"):  # the store's own properties
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
     return rows
-
-
-def _view_names(rrd: Path) -> set[str]:
-    """Display names of the views and containers of the blueprint in `rrd`."""
-    from rerun.chunk import RrdReader
-
-    reader = RrdReader(rrd)
-    names: set[str] = set()
-    for chunk in reader.stream(store=reader.blueprints()[0]):
-        batch = chunk.to_record_batch()
-        for col in batch.schema.names:
-            if col.endswith(":display_name"):
-                names.update(n for row in batch.column(col).to_pylist() if row for n in row)
-    return names
 
 
 def _listening(port: int) -> set[str]:
@@ -147,7 +134,7 @@ def test_the_served_viewer_shows_the_whole_log_in_our_layout_and_stays_on_this_m
         assert rows["/reward/value"] == STEPS and rows["/world/fore"] == STEPS
 
         assert _page_export(browser, "blueprint", tmp_path / "layout.rrd")
-        names = _view_names(tmp_path / "layout.rrd")
+        names = view_names(tmp_path / "layout.rrd")
         assert {"Run", "World", "Processes", "Robot", "Sensors", "Actions", "Logs"} <= names
         assert "Reward: value, mean, mean of last 100" in names
         assert {"world process", "agent process"} <= names

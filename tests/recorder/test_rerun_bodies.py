@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from recorder.rerun_blueprint import view_names
 from recorder.rerun_bodies import shape_archetype
 from recorder.rerun_export import to_rrd
 from schemas.specs import ArraySpec
@@ -83,6 +84,12 @@ def test_link_shapes_are_static_and_sized_from_the_model(arm3d_rrd):
     assert "Cylinders3D:radii" in static["/world/scene/base"]
 
 
+def test_the_converted_recording_opens_on_the_robot_beside_reward_and_bars(arm3d_rrd):
+    names = view_names(arm3d_rrd)
+    assert {"Run", "Robot", "Sensors", "Actions", "World", "Processes", "world process"} <= names
+    assert not any(n.startswith("Camera") for n in names)  # arm3d has no camera
+
+
 def test_a_capsule_spans_its_geom_from_end_to_end():
     import rerun as rr
 
@@ -127,3 +134,4 @@ def test_live_rerun_process_draws_the_arm3d_links(tmp_path):
         rows[path] = rows.get(path, 0) + len(cols["rerun.controls.RowId"])
     assert all(rows[link] == STEPS for link in LINKS), rows
     assert rows["/world/fore/fore"] == 1 and rows["/world/scene/base"] == 1
+    assert {"Robot", "Reward: value, mean, mean of last 100", "agent process"} <= view_names(rrd)
