@@ -11,6 +11,7 @@ SIGINT/SIGTERM; a served viewer stops with it.
 
 from __future__ import annotations
 
+import logging
 import queue
 import sys
 import threading
@@ -26,7 +27,13 @@ from runtime.node import Node, NodeConfig, configure_logging
 
 from .envelope import peek
 from .rerun_export import APPLICATION_ID, RerunSink, task_scene
-from .rerun_serve import DEFAULT_HOST, DEFAULT_WEB_PORT, ServedViewer, analytics_off
+from .rerun_serve import (
+    DEFAULT_HOST,
+    DEFAULT_WEB_PORT,
+    ServedViewer,
+    ViewerNotServed,
+    analytics_off,
+)
 
 _STOP = object()
 
@@ -56,7 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     analytics_off()  # before the SDK starts anything, and for the viewer it spawns
     import rerun as rr
 
-    served = ServedViewer(cfg.web_host, cfg.web_port, cfg.grpc_port) if cfg.serve else None
+    served = None
+    if cfg.serve:
+        try:
+            served = ServedViewer(cfg.web_host, cfg.web_port, cfg.grpc_port).start()
+        except ViewerNotServed as e:
+            logging.getLogger("rerun").error("%s", e)
+            return 2
     with Node("rerun", cfg) as node:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=node.keys.run)
         if cfg.save is not None:
@@ -64,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         elif cfg.connect is not None:
             rec.connect_grpc(cfg.connect)
         elif served is not None:
-            rec.connect_grpc(served.start().grpc_url)
+            rec.connect_grpc(served.grpc_url)
             node.log.info("the run is live at %s (until it ends)", served.web_url)
         else:
             rec.spawn()
@@ -116,9 +129,9 @@ def main(argv: list[str] | None = None) -> int:
             worker.join()
             counts = sink.finish()
             rec.disconnect()
+            node.log.info("sent %d rows to Rerun", sum(counts.values()))
             if served is not None:
                 served.close()
-            node.log.info("sent %d rows to Rerun", sum(counts.values()))
     return code
 
 

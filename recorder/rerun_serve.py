@@ -116,7 +116,10 @@ def rerun_cli() -> Path:
 
 
 def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the parent dies, even by SIGKILL (Linux)."""
+    """In the child before exec: SIGTERM when the parent dies, even by SIGKILL (Linux).
+
+    The signal comes when the thread that started the child ends: start it from the main one.
+    """
     if sys.platform.startswith("linux"):
         ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
