@@ -54,6 +54,8 @@ def _rows(rrd: Path) -> dict[str, int]:
 
     reader = RrdReader(rrd)
     rows: dict[str, int] = {}
+    if not reader.recordings():  # the page holds no recording yet
+        return rows
     for chunk in reader.stream(store=reader.recordings()[0]):
         if not chunk.entity_path.startswith("/__"):  # the store's own properties
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
