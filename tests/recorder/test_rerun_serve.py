@@ -3,14 +3,26 @@
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
+import threading
+import time
 import urllib.request
+import warnings
+from pathlib import Path
 
 import pytest
+import zenoh
 
-from recorder.rerun_serve import ServedViewer, ViewerNotServed, rerun_env
+from recorder.rerun_blueprint import view_names
+from recorder.rerun_serve import ServedViewer, ViewerNotServed, rerun_cli, rerun_env
 from runtime.zenoh_config import free_port
+from schemas.keys import RunKeys
+from schemas.messages import Control, Reward, encode
 
 pytest.importorskip("rerun_cli", reason="the served viewer needs rerun-sdk's CLI")
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _answers(port: int) -> bool:
@@ -47,3 +59,72 @@ def test_the_page_is_served_with_a_policy_that_keeps_the_browser_here():
         assert "https:" not in policy and "*" not in policy
         web, grpc = served.web_port, served.grpc_port
     assert not _answers(web) and not _answers(grpc)
+
+
+def _saved_rows(rrd: Path, entity: str) -> int:
+    """Rows of `entity` in a .rrd that `rerun --save` is still writing (0 while unreadable)."""
+    from rerun.chunk import RrdReader
+
+    try:
+        with warnings.catch_warnings():  # a file still being written has no footer yet
+            warnings.simplefilter("ignore")
+            reader = RrdReader(rrd)
+        stores = reader.recordings()
+        chunks = reader.stream(store=stores[0]) if stores else ()
+        return sum(c.num_rows for c in chunks if c.entity_path == entity)
+    except (OSError, ValueError, RuntimeError):
+        return 0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(90)
+def test_the_live_node_serves_the_bus_to_a_grpc_reader_with_our_layout(bus, tmp_path):
+    """`recorder.rerun_node --serve` alone on a test bus; Rerun's own CLI reads the served URL."""
+    run, grpc, n = f"live{bus.port}", free_port(), 20
+    keys = RunKeys(run)
+    alive = threading.Event()
+    token = bus.session.liveliness().declare_subscriber(
+        keys.alive("rerun"), lambda s: alive.set(), history=True
+    )
+    node = subprocess.Popen(
+        [sys.executable, "-m", "recorder.rerun_node", "--run", run, "--serve", "--web-port", "0"]
+        + ["--grpc-port", str(grpc), *bus.args()],
+        cwd=ROOT,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    reader = None
+    try:
+        assert alive.wait(30), node.stderr.read() if node.poll() is not None else "no token"
+        token.undeclare()
+        block = zenoh.CongestionControl.BLOCK
+        pub = bus.session.declare_publisher(keys.reward, congestion_control=block)
+        deadline = time.monotonic() + 10
+        while not pub.matching_status.matching and time.monotonic() < deadline:
+            time.sleep(0.05)
+        for k in range(n):
+            pub.put(encode(Reward(run=run, step=k, sender="reward", seq=k, value=k / n)))
+        saved = tmp_path / "read.rrd"
+        reader = subprocess.Popen(  # a gRPC client of the served URL, with its own server here
+            [str(rerun_cli()), "--save", str(saved), "--bind", "127.0.0.1"]
+            + ["--port", str(free_port()), f"rerun+http://127.0.0.1:{grpc}/proxy"],
+            env=rerun_env(),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        deadline = time.monotonic() + 30
+        while _saved_rows(saved, "/reward/value") < n and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert _saved_rows(saved, "/reward/value") == n
+        assert "Reward: value, mean, mean of last 100" in view_names(saved)
+        stop = Control(run=run, step=0, sender="supervisor", seq=0, kind="stop")
+        bus.session.put(keys.control, encode(stop), congestion_control=block)
+        assert node.wait(20) == 0, node.stderr.read()
+    finally:
+        for p in (reader, node):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+    assert not _answers(grpc)  # the served viewer stopped with the node
