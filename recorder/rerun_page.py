@@ -106,7 +106,7 @@ class PageProxy:
         return self
 
     def close(self) -> None:
-        """Stops serving and frees the port."""
+        """Stops serving and frees the port (started or not)."""
         if self._thread.is_alive():
             self._server.shutdown()
             self._thread.join()

@@ -18,6 +18,7 @@ import ctypes
 import importlib.util
 import logging
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -58,6 +59,10 @@ START_TIMEOUT_S = 30.0
 2-core box needs a few seconds to map it)."""
 STOP_TIMEOUT_S = 5.0
 """How long the CLI gets to exit after SIGTERM before it is killed."""
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
+"""The colour codes of Rerun's log lines, left out of our error messages."""
+LOCAL_NAMES = ("127.0.0.1", "localhost")
+"""How a browser on this machine may name it: both may reach the gRPC server."""
 PR_SET_PDEATHSIG = 1
 """prctl option: the signal a child gets when its parent dies."""
 ANALYTICS_OPT_IN = "BECCA_RERUN_ANALYTICS"
@@ -198,6 +203,20 @@ class ServedViewer:
                 "serving the Rerun viewer on %s: anyone who reaches this machine can watch the run",
                 self.host,
             )
+        rerun_web = free_port()  # Rerun's own page server, behind ours
+        grpc_origins = {f"http://{h}:{self.grpc_port}" for h in (self.public_host, *LOCAL_NAMES)}
+        try:  # bind the page's port first: a taken one fails before anything starts
+            self._page = PageProxy(
+                self.host,
+                self.web_port,
+                f"http://{_reachable(self.host)}:{rerun_web}",
+                content_security_policy(sorted(grpc_origins)),
+            )
+        except OSError as e:
+            raise ViewerNotServed(
+                f"the web viewer's port {self.host}:{self.web_port} is taken ({e}):"
+                " pick another with --web-port"
+            ) from e
         cmd = [
             str(rerun_cli()),
             "--serve-web",
@@ -206,7 +225,7 @@ class ServedViewer:
             "--port",
             str(self.grpc_port),
             "--web-viewer-port",
-            str(rerun_web := free_port()),  # Rerun's own page server, behind ours
+            str(rerun_web),
             "--server-memory-limit",
             self.memory_limit,
         ]
@@ -225,29 +244,14 @@ class ServedViewer:
         deadline = time.monotonic() + START_TIMEOUT_S
         while not (_listening(self.host, self.grpc_port) and _listening(self.host, rerun_web)):
             if self._proc.poll() is not None or time.monotonic() > deadline:
-                err = self._stop()
+                lines = ANSI.sub("", self._stop()).strip().splitlines()
+                err = lines[-1] if lines else f"not listening after {START_TIMEOUT_S:g} s"
                 raise ViewerNotServed(
-                    f"rerun --serve-web on {self.host} ports {self.grpc_port} (gRPC) and"
-                    f" {self.web_port} (web) did not start: {err.strip()[-400:] or 'timed out'}"
-                    " (another viewer on these ports? pick others with --web-port/--grpc-port)"
+                    f"Rerun's server for {self.host}:{self.grpc_port} did not start: {err}"
+                    " (another Rerun viewer on that port? pick another with --grpc-port)"
                 )
             time.sleep(0.1)
-        grpc_origins = [
-            f"http://{h}:{self.grpc_port}" for h in {self.public_host, "127.0.0.1", "localhost"}
-        ]
-        try:
-            self._page = PageProxy(
-                self.host,
-                self.web_port,
-                f"http://{_reachable(self.host)}:{rerun_web}",
-                content_security_policy(sorted(grpc_origins)),
-            ).start()
-        except OSError as e:
-            self._stop()
-            raise ViewerNotServed(
-                f"the web viewer's port {self.host}:{self.web_port} is taken ({e}):"
-                " pick another with --web-port"
-            ) from e
+        self._page.start()
         log.info("Rerun web viewer at %s", self.web_url)
         return self
 

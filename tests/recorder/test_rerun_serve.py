@@ -40,14 +40,24 @@ def test_rerun_processes_we_start_have_analytics_off_unless_the_user_opts_in():
     assert rerun_env(mine) == mine
 
 
-def test_a_taken_web_port_is_refused_by_name_and_rerun_is_stopped():
+def test_a_taken_web_port_is_refused_by_name_before_rerun_starts():
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         web, grpc = taken.getsockname()[1], free_port()
         with pytest.raises(ViewerNotServed, match=f"127.0.0.1:{web} is taken.*--web-port"):
             ServedViewer(web_port=web, grpc_port=grpc).start()
-    assert not _answers(grpc)  # Rerun's gRPC server went with the refusal
+    assert not _answers(grpc)  # nothing was started
+
+
+def test_a_taken_grpc_port_is_refused_by_name_and_the_page_freed():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        web, grpc = free_port(), taken.getsockname()[1]
+        with pytest.raises(ViewerNotServed, match=f"127.0.0.1:{grpc} did not start.*--grpc-port"):
+            ServedViewer(web_port=web, grpc_port=grpc).start()
+    assert not _answers(web)
 
 
 def test_the_page_is_served_with_a_policy_that_keeps_the_browser_here():
