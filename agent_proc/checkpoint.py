@@ -6,23 +6,21 @@ and every state array, so a restored agent continues exactly as the original wou
 file from another machine cannot run code: it holds only maps, lists, numbers, strings and raw
 little-endian array bytes.
 
-Layout: an outer msgpack map `{magic, format_version, sha256, payload}` whose `payload` is the
-msgpack bytes of the inner map; `sha256` is the hex digest of `payload`.
+Layout (`runtime.plain`'s sealed file, as a world's snapshot): an outer msgpack map `{magic,
+format_version, sha256, payload}` whose `payload` is the msgpack bytes of the inner map; `sha256`
+is the hex digest of `payload`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-import msgpack
-import numpy as np
 import tyro
 
+from runtime.plain import SealBroken, seal, unseal, write_atomic
 from schemas.errors import BeccaError
 
 __all__ = [
@@ -44,12 +42,6 @@ MAGIC = "becca-agent-checkpoint"
 """Names the file type, so a stray msgpack file is told apart from a checkpoint."""
 FORMAT_VERSION = 1
 """Bumped whenever the payload layout changes; older readers refuse newer files."""
-ARRAY_KEY = "__ndarray__"
-"""Marks an encoded array inside the payload."""
-BIGINT_KEY = "__bigint__"
-"""Marks an integer too large for msgpack (the PCG64 generator's 128-bit state)."""
-MSGPACK_INT_RANGE = (-(2**63), 2**64 - 1)
-"""Integers msgpack encodes natively."""
 
 
 class CheckpointError(BeccaError):
@@ -127,56 +119,9 @@ def software_version() -> str:
         return "0+unknown"
 
 
-def _encode(value: Any) -> Any:
-    """Turns arrays and big integers into msgpack-safe maps, recursively."""
-    if isinstance(value, np.ndarray):
-        array = np.ascontiguousarray(value)
-        dtype = array.dtype.newbyteorder("<") if array.dtype.byteorder == ">" else array.dtype
-        return {
-            ARRAY_KEY: True,
-            "dtype": dtype.str,
-            "shape": list(array.shape),
-            "data": array.astype(dtype, copy=False).tobytes(),
-        }
-    if isinstance(value, dict):
-        return {str(k): _encode(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_encode(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, int) and not isinstance(value, bool):
-        if not MSGPACK_INT_RANGE[0] <= value <= MSGPACK_INT_RANGE[1]:
-            return {BIGINT_KEY: str(value)}
-    return value
-
-
-def _decode(value: Any) -> Any:
-    """Inverse of `_encode`."""
-    if isinstance(value, dict):
-        if value.get(ARRAY_KEY) is True:
-            dtype = np.dtype(value["dtype"])
-            if dtype.kind not in "biuf":
-                raise CheckpointError(f"array of unsupported dtype {dtype} in checkpoint")
-            data = np.frombuffer(value["data"], dtype=dtype)
-            return data.reshape(value["shape"]).astype(dtype.newbyteorder("="))
-        if BIGINT_KEY in value and len(value) == 1:
-            return int(value[BIGINT_KEY])
-        return {k: _decode(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_decode(v) for v in value]
-    return value
-
-
 def pack(payload: dict[str, Any]) -> bytes:
     """Serialises a checkpoint payload (nested dicts of arrays and scalars) to bytes."""
-    inner = msgpack.packb(_encode(payload), use_bin_type=True)
-    outer = {
-        "magic": MAGIC,
-        "format_version": FORMAT_VERSION,
-        "sha256": hashlib.sha256(inner).hexdigest(),
-        "payload": inner,
-    }
-    return msgpack.packb(outer, use_bin_type=True)
+    return seal(payload, MAGIC, FORMAT_VERSION)
 
 
 def unpack(data: bytes, source: str = "checkpoint") -> dict[str, Any]:
@@ -187,56 +132,9 @@ def unpack(data: bytes, source: str = "checkpoint") -> dict[str, Any]:
         source: What to call the bytes in error messages (a path, a bus key).
     """
     try:
-        outer = msgpack.unpackb(data, raw=False)
-    except Exception as exc:  # msgpack raises several unrelated types for bad input
-        raise CheckpointError(
-            f"{source}: not a readable checkpoint (truncated or corrupt: {exc})"
-        ) from exc
-    if not isinstance(outer, dict) or outer.get("magic") != MAGIC:
-        raise CheckpointError(f"{source}: not a BECCA agent checkpoint (no {MAGIC!r} marker)")
-    version = outer.get("format_version")
-    if not isinstance(version, int) or version > FORMAT_VERSION:
-        raise CheckpointError(
-            f"{source}: checkpoint format version {version!r} is newer than this software "
-            f"reads ({FORMAT_VERSION}); upgrade becca"
-        )
-    inner = outer.get("payload")
-    if not isinstance(inner, bytes):
-        raise CheckpointError(f"{source}: checkpoint has no payload")
-    digest = hashlib.sha256(inner).hexdigest()
-    if digest != outer.get("sha256"):
-        raise CheckpointError(
-            f"{source}: checksum mismatch (file says {outer.get('sha256')!r}, content hashes to "
-            f"{digest!r}): the checkpoint is corrupt"
-        )
-    try:
-        payload = _decode(msgpack.unpackb(inner, raw=False))
-    except CheckpointError:
-        raise
-    except Exception as exc:
-        raise CheckpointError(f"{source}: checkpoint payload is malformed ({exc})") from exc
-    if not isinstance(payload, dict):
-        raise CheckpointError(f"{source}: checkpoint payload is not a map")
-    return payload
-
-
-def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
-    """Writes `data` to `path` so that readers see the old file or the new one, never a part.
-
-    The bytes go to a temporary file in the same directory, are fsynced, and replace `path`.
-    """
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        return unseal(data, MAGIC, FORMAT_VERSION, "BECCA agent checkpoint", source)
+    except SealBroken as exc:
+        raise CheckpointError(str(exc)) from exc
 
 
 def read_file(path: str | os.PathLike[str]) -> dict[str, Any]:
