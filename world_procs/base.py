@@ -28,6 +28,7 @@ __all__ = [
     "agent_inputs",
     "interface_of",
     "Arrays",
+    "State",
     "Oracle",
     "World",
     "Preprocess",
@@ -39,6 +40,8 @@ __all__ = [
 
 Arrays = dict[str, np.ndarray]
 """Named arrays: the payload of an observation or a command."""
+State = dict[str, Any]
+"""A world's changing state as plain values (see `World.state`)."""
 _NO_BASIC = np.zeros(0)
 
 Oracle = Callable[[Arrays], np.ndarray]
@@ -60,9 +63,10 @@ class World(abc.ABC):
     obs_spec: ClassVar[dict[str, ArraySpec]]
     command_spec: ClassVar[dict[str, ArraySpec]]
     on_restart: ClassVar[Literal["resume", "reset"]] = "resume"
-    """What a world process restarted mid-run does. resume: it replays the run's commands from
-    the seed, which rebuilds its state exactly (a deterministic simulation); reset: it starts
-    afresh from the seed at the run's current step (a world whose state cannot be rebuilt)."""
+    """What a world process restarted mid-run does. resume: it loads its last snapshot (`state`)
+    and replays the run's commands after it, or all of them from the seed, which rebuilds its
+    state exactly (a deterministic simulation); reset: it starts afresh from the seed at the
+    run's current step (a world whose state cannot be rebuilt)."""
 
     @abc.abstractmethod
     def reset(self, *, seed: int | None = None) -> Arrays:
@@ -71,6 +75,26 @@ class World(abc.ABC):
     @abc.abstractmethod
     def step(self, command: Arrays) -> Arrays:
         """Applies one command and returns the next observation."""
+
+    def state(self) -> State | None:
+        """Everything of the world that changes as it steps, its generators' states included.
+
+        A world process snapshots it every few thousand steps, so that a restart loads the
+        last snapshot and replays only the commands after it instead of every command since
+        the seed. The values are plain (numbers, strings, bytes, lists, dicts, numpy arrays)
+        and must be the world's whole changing state: `load_state(state())` on another world
+        of the same task, reset with the same seed, continues exactly as this one (the
+        conformance check, `world_procs.check`, steps both and compares).
+
+        Returns:
+            The state, or None for a world that cannot give it (the default): a restart then
+            replays every command from the seed.
+        """
+        return None
+
+    def load_state(self, state: State) -> None:
+        """Puts the world, just reset with its run's seed, in `state`, one of its `state()`s."""
+        raise NotImplementedError(f"{type(self).__name__} has no state() to load")
 
     def close(self) -> None:  # noqa: B027 - most worlds hold nothing to release
         """Releases resources; safe to call more than once."""

@@ -5,7 +5,9 @@ calls it for every registered task, and `becca check TASK` runs it for yours), i
 Gymnasium's `check_env`: the declaration agrees with the world it makes; every observation,
 sensor vector, basic-feature vector, reward, command and oracle action fits its spec, is finite
 and has no extra keys; the run's own messages pass the wire's validation; the same seed gives
-the same trajectory, in a fresh task and after a reset; `close()` is idempotent. The task is
+the same trajectory, in a fresh task and after a reset; a world's snapshot (`World.state`),
+loaded into a fresh world, gives the same future as the world it was taken from; `close()` is
+idempotent. The task is
 stepped by the one in-process loop (`inprocess.rollout`) with a fixed action sequence: nothing,
 everything, each channel alone, then random ones.
 """
@@ -20,6 +22,7 @@ from typing import Any
 import numpy as np
 import tyro
 
+from runtime.plain import seal, unseal
 from schemas.errors import BeccaError
 from schemas.interface import Interface
 from schemas.messages import Action, Command, Observation, Reward, Sensors, decode, encode
@@ -27,7 +30,8 @@ from schemas.messages import Action, Command, Observation, Reward, Sensors, deco
 from .base import Arrays, Task, TaskSpec
 from .inprocess import Step, rollout
 
-__all__ = ["STEPS", "Check", "TaskCheckFailed", "actions_for", "check_task", "trajectory"]
+__all__ = ["STEPS", "Check", "TaskCheckFailed", "actions_for", "check_snapshot", "check_task"]
+__all__ += ["trajectory"]
 
 STEPS = 60
 """Steps per trajectory: enough to try every kind of action below, small enough for MuJoCo."""
@@ -164,6 +168,44 @@ def _check_declaration(declared: TaskSpec, task: Task) -> Interface:
     return iface
 
 
+def check_snapshot(declared: TaskSpec, seed: int, actions: list[np.ndarray]) -> int:
+    """A snapshot taken halfway through, loaded into a fresh world, gives the same future.
+
+    The state goes through the bytes a snapshot file holds (`runtime.plain`), and the fresh
+    world is reset with the same seed first, as a restarted world process does.
+
+    Returns:
+        The steps compared after the snapshot; 0 for a world that gives no state (its restarts
+        replay from the seed).
+
+    Raises:
+        TaskCheckFailed: An observation or reward after the snapshot differs.
+    """
+    half = len(actions) // 2
+    with declared() as going, declared() as restored:
+        world, calc = going.world, going.reward
+        world.reset(seed=seed)
+        commands = [going.preprocess.command(a) for a in actions]
+        for command in commands[:half]:
+            world.step(command)
+        state = world.state()
+        if state is None:
+            return 0
+        stored = unseal(seal(state, "check", 1), "check", 1, "world state", declared.name)
+        restored.world.reset(seed=seed)
+        restored.world.load_state(stored)
+        for k, command in enumerate(commands[half:], half + 1):
+            o1, o2 = world.step(command), restored.world.step(command)
+            for n in o1:
+                _require(
+                    np.array_equal(o1[n], o2[n]),
+                    f"obs({k})[{n!r}] differs after a snapshot at step {half} was loaded",
+                )
+            r1, r2 = calc.reward(o1), restored.reward.reward(o2)
+            _require(r1 == r2, f"reward({k}) differs after a snapshot was loaded: {r1} != {r2}")
+    return len(commands) - half
+
+
 def resolve(name: str) -> TaskSpec:
     """The declaration of a registered task id, or of `module:make_task` (a task not registered).
 
@@ -215,9 +257,10 @@ def check_task(name: str, seed: int = 0, steps: int = STEPS) -> int:
         [r for *_, r in reset_again] == [r for *_, r in first],
         "reset(seed) does not restart the trajectory",
     )
+    after_snapshot = check_snapshot(declared, seed, actions)
     task.close()
     task.close()  # idempotent
-    return 3 * steps
+    return 3 * steps + after_snapshot
 
 
 @dataclass
@@ -225,7 +268,8 @@ class Check:
     """Check tasks against the contract a run relies on (the conformance tests' checks).
 
     Specs, ranges, finiteness, no extra keys, the wire accepting what the task produces, the same
-    seed giving the same trajectory, the declared interface being the world's. A task is a
+    seed giving the same trajectory, a snapshot giving the same future, the declared interface
+    being the world's. A task is a
     registered id or, for one not registered yet, `module:make_task`.
     """
 

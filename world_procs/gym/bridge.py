@@ -88,7 +88,7 @@ from schemas.errors import BeccaError
 from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, Preprocess, RewardCalc, Task, TaskNotFound, TaskSpec, World
+from ..base import Arrays, Preprocess, RewardCalc, State, Task, TaskNotFound, TaskSpec, World
 from .known import EVENTS, RewardScale, defaults_for
 from .oracles import make_oracle
 from .spaces import RANDOM_ACTION, ActionMapping, ObsMapping
@@ -207,6 +207,48 @@ class GymWorld(World):
         obs, reward, terminated, truncated, _ = self.env.step(self.action_map.to_gym(action))
         self._ended = bool(terminated or truncated)
         return self._obs(obs, float(reward), bool(terminated), bool(truncated), False)
+
+    def state(self) -> State | None:
+        """The bridge's and the environment's state, or None where it is not known.
+
+        That is the bridge's episode flag and generator, the environment's `np_random`, its time
+        limit's step count and the attributes `KNOWN_ENVS` names for it; an environment whose
+        attributes are not known gives None (a restart then replays from the seed).
+        """
+        attrs = defaults_for(self.env_id).state_attrs
+        if attrs is None:
+            return None
+        env = self.env.unwrapped
+        return {
+            "ended": self._ended,
+            "rng": self._rng.bit_generator.state,
+            "env_rng": env.np_random.bit_generator.state,
+            "elapsed": [w._elapsed_steps for w in self._time_limits()],
+            "env": {name: getattr(env, name) for name in attrs},
+        }
+
+    def load_state(self, state: State) -> None:
+        """Puts the bridge and the environment (reset already) in the snapshot's state."""
+        env = self.env.unwrapped
+        self._ended = bool(state["ended"])
+        self._rng.bit_generator.state = state["rng"]
+        env.np_random.bit_generator.state = state["env_rng"]
+        for wrapper, steps in zip(self._time_limits(), state["elapsed"], strict=True):
+            wrapper._elapsed_steps = steps
+        for name, value in state["env"].items():
+            setattr(env, name, value)
+
+    def _time_limits(self) -> list[Any]:
+        """The `TimeLimit` wrappers around the environment (they count the episode's steps)."""
+        import gymnasium
+        from gymnasium.wrappers import TimeLimit
+
+        out, env = [], self.env
+        while isinstance(env, gymnasium.Wrapper):
+            if isinstance(env, TimeLimit):
+                out.append(env)
+            env = env.env
+        return out
 
     def close(self) -> None:
         """Closes the environment once."""

@@ -53,6 +53,10 @@ class EnvDefaults:
     """Oracle kind: `value_iteration`, `cartpole` or `mountaincar` (None: no oracle)."""
     events: str = "episodes"
     """Which events the reward calculator counts: a key of `EVENTS`."""
+    state_attrs: tuple[str, ...] | None = None
+    """The attributes of the unwrapped environment that hold all of its changing state besides
+    its `np_random` (read from its source), so a world process can snapshot it; None: not known,
+    a restarted world replays every command from the seed instead."""
 
 
 EventRule = Callable[[float, bool, bool], tuple[bool, ...]]
@@ -72,36 +76,44 @@ CliffWalking's goals and falls off the cliff (-100), CartPole's falls, MountainC
 other environment counts its finished episodes."""
 
 
+_TOY_TEXT = ("s", "lastaction")
+"""The changing state of FrozenLake and CliffWalking: the cell and the last action."""
+
 KNOWN_ENVS: dict[str, EnvDefaults] = {
     "FrozenLake": EnvDefaults(
         RewardScale(2.0, 0.0, -1.0),
         action_names=("left", "down", "right", "up"),
         oracle="value_iteration",
         events="frozenlake",
+        state_attrs=_TOY_TEXT,
     ),
     "FrozenLake8x8": EnvDefaults(
         RewardScale(2.0, 0.0, -1.0),
         action_names=("left", "down", "right", "up"),
         oracle="value_iteration",
         events="frozenlake",
+        state_attrs=_TOY_TEXT,
     ),
     "Taxi": EnvDefaults(
         RewardScale(0.05),
         action_names=("south", "north", "east", "west", "pickup", "dropoff"),
         oracle="value_iteration",
         events="taxi",
+        state_attrs=("s", "lastaction", "taxi_orientation", "fickle_step"),
     ),
     "CliffWalking": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
         action_names=("up", "right", "down", "left"),
         oracle="value_iteration",
         events="cliffwalking",
+        state_attrs=_TOY_TEXT,
     ),
     "CliffWalkingSlippery": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
         action_names=("up", "right", "down", "left"),
         oracle="value_iteration",
         events="cliffwalking",
+        state_attrs=_TOY_TEXT,
     ),
     # Velocities are unbounded in the space; these ranges cover what a balancing run visits.
     # The position and angle ranges are where the episode terminates (2.4 m, 12 degrees).
@@ -113,6 +125,7 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         default_action=None,
         oracle="cartpole",
         events="cartpole",
+        state_attrs=("state", "steps_beyond_terminated"),
     ),
     "MountainCar": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
@@ -121,6 +134,7 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         default_action=1,
         oracle="mountaincar",
         events="mountaincar",
+        state_attrs=("state",),
     ),
     "Acrobot": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),

@@ -27,7 +27,7 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, Oracle, Preprocess, RewardCalc, Task, TaskSpec, World
+from ..base import Arrays, Oracle, Preprocess, RewardCalc, State, Task, TaskSpec, World
 
 __all__ = [
     "LatticeWorld",
@@ -170,6 +170,15 @@ class LatticeWorld(World):
         if self._rng.random() < self.jump_probability:
             self._cell = self._random_cell()
         return self._obs(float(command["effort"][0]))
+
+    def state(self) -> State:
+        """The position and the generator's state (the lattice and image never change)."""
+        return {"cell": list(self._cell), "rng": self._rng.bit_generator.state}
+
+    def load_state(self, state: State) -> None:
+        """Puts the point at the snapshot's cell with the snapshot's generator."""
+        self._cell = [int(c) for c in state["cell"]]
+        self._rng.bit_generator.state = state["rng"]
 
     def _random_cell(self) -> list[int]:
         """A cell drawn uniformly, axis after axis (as `integers(SHAPE)` draws), but no wall."""

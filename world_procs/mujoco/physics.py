@@ -78,6 +78,34 @@ class MujocoPhysics:
         """The world poses of the bodies, as `body_xyz` and `body_quat`."""
         return self._bodies.arrays(self.data)
 
+    def integration_state(self) -> np.ndarray:
+        """MuJoCo's integration state (`mjSTATE_INTEGRATION`), as one float64 vector.
+
+        It is all that the next steps depend on (time, positions, velocities, actuator
+        activations, warm start, controls, applied forces, mocap poses), without the
+        quantities derived from it.
+        """
+        spec = self.mujoco.mjtState.mjSTATE_INTEGRATION
+        out = np.empty(self.mujoco.mj_stateSize(self.model, spec))
+        self.mujoco.mj_getState(self.model, self.data, out, spec)
+        return out
+
+    def load_integration_state(self, state: np.ndarray) -> None:
+        """Sets `integration_state()`'s values; the next `mj_step` derives the rest from them.
+
+        Raises:
+            ValueError: `state` is not of this model's integration state's size.
+        """
+        spec = self.mujoco.mjtState.mjSTATE_INTEGRATION
+        size = self.mujoco.mj_stateSize(self.model, spec)
+        state = np.ascontiguousarray(state, dtype=np.float64)
+        if state.shape != (size,):
+            raise ValueError(
+                f"{type(self).__name__}: integration state of shape {state.shape}, the model's "
+                f"has ({size},)"
+            )
+        self.mujoco.mj_setState(self.model, self.data, state, spec)
+
     @property
     def timestep(self) -> float:
         """The physics step, s."""

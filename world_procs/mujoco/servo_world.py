@@ -18,7 +18,7 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, World
+from ..base import Arrays, State, World
 from ..lattice.base import LatticeWorld
 from .bodies import body_specs
 from .physics import MujocoPhysics, ServoPhysics, physics_steps
@@ -114,6 +114,20 @@ class ServoCellWorld(World, Generic[P]):
         self._target = self.rules.move(self._target, command["step"])
         self._follow(p, self._target)
         return self._obs(float(command["effort"][0]))
+
+    def state(self) -> State:
+        """The commanded cell, the generator's state and MuJoCo's integration state."""
+        return {
+            "target": self._target.copy(),
+            "rng": self._rng.bit_generator.state,
+            "physics": self._live().integration_state(),
+        }
+
+    def load_state(self, state: State) -> None:
+        """Puts the robot and the commanded cell where the snapshot has them."""
+        self._target = np.array(state["target"], dtype=np.int64)
+        self._rng.bit_generator.state = state["rng"]
+        self._live().load_integration_state(state["physics"])
 
     def close(self) -> None:
         """Frees the physics' eye, if any, and drops the model and data (idempotent)."""

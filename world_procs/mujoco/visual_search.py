@@ -63,7 +63,7 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, Oracle, RewardCalc, Task, TaskSpec
+from ..base import Arrays, Oracle, RewardCalc, State, Task, TaskSpec
 from ..lattice.base import (
     LatticePreprocess,
     LatticeWorld,
@@ -298,6 +298,15 @@ class VisualSearchWorld(ServoCellWorld[VisualSearchPhysics]):
         """Moves the commanded pose, drives towards it for one control step, and looks."""
         self._steps += 1
         return super().step(command)
+
+    def state(self) -> State:
+        """The servo world's state and the steps taken (which give hide or seek)."""
+        return {**super().state(), "steps": self._steps}
+
+    def load_state(self, state: State) -> None:
+        """Loads the servo world's state and the steps taken."""
+        super().load_state(state)
+        self._steps = int(state["steps"])
 
     def _place(self, physics: VisualSearchPhysics, cell: np.ndarray) -> None:
         """Puts the robot at rest on the pose's floor cell, facing its heading."""

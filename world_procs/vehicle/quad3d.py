@@ -43,7 +43,7 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, TaskSpec
+from ..base import Arrays, State, TaskSpec
 from ..lattice.base import step_command_spec
 from ..mujoco.physics import MujocoPhysics
 from ..mujoco.servo_world import ServoCellWorld, observation_spec
@@ -301,6 +301,15 @@ class Quad3DWorld(ServoCellWorld[Quad3DPhysics]):
         super().__init__(physics, QuadGridRules(), control_timestep)
         self.controller = CascadedPid(physics)
         self.gust_force_std = gust_force_std
+
+    def state(self) -> State:
+        """The servo world's state and the velocity loop's integral."""
+        return {**super().state(), "integral": list(self.controller.integral)}
+
+    def load_state(self, state: State) -> None:
+        """Loads the servo world's state and the velocity loop's integral."""
+        super().load_state(state)
+        self.controller.integral = [float(v) for v in state["integral"]]
 
     def _place(self, physics: Quad3DPhysics, cell: np.ndarray) -> None:
         """Puts the quad hovering at the cell's centre, calm, the controller's integral cleared."""
