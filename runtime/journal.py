@@ -27,10 +27,18 @@ def _no_ext(code: int, data: bytes) -> Any:
     raise ValueError(f"journal record has msgpack extension type {code}; records are plain")
 
 
-def read_journal(path: Path) -> list[Any]:
-    """The records of `path` in order ([] when it does not exist); a torn last one is dropped."""
+def read_journal(path: Path, start: int = 0) -> list[Any]:
+    """The records of `path` in order ([] when it does not exist); a torn last one is dropped.
+
+    Args:
+        path: The journal.
+        start: Where to begin reading, in bytes: the end of a record (a snapshot's
+            `Journal.size`), so a restart reads only the records written after it.
+    """
     try:
-        data = path.read_bytes()
+        with path.open("rb") as f:
+            f.seek(start)
+            data = f.read()
     except FileNotFoundError:
         return []
     records, at = [], 0
@@ -51,11 +59,19 @@ class Journal:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+        self.tail = b""
+        """The last record this journal wrote, length prefix included (a snapshot names it)."""
 
     def append(self, record: Any) -> None:
         """Writes one record (a msgpack-able value) in one system call."""
         body = msgpack.packb(record, use_bin_type=True)
-        os.write(self._fd, _LENGTH.pack(len(body)) + body)
+        self.tail = _LENGTH.pack(len(body)) + body
+        os.write(self._fd, self.tail)
+
+    @property
+    def size(self) -> int:
+        """The file's length in bytes: where the next record will begin."""
+        return os.fstat(self._fd).st_size
 
     def close(self) -> None:
         """Closes the file; idempotent."""

@@ -7,10 +7,12 @@ the same output), so a peer whose routes are still forming cannot lose the first
 that a missing command is a timeout error naming the step, never a hang.
 
 With a journal (`--journal FILE`, or one in the state folder its launcher gives a world with a
-restart policy) the world writes its seed and each command to the file before applying it. Restarted by its launcher, it reads the file back and goes on at the run's current step
-without a new `start`: a world that declares `on_restart = "resume"` replays the commands from
-the seed (its state is then exactly its previous self's), one that declares "reset" starts
-afresh from the seed.
+restart policy) the world writes its seed and each command to the file before applying it, and
+every `--snapshot-every` steps a snapshot of its state beside it. Restarted by its launcher, it
+reads them back and goes on at the run's current step without a new `start`: a world that
+declares `on_restart = "resume"` loads its last snapshot and replays the commands after it, or
+replays them all from the seed (its state is then exactly its previous self's), one that
+declares "reset" starts afresh from the seed (`comeback.py`).
 """
 
 from __future__ import annotations
@@ -23,12 +25,14 @@ from typing import Any
 
 import tyro
 
-from runtime.journal import Journal, read_journal
+from runtime.journal import Journal
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
-from schemas.messages import Command, Control, Observation, decode, encode
+from runtime.snapshot import Snapshots
+from schemas.messages import Command, Control, Observation, encode
 
 from ..base import Arrays, World
 from ..registry import make
+from .comeback import come_back, snapshot_record
 from .pacer import Pacer, control_period
 
 FIRST_STEP_RESEND_S = 0.2
@@ -36,6 +40,9 @@ FIRST_STEP_RESEND_S = 0.2
 STALL_RESEND_S = 1.0
 """Re-send period of obs(k) when command(k) is late: a stage restarted by its policy joins the
 run by answering it (every stage answers a repeated step with the same output)."""
+SNAPSHOT_EVERY = 500
+"""Steps between snapshots: a restart replays at most this many commands (0.75 s in quad3d,
+the slowest world to step, 1.5 ms a step), and a snapshot costs about 1 ms (2 us a step)."""
 
 
 @dataclass
@@ -53,6 +60,14 @@ class WorldConfig(NodeConfig):
     journal: Path | None = None
     """Journal the seed and every command here; if the file has records, come back from them
     (default: `journal` in the state folder its launcher gives a world with a restart policy)."""
+    snapshot_every: int = SNAPSHOT_EVERY
+    """With a journal, snapshot the world's state every this many steps (in a folder beside
+    the journal), so that a restart replays only the commands after the last snapshot; 0: no
+    snapshots, a restart replays every command from the seed."""
+
+    def __post_init__(self) -> None:
+        if self.snapshot_every < 0:
+            raise ValueError(f"--snapshot-every must be >= 0 (0: off), got {self.snapshot_every}")
 
     def journal_path(self) -> Path | None:
         """The journal this world keeps: `--journal`, else one in its state folder, else none."""
@@ -84,43 +99,51 @@ class WorldProcess:
         self.rejoin_obs: Arrays | None = None
         """A restarted world's first observation, published once the node is announced."""
         self.journal: Journal | None = None
+        self.snapshots: Snapshots | None = None
+        self.head: dict[str, Any] = {}
+        """The run's start as journalled: what a snapshot's state starts from."""
         path = cfg.journal_path()
         if path is not None:
-            records = read_journal(path)
+            if cfg.snapshot_every and world.on_restart == "resume":
+                self.snapshots = Snapshots.beside(path, node.log)
             self.journal = Journal(path)
-            self._come_back(records)
+            self._come_back(path)
         node.follow_control(self.on_control)
         node.subscribe(node.keys.command, Command, self.on_command)
 
-    def _come_back(self, records: list[Any]) -> None:
+    def _come_back(self, journal: Path) -> None:
         """Rebuilds (or resets) the world from its previous self's journal, at the run's step."""
-        starts = [i for i, r in enumerate(records) if "start" in r]
-        if not starts:
+        back = come_back(self.world, journal, self.snapshots, self.node.iface)
+        if back is None:
             return  # it died before the run started: wait for `start` like a fresh one
-        head = records[starts[-1]]
-        commands = [r["command"] for r in records[starts[-1] + 1 :] if "command" in r]
-        seed, self.steps = head["start"], head["steps"]
-        obs = self.world.reset(seed=seed)
-        if self.world.on_restart == "resume":
-            for data in commands:
-                obs = self.world.step(decode(data, Command, self.node.iface).arrays)
-            how = f"replayed {len(commands)} commands from seed {seed}"
-        else:
-            how = f"reset from seed {seed}"
-        self.step = head["step"] + len(commands)
+        self.head, self.step, self.steps = back.head, back.step, back.head["steps"]
         self.node.last_step = self.step - 1
         if self.world.on_restart == "reset":  # a later restart replays from this point
-            self.journal_start(seed)
+            self.journal_start(self.head["start"])
         if self.steps and self.step >= self.steps:
             self.done = True
         else:
-            self.rejoin_obs = obs
-        self.node.log.info("came back at step %d (%s)", self.step, how)
+            self.rejoin_obs = back.obs
+        self.node.log.info("came back at step %d (%s)", self.step, back.how)
 
     def journal_start(self, seed: int | None) -> None:
         """Journals where the world's state starts from: a seed at the current step."""
+        self.head = {"start": seed, "steps": self.steps, "step": self.step}
         if self.journal is not None:
-            self.journal.append({"start": seed, "steps": self.steps, "step": self.step})
+            self.journal.append(self.head)
+
+    def _snapshot(self, obs: Arrays) -> None:
+        """Snapshots the world's state at the current step, just after its command's record."""
+        assert self.snapshots is not None and self.journal is not None and self.step is not None
+        record = snapshot_record(self.head, self.world, obs)
+        if record is None:  # the world gives no state: restarts replay from the seed
+            self.node.log.info("%s gives no state: no snapshots", type(self.world).__name__)
+            self.snapshots = None
+            return
+        try:
+            self.snapshots.save(self.step, self.journal, record)
+        except OSError as exc:  # a full disk costs the fast restart, never the run
+            self.node.log.warning("snapshot at step %d not written: %s", self.step, exc)
 
     def _publish(self, obs: dict) -> None:
         assert self.step is not None
@@ -148,6 +171,8 @@ class WorldProcess:
         self.applied += 1
         self.node.last_step = self.step
         self.step += 1
+        if self.snapshots is not None and self.step % self.cfg.snapshot_every == 0:
+            self._snapshot(obs)
         if self.steps and self.step >= self.steps:
             self.done = True
             self.control_out.send(Control, self.step, kind="done")
