@@ -44,3 +44,14 @@ def test_records_are_plain_msgpack(tmp_path):
 
     with pytest.raises(ValueError, match="extension type 1"):
         read_journal(path)
+
+
+def test_reading_from_a_records_end_gives_only_the_records_after_it(tmp_path):
+    path = tmp_path / "world.journal"
+    with Journal(path) as j:
+        j.append({"start": 1, "steps": 0, "step": 0})
+        at = j.size  # where a snapshot taken now says the journal stood
+        assert j.tail == path.read_bytes()
+        j.append({"command": b"\x07"})
+    assert read_journal(path, at) == [{"command": b"\x07"}]
+    assert read_journal(path, path.stat().st_size) == []
