@@ -31,6 +31,7 @@ from .bench.features import BenchFeatures
 from .bench.loop import BenchLoop
 from .bench.record import BenchRecord
 from .bench.render import Render
+from .bench.restart import BenchRestart
 from .bench.suite import BenchSuite
 from .bench.world import BenchWorld
 from .certs import Certs
@@ -49,6 +50,7 @@ Bench = (
     | Annotated[BenchWorld, sub("world")]
     | Annotated[BenchFeatures, sub("features")]
     | Annotated[BenchRecord, sub("record")]
+    | Annotated[BenchRestart, sub("restart")]
 )
 """`becca bench ...`: the benchmarks (launch/bench/)."""
 Log = (

@@ -21,12 +21,16 @@ from typing import Any
 from .journal import Journal
 from .plain import SealBroken, seal, unseal, write_atomic
 
-__all__ = ["KEEP", "Snapshots"]
+__all__ = ["KEEP", "SNAPSHOT_EVERY", "Snapshots"]
 
 MAGIC = "becca-snapshot"
 """Names the file type, so a stray file in the folder is told apart from a snapshot."""
 FORMAT_VERSION = 1
 """Bumped whenever the layout changes; older readers refuse newer files."""
+SNAPSHOT_EVERY = 200
+"""Default steps between a world's snapshots: a restart replays fewer commands than this (0.3 s
+in quad3d, the slowest world to step at 1.5 ms a step), and a snapshot costs about 1 ms (5 us a
+step)."""
 KEEP = 2
 """Snapshots kept: the newest, and the one before it in case the newest is unreadable."""
 SUFFIX = ".snapshot"

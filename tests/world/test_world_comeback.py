@@ -180,3 +180,22 @@ def test_with_snapshots_off_a_restart_replays_from_the_seed(tmp_path, closing, c
     closing.append(proc)
     assert f"replayed {APPLIED} commands from seed {SEED}" in caplog.text
     assert_same(proc.rejoin_obs, expected[APPLIED - 1])
+
+
+def test_a_world_that_gives_no_state_comes_back_by_replay(tmp_path, closing, caplog):
+    """Acrobot's state attributes are not known to the bridge: no snapshots, a replay instead."""
+    pytest.importorskip("gymnasium", reason="a Gymnasium world")
+    journal, task = tmp_path / "journal", "gym:Acrobot-v1"
+    commands, expected = commands_and_observations(task, APPLIED)
+    first = world_process(journal, task)
+    closing.append(first)
+    with caplog.at_level("INFO"):
+        run_a_world_process(first, commands)
+    first.close()
+    assert "gives no state: no snapshots" in caplog.text
+    assert not (tmp_path / "journal.snapshots").exists()
+    with caplog.at_level("INFO"):
+        proc = world_process(journal, task)
+    closing.append(proc)
+    assert f"replayed {APPLIED} commands from seed {SEED}" in caplog.text
+    assert_same(proc.rejoin_obs, expected[APPLIED - 1])

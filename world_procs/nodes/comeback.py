@@ -65,8 +65,8 @@ def _from_snapshot(
         after = read_journal(journal, size)
         if any("start" in r for r in after):
             return None  # the run started again after it: the journal's newest start rules
-        head = record["head"]
         try:
+            head, obs = record["head"], record["obs"]
             world.reset(seed=head["start"])
             world.load_state(record["state"])
         except (KeyError, TypeError, ValueError) as exc:  # from another version of the world
@@ -74,7 +74,7 @@ def _from_snapshot(
                 "ignored snapshot at step %d: its state does not load: %s", step, exc
             )
             continue
-        obs = _replay(world, after, iface, record["obs"])
+        obs = _replay(world, after, iface, obs)
         n = sum("command" in r for r in after)
         how = f"replayed {n} commands after the snapshot at step {step}"
         return Back(head, step + n, obs, f"{how}, {time.perf_counter() - t0:.2f} s")

@@ -27,7 +27,7 @@ import tyro
 
 from runtime.journal import Journal
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
-from runtime.snapshot import Snapshots
+from runtime.snapshot import SNAPSHOT_EVERY, Snapshots
 from schemas.messages import Command, Control, Observation, encode
 
 from ..base import Arrays, World
@@ -40,9 +40,6 @@ FIRST_STEP_RESEND_S = 0.2
 STALL_RESEND_S = 1.0
 """Re-send period of obs(k) when command(k) is late: a stage restarted by its policy joins the
 run by answering it (every stage answers a repeated step with the same output)."""
-SNAPSHOT_EVERY = 500
-"""Steps between snapshots: a restart replays at most this many commands (0.75 s in quad3d,
-the slowest world to step, 1.5 ms a step), and a snapshot costs about 1 ms (2 us a step)."""
 
 
 @dataclass
@@ -106,6 +103,9 @@ class WorldProcess:
         if path is not None:
             if cfg.snapshot_every and world.on_restart == "resume":
                 self.snapshots = Snapshots.beside(path, node.log)
+                node.log.info(
+                    "snapshots every %d steps in %s", cfg.snapshot_every, self.snapshots.folder
+                )
             self.journal = Journal(path)
             self._come_back(path)
         node.follow_control(self.on_control)
