@@ -78,7 +78,7 @@ def test_unknown_agent_is_refused_before_anything_spawns():
 @pytest.mark.parametrize(
     ("group", "commands"),
     [
-        ("bench", ["loop", "agent", "suite", "world", "features", "record"]),
+        ("bench", ["loop", "agent", "suite", "world", "features", "record", "restart"]),
         ("log", ["info", "echo", "repair"]),
     ],
 )
