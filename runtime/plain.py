@@ -23,8 +23,16 @@ import numpy as np
 
 from schemas.errors import BeccaError
 
-__all__ = ["ARRAY_KEY", "BIGINT_KEY", "SealBroken", "decode_tree", "encode_tree", "seal"]
-__all__ += ["unseal", "write_atomic"]
+__all__ = [
+    "ARRAY_KEY",
+    "BIGINT_KEY",
+    "SealBroken",
+    "decode_tree",
+    "encode_tree",
+    "seal",
+    "unseal",
+    "write_atomic",
+]
 
 ARRAY_KEY = "__ndarray__"
 """Marks an encoded array inside a payload."""

@@ -30,8 +30,15 @@ from schemas.messages import Action, Command, Observation, Reward, Sensors, deco
 from .base import Arrays, Task, TaskSpec
 from .inprocess import Step, rollout
 
-__all__ = ["STEPS", "Check", "TaskCheckFailed", "actions_for", "check_snapshot", "check_task"]
-__all__ += ["trajectory"]
+__all__ = [
+    "STEPS",
+    "Check",
+    "TaskCheckFailed",
+    "actions_for",
+    "check_snapshot",
+    "check_task",
+    "trajectory",
+]
 
 STEPS = 60
 """Steps per trajectory: enough to try every kind of action below, small enough for MuJoCo."""

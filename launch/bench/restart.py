@@ -219,12 +219,17 @@ def _restart(driver: _Driver, at: int, journal: Path, log: Path, every: int | No
     took = time.perf_counter() - t0
     assert before is not None and driver.last_obs is not None
     same = all(np.array_equal(before[n], driver.last_obs[n]) for n in before)
-    lines = CAME_BACK.findall(log.read_text())
+    text = log.read_text()
+    lines = CAME_BACK.findall(text)
     if not lines:
-        raise RuntimeError(f"bench restart: the world never said it came back; see {log}")
+        raise RuntimeError(f"bench restart: the world never said it came back:\n{text[-2000:]}")
     step, replayed, come_back_s = lines[-1]
-    if int(step) != at or not same:
+    if int(step) != at:
         raise RuntimeError(f"bench restart: the world came back at step {step}, not at {at}")
+    if not same:
+        raise RuntimeError(
+            f"bench restart: the restarted world's obs({at}) is not its first self's"
+        )
     return {
         "proc": proc,
         "restart_to_in_step_s": round(took, 3),
