@@ -79,7 +79,7 @@ class World(abc.ABC):
     def state(self) -> State | None:
         """Everything of the world that changes as it steps, its generators' states included.
 
-        A world process snapshots it every few thousand steps, so that a restart loads the
+        A world process snapshots it every few hundred steps, so that a restart loads the
         last snapshot and replays only the commands after it instead of every command since
         the seed. The values are plain (numbers, strings, bytes, lists, dicts, numpy arrays)
         and must be the world's whole changing state: `load_state(state())` on another world
