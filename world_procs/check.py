@@ -175,11 +175,19 @@ def _check_declaration(declared: TaskSpec, task: Task) -> Interface:
     return iface
 
 
-def check_snapshot(declared: TaskSpec, seed: int, actions: list[np.ndarray]) -> int:
+def check_snapshot(
+    declared: TaskSpec, seed: int, actions: list[np.ndarray], task: Task | None = None
+) -> int:
     """A snapshot taken halfway through, loaded into a fresh world, gives the same future.
 
     The state goes through the bytes a snapshot file holds (`runtime.plain`), and the fresh
     world is reset with the same seed first, as a restarted world process does.
+
+    Args:
+        declared: The task's declaration, which makes the fresh world.
+        seed: Seed of the trajectory.
+        actions: The trajectory's actions.
+        task: A task of `declared` to take the snapshot from (default: a new one).
 
     Returns:
         The steps compared after the snapshot; 0 for a world that gives no state (its restarts
@@ -189,7 +197,8 @@ def check_snapshot(declared: TaskSpec, seed: int, actions: list[np.ndarray]) -> 
         TaskCheckFailed: An observation or reward after the snapshot differs.
     """
     half = len(actions) // 2
-    with declared() as going, declared() as restored:
+    going = task or declared()
+    try:
         world, calc = going.world, going.reward
         world.reset(seed=seed)
         commands = [going.preprocess.command(a) for a in actions]
@@ -199,17 +208,21 @@ def check_snapshot(declared: TaskSpec, seed: int, actions: list[np.ndarray]) -> 
         if state is None:
             return 0
         stored = unseal(seal(state, "check", 1), "check", 1, "world state", declared.name)
-        restored.world.reset(seed=seed)
-        restored.world.load_state(stored)
-        for k, command in enumerate(commands[half:], half + 1):
-            o1, o2 = world.step(command), restored.world.step(command)
-            for n in o1:
-                _require(
-                    np.array_equal(o1[n], o2[n]),
-                    f"obs({k})[{n!r}] differs after a snapshot at step {half} was loaded",
-                )
-            r1, r2 = calc.reward(o1), restored.reward.reward(o2)
-            _require(r1 == r2, f"reward({k}) differs after a snapshot was loaded: {r1} != {r2}")
+        with declared() as restored:
+            restored.world.reset(seed=seed)
+            restored.world.load_state(stored)
+            for k, command in enumerate(commands[half:], half + 1):
+                o1, o2 = world.step(command), restored.world.step(command)
+                for n in o1:
+                    _require(
+                        np.array_equal(o1[n], o2[n]),
+                        f"obs({k})[{n!r}] differs after a snapshot at step {half} was loaded",
+                    )
+                r1, r2 = calc.reward(o1), restored.reward.reward(o2)
+                _require(r1 == r2, f"reward({k}) differs after a snapshot: {r1} != {r2}")
+    finally:
+        if task is None:
+            going.close()
     return len(commands) - half
 
 
@@ -264,7 +277,7 @@ def check_task(name: str, seed: int = 0, steps: int = STEPS) -> int:
         [r for *_, r in reset_again] == [r for *_, r in first],
         "reset(seed) does not restart the trajectory",
     )
-    after_snapshot = check_snapshot(declared, seed, actions)
+    after_snapshot = check_snapshot(declared, seed, actions, task)
     task.close()
     task.close()  # idempotent
     return 3 * steps + after_snapshot
