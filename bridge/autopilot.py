@@ -80,8 +80,13 @@ RETRYABLE_REFUSALS = (
     "compass",
     "initialising",
     "initializing",
+    "not initialised",
+    "not initialized",
+    "inconsistent",
 )
-"""Lower-case pieces of STATUSTEXT refusals that go away by themselves as the autopilot settles."""
+"""Lower-case pieces of STATUSTEXT refusals that go away by themselves as the autopilot settles
+(ArduCopter SITL answers an arm in its first seconds with "Arm: System not initialised", then
+"Arm: Accels inconsistent" while its IMUs warm up)."""
 
 
 def estimator_ready(flags: int) -> bool:

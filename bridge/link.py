@@ -129,6 +129,8 @@ class MavLink:
         self._cond = threading.Condition()
         self._send_lock = threading.Lock()
         self._stop = threading.Event()
+        self._failures: set[str] = set()
+        """Ways (send, read) now failing: logged once, until they work again."""
         self.received: collections.Counter[str] = collections.Counter()
         self._threads = [
             threading.Thread(target=self._receive, name="mav-rx", daemon=True),
@@ -147,9 +149,28 @@ class MavLink:
     # --- sending ---------------------------------------------------------------------------
 
     def send(self, name: str, *args: object) -> None:
-        """Sends one message by pymavlink's `<name>_send` (one thread at a time)."""
+        """Sends one message by pymavlink's `<name>_send` (one thread at a time).
+
+        Raises:
+            LinkError: The message could not be written (the vehicle's end is gone).
+        """
         with self._send_lock:
-            getattr(self.conn.mav, f"{name}_send")(*args)
+            try:
+                getattr(self.conn.mav, f"{name}_send")(*args)
+            except (OSError, AttributeError) as e:  # pymavlink's TCP reconnect to a closed
+                # port fails with AttributeError (its socket is None by then)
+                self._failing("send", e)
+                raise LinkError(f"cannot send {name} to {self.address}: {e}") from None
+            self._failing("send", None)
+
+    def _failing(self, way: str, error: Exception | None) -> None:
+        """Logs the first failure of a way (send or read) and its recovery, not every retry."""
+        if error is not None and way not in self._failures:
+            self._failures.add(way)
+            self.log.warning("vehicle link %s failing: %s (retrying quietly)", way, error)
+        elif error is None and way in self._failures:
+            self._failures.discard(way)
+            self.log.info("vehicle link %s works again", way)
 
     def _heartbeat(self) -> None:
         while True:  # at once, then every period: over udpout the vehicle learns us from it
@@ -162,8 +183,8 @@ class MavLink:
                     0,
                     mavlink.MAV_STATE_ACTIVE,
                 )
-            except OSError as e:
-                self.log.warning("heartbeat not sent: %s", e)
+            except LinkError:
+                pass  # `send` logged it; the next beat tries again
             if self._stop.wait(GCS_HEARTBEAT_S):
                 return
 
@@ -227,11 +248,12 @@ class MavLink:
         while not self._stop.is_set():
             try:
                 msg = self.conn.recv_match(blocking=True, timeout=0.1)
-            except (OSError, ValueError) as e:
+            except (OSError, ValueError, AttributeError) as e:
                 if not self._stop.is_set():
-                    self.log.warning("vehicle link read failed: %s", e)
+                    self._failing("read", e)
                     time.sleep(0.1)
                 continue
+            self._failing("read", None)
             if msg is not None:
                 self._on_message(msg)
 
@@ -303,5 +325,8 @@ class MavLink:
         self._stop.set()
         for t in self._threads:
             t.join(timeout=2.0)
-        self.conn.close()
+        try:
+            self.conn.close()
+        except (OSError, AttributeError):  # pymavlink after a failed TCP reconnect: no socket
+            pass
         self.log.info("vehicle link closed")

@@ -137,6 +137,9 @@ class Vehicle:
         self.flavour: Flavour | None = None
         self._lock = threading.Lock()
         self._goal: np.ndarray | None = None
+        """Where the setpoint walks to: the agent's target, or the hold point."""
+        self._wanted: np.ndarray | None = None
+        """The agent's latest target, flown again once a hold clears."""
         self._setpoint: np.ndarray | None = None
         self._last_target = time.monotonic()
         self._agent_gone = False
@@ -328,7 +331,9 @@ class Vehicle:
         """Makes `target` (ENU, m) the goal; returns the goal flown to, or None if refused.
 
         A malformed target is rejected (logged and counted) and never reaches the vehicle; one
-        outside the geofence is clamped onto it. Each call tells the failsafe the agent lives.
+        outside the geofence is clamped onto it. Each call tells the failsafe the agent lives;
+        while the failsafe holds (a lost link, a vanished agent) the target is kept, and flown
+        only once the hold clears.
         """
         try:
             p = check_target(target)
@@ -339,7 +344,8 @@ class Vehicle:
         goal = self._fenced(p)
         with self._lock:
             self._last_target = time.monotonic()
-            if self.failsafe.state is not FailsafeState.LAND:
+            self._wanted = goal
+            if self.failsafe.state is FailsafeState.NORMAL:  # a hold lasts until cleared
                 self._goal = goal
         self._wake.set()
         return goal
@@ -379,8 +385,8 @@ class Vehicle:
             dt, last = now - last, now
             try:
                 self._stream_once(now, dt)
-            except (OSError, LinkError) as e:
-                self.log.warning("setpoint not sent: %s", e)
+            except LinkError:
+                pass  # the link logged it; the next setpoint tries again
 
     def _stream_once(self, now: float, dt: float) -> None:
         age = self.link.heartbeat_age()
@@ -420,8 +426,10 @@ class Vehicle:
     def _on_failsafe(self) -> None:
         """Called under the lock when the failsafe changes state."""
         state = self.failsafe.state
-        if state is FailsafeState.HOLD:
-            hold = self._fenced(self.link.state.position.copy())
+        if state is FailsafeState.HOLD:  # the setpoint stops where it is: the measured
+            # position may be stale (a lost downlink), and the vehicle tracks its setpoint
+            here = self.link.state.position if self._setpoint is None else self._setpoint
+            hold = self._fenced(here.copy())
             self._goal = hold
             self.log.warning(
                 "failsafe HOLD at %s: %s", np.round(hold, 2).tolist(), self.failsafe.reason
@@ -430,6 +438,8 @@ class Vehicle:
             self.log.warning("failsafe LAND: %s", self.failsafe.reason)
             threading.Thread(target=self._failsafe_land, name="failsafe-land", daemon=True).start()
         else:
+            if self._wanted is not None:
+                self._goal = self._wanted
             self.log.info("failsafe cleared: %s", self.failsafe.reason)
 
     def _failsafe_land(self) -> None:

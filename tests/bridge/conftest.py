@@ -1,11 +1,13 @@
-"""Fixtures of the bridge tests: the vehicle simulator as a real process on a free loopback port."""
+"""Fixtures of the bridge tests: the vehicle simulator as a real process on a free loopback port,
+and the real autopilots (ArduCopter and PX4 SITL), each in its own directory and instance."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import pytest
 from sim_procs import SimProcess
+from sitl_procs import ARDUCOPTER_ENV, PX4_ENV, ArduCopter, Px4Sih, sitl_binary
 
 
 @pytest.fixture
@@ -21,3 +23,28 @@ def vehicle_sim() -> Iterator[type[SimProcess]]:
     yield start  # type: ignore[misc]
     for sim in started:
         sim.stop()
+
+
+@pytest.fixture
+def arducopter(tmp_path) -> Iterator[Callable[..., ArduCopter]]:
+    """Starts ArduCopter SITL (`arducopter(("FS_GCS_ENABLE", 5))`), stopped by pid after."""
+    binary = sitl_binary(ARDUCOPTER_ENV, "arducopter")
+    started: list[ArduCopter] = []
+
+    def start(*params: tuple[str, float]) -> ArduCopter:
+        workdir = tmp_path / f"arducopter{len(started)}"
+        workdir.mkdir()
+        started.append(ArduCopter(binary, workdir, *params))
+        return started[-1]
+
+    yield start
+    for sitl in started:
+        sitl.stop()
+
+
+@pytest.fixture
+def px4(tmp_path) -> Iterator[Px4Sih]:
+    """PX4 SIH, started in a fresh directory and stopped by pid after."""
+    sitl = Px4Sih(sitl_binary(PX4_ENV, "px4-sitl-sih"), tmp_path)
+    yield sitl
+    sitl.stop()
