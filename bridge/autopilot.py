@@ -42,6 +42,24 @@ class Flavour(enum.Enum):
         return "LAND"
 
     @property
+    def telemetry(self) -> tuple[int, ...]:
+        """Messages to ask for with SET_MESSAGE_INTERVAL: only those this autopilot streams.
+
+        ArduPilot sends STATUSTEXT whatever is asked (and refuses an interval for it); PX4 has
+        no EKF_STATUS_REPORT (ArduPilot's) and refuses one for it. Both send
+        EXTENDED_SYS_STATE, whose landed state says when the vehicle is on the ground.
+        """
+        common = (
+            mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+            mavlink.MAVLINK_MSG_ID_ATTITUDE,
+            mavlink.MAVLINK_MSG_ID_SYS_STATUS,
+            mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+        )
+        if self is Flavour.ARDUPILOT:
+            return (*common, mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT)
+        return (*common, mavlink.MAVLINK_MSG_ID_STATUSTEXT)
+
+    @property
     def setpoints_before_mode(self) -> bool:
         """PX4 needs a setpoint stream before it accepts OFFBOARD; ArduPilot does not."""
         return self is Flavour.PX4

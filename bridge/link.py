@@ -76,6 +76,8 @@ class VehicleState:
     ekf_flags: int = 0
     ekf_at: float = 0.0
     battery_remaining: int = -1
+    landed_state: int = mavlink.MAV_LANDED_STATE_UNDEFINED
+    """From EXTENDED_SYS_STATE (UNDEFINED: the vehicle never said)."""
 
 
 def euler_to_quaternion(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -294,6 +296,8 @@ class MavLink:
             s.attitude = euler_to_quaternion(msg.roll, msg.pitch, msg.yaw)  # type: ignore[attr-defined]
         elif kind == "EKF_STATUS_REPORT":
             s.ekf_flags, s.ekf_at = int(msg.flags), now  # type: ignore[attr-defined]
+        elif kind == "EXTENDED_SYS_STATE":
+            s.landed_state = int(msg.landed_state)  # type: ignore[attr-defined]
         elif kind == "SYS_STATUS":
             s.battery_remaining = int(msg.battery_remaining)  # type: ignore[attr-defined]
         elif kind == "STATUSTEXT":

@@ -41,14 +41,6 @@ POSITION_ONLY = (
     | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 )
 """SET_POSITION_TARGET_LOCAL_NED type_mask: use x, y, z only."""
-TELEMETRY = (
-    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE,
-    mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT,
-    mavlink.MAVLINK_MSG_ID_SYS_STATUS,
-    mavlink.MAVLINK_MSG_ID_STATUSTEXT,
-)
-"""Messages asked for with SET_MESSAGE_INTERVAL: a fresh autopilot may send only heartbeats."""
 PX4_PRESTREAM_S = 1.0
 """Setpoints streamed before asking PX4 for OFFBOARD (it wants them flowing at > 2 Hz first)."""
 MODE_CONFIRM_S = 3.0
@@ -59,6 +51,14 @@ AIRBORNE_M = 0.3
 """Height above the EKF origin over which the vehicle is taken to be flying already."""
 AUTO_DISARM_S = 3.0
 """Wait on the ground for the autopilot's own disarm (its landing detector) before commanding it."""
+DISARM_RETRY_S = 0.5
+"""Pause before asking again to disarm when the autopilot has not detected its landing yet."""
+IN_AIR = (
+    mavlink.MAV_LANDED_STATE_IN_AIR,
+    mavlink.MAV_LANDED_STATE_TAKEOFF,
+    mavlink.MAV_LANDED_STATE_LANDING,
+)
+"""EXTENDED_SYS_STATE landed states of a vehicle that is flying."""
 POSITION_FRESH_S = 1.0
 """Age under which a LOCAL_POSITION_NED still counts as the vehicle's position."""
 
@@ -186,7 +186,7 @@ class Vehicle:
             link.wait_heartbeat(cfg.connect_timeout_s)
             self.flavour = flavour_of(link.state.autopilot)
             self.log.info("start-up: %s vehicle, asking for telemetry", self.flavour.value)
-            for message_id in TELEMETRY:
+            for message_id in self.flavour.telemetry:
                 rate = 1.0 if message_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS else cfg.telemetry_hz
                 try:
                     link.request_interval(message_id, rate)
@@ -264,7 +264,7 @@ class Vehicle:
     def _take_off(self, altitude: float) -> None:
         here = self.link.state.position.copy()
         above = np.array([here[0], here[1], altitude])
-        if here[2] > AIRBORNE_M:  # a restarted bridge finds the vehicle flying: fly on from here
+        if self._airborne():  # a restarted bridge finds the vehicle flying: fly on from here
             self.log.info("start-up: already airborne at %.2f m, no take-off", here[2])
             self._set_setpoint(here)
             return
@@ -310,6 +310,20 @@ class Vehicle:
             if self.link.heartbeat_age() > self.cfg.link_timeout_s:
                 raise LinkError(f"vehicle link silent for {self.link.heartbeat_age():.1f} s")
             time.sleep(0.02)
+
+    def _airborne(self) -> bool:
+        """In the air by the autopilot's landed state, or else by height."""
+        s = self.link.state
+        if s.landed_state != mavlink.MAV_LANDED_STATE_UNDEFINED:
+            return s.landed_state in IN_AIR
+        return s.position[2] > AIRBORNE_M
+
+    def _on_ground(self) -> bool:
+        """On the ground by the autopilot's landed state, or else by height."""
+        s = self.link.state
+        if s.landed_state != mavlink.MAV_LANDED_STATE_UNDEFINED:
+            return s.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND
+        return s.position[2] < LANDED_ALTITUDE_M
 
     def _near(self, p: np.ndarray) -> bool:
         return float(np.linalg.norm(self.link.state.position - p)) < self.cfg.arrive_m
@@ -466,19 +480,37 @@ class Vehicle:
             if s.armed and s.mode != "LAND":
                 self.log.info("landing")
                 self.set_mode("LAND")
-            self._wait(lambda: not s.armed or s.position[2] < LANDED_ALTITUDE_M, "land")
+            self._wait(lambda: not s.armed or self._on_ground(), "land")
             if s.armed:  # on the ground: the autopilot disarms by itself, or we do
-                self._wait(lambda: s.position[2] < LANDED_ALTITUDE_M, "touch down")
                 deadline = time.monotonic() + AUTO_DISARM_S
                 while s.armed and time.monotonic() < deadline:
                     time.sleep(0.05)
             if s.armed:
-                self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
-                self._wait(lambda: not s.armed, "disarm", MODE_CONFIRM_S)
+                self._disarm()
             self.landed = True
             self.log.info("landed and disarmed")
         except (LinkError, CommandFailed, StartupError) as e:
             self.log.error("landing did not finish: %s (land the vehicle by hand)", e)
+
+    def _disarm(self) -> None:
+        """Disarms on the ground, asking again while the autopilot says it has not landed yet.
+
+        PX4's land detector needs seconds after touch-down ("Disarming denied: not landed").
+        """
+        deadline = time.monotonic() + self.cfg.flight_timeout_s
+        while True:
+            try:
+                self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+                break
+            except CommandFailed as e:
+                if e.result != mavlink.MAV_RESULT_TEMPORARILY_REJECTED:
+                    raise
+                if time.monotonic() > deadline:
+                    raise
+                if not self.link.state.armed:  # it disarmed by itself meanwhile
+                    return
+                time.sleep(DISARM_RETRY_S)
+        self._wait(lambda: not self.link.state.armed, "disarm", MODE_CONFIRM_S)
 
     def stats(self) -> dict[str, Any]:
         """The bridge's numbers for the world's stats."""

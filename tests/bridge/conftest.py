@@ -43,8 +43,17 @@ def arducopter(tmp_path) -> Iterator[Callable[..., ArduCopter]]:
 
 
 @pytest.fixture
-def px4(tmp_path) -> Iterator[Px4Sih]:
-    """PX4 SIH, started in a fresh directory and stopped by pid after."""
-    sitl = Px4Sih(sitl_binary(PX4_ENV, "px4-sitl-sih"), tmp_path)
-    yield sitl
-    sitl.stop()
+def px4(tmp_path) -> Iterator[Callable[[], Px4Sih]]:
+    """Starts PX4 SIH (`px4()`), each in a fresh directory, stopped by pid after."""
+    folder = sitl_binary(PX4_ENV, "px4-sitl-sih")
+    started: list[Px4Sih] = []
+
+    def start() -> Px4Sih:
+        workdir = tmp_path / f"px4-{len(started)}"
+        workdir.mkdir()
+        started.append(Px4Sih(folder, workdir))
+        return started[-1]
+
+    yield start
+    for sitl in started:
+        sitl.stop()

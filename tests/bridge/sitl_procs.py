@@ -4,8 +4,8 @@ Each autopilot comes from an environment variable (`BECCA_ARDUCOPTER`: the `ardu
 binary; `BECCA_PX4_SIH`: the `px4-sitl-sih` folder) or else from `../shared/sitl/` beside the
 checkout; `sitl_binary` skips the test with the variable's name when neither exists. Every
 test starts its own autopilot in a fresh temporary directory with an instance number no other
-test (or other pytest process on the machine) holds: numbers are drawn per process from its
-pid and xdist worker, and one whose ports are taken is passed over. `Observer` is a second
+test (or other pytest process on the machine) holds: each process starts its search at a place
+set by its pid and xdist worker, and a number whose ports are taken is passed over. `Observer` is a second
 MAVLink link to the vehicle (ArduCopter's SERIAL1), never a ground station, so it shows what
 the autopilot itself reports without taking part in its GCS failsafe.
 """
@@ -26,10 +26,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from sim_procs import ROOT, Proc
 
+from bridge.frames import ned_to_enu
 from bridge.mav import mavlink, mavutil
+from bridge.vehicle import Vehicle, VehicleConfig
+from world_procs.vehicle.mavlink3d import grid_fence
 
 SHARED_SITL = ROOT.parent / "shared" / "sitl"
 """Where CI and this machine keep the autopilots (`../shared/sitl` of the checkout)."""
@@ -43,12 +47,13 @@ ARDUCOPTER_BASE_PORT = 5760
 """SERIAL0 of instance 0; instance N shifts every port by 10 N."""
 PX4_OFFBOARD_PORT = 14540
 """PX4 instance N sends its offboard link to 127.0.0.1:(14540 + N)."""
-PX4_FIRST_INSTANCE = 11
-"""PX4 instances start above 10: 14540 + 10 is the GCS port every PX4 instance sends to."""
-INSTANCES_PER_PROCESS = 8
-"""Instance numbers one pytest process may hold over its run (a block per process)."""
-BLOCKS = 8
-"""Blocks of instance numbers (ArduCopter's ports reach 5760 + 10 * 64 + 3)."""
+PX4_LOCAL_PORT = 14580
+"""PX4 instance N receives its offboard link on (14580 + N)."""
+PX4_INSTANCES = range(1, 10)
+"""PX4 instances above 9 all send their offboard link to 14549 (its px4-rc.mavlink), so only
+1 to 9 have a port of their own (0 is left to people's own runs)."""
+ARDUCOPTER_INSTANCES = range(10, 60)
+"""ArduCopter instances (TCP 5860 to 6353), clear of the usual 0."""
 STOP_S = 10.0
 """Wait after SIGTERM before SIGKILL."""
 
@@ -76,21 +81,20 @@ def _free(port: int, kind: int) -> bool:
     return True
 
 
-def instance_number(ports: Callable[[int], list[tuple[int, int]]], first: int = 0) -> int:
-    """An instance number whose ports are all free, from this process's own block.
+def instance_number(ports: Callable[[int], list[tuple[int, int]]], candidates: range) -> int:
+    """An instance number whose ports are all free, each process starting at its own place.
 
     Args:
         ports: The (port, socket kind) pairs instance N opens.
-        first: The lowest number to hand out.
+        candidates: The numbers to hand out.
     """
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw")
-    block = (os.getpid() + int(worker or 0)) % BLOCKS
-    for _ in range(INSTANCES_PER_PROCESS * BLOCKS):
-        n = first + block * INSTANCES_PER_PROCESS + next(_counter) % INSTANCES_PER_PROCESS
+    start = os.getpid() * 7 + int(worker or 0) * 3 + next(_counter)
+    for k in range(len(candidates)):
+        n = candidates[(start + k) % len(candidates)]
         if all(_free(p, kind) for p, kind in ports(n)):
             return n
-        block = (block + 1) % BLOCKS
-    raise RuntimeError("no SITL instance number with free ports")
+    raise RuntimeError(f"no SITL instance number in {candidates} has its ports free")
 
 
 class SitlProcess(Proc):
@@ -116,7 +120,8 @@ class ArduCopter(SitlProcess):
     def __init__(self, binary: Path, workdir: Path, *params: tuple[str, float]) -> None:
         """Starts it; `params` are written to a second defaults file (e.g. FS_GCS_ENABLE)."""
         self.n = instance_number(
-            lambda n: [(ARDUCOPTER_BASE_PORT + 10 * n + k, socket.SOCK_STREAM) for k in (0, 2, 3)]
+            lambda n: [(ARDUCOPTER_BASE_PORT + 10 * n + k, socket.SOCK_STREAM) for k in (0, 2, 3)],
+            ARDUCOPTER_INSTANCES,
         )
         self.serial0 = f"tcp:127.0.0.1:{ARDUCOPTER_BASE_PORT + 10 * self.n}"
         self.serial1 = f"tcp:127.0.0.1:{ARDUCOPTER_BASE_PORT + 10 * self.n + 2}"
@@ -144,7 +149,7 @@ class Px4Sih(SitlProcess):
                 (PX4_OFFBOARD_PORT + n, socket.SOCK_DGRAM),
                 (PX4_OFFBOARD_PORT + 40 + n, socket.SOCK_DGRAM),
             ],  # fmt: skip
-            PX4_FIRST_INSTANCE,
+            PX4_INSTANCES,
         )
         self.address = f"udpin:0.0.0.0:{PX4_OFFBOARD_PORT + self.n}"
         tree = _px4_tree(folder, workdir / "px4")
@@ -184,21 +189,31 @@ class Report:
 
 
 class Observer:
-    """A second MAVLink link to the vehicle that records what the autopilot reports.
+    """A MAVLink link to the vehicle that records what the autopilot reports.
 
-    It never sends a heartbeat and uses a system id that is not the ground station's
-    (SYSID_MYGCS, 255), so the autopilot's GCS failsafe does not count it.
+    On its own link (ArduCopter's SERIAL1) it never sends a heartbeat and uses a system id that
+    is not the ground station's (SYSID_MYGCS, 255), so the autopilot's GCS failsafe does not
+    count it. `Observer.on(conn)` records from a link the bridge holds instead (PX4's offboard
+    link is its only private one), by pymavlink's message hook.
     """
 
     SYSTEM = 250
 
-    def __init__(self, address: str, rates_hz: dict[int, float]) -> None:
-        """Connects, asks for each message id at its rate (simulated Hz), and starts recording."""
-        self.conn = mavutil.mavlink_connection(address, source_system=self.SYSTEM)
-        if self.conn.wait_heartbeat(timeout=30) is None:
-            raise AssertionError(f"no heartbeat on the second link {address}")
+    def __init__(self, address: str | None, rates_hz: dict[int, float], conn: Any = None) -> None:
+        """Connects to `address`, asks for each message id at its rate (simulated Hz), records."""
         self.seen: collections.defaultdict[str, list[Report]] = collections.defaultdict(list)
         self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        if conn is not None:
+            self.conn, self._owned = conn, False
+            conn.message_hooks.append(lambda _conn, msg: self._record(msg))
+            return
+        self.conn, self._owned = (
+            mavutil.mavlink_connection(address, source_system=self.SYSTEM),
+            True,
+        )
+        if self.conn.wait_heartbeat(timeout=30) is None:
+            raise AssertionError(f"no heartbeat on the second link {address}")
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
         for message_id, hz in rates_hz.items():
@@ -207,11 +222,20 @@ class Observer:
                 mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message_id, 1e6 / hz, 0, 0, 0, 0, 0,
             )  # fmt: skip
 
+    @classmethod
+    def on(cls, conn: Any) -> Observer:
+        """Records every message `conn` (a pymavlink connection in use) receives."""
+        return cls(None, {}, conn)
+
+    def _record(self, msg: Any) -> None:
+        if msg.get_type() != "BAD_DATA" and msg.get_srcComponent() == 1:  # the autopilot's
+            self.seen[msg.get_type()].append(Report(time.monotonic(), msg))
+
     def _read(self) -> None:
         while not self._stop.is_set():
             msg = self.conn.recv_match(blocking=True, timeout=0.1)
             if msg is not None and msg.get_srcSystem() == self.conn.target_system:
-                self.seen[msg.get_type()].append(Report(time.monotonic(), msg))
+                self._record(msg)
 
     def set_param(self, name: str, value: float) -> None:
         """Sets an autopilot parameter over this link and waits until it reads back."""
@@ -248,7 +272,73 @@ class Observer:
         return time.monotonic()
 
     def close(self) -> None:
-        """Stops recording and closes the link."""
+        """Stops recording and closes its own link."""
         self._stop.set()
-        self._thread.join(timeout=2)
-        self.conn.close()
+        if self._thread is not None:
+            self._thread.join(timeout=2)
+        if self._owned:
+            self.conn.close()
+
+
+# --- judging a flight on the autopilot's own reports -----------------------------------------
+
+
+def config(address: str, **overrides: float) -> VehicleConfig:
+    """The bridge as mavlink3d sets it up, with quick failsafes."""
+    low, high = grid_fence()
+    return VehicleConfig(
+        address=address, geofence_low=low, geofence_high=high,
+        **({"agent_timeout_s": 1.0, "land_after_s": 2.0, "link_timeout_s": 1.0} | overrides),
+    )  # fmt: skip
+
+
+def target_of(msg: Any) -> np.ndarray:
+    """The autopilot's position target, ENU."""
+    return ned_to_enu(np.array([msg.x, msg.y, msg.z]))
+
+
+def target_changes(obs: Observer, after: float, before: float = float("inf")) -> list[float]:
+    """Times at which the autopilot's target moved (one per setpoint while it walks)."""
+    reports = [r for r in list(obs.seen["POSITION_TARGET_LOCAL_NED"]) if after < r.at < before]
+    return [
+        b.at
+        for a, b in zip(reports, reports[1:], strict=False)
+        if np.linalg.norm(target_of(a.msg) - target_of(b.msg)) > 1e-4
+    ]
+
+
+def position(obs: Observer) -> np.ndarray:
+    """The vehicle's last reported position, ENU."""
+    m = obs.seen["LOCAL_POSITION_NED"][-1].msg
+    return ned_to_enu(np.array([m.x, m.y, m.z]))
+
+
+def wait_at(obs: Observer, p: np.ndarray, what: str, within_m: float = 0.25) -> float:
+    """Waits until the vehicle reports itself within `within_m` of `p`."""
+    return obs.wait(lambda: np.linalg.norm(position(obs) - p) < within_m, what, 30)
+
+
+def wait_mode(obs: Observer, mode: str, after: float) -> float:
+    """When the autopilot's heartbeat first showed `mode` after `after`."""
+    obs.wait(lambda: obs.mode() == mode, f"mode {mode}", 30)
+    return obs.first("HEARTBEAT", lambda m: mavutil.mode_string_v10(m) == mode, after)
+
+
+def wait_disarmed(obs: Observer) -> None:
+    """Waits until the autopilot's heartbeat shows it disarmed."""
+    obs.wait(
+        lambda: not obs.seen["HEARTBEAT"][-1].msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED,
+        "disarmed after landing",
+        60,
+    )
+
+
+def hold_and_land(
+    obs: Observer, silence_at: float, vehicle: Vehicle, land: str = "LAND"
+) -> tuple[float, float]:
+    """(silence to hold, hold to LAND) seen in the autopilot's target and heartbeat."""
+    landed = wait_mode(obs, land, silence_at)
+    changes = target_changes(obs, silence_at, landed)
+    hold = changes[-1] if changes else silence_at
+    assert vehicle.failsafe.state.value == "land"
+    return hold - silence_at, landed - hold

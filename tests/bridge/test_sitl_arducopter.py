@@ -15,14 +15,23 @@ import time
 import numpy as np
 import pytest
 from link_cutter import LinkCutter
-from sitl_procs import Observer
+from sitl_procs import (
+    Observer,
+    config,
+    hold_and_land,
+    position,
+    target_changes,
+    target_of,
+    wait_at,
+    wait_disarmed,
+    wait_mode,
+)
 
 from bridge.autopilot import retryable
 from bridge.frames import ned_to_enu
 from bridge.link import CommandFailed, MavLink
 from bridge.mav import mavlink
-from bridge.vehicle import Vehicle, VehicleConfig
-from world_procs.vehicle.mavlink3d import grid_fence
+from bridge.vehicle import Vehicle
 
 pytestmark = pytest.mark.slow
 
@@ -51,60 +60,6 @@ def report(what: str, seconds: float) -> None:
     print(line)
 
 
-def config(address: str, **overrides: float) -> VehicleConfig:
-    """The bridge as mavlink3d sets it up, with quick failsafes."""
-    low, high = grid_fence()
-    return VehicleConfig(
-        address=address, geofence_low=low, geofence_high=high,
-        **({"agent_timeout_s": 1.0, "land_after_s": 2.0, "link_timeout_s": 1.0} | overrides),
-    )  # fmt: skip
-
-
-def target_of(msg) -> np.ndarray:
-    """The autopilot's position target, ENU."""
-    return ned_to_enu(np.array([msg.x, msg.y, msg.z]))
-
-
-def target_changes(obs: Observer, after: float, before: float = float("inf")) -> list[float]:
-    """Times at which the autopilot's target moved (one per setpoint while it walks)."""
-    reports = [r for r in list(obs.seen["POSITION_TARGET_LOCAL_NED"]) if after < r.at < before]
-    return [
-        b.at
-        for a, b in zip(reports, reports[1:], strict=False)
-        if np.linalg.norm(target_of(a.msg) - target_of(b.msg)) > 1e-4
-    ]
-
-
-def position(obs: Observer) -> np.ndarray:
-    """The vehicle's last reported position, ENU."""
-    m = obs.seen["LOCAL_POSITION_NED"][-1].msg
-    return ned_to_enu(np.array([m.x, m.y, m.z]))
-
-
-def wait_at(obs: Observer, p: np.ndarray, what: str, within_m: float = 0.25) -> float:
-    return obs.wait(lambda: np.linalg.norm(position(obs) - p) < within_m, what, 30)
-
-
-def wait_mode(obs: Observer, mode: str, after: float) -> float:
-    """When the autopilot's heartbeat first showed `mode` after `after`."""
-    obs.wait(lambda: obs.mode() == mode, f"mode {mode}", 30)
-    return obs.first("HEARTBEAT", lambda m: obs_mode(m) == mode, after)
-
-
-def obs_mode(msg) -> str:
-    from bridge.mav import mavutil
-
-    return mavutil.mode_string_v10(msg)
-
-
-def wait_disarmed(obs: Observer) -> None:
-    obs.wait(
-        lambda: not obs.seen["HEARTBEAT"][-1].msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED,
-        "disarmed after landing",
-        60,
-    )
-
-
 def fly(address: str, serial1: str, **overrides: float) -> tuple[Vehicle, Observer, float]:
     """A vehicle through the bridge, started and hovering at the lowest layer; its start-up time."""
     vehicle = Vehicle(config(address, **overrides))
@@ -113,15 +68,6 @@ def fly(address: str, serial1: str, **overrides: float) -> tuple[Vehicle, Observ
     obs = Observer(serial1, RATES_HZ)
     vehicle.start(TAKEOFF_M)
     return vehicle, obs, t0
-
-
-def hold_and_land(obs: Observer, silence_at: float, vehicle: Vehicle) -> tuple[float, float]:
-    """(silence to hold, hold to LAND) seen in the autopilot's target and heartbeat."""
-    landed = wait_mode(obs, LAND_MODE, silence_at)
-    changes = target_changes(obs, silence_at, landed)
-    hold = changes[-1] if changes else silence_at
-    assert vehicle.failsafe.state.value == "land"
-    return hold - silence_at, landed - hold
 
 
 def test_start_up_setpoints_fence_and_agent_silence(arducopter, caplog):
