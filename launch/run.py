@@ -27,6 +27,10 @@ __all__ = ["Launch", "Run", "format_summary"]
 HARDWARE_READY_TIMEOUT_S = 180.0
 """Default wait for a hardware run's processes: the world announces itself once its vehicle
 is in the air (an autopilot's estimator alone may take a minute after boot)."""
+HARDWARE_STOP_TIMEOUT_S = 60.0
+"""Grace for a hardware run's world process to land and disarm after `stop` before it is
+terminated (PX4 SIH takes about 10 s from the lowest layer to disarmed; the bridge's flight
+timeout is 30 s)."""
 MACHINES_READY_TIMEOUT_S = 120.0
 """Default wait for every process across machines: people start the machines one by one."""
 
@@ -251,6 +255,10 @@ def supervise(
         cfg.ready_timeout_s = ready_timeout_s
     elif machine is not None:
         cfg.ready_timeout_s = MACHINES_READY_TIMEOUT_S
+    from world_procs.registry import HARDWARE_TASKS
+
+    if spec.task in HARDWARE_TASKS:
+        cfg.stop_timeout_s = HARDWARE_STOP_TIMEOUT_S
     # a service manager, ssh or `kill` stops a launcher with SIGTERM: stop its processes as on
     # Ctrl-C instead of leaving them running as orphans
     signal.signal(signal.SIGTERM, _interrupt)

@@ -2,7 +2,8 @@
 
 Each autopilot comes from an environment variable (`BECCA_ARDUCOPTER`: the `arducopter`
 binary; `BECCA_PX4_SIH`: the `px4-sitl-sih` folder) or else from `../shared/sitl/` beside the
-checkout; `sitl_binary` skips the test with the variable's name when neither exists. Every
+checkout; `sitl_binary` skips the test with the variable's name when neither exists (fails
+it instead under `BECCA_SITL_REQUIRED`, as in CI). Every
 test starts its own autopilot in a fresh temporary directory with an instance number no other
 test (or other pytest process on the machine) holds: each process starts its search at a place
 set by its pid and xdist worker, and a number whose ports are taken is passed over. `Observer` is a second
@@ -39,10 +40,13 @@ SHARED_SITL = ROOT.parent / "shared" / "sitl"
 """Where CI and this machine keep the autopilots (`../shared/sitl` of the checkout)."""
 ARDUCOPTER_ENV = "BECCA_ARDUCOPTER"
 PX4_ENV = "BECCA_PX4_SIH"
+REQUIRED_ENV = "BECCA_SITL_REQUIRED"
+"""Set (as .ci/run does) to fail rather than skip when an autopilot is missing."""
 ARDUCOPTER_SPEEDUP = 10
-"""Simulated seconds per wall second. Our GCS heartbeat (1 Hz wall) and telemetry requests
-are in wall and simulated time respectively, so a higher speed-up would starve the bridge of
-position reports (20 Hz simulated) and trip ArduPilot's GCS timeout (5 s simulated)."""
+"""Simulated seconds per wall second: the estimator is ready about 3 s after start. The
+bridge's timers are wall-clock and still fit: ArduPilot's telemetry (asked in simulated Hz)
+comes 10 times as often, and its GCS failsafe (off in copter.parm) sees our 1 Hz heartbeat
+as one every 10 simulated seconds, which the GCS failsafe test allows for."""
 ARDUCOPTER_BASE_PORT = 5760
 """SERIAL0 of instance 0; instance N shifts every port by 10 N."""
 PX4_OFFBOARD_PORT = 14540
@@ -65,10 +69,12 @@ def sitl_binary(env: str, name: str) -> Path:
     given = os.environ.get(env)
     path = Path(given) if given else SHARED_SITL / name
     if not path.exists():
-        pytest.skip(
-            f"no {name} SITL: set {env} to it, or put it at {SHARED_SITL / name}"
-            + (f" ({env}={given} does not exist)" if given else "")
+        why = f"no {name} SITL: set {env} to it, or put it at {SHARED_SITL / name}" + (
+            f" ({env}={given} does not exist)" if given else ""
         )
+        if os.environ.get(REQUIRED_ENV):  # CI: a missing autopilot is a failure, not a skip
+            pytest.fail(why)
+        pytest.skip(why)
     return path
 
 
