@@ -153,7 +153,7 @@ class Px4Sih(SitlProcess):
         self.n = instance_number(
             lambda n: [
                 (PX4_OFFBOARD_PORT + n, socket.SOCK_DGRAM),
-                (PX4_OFFBOARD_PORT + 40 + n, socket.SOCK_DGRAM),
+                (PX4_LOCAL_PORT + n, socket.SOCK_DGRAM),
             ],  # fmt: skip
             PX4_INSTANCES,
         )
@@ -251,7 +251,7 @@ class Observer:
         )  # fmt: skip
         self.wait(
             lambda: any(
-                r.msg.param_id == name and abs(r.msg.param_value - value) < 1e-6  # type: ignore[attr-defined]
+                r.msg.param_id == name and abs(r.msg.param_value - value) < 1e-6
                 for r in self.seen["PARAM_VALUE"]
             ),
             f"{name} = {value}",

@@ -47,21 +47,21 @@ SLACK_S = 1.5
 FENCE_SLACK_M = 0.3
 """How far past the geofence a position may overshoot (the autopilot's own tracking error)."""
 LAND_MODE = "LAND"
+"""ArduCopter's mode for the bridge's failsafe landing and for FS_GCS_ENABLE 5."""
 EARLY_ARMS = 3
 """Arming tries before the estimator is ready: each refusal must be one the bridge retries."""
 EARLY_ARM_GAP_S = 0.5
-PRINTS: list[str] = []
+"""Pause between them, so they meet the autopilot at different stages of its boot."""
 
 
 def report(what: str, seconds: float) -> None:
     """Prints one measured time (pytest -s shows them)."""
-    line = f"ArduCopter SITL: {what}: {seconds:.2f} s"
-    PRINTS.append(line)
-    print(line)
+    print(f"ArduCopter SITL: {what}: {seconds:.3f} s")
 
 
 def fly(address: str, serial1: str, **overrides: float) -> tuple[Vehicle, Observer, float]:
-    """A vehicle through the bridge, started and hovering at the lowest layer; its start-up time."""
+    """A vehicle through the bridge, started and hovering at the lowest layer; the second link;
+    and the time the bridge was started."""
     vehicle = Vehicle(config(address, **overrides))
     t0 = time.monotonic()
     vehicle.link.wait_heartbeat(30)  # SERIAL1 opens once SERIAL0 has its client

@@ -143,7 +143,7 @@ def world_process(address: str, *args: str) -> Proc:
     )  # fmt: skip
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 def test_a_signal_in_flight_lands_and_disarms_arducopter(arducopter, sig):
     sitl = arducopter()
     world = world_process(sitl.serial0)
