@@ -39,6 +39,9 @@ ARDUCOPTER_STEPS, ARDUCOPTER_PERIOD = "30", "0.5"
 """A run on ArduCopter (10x): 30 steps of 0.5 s, time to fly a cell each."""
 PX4_STEPS, PX4_PERIOD = "20", "1"
 """A run on PX4 (real time only): 20 steps of 1 s."""
+SLACK_S = 1.5
+"""Allowance on a loaded machine for a failsafe's time on top of its setting."""
+ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 TAKEOFF_M = 1.0
 """The grid's lowest layer."""
 RUN_TIMEOUT_S = 150.0
@@ -183,13 +186,18 @@ def test_sim_trained_agent_flies_px4_and_px4_lands_when_its_agent_falls_silent(p
     vehicle = Vehicle(config(sitls[-1].address, link_timeout_s=3.0))  # PX4 beats at 1 Hz
     obs = Observer.on(vehicle.link.conn)
     with vehicle:
+        t0 = time.monotonic()
         vehicle.start(TAKEOFF_M)
+        armed = obs.first("HEARTBEAT", lambda m: bool(m.base_mode & ARMED), t0)
+        print(f"PX4 SITL: start-up to armed: {armed - t0:.2f} s; to hovering over the first"
+              f" cell: {time.monotonic() - t0:.2f} s")  # fmt: skip
         vehicle.expect_agent()
         silent = time.monotonic()
         held = obs.wait(lambda: vehicle.failsafe.state is FailsafeState.HOLD, "a hold", 30)
         land_at = wait_mode(obs, "LAND", silent)
         to_hold, to_land = held - silent, land_at - held
         print(f"PX4 SITL: agent silence to hold: {to_hold:.2f} s; hold to LAND: {to_land:.2f} s")
-        assert vehicle.cfg.agent_timeout_s - 0.2 < to_hold < vehicle.cfg.agent_timeout_s + 1.5
-        assert vehicle.cfg.land_after_s - 0.2 < to_land < vehicle.cfg.land_after_s + 1.5
+        assert vehicle.cfg.agent_timeout_s - 0.2 < to_hold < vehicle.cfg.agent_timeout_s + SLACK_S
+        # PX4's heartbeat comes at 1 Hz: its LAND shows up to a second after it was set
+        assert vehicle.cfg.land_after_s - 0.2 < to_land < vehicle.cfg.land_after_s + SLACK_S + 1
         wait_disarmed(obs)
