@@ -41,14 +41,6 @@ POSITION_ONLY = (
     | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 )
 """SET_POSITION_TARGET_LOCAL_NED type_mask: use x, y, z only."""
-TELEMETRY = (
-    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE,
-    mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT,
-    mavlink.MAVLINK_MSG_ID_SYS_STATUS,
-    mavlink.MAVLINK_MSG_ID_STATUSTEXT,
-)
-"""Messages asked for with SET_MESSAGE_INTERVAL: a fresh autopilot may send only heartbeats."""
 PX4_PRESTREAM_S = 1.0
 """Setpoints streamed before asking PX4 for OFFBOARD (it wants them flowing at > 2 Hz first)."""
 MODE_CONFIRM_S = 3.0
@@ -59,6 +51,14 @@ AIRBORNE_M = 0.3
 """Height above the EKF origin over which the vehicle is taken to be flying already."""
 AUTO_DISARM_S = 3.0
 """Wait on the ground for the autopilot's own disarm (its landing detector) before commanding it."""
+DISARM_RETRY_S = 0.5
+"""Pause before asking again to disarm when the autopilot has not detected its landing yet."""
+IN_AIR = (
+    mavlink.MAV_LANDED_STATE_IN_AIR,
+    mavlink.MAV_LANDED_STATE_TAKEOFF,
+    mavlink.MAV_LANDED_STATE_LANDING,
+)
+"""EXTENDED_SYS_STATE landed states of a vehicle that is flying."""
 POSITION_FRESH_S = 1.0
 """Age under which a LOCAL_POSITION_NED still counts as the vehicle's position."""
 
@@ -137,6 +137,9 @@ class Vehicle:
         self.flavour: Flavour | None = None
         self._lock = threading.Lock()
         self._goal: np.ndarray | None = None
+        """Where the setpoint walks to: the agent's target, or the hold point."""
+        self._wanted: np.ndarray | None = None
+        """The agent's latest target, flown again once a hold clears."""
         self._setpoint: np.ndarray | None = None
         self._last_target = time.monotonic()
         self._agent_gone = False
@@ -183,7 +186,7 @@ class Vehicle:
             link.wait_heartbeat(cfg.connect_timeout_s)
             self.flavour = flavour_of(link.state.autopilot)
             self.log.info("start-up: %s vehicle, asking for telemetry", self.flavour.value)
-            for message_id in TELEMETRY:
+            for message_id in self.flavour.telemetry:
                 rate = 1.0 if message_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS else cfg.telemetry_hz
                 try:
                     link.request_interval(message_id, rate)
@@ -261,7 +264,7 @@ class Vehicle:
     def _take_off(self, altitude: float) -> None:
         here = self.link.state.position.copy()
         above = np.array([here[0], here[1], altitude])
-        if here[2] > AIRBORNE_M:  # a restarted bridge finds the vehicle flying: fly on from here
+        if self._airborne():  # a restarted bridge finds the vehicle flying: fly on from here
             self.log.info("start-up: already airborne at %.2f m, no take-off", here[2])
             self._set_setpoint(here)
             return
@@ -308,6 +311,20 @@ class Vehicle:
                 raise LinkError(f"vehicle link silent for {self.link.heartbeat_age():.1f} s")
             time.sleep(0.02)
 
+    def _airborne(self) -> bool:
+        """In the air by the autopilot's landed state, or else by height."""
+        s = self.link.state
+        if s.landed_state != mavlink.MAV_LANDED_STATE_UNDEFINED:
+            return s.landed_state in IN_AIR
+        return s.position[2] > AIRBORNE_M
+
+    def _on_ground(self) -> bool:
+        """On the ground by the autopilot's landed state, or else by height."""
+        s = self.link.state
+        if s.landed_state != mavlink.MAV_LANDED_STATE_UNDEFINED:
+            return s.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND
+        return s.position[2] < LANDED_ALTITUDE_M
+
     def _near(self, p: np.ndarray) -> bool:
         return float(np.linalg.norm(self.link.state.position - p)) < self.cfg.arrive_m
 
@@ -328,7 +345,9 @@ class Vehicle:
         """Makes `target` (ENU, m) the goal; returns the goal flown to, or None if refused.
 
         A malformed target is rejected (logged and counted) and never reaches the vehicle; one
-        outside the geofence is clamped onto it. Each call tells the failsafe the agent lives.
+        outside the geofence is clamped onto it. Each call tells the failsafe the agent lives;
+        while the failsafe holds (a lost link, a vanished agent) the target is kept, and flown
+        only once the hold clears.
         """
         try:
             p = check_target(target)
@@ -339,7 +358,8 @@ class Vehicle:
         goal = self._fenced(p)
         with self._lock:
             self._last_target = time.monotonic()
-            if self.failsafe.state is not FailsafeState.LAND:
+            self._wanted = goal
+            if self.failsafe.state is FailsafeState.NORMAL:  # a hold lasts until cleared
                 self._goal = goal
         self._wake.set()
         return goal
@@ -379,8 +399,8 @@ class Vehicle:
             dt, last = now - last, now
             try:
                 self._stream_once(now, dt)
-            except (OSError, LinkError) as e:
-                self.log.warning("setpoint not sent: %s", e)
+            except LinkError:
+                pass  # the link logged it; the next setpoint tries again
 
     def _stream_once(self, now: float, dt: float) -> None:
         age = self.link.heartbeat_age()
@@ -420,8 +440,10 @@ class Vehicle:
     def _on_failsafe(self) -> None:
         """Called under the lock when the failsafe changes state."""
         state = self.failsafe.state
-        if state is FailsafeState.HOLD:
-            hold = self._fenced(self.link.state.position.copy())
+        if state is FailsafeState.HOLD:  # the setpoint stops where it is: the measured
+            # position may be stale (a lost downlink), and the vehicle tracks its setpoint
+            here = self.link.state.position if self._setpoint is None else self._setpoint
+            hold = self._fenced(here.copy())
             self._goal = hold
             self.log.warning(
                 "failsafe HOLD at %s: %s", np.round(hold, 2).tolist(), self.failsafe.reason
@@ -430,6 +452,8 @@ class Vehicle:
             self.log.warning("failsafe LAND: %s", self.failsafe.reason)
             threading.Thread(target=self._failsafe_land, name="failsafe-land", daemon=True).start()
         else:
+            if self._wanted is not None:
+                self._goal = self._wanted
             self.log.info("failsafe cleared: %s", self.failsafe.reason)
 
     def _failsafe_land(self) -> None:
@@ -456,19 +480,37 @@ class Vehicle:
             if s.armed and s.mode != "LAND":
                 self.log.info("landing")
                 self.set_mode("LAND")
-            self._wait(lambda: not s.armed or s.position[2] < LANDED_ALTITUDE_M, "land")
+            self._wait(lambda: not s.armed or self._on_ground(), "land")
             if s.armed:  # on the ground: the autopilot disarms by itself, or we do
-                self._wait(lambda: s.position[2] < LANDED_ALTITUDE_M, "touch down")
                 deadline = time.monotonic() + AUTO_DISARM_S
                 while s.armed and time.monotonic() < deadline:
                     time.sleep(0.05)
             if s.armed:
-                self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
-                self._wait(lambda: not s.armed, "disarm", MODE_CONFIRM_S)
+                self._disarm()
             self.landed = True
             self.log.info("landed and disarmed")
         except (LinkError, CommandFailed, StartupError) as e:
             self.log.error("landing did not finish: %s (land the vehicle by hand)", e)
+
+    def _disarm(self) -> None:
+        """Disarms on the ground, asking again while the autopilot says it has not landed yet.
+
+        PX4's land detector needs seconds after touch-down ("Disarming denied: not landed").
+        """
+        deadline = time.monotonic() + self.cfg.flight_timeout_s
+        while True:
+            try:
+                self.link.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+                break
+            except CommandFailed as e:
+                if e.result != mavlink.MAV_RESULT_TEMPORARILY_REJECTED:
+                    raise
+                if time.monotonic() > deadline:
+                    raise
+                if not self.link.state.armed:  # it disarmed by itself meanwhile
+                    return
+                time.sleep(DISARM_RETRY_S)
+        self._wait(lambda: not self.link.state.armed, "disarm", MODE_CONFIRM_S)
 
     def stats(self) -> dict[str, Any]:
         """The bridge's numbers for the world's stats."""
