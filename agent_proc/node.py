@@ -9,7 +9,8 @@ A repeated input for the step just acted on is answered with the same action (th
 protocol's re-send rule), so the agent never steps twice for one step. A learning agent also
 answers queries for its checkpoint (from the moment it has one, so an agent started from a file
 serves it even with no run to join), can start from a checkpoint file, saves one every N steps
-and at exit, and publishes its internals (groups, features, model size) for plots.
+and at exit, and publishes its internals (groups, features, model size) for plots whenever
+a subscriber (the recorder, a viewer) listens.
 """
 
 from __future__ import annotations
@@ -45,7 +46,8 @@ class AgentConfig(NodeConfig):
     """Steps between checkpoint saves (0: only at exit). Restarted (`--restarted`), the agent
     starts from `save_to` if it exists and joins the run at whatever step it is at."""
     internals_every: int = 1
-    """Publish the agent's internals every this many steps (0: never)."""
+    """Publish the agent's internals every this many steps (0: never), while anyone (a recorder,
+    a viewer) subscribes to them."""
     checkpoint_from: str | None = None
     """Start from the checkpoint a running agent serves on this key, e.g.
     becca/<sim-run>/agent/checkpoint (the bytes are verified like a file's, never unpickled)."""
@@ -182,6 +184,7 @@ class AgentProcess:
             self.internals_out is not None
             and self.cfg.internals_every
             and k % self.cfg.internals_every == 0
+            and self.internals_out.matched()  # nobody listening: keep it off the step's path
         ):
             self.internals_out.send(Stats, k, values=self.agent.stats())
         if self.cfg.save_every and self.cfg.save_to and (k + 1) % self.cfg.save_every == 0:

@@ -372,6 +372,11 @@ class Supervisor:
                 name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())
             },
             "checkpoint": agent.get("checkpoint"),
+            "timing": {
+                name: st["timing"]
+                for name, st in sorted(self.final_stats.items())
+                if "timing" in st
+            },
             "supervisor": {"pid": os.getpid(), "rejected": dict(self.watch.rejected)},
         }
 

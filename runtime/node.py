@@ -25,10 +25,12 @@ from typing import Any, TypeVar
 import zenoh
 
 from schemas.errors import MessageRejected
+from schemas.fast_decode import build_decoder
 from schemas.interface import Interface
 from schemas.keys import RunKeys
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
+from .timing import Timings, cpu_and_wakeups
 from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Node", "NodeConfig", "Publisher", "configure_logging"]
@@ -97,14 +99,25 @@ class Publisher:
         self._node = node
         self._pub = node.session.declare_publisher(key, congestion_control=cc)
         self.seq = 0
+        stream = key.rsplit("/", 1)[-1]
+        self._encode_time = node.timings.ring(f"encode:{stream}")
+        self._put_time = node.timings.ring(f"put:{stream}")
 
     def send(self, cls: type[Message], step: int, **body: Any) -> bytes:
         """Builds, encodes and publishes one message; returns the bytes, to re-send if asked."""
+        t0 = time.perf_counter_ns()
         msg = cls(run=self._node.keys.run, step=step, sender=self._node.name, seq=self.seq, **body)
         self.seq += 1
         data = encode(msg)
+        t1 = time.perf_counter_ns()
         self._pub.put(data)
+        self._put_time.add(time.perf_counter_ns() - t1)
+        self._encode_time.add(t1 - t0)
         return data
+
+    def matched(self) -> bool:
+        """Whether any subscriber on the bus listens to this key now (a recorder, a viewer)."""
+        return bool(self._pub.matching_status.matching)
 
     def put_raw(self, data: bytes) -> None:
         """Publishes already-encoded bytes (a cached message sent again)."""
@@ -127,6 +140,9 @@ class Node:
         self.failure: str | None = None
         self.last_step = -1
         self.extra_stats: Callable[[], dict[str, Any]] | None = None
+        self.timings = Timings()
+        self._at_ready: dict[str, float] = {}
+        """Hop latency and the time of each message's decode, handler, encode and put."""
         self._subs: list[Any] = []
         self._token: Any = None
         self._t0 = time.monotonic()
@@ -155,13 +171,25 @@ class Node:
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
         """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
+        stream = key.rsplit("/", 1)[-1]
+        hop, decode_time, handler_time = (
+            self.timings.ring(f"{what}:{stream}") for what in ("hop", "decode", "handler")
+        )
+
+        built = [self.iface, build_decoder(cls, self.iface)]
+        """The stream's decoder and the interface it was built for (the agent's comes later)."""
 
         def on_sample(sample: zenoh.Sample) -> None:
+            arrived = time.time_ns()
+            t0 = time.perf_counter_ns()
+            if built[0] is not self.iface:
+                built[:] = [self.iface, build_decoder(cls, self.iface)]
             try:
-                msg = decode(sample.payload.to_bytes(), cls, self.iface)
+                msg = built[1](sample.payload.to_bytes())
             except MessageRejected as e:
                 self._count_rejection(key, e)
                 return
+            t1 = time.perf_counter_ns()
             if msg.run != self.keys.run:
                 self._count_rejection(
                     key, MessageRejected("wrong_run", f"run {msg.run!r} on {key}")
@@ -174,6 +202,9 @@ class Node:
                     handler(msg)
                 except Exception:
                     self.fail(f"handler for {key} raised:\n{traceback.format_exc()}")
+                hop.add(arrived - msg.stamp_ns)
+                decode_time.add(t1 - t0)
+                handler_time.add(time.perf_counter_ns() - t1)
 
         # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step time.
         callback = zenoh.handlers.Callback(on_sample, indirect=False)
@@ -259,7 +290,13 @@ class Node:
     def announce(self) -> None:
         """Declares the liveliness token: call once every subscriber and publisher exists."""
         self._token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+        self._at_ready = cpu_and_wakeups()
         self.log.info("ready on %s (pid %d)", self.keys.alive(self.name), os.getpid())
+
+    def _since_ready(self) -> dict[str, float]:
+        """CPU seconds and wake-ups since `announce`: the run's own, without the start-up's."""
+        now = cpu_and_wakeups()
+        return {k: round(v - self._at_ready.get(k, 0), 4) for k, v in now.items()}
 
     def stats(self) -> dict[str, Any]:
         """Health numbers shared by every process, plus the process's own."""
@@ -284,6 +321,8 @@ class Node:
         assert self._stats_out is not None
         with self.lock:
             values = self.stats() | {"final": final}
+            if final:  # what `becca bench loop` reads of where the run's time went
+                values["timing"] = self.timings.summary() | self._since_ready()
             self._stats_out.send(Stats, max(self.last_step, 0), values=values)
 
     def run_forever(self, tick: Callable[[], None] | None = None, period_s: float = 0.05) -> int:

@@ -52,6 +52,9 @@ def now_ns() -> int:
 
 def _pack_array(arr: np.ndarray) -> dict[str, Any]:
     arr = np.asarray(arr)  # tobytes() writes C order; keeps 0-d arrays 0-d
+    wire = _WIRE_NAMES.get(arr.dtype)
+    if wire is not None:  # already little-endian: no conversion (the per-step case)
+        return {"dtype": wire, "shape": list(arr.shape), "data": arr.tobytes()}
     if arr.dtype.kind not in "biuf":
         raise TypeError(f"only numeric arrays travel on the bus, got dtype {arr.dtype}")
     little = arr.dtype.newbyteorder("<")
@@ -76,6 +79,8 @@ _DTYPES: dict[str, np.dtype] = {
     )
 }
 """The numeric dtypes allowed on the bus, by their little-endian wire name."""
+_WIRE_NAMES: dict[np.dtype, str] = {dt: name for name, dt in _DTYPES.items()}
+"""The wire name of each allowed dtype that needs no byte swap to travel."""
 
 
 def _unpack_array(name: str, obj: Any) -> np.ndarray:

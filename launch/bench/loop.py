@@ -3,7 +3,9 @@
 Measures, in one invocation, grid1d with the random agent (a) in one process with no
 transport, (b) as separate processes over Zenoh, and (c) a raw Zenoh ping-pong over the same
 four hops as the loop's critical path, and prints steps/s for each and the per-step transport
-overhead of (b) over (a) against the raw floor (c).
+overhead of (b) over (a) against the raw floor (c). Then where a step of (b) went, from its
+processes' own timers (`launch.bench.breakdown`), and, with targets on, the other runs the
+loop's targets name (BECCA on grid1d, arm1d), each printed beside its target.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from .breakdown import breakdown, format_breakdown
+
 __all__ = ["BenchLoop", "bench_loop"]
 
 PING_BYTES = 160
@@ -26,16 +30,24 @@ HOPS = ("obs", "sensors", "action", "command")
 
 @dataclass
 class BenchLoop:
-    """Steps/s of grid1d with the random agent: in one process, over Zenoh, and a raw Zenoh ping-pong."""
+    """Steps/s of the lockstep loop against its floor, where a step's time goes, and the targets.
+
+    grid1d with the random agent in one process, over Zenoh and as a raw Zenoh ping-pong; each
+    hop's latency and each message's Python time; and the loop's targets side by side. See
+    launch/bench/loop.py.
+    """
 
     steps: int = 5_000
     """Steps of each measurement."""
+    targets: bool = True
+    """Also run the targets' other runs (BECCA on grid1d, arm1d with the random agent and with
+    BECCA) and print every target beside its figure."""
     json: bool = False
     """Print the numbers as JSON on the last line."""
 
     def main(self) -> int:
-        """Runs the three measurements and prints them; returns the exit code."""
-        result = bench_loop(self.steps)
+        """Runs the measurements and prints them; returns the exit code."""
+        result = bench_loop(self.steps, targets=self.targets)
         if self.json:
             print(json.dumps(result))
         return 0
@@ -53,11 +65,13 @@ def _inprocess(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def _distributed(steps: int) -> tuple[float, dict[str, Any]]:
+def _distributed(
+    steps: int, task: str = "grid1d", agent: str = "random"
+) -> tuple[float, dict[str, Any]]:
     from ..launchfile import default_spec
     from ..supervisor import Supervisor, SupervisorConfig
 
-    spec = default_spec("grid1d", "random", steps, seed=0)
+    spec = default_spec(task, agent, steps, seed=0)
     summary = Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False)).run()
     return summary["steps_per_s"], summary
 
@@ -134,14 +148,26 @@ def _pingpong(steps: int) -> float:
                 p.wait()
 
 
-def bench_loop(steps: int = 5_000, verbose: bool = True) -> dict[str, Any]:
-    """Runs the three measurements and returns (and prints) steps/s and overheads in µs."""
+TARGETS = (
+    ("grid1d, random agent, over Zenoh", "grid1d", "random", 2_000),
+    ("grid1d, BECCA agent (becca run)", "grid1d", "becca", 1_500),
+    ("arm1d, random agent, over the bus", "arm1d", "random", 800),
+    ("arm1d, BECCA agent, over the bus", "arm1d", "becca", 800),
+)
+"""(label, task, agent, steps/s the loop should reach on a 2-core machine)."""
+OVERHEAD_TARGET = 2.0
+"""The transport's cost per step should be at most this many times the raw Zenoh floor."""
+
+
+def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -> dict[str, Any]:
+    """Runs the measurements and returns (and prints) steps/s, overheads in µs and the breakdown."""
     inproc = _inprocess(steps)
     dist, summary = _distributed(steps)
     raw = _pingpong(steps)
     overhead_us = 1e6 / dist - 1e6 / inproc
     floor_us = 1e6 / raw
-    result = {
+    parts = breakdown(summary)
+    result: dict[str, Any] = {
         "steps": steps,
         "inprocess_steps_per_s": round(inproc, 1),
         "distributed_steps_per_s": round(dist, 1),
@@ -150,6 +176,7 @@ def bench_loop(steps: int = 5_000, verbose: bool = True) -> dict[str, Any]:
         "raw_floor_us_per_step": round(floor_us, 1),
         "overhead_over_floor": round(overhead_us / floor_us, 2),
         "first_step_s": summary["first_step_s"],
+        "breakdown": parts,
     }
     if verbose:
         print(
@@ -158,6 +185,29 @@ def bench_loop(steps: int = 5_000, verbose: bool = True) -> dict[str, Any]:
             f"  (b) processes over Zenoh        {dist:10.0f} steps/s   first step {summary['first_step_s']:.2f} s after launch\n"
             f"  (c) raw Zenoh ping-pong, 4 hops {raw:10.0f} round trips/s\n"
             f"  transport overhead {overhead_us:.1f} µs/step vs raw floor {floor_us:.1f} µs/step "
-            f"({overhead_us / floor_us:.2f}× the floor)"
+            f"({overhead_us / floor_us:.2f}× the floor)\n"
+            f"where a step of (b) goes\n{format_breakdown(parts)}",
+            flush=True,
         )
+    if targets:
+        rows = [(TARGETS[0][0], dist, TARGETS[0][3])]
+        for label, task, agent, want in TARGETS[1:]:
+            rows.append((label, _distributed(steps, task, agent)[0], want))
+        result["targets"] = [
+            {"run": label, "steps_per_s": round(got, 1), "target": want, "met": got >= want}
+            for label, got, want in rows
+        ]
+        result["overhead_target_met"] = overhead_us / floor_us <= OVERHEAD_TARGET
+        if verbose:
+            print("targets (this machine, this run)")
+            for r in result["targets"]:
+                mark = "met" if r["met"] else "NOT met"
+                print(
+                    f"  {r['run']:<36}{r['steps_per_s']:>9.0f} steps/s  target ≥ {r['target']:,}  {mark}"
+                )
+            mark = "met" if result["overhead_target_met"] else "NOT met"
+            print(
+                f"  {'overhead over the raw floor':<36}{overhead_us / floor_us:>9.2f}×        "
+                f"target ≤ {OVERHEAD_TARGET:g}×    {mark}"
+            )
     return result

@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
         token = session.liveliness().declare_token(cfg.alive)
         stop.wait()
         token.undeclare()
+        for sub in subs:  # before the session closes: a late sample must not put on a closed one
+            sub.undeclare()
     return 0
 
 

@@ -1,0 +1,40 @@
+"""`becca bench loop` says where a step's time goes, from a real multi-process run."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from launch.bench.breakdown import HOPS
+
+
+def test_bench_loop_prints_the_breakdown_of_a_real_run():
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "launch.cli",
+            "bench",
+            "loop",
+            "--steps",
+            "300",
+            "--no-targets",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=True,
+    ).stdout
+    result = json.loads(out.strip().splitlines()[-1])
+    parts = result["breakdown"]
+    assert [h["hop"] for h in parts["hops"]] == [label for label, _, _ in HOPS]
+    assert all(0 < h["p50_us"] <= h["p99_us"] for h in parts["hops"])
+    rows = {(r["process"], r["stream"]): r for r in parts["stages"]}
+    assert {"decode", "handler"} <= rows["preprocess", "obs"].keys()
+    assert {"encode", "put"} <= rows["world", "obs"].keys()
+    assert {p["process"] for p in parts["processes"]} == {"world", "preprocess", "reward", "agent"}
+    assert all(p["cpu_us_per_step"] > 0 and p["wakeups_per_step"] > 0 for p in parts["processes"])
+    assert "where a step of (b) goes" in out and "critical path, sum of p50s" in out
+    assert result["distributed_steps_per_s"] > 0 and result["raw_pingpong_steps_per_s"] > 0
