@@ -17,6 +17,7 @@ from typing import Any
 
 import tyro
 
+from runtime.affinity import check_cpus
 from runtime.zenoh_config import ZenohSettings
 from schemas.errors import BeccaError
 
@@ -95,6 +96,9 @@ class Run:
     """Seconds per step in a trainer run (default 0.5 with the page, 0 with a script)."""
     world_reward: bool = True
     """With --trainer: add the world's own reward to the clicks (--no-world-reward: clicks only)."""
+    cpus: tuple[int, ...] = ()
+    """Pin every process of the run to these CPUs, e.g. `--cpus 0`: on a small machine one CPU
+    for the whole lockstep loop runs it faster (see `becca bench loop`); default: the OS decides."""
 
     def spec(self) -> RunSpec:
         """The run's launch description: the four roles and what the flags add to them."""
@@ -128,6 +132,13 @@ class Run:
                 self.world_reward,
             ),
         )
+        if self.cpus:
+            try:
+                check_cpus(self.cpus)
+            except ValueError as e:
+                raise BeccaError(str(e)) from None
+            for p in spec.processes:
+                p.args["cpus"] = list(self.cpus)
         if self.agent == "becca":
             save = self.save or Path("runs") / spec.run / "agent.becca"
             save.parent.mkdir(parents=True, exist_ok=True)

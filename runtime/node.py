@@ -30,6 +30,7 @@ from schemas.interface import Interface
 from schemas.keys import RunKeys
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
+from .affinity import pin_to
 from .timing import Timings, cpu_and_wakeups
 from .zenoh_config import ZenohSettings, build_config
 
@@ -84,6 +85,10 @@ class NodeConfig:
     state_dir: Path | None = None
     """A folder for what this process needs to come back after a crash (its launcher gives
     one to every process with a restart policy, and deletes it at the end of the run)."""
+    cpus: tuple[int, ...] = ()
+    """Pin this process, and every Zenoh thread it starts, to these CPUs (default: wherever the
+    OS puts it). On a small machine every process of a lockstep run on one CPU hands each step
+    to a warm core instead of waking another: `becca bench loop` measures both."""
 
 
 class Publisher:
@@ -154,6 +159,9 @@ class Node:
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
+        if self.cfg.cpus:  # before the session: its threads inherit the main thread's CPUs
+            pin_to(self.cfg.cpus)
+            self.log.info("pinned to CPUs %s", ",".join(map(str, self.cfg.cpus)))
         self.session = zenoh.open(build_config(self.cfg.zenoh))
         self._stats_out = self.publisher(self.keys.stats(self.name))
         return self
