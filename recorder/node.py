@@ -2,8 +2,9 @@
 
 It subscribes to `becca/<run>/**` and to the run's liveliness tokens. Zenoh's receiving thread
 only stamps each sample with its receive time and appends the raw bytes to a queue; a writer
-thread drains the queue into the MCAP file, so a slow disk never makes the recorder miss a
-sample (reliable publishers block instead of dropping).
+thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up per period, not per
+message), so a slow disk never makes the recorder miss a sample (reliable publishers block
+instead of dropping).
 
 What is written: one channel per key (and message type), `message_encoding` msgpack, a JSON
 Schema per message type, `log_time` = receive time, `publish_time` = the sender's `stamp_ns`,
@@ -50,7 +51,9 @@ from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, Seq
 CHECKPOINT_TIMEOUT_S = 5.0
 """Longest wait for the agent's checkpoint reply at the end of the run."""
 WRITER_POLL_S = 0.05
-"""How often the writer thread wakes up with nothing to write (flushes and splits)."""
+"""How often the writer thread wakes to write what arrived since (and to flush and split)."""
+RECORDER_NICE = 10
+"""How much lower than the loop the recorder runs by default (see `becca bench record`)."""
 _STOP = object()
 """Queue sentinel: the writer thread drains everything before it and returns."""
 VERSIONED = ("becca", "eclipse-zenoh", "mcap", "msgpack", "numpy", "zstandard")
@@ -79,6 +82,9 @@ class RecorderConfig(NodeConfig):
     """Query the agent's checkpoint at the end of the run and attach it."""
     linger_s: float = 2.0
     """After `stop`, longest wait for the other processes' last messages."""
+    nice: int = RECORDER_NICE
+    """Scheduling priority below the loop's (Unix nice): the recorder is off the step's path and
+    keeps up in the loop's idle time; its queue holds what arrives meanwhile."""
 
     def __post_init__(self) -> None:
         if self.chunk_size < 1024:
@@ -203,15 +209,20 @@ class Recorder:
     # --- file side: the writer thread ---------------------------------------------------------
 
     def _drain(self) -> None:
+        """Writes what the queue holds, then sleeps a poll period.
+
+        One wake-up per period, not per message: waking on every sample cost the loop a thread
+        switch per message.
+        """
         q, writer = self.queue, self.writer
         while True:
-            try:
-                item = q.get(timeout=WRITER_POLL_S)
-            except queue.Empty:
-                item = None
-            if item is _STOP:
-                return
-            if item is not None:
+            while True:
+                try:
+                    item = q.get_nowait()
+                except queue.Empty:
+                    break
+                if item is _STOP:
+                    return
                 try:
                     self._handle(*item)
                 except Exception as e:  # a bad sample must not stop the recording
@@ -220,6 +231,7 @@ class Recorder:
             writer.tick()
             if len(writer.files) != n_files:
                 self.node.log.info("split: now writing %s", writer.current)
+            time.sleep(WRITER_POLL_S)
 
     def _handle(self, key: str, data: bytes | bool, log_time: int) -> None:
         if isinstance(data, bool):  # a liveliness change

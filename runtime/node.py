@@ -89,6 +89,9 @@ class NodeConfig:
     """Pin this process, and every Zenoh thread it starts, to these CPUs (default: wherever the
     OS puts it). On a small machine every process of a lockstep run on one CPU hands each step
     to a warm core instead of waking another: `becca bench loop` measures both."""
+    nice: int = 0
+    """Lower this process's scheduling priority by this much (Unix nice, 0 to 19): a process
+    off the step's path (the recorder) then runs in the loop's idle time, not before it."""
 
 
 class Publisher:
@@ -159,9 +162,12 @@ class Node:
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
-        if self.cfg.cpus:  # before the session: its threads inherit the main thread's CPUs
+        # before the session: its threads inherit the main thread's CPUs and priority
+        if self.cfg.cpus:
             pin_to(self.cfg.cpus)
             self.log.info("pinned to CPUs %s", ",".join(map(str, self.cfg.cpus)))
+        if self.cfg.nice:
+            os.nice(self.cfg.nice)
         self.session = zenoh.open(build_config(self.cfg.zenoh))
         self._stats_out = self.publisher(self.keys.stats(self.name))
         return self
@@ -240,10 +246,12 @@ class Node:
 
     def fail(self, why: str) -> None:
         """Records a fatal error and stops the node; `run_forever` then returns exit code 1."""
-        if self.failure is None:
+        first = self.failure is None
+        if first:
             self.failure = why
+        self.stopping.set()  # after `failure`: whoever sees the node stopping sees why
+        if first:
             self.log.error("%s", why)
-        self.stopping.set()
 
     def serve_interface(self) -> None:
         """Answers queries on `becca/<run>/preprocess/interface` with this node's interface.
@@ -319,6 +327,8 @@ class Node:
             "steps_per_s": round(max(rate, 0.0), 1),
             "rejected": dict(self.rejected),
             "uptime_s": round(now - self._t0, 3),
+            "cpus": sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+            "nice": os.nice(0) if hasattr(os, "nice") else None,
         }
         if self.extra_stats is not None:
             values.update(self.extra_stats())

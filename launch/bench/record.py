@@ -1,10 +1,12 @@
 """`becca bench record`: does the recorder keep everything at full loop rate, with a camera?
 
-Three runs of grid1d with the random agent, each its own set of processes on loopback: no
-recorder (the loop's own rate), the recorder, and the recorder with a 320×240 RGB 30 Hz
-camera-like process beside the loop. For each recorded run it prints messages/s and MB/s
-kept, and what was lost: lockstep messages missing from the log (steps × 5 expected), camera
-frames sent but not in the log, and the gaps the recorder itself found.
+Runs of grid1d with the random agent, each its own set of processes on loopback: without the
+recorder (the loop's own rate) and with it, alternated over a few rounds (the median of each
+is given, and the recorded rate as a share of the loop's own: the target is at least 90%),
+then the recorder with a 320×240 RGB 30 Hz camera-like process beside the loop. For each
+recorded run it prints messages/s and MB/s kept, and what was lost: lockstep messages missing
+from the log (steps × 5 expected), camera frames sent but not in the log, and the gaps the
+recorder itself found.
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ __all__ = ["BenchRecord", "bench_record"]
 
 log = logging.getLogger("bench")
 
+RATE_TARGET = 0.9
+"""With the recorder on, the loop should keep at least this share of its own rate."""
+
 
 @dataclass
 class BenchRecord:
@@ -35,10 +40,12 @@ class BenchRecord:
     """Frame rate of the 320×240 RGB camera-like stream beside the loop (0: no camera run)."""
     keep: Path | None = None
     """Keep the logs in this folder (default: removed after)."""
+    rounds: int = 3
+    """Alternated pairs of runs without and with the recorder; the median of each is given."""
 
     def main(self) -> int:
         """Runs the three measurements and prints them; returns the exit code."""
-        bench_record(self.steps, self.fps, self.keep)
+        bench_record(self.steps, self.fps, self.keep, self.rounds)
         return 0
 
 
@@ -93,11 +100,14 @@ def _one(steps: int, out: Path | None, camera_fps: float, seed: int = 0) -> dict
     return result
 
 
-def bench_record(steps: int = 5000, fps: float = 30.0, keep: Path | None = None) -> dict[str, Any]:
-    """Runs the three measurements and prints them; returns the numbers.
+def bench_record(
+    steps: int = 5000, fps: float = 30.0, keep: Path | None = None, rounds: int = 3
+) -> dict[str, Any]:
+    """Runs the measurements and prints them; returns the numbers.
 
     Args:
         steps: Steps of each run.
+        rounds: Alternated pairs of runs without and with the recorder (the median is given).
         fps: Camera frame rate of the third run (0: no camera run).
         keep: Folder to keep the logs in (default: a temporary one, removed after).
     """
@@ -105,8 +115,14 @@ def bench_record(steps: int = 5000, fps: float = 30.0, keep: Path | None = None)
         folder = Path(keep) if keep is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         t0 = time.monotonic()
-        results = {"no_recorder": _one(steps, None, 0.0)}
-        results["recorder"] = _one(steps, folder / "loop.mcap", 0.0)
+        bare, recorded = [], []
+        for _ in range(rounds):  # alternated, so a change in the machine's load hits both
+            bare.append(_one(steps, None, 0.0))
+            recorded.append(_one(steps, folder / f"loop_{len(recorded)}.mcap", 0.0))
+        results: dict[str, Any] = {
+            "no_recorder": _median(bare),
+            "recorder": _median(recorded),
+        }
         if fps:
             results["recorder_camera"] = _one(steps, folder / "loop_camera.mcap", fps)
         results["wall_s"] = round(time.monotonic() - t0, 1)
@@ -122,5 +138,19 @@ def bench_record(steps: int = 5000, fps: float = 30.0, keep: Path | None = None)
         if "camera_sent" in r:
             line += f"  camera {r['camera_kept']}/{r['camera_sent']} frames kept"
         print(line)
+    ratio = results["recorder"]["steps_per_s"] / results["no_recorder"]["steps_per_s"]
+    every = results["recorder"]["lost_lockstep"] == 0 and results["recorder"]["complete"]
+    results["recorded_rate_ratio"] = round(ratio, 3)
+    print(
+        f"with the recorder the loop runs at {100 * ratio:.0f}% of its own rate (median of "
+        f"{rounds} alternated pairs; target ≥ {100 * RATE_TARGET:.0f}%: "
+        f"{'met' if ratio >= RATE_TARGET else 'NOT met'}); every step in the log: "
+        f"{'yes' if every else 'NO'}"
+    )
     print(json.dumps(results))
     return results
+
+
+def _median(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run with the median steps/s (its own numbers, whole)."""
+    return sorted(runs, key=lambda r: r["steps_per_s"])[len(runs) // 2]

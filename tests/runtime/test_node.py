@@ -94,7 +94,7 @@ def test_a_raising_handler_fails_the_node(bus):
 
     node.subscribe(node.keys.action, Action, boom)
     pub = other.declare_publisher(node.keys.action)
-    assert wait_until(lambda: node.failure is not None, tick=lambda: pub.put(action(0)))
+    assert wait_until(node.stopping.is_set, tick=lambda: pub.put(action(0)))
     assert "handler exploded" in node.failure and node.keys.action in node.failure
     assert node.stopping.is_set()
     assert node.run_forever() == 1
