@@ -21,6 +21,7 @@ from runtime.affinity import check_cpus
 from runtime.zenoh_config import ZenohSettings
 from schemas.errors import BeccaError
 
+from .children import exit_text
 from .launchfile import RunSpec
 
 __all__ = ["Launch", "Run", "format_summary"]
@@ -79,6 +80,13 @@ class Run:
     """Record every message of the run to this MCAP file (starts the recorder process)."""
     rerun: bool = False
     """Stream the run live to a spawned Rerun viewer (starts the rerun process)."""
+    rerun_serve: bool = False
+    """Stream the run live to the Rerun web viewer served from this machine instead (no display
+    needed; its URL is logged; the page lives as long as the run)."""
+    rerun_web_port: int = 9090
+    """Port of the web viewer's page for --rerun-serve."""
+    rerun_host: str = "127.0.0.1"
+    """Interface of the --rerun-serve viewer; any other than loopback lets other machines watch."""
     realtime: bool = False
     """MuJoCo worlds: step at wall-clock rate, one agent step per control_timestep seconds
     (default: as fast as the processes allow)."""
@@ -117,7 +125,10 @@ class Run:
             spec.processes.append(
                 ProcessSpec("recorder", "recorder.node", {"out": str(self.record)})
             )
-        if self.rerun:
+        if self.rerun_serve:
+            serve = {"serve": True, "web_port": self.rerun_web_port, "web_host": self.rerun_host}
+            spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node", serve))
+        elif self.rerun:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
         if self.realtime:
             spec.process("world").args["realtime"] = True
@@ -301,6 +312,7 @@ def format_summary(s: dict[str, Any]) -> str:
     rejected = {n: sum(c.values()) for n, c in s["rejected"].items() if c}
     t = s.get("trainer")
     mean = "n/a" if s["mean_reward"] is None else f"{s['mean_reward']:+.4f}"
+    unclean = [p for p in s["processes"] if p["exit_code"] not in (0, None)]  # None: elsewhere
     return (
         f"run {s['run']}: {s['task']} with agent {s['agent']}, {s['steps']} steps, seed {s['seed']}\n"
         f"  score (mean reward, last quarter) {score}   mean reward {mean}\n"
@@ -309,4 +321,9 @@ def format_summary(s: dict[str, Any]) -> str:
         f"  rejected messages: {rejected or 'none'}"
         + (f"\n  trainer: clicks {t['clicks']}, refused {t['rejected_clicks']}" if t else "")
         + (f"\n  agent checkpoint: {s['checkpoint']}" if s.get("checkpoint") else "")
+        + "".join(
+            f"\n  warning: process {p['name']} (pid {p['pid']}) {exit_text(p['exit_code'])}"
+            " after the last step (the log above has its last lines)"
+            for p in unclean
+        )
     )

@@ -7,7 +7,6 @@ the agent's user with another machine's certificate."""
 from __future__ import annotations
 
 import json
-import shutil
 import signal
 import textwrap
 from dataclasses import replace
@@ -36,7 +35,6 @@ from schemas.keys import RunKeys
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.timeout(120),
-    pytest.mark.skipif(shutil.which("openssl") is None, reason="`becca certs` needs openssl"),
 ]
 
 RUN = "auth-tls-run"
@@ -97,7 +95,7 @@ def guarded(tmp_path_factory):
 def _client(path: str, user: str) -> ZenohSettings:
     """A session of machine A (its certificate) as `user` (its password)."""
     spec = load(Path(path))
-    return as_user(spec, machine_settings(spec, "A")[1], user)
+    return as_user(spec, machine_settings(spec, "A")[1], user, "A")
 
 
 def _with_cert(settings: ZenohSettings, cert: Path | None) -> ZenohSettings:
