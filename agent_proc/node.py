@@ -16,6 +16,7 @@ a subscriber (the recorder, a viewer) listens.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,11 +192,23 @@ class AgentProcess:
             self.save()
 
     def on_checkpoint_query(self, query: zenoh.Query) -> None:
-        """Replies with the current checkpoint bytes, taken between two steps."""
+        """Replies with the current checkpoint bytes, taken between two steps.
+
+        The reply (megabytes) goes out from a thread of its own: on a process whose Zenoh runs on
+        one thread (`--one-zenoh-thread`) a put that large from this handler would wait for the
+        very thread it holds.
+        """
         with self.node.lock:
-            data = self.agent.to_bytes()
-        query.reply(self.node.keys.checkpoint, data)
-        self.node.log.info("served checkpoint (%d bytes) at step %d", len(data), self.next_step)
+            data, step = self.agent.to_bytes(), self.next_step
+
+        def reply() -> None:
+            try:
+                query.reply(self.node.keys.checkpoint, data)
+            finally:
+                query.drop()  # the query ends when its last reply is out
+            self.node.log.info("served checkpoint (%d bytes) at step %d", len(data), step)
+
+        threading.Thread(target=reply, name="checkpoint-reply", daemon=True).start()
 
     def save(self) -> None:
         """Writes the checkpoint atomically to `save_to`."""

@@ -30,11 +30,18 @@ from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
 
-__all__ = ["Child", "Children", "exit_text"]
+__all__ = ["Child", "Children", "exit_text", "ZENOH_RUNTIME", "ZENOH_RUNTIME_ONE_THREAD"]
 
 ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worker_threads: 1), rx: (worker_threads: 1), net: (worker_threads: 1))"
 """One Zenoh worker thread per pool in each child: fewer thread hand-offs per message (~10% more
 steps/s on 2 cores); a user's own ZENOH_RUNTIME wins."""
+ZENOH_RUNTIME_ONE_THREAD = "(app: (worker_threads: 1), acc: (handover: app), tx: (handover: app), rx: (handover: app), net: (handover: app))"
+"""Every Zenoh pool of a child on one thread: a message is read, handled and the answer written
+without waking another thread (about 5 wake-ups per lockstep step instead of 19). A put from a
+handler then cannot wait for the queue to drain (the thread that drains it is the one waiting):
+one larger than the send queue, or to a reader that lags, stalls 5 s and is lost. So it is an
+option (`becca run --one-zenoh-thread`), refused for tasks with large messages and with a
+recorder or viewer."""
 MAX_BACKOFF_S = 30.0
 """Longest wait before a restart, however many came before."""
 TAIL_LINES = 20
@@ -79,6 +86,7 @@ class Children:
         settings: The bus settings of each process.
         echo_logs: Forward the children's log lines to stderr.
         log: The launcher's logger (restarts are logged there).
+        zenoh_runtime: The children's ZENOH_RUNTIME unless the environment sets its own.
     """
 
     def __init__(
@@ -88,12 +96,14 @@ class Children:
         settings: Callable[[ProcessSpec], ZenohSettings],
         echo_logs: bool = True,
         log: logging.Logger = log,
+        zenoh_runtime: str = ZENOH_RUNTIME,
     ) -> None:
         self.spec = spec
         self.local = local
         self.settings = settings
         self.echo_logs = echo_logs
         self.log = log
+        self.zenoh_runtime = zenoh_runtime
         self.all: list[Child] = []
         """The children, in the order of `local` (a restarted one replaces its predecessor)."""
         self.restarts: collections.Counter[str] = collections.Counter()
@@ -142,7 +152,7 @@ class Children:
     def start(self, p: ProcessSpec, restart: bool = False) -> Child:
         """Spawns process `p` (its stderr pumped into the child's `tail`)."""
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
+        env.setdefault("ZENOH_RUNTIME", self.zenoh_runtime)
         cmd = self.command(p, restart)
         self.log.debug("spawning %s: %s", p.name, " ".join(cmd))
         proc = subprocess.Popen(

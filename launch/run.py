@@ -20,6 +20,7 @@ import tyro
 from runtime.affinity import check_cpus
 from runtime.zenoh_config import ZenohSettings
 from schemas.errors import BeccaError
+from schemas.interface import Interface
 
 from .children import exit_text
 from .launchfile import RunSpec
@@ -104,6 +105,9 @@ class Run:
     """Seconds per step in a trainer run (default 0.5 with the page, 0 with a script)."""
     world_reward: bool = True
     """With --trainer: add the world's own reward to the clicks (--no-world-reward: clicks only)."""
+    one_zenoh_thread: bool = False
+    """Run each process's Zenoh on one thread: fewer wake-ups per message (see `becca bench loop`),
+    for tasks whose messages are small; refused with --record or --rerun, whose lag would stall it."""
     cpus: tuple[int, ...] = ()
     """Pin every process of the run to these CPUs, e.g. `--cpus 0`: on a small machine one CPU
     for the whole lockstep loop runs it faster (see `becca bench loop`); default: the OS decides."""
@@ -175,8 +179,21 @@ class Run:
         from world_procs.registry import HARDWARE_TASKS
 
         spec = self.spec()
+        if self.one_zenoh_thread:
+            from world_procs.registry import interface
+
+            check_one_thread(spec, interface(spec.task))
         ready = HARDWARE_READY_TIMEOUT_S if self.task in HARDWARE_TASKS else None
-        return supervise(spec, self.zenoh_config, self.progress, self.quiet, self.json, None, ready)
+        return supervise(
+            spec,
+            self.zenoh_config,
+            self.progress,
+            self.quiet,
+            self.json,
+            None,
+            ready,
+            one_zenoh_thread=self.one_zenoh_thread,
+        )
 
 
 @dataclass
@@ -251,6 +268,35 @@ class Launch:
         )
 
 
+ONE_THREAD_MAX_MESSAGE_BYTES = 32 * 1024
+"""Largest per-step message a run on one Zenoh thread may have: well inside the send queue (two
+64 KB batches), so a handler's put never waits for it to drain."""
+LAGGING_READERS = ("recorder.node", "recorder.rerun_node")
+"""Processes that read everything at their own pace: behind one, a put must be able to wait."""
+
+
+def check_one_thread(spec: RunSpec, iface: Interface) -> None:
+    """Refuses `--one-zenoh-thread` for a run whose puts might have to wait (see children.py)."""
+    readers = [p.name for p in spec.processes if p.module in LAGGING_READERS]
+    if readers:
+        raise BeccaError(
+            f"--one-zenoh-thread: not with {', '.join(readers)}: a reader that falls behind "
+            "would stall a handler's put (run without it, or without --record/--rerun)"
+        )
+    sizes = {
+        "observation": sum(s.nbytes() for s in iface.obs_spec.values()),
+        "command": sum(s.nbytes() for s in iface.command_spec.values()),
+        "sensors": 8 * (iface.n_sensors + iface.n_basic),
+        "action": 8 * iface.n_actions,
+    }
+    name, biggest = max(sizes.items(), key=lambda kv: kv[1])
+    if biggest > ONE_THREAD_MAX_MESSAGE_BYTES:
+        raise BeccaError(
+            f"--one-zenoh-thread: {spec.task}'s {name} is {biggest / 1024:.0f} KiB, over the "
+            f"{ONE_THREAD_MAX_MESSAGE_BYTES // 1024} KiB a handler may put on one Zenoh thread"
+        )
+
+
 def supervise(
     spec: RunSpec,
     zenoh_config: Path | None,
@@ -259,6 +305,7 @@ def supervise(
     as_json: bool,
     machine: str | None = None,
     ready_timeout_s: float | None = None,
+    one_zenoh_thread: bool = False,
 ) -> int:
     """Runs `spec` under the supervisor, or `machine`'s launcher; prints the summary.
 
@@ -268,7 +315,13 @@ def supervise(
     from .supervisor import RunFailed, Supervisor, SupervisorConfig
 
     zs = ZenohSettings(config_file=zenoh_config) if zenoh_config else None
-    cfg = SupervisorConfig(zenoh=zs, progress=progress, echo_logs=not quiet, machine=machine)
+    cfg = SupervisorConfig(
+        zenoh=zs,
+        progress=progress,
+        echo_logs=not quiet,
+        machine=machine,
+        one_zenoh_thread=one_zenoh_thread,
+    )
     if ready_timeout_s is not None:
         cfg.ready_timeout_s = ready_timeout_s
     elif machine is not None:

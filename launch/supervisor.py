@@ -42,7 +42,7 @@ from schemas.keys import RunKeys
 from schemas.messages import Control, Reward, encode
 
 from .auth import as_user
-from .children import Children
+from .children import ZENOH_RUNTIME, ZENOH_RUNTIME_ONE_THREAD, Children
 from .launchfile import ProcessSpec, RunSpec
 from .machines import all_machines_key, launcher_settings, machine_key
 from .watch import RunWatch
@@ -84,6 +84,9 @@ class SupervisorConfig:
     machine: str | None = None
     """Start only this machine's processes, on its endpoints from the launch file, and wait for
     the other machines' too; None: every process here, on the embedded loopback default."""
+    one_zenoh_thread: bool = False
+    """Every child's Zenoh on one thread (`children.ZENOH_RUNTIME_ONE_THREAD`): fewer wake-ups per
+    message, but a handler's put must never have to wait; the launcher checks the run allows it."""
 
 
 def process_settings(
@@ -112,8 +115,13 @@ class Supervisor:
         )
         """The processes this launcher spawns; the rest run on other machines."""
         self.own, kids = launcher_settings(spec, self.cfg.machine, self.cfg.zenoh)
+        runtime = ZENOH_RUNTIME_ONE_THREAD if self.cfg.one_zenoh_thread else ZENOH_RUNTIME
         self.children = Children(
-            spec, self.local, process_settings(spec, kids, self.cfg.machine), self.cfg.echo_logs
+            spec,
+            self.local,
+            process_settings(spec, kids, self.cfg.machine),
+            self.cfg.echo_logs,
+            zenoh_runtime=runtime,
         )
         self.watch = RunWatch(self.keys)
         self.machines_alive: set[str] = set()

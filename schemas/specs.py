@@ -64,6 +64,10 @@ class ArraySpec:
             )
         return out
 
+    def nbytes(self) -> int:
+        """Bytes of one value on the wire (its data, without the envelope)."""
+        return int(np.prod(self.shape, dtype=np.int64)) * np.dtype(self.dtype).itemsize
+
     def generate_value(self) -> np.ndarray:
         """Returns a valid value (zeros), for tests."""
         return np.zeros(self.shape, dtype=self.dtype)

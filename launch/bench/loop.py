@@ -67,7 +67,11 @@ def _inprocess(steps: int) -> float:
 
 
 def _distributed(
-    steps: int, task: str = "grid1d", agent: str = "random", cpus: tuple[int, ...] = ()
+    steps: int,
+    task: str = "grid1d",
+    agent: str = "random",
+    cpus: tuple[int, ...] = (),
+    one_thread: bool = False,
 ) -> tuple[float, dict[str, Any]]:
     from ..launchfile import default_spec
     from ..supervisor import Supervisor, SupervisorConfig
@@ -75,7 +79,8 @@ def _distributed(
     spec = default_spec(task, agent, steps, seed=0)
     for p in spec.processes if cpus else ():
         p.args["cpus"] = list(cpus)
-    summary = Supervisor(spec, SupervisorConfig(progress=False, echo_logs=False)).run()
+    cfg = SupervisorConfig(progress=False, echo_logs=False, one_zenoh_thread=one_thread)
+    summary = Supervisor(spec, cfg).run()
     return summary["steps_per_s"], summary
 
 
@@ -164,12 +169,15 @@ OVERHEAD_TARGET = 2.0
 
 def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -> dict[str, Any]:
     """Runs the measurements and returns (and prints) steps/s, overheads in µs and the breakdown."""
+    pinned = (min(os.sched_getaffinity(0)),) if hasattr(os, "sched_getaffinity") else ()
     inproc = _inprocess(steps)
     dist, summary = _distributed(steps)
+    lean, lean_summary = _distributed(steps, cpus=pinned, one_thread=True)
     raw = _pingpong(steps)
     overhead_us = 1e6 / dist - 1e6 / inproc
     floor_us = 1e6 / raw
-    parts = breakdown(summary)
+    parts, lean_parts = breakdown(summary), breakdown(lean_summary)
+    where = f"one Zenoh thread, all on CPU {pinned[0]}" if pinned else "one Zenoh thread"
     result: dict[str, Any] = {
         "steps": steps,
         "inprocess_steps_per_s": round(inproc, 1),
@@ -180,6 +188,9 @@ def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -
         "overhead_over_floor": round(overhead_us / floor_us, 2),
         "first_step_s": summary["first_step_s"],
         "breakdown": parts,
+        "lean_steps_per_s": round(lean, 1),
+        "lean_overhead_over_floor": round((1e6 / lean - 1e6 / inproc) / floor_us, 2),
+        "lean_breakdown": lean_parts,
     }
     if verbose:
         print(
@@ -189,44 +200,54 @@ def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -
             f"  (c) raw Zenoh ping-pong, 4 hops {raw:10.0f} round trips/s\n"
             f"  transport overhead {overhead_us:.1f} µs/step vs raw floor {floor_us:.1f} µs/step "
             f"({overhead_us / floor_us:.2f}× the floor)\n"
-            f"where a step of (b) goes\n{format_breakdown(parts)}",
+            f"where a step of (b) goes\n{format_breakdown(parts)}\n"
+            f"  (b') the same, {where}: {lean:.0f} steps/s, overhead "
+            f"{result['lean_overhead_over_floor']:.2f}× the floor\n{format_breakdown(lean_parts)}",
             flush=True,
         )
     if targets:
-        pinned = (min(os.sched_getaffinity(0)),) if hasattr(os, "sched_getaffinity") else ()
         result["targets"] = []
         for label, task, agent, want in TARGETS:
-            free = (
-                dist
-                if (task, agent) == ("grid1d", "random")
-                else _distributed(steps, task, agent)[0]
-            )
+            plain = (task, agent) == ("grid1d", "random")
+            free = dist if plain else _distributed(steps, task, agent)[0]
             one = _distributed(steps, task, agent, pinned)[0] if pinned else None
-            best = max(free, one or 0.0)
+            both = lean if plain else _distributed(steps, task, agent, pinned, one_thread=True)[0]
+            best = max(free, one or 0.0, both)
             result["targets"].append(
                 {
                     "run": label,
                     "steps_per_s": round(free, 1),
                     "pinned_steps_per_s": None if one is None else round(one, 1),
+                    "lean_steps_per_s": round(both, 1),
                     "target": want,
                     "met": free >= want,
-                    "met_pinned": one is not None and one >= want,
+                    "met_with_options": best >= want,
                 }
             )
             if verbose:
                 if len(result["targets"]) == 1:
-                    cpu = f"all on CPU {pinned[0]}" if pinned else "(cannot pin here)"
-                    print(f"targets (this machine)             OS places   {cpu}   target")
+                    print(
+                        "targets (this machine)              default   --cpus 0  + one thread"
+                        "   target"
+                    )
                 print(
-                    f"  {label:<34}{free:>9.0f}{'' if one is None else f'{one:>14.0f}':>14}"
-                    f"   ≥ {want:,} steps/s  {'met' if best >= want else 'NOT met'}",
+                    f"  {label:<34}{free:>9.0f}{'-' if one is None else f'{one:.0f}':>11}"
+                    f"{both:>13.0f}   ≥ {want:,} steps/s  "
+                    f"{'met' if free >= want else 'met with options' if best >= want else 'NOT met'}",
                     flush=True,
                 )
-        result["overhead_target_met"] = overhead_us / floor_us <= OVERHEAD_TARGET
+        ratios = (overhead_us / floor_us, result["lean_overhead_over_floor"])
+        result["overhead_target_met"] = ratios[0] <= OVERHEAD_TARGET
         if verbose:
-            mark = "met" if result["overhead_target_met"] else "NOT met"
+            mark = (
+                "met"
+                if ratios[0] <= OVERHEAD_TARGET
+                else "met with options"
+                if ratios[1] <= OVERHEAD_TARGET
+                else "NOT met"
+            )
             print(
-                f"  {'overhead over the raw floor':<34}{overhead_us / floor_us:>8.2f}×"
-                f"{'':>14}   ≤ {OVERHEAD_TARGET:g}×  {mark}"
+                f"  {'overhead over the raw floor':<34}{ratios[0]:>8.2f}×{'':>11}"
+                f"{ratios[1]:>12.2f}×   ≤ {OVERHEAD_TARGET:g}×  {mark}"
             )
     return result

@@ -58,3 +58,33 @@ def test_a_cpu_this_machine_does_not_offer_is_refused_before_anything_starts():
     )  # fmt: skip
     assert r.returncode != 0 and f"--cpus [{bad}]" in r.stderr and "only CPUs" in r.stderr
     assert "ready on" not in r.stderr
+
+
+def run_json(*args: str) -> dict:
+    r = becca_ok("run", "grid1d", "--agent", "random", "--json", "--no-progress", *args)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def wakeups_per_step(summary: dict) -> float:
+    return sum(t["wakeups"] for t in summary["timing"].values()) / summary["steps"]
+
+
+def test_one_zenoh_thread_runs_the_same_steps_with_a_fraction_of_the_wakeups():
+    default = run_json("--steps", "400", "--seed", "3")
+    lean = run_json("--steps", "400", "--seed", "3", "--one-zenoh-thread")
+    assert lean["reward_digest"] == default["reward_digest"]
+    assert lean["rewards_received"] == 400
+    assert wakeups_per_step(lean) < 0.5 * wakeups_per_step(default)
+
+
+def test_one_zenoh_thread_is_refused_beside_a_reader_that_may_lag(tmp_path):
+    import subprocess
+
+    from becca_procs import BECCA, ROOT
+
+    r = subprocess.run(
+        [*BECCA, "run", "--one-zenoh-thread", "--record", str(tmp_path / "x.mcap"), "--steps", "10"],
+        cwd=ROOT, capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert r.returncode != 0 and "--one-zenoh-thread: not with recorder" in r.stderr
+    assert "ready on" not in r.stderr and not (tmp_path / "x.mcap").exists()
