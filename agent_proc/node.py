@@ -9,12 +9,14 @@ A repeated input for the step just acted on is answered with the same action (th
 protocol's re-send rule), so the agent never steps twice for one step. A learning agent also
 answers queries for its checkpoint (from the moment it has one, so an agent started from a file
 serves it even with no run to join), can start from a checkpoint file, saves one every N steps
-and at exit, and publishes its internals (groups, features, model size) for plots.
+and at exit, and publishes its internals (groups, features, model size) for plots whenever
+a subscriber (the recorder, a viewer) listens.
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +47,8 @@ class AgentConfig(NodeConfig):
     """Steps between checkpoint saves (0: only at exit). Restarted (`--restarted`), the agent
     starts from `save_to` if it exists and joins the run at whatever step it is at."""
     internals_every: int = 1
-    """Publish the agent's internals every this many steps (0: never)."""
+    """Publish the agent's internals every this many steps (0: never), while anyone (a recorder,
+    a viewer) subscribes to them."""
     checkpoint_from: str | None = None
     """Start from the checkpoint a running agent serves on this key, e.g.
     becca/<sim-run>/agent/checkpoint (the bytes are verified like a file's, never unpickled)."""
@@ -182,17 +185,30 @@ class AgentProcess:
             self.internals_out is not None
             and self.cfg.internals_every
             and k % self.cfg.internals_every == 0
+            and self.internals_out.matched()  # nobody listening: keep it off the step's path
         ):
             self.internals_out.send(Stats, k, values=self.agent.stats())
         if self.cfg.save_every and self.cfg.save_to and (k + 1) % self.cfg.save_every == 0:
             self.save()
 
     def on_checkpoint_query(self, query: zenoh.Query) -> None:
-        """Replies with the current checkpoint bytes, taken between two steps."""
+        """Replies with the current checkpoint bytes, taken between two steps.
+
+        The reply (megabytes) goes out from a thread of its own: on a process whose Zenoh runs on
+        one thread (`--one-zenoh-thread`) a put that large from this handler would wait for the
+        very thread it holds.
+        """
         with self.node.lock:
-            data = self.agent.to_bytes()
-        query.reply(self.node.keys.checkpoint, data)
-        self.node.log.info("served checkpoint (%d bytes) at step %d", len(data), self.next_step)
+            data, step = self.agent.to_bytes(), self.next_step
+
+        def reply() -> None:
+            try:
+                query.reply(self.node.keys.checkpoint, data)
+            finally:
+                query.drop()  # the query ends when its last reply is out
+            self.node.log.info("served checkpoint (%d bytes) at step %d", len(data), step)
+
+        threading.Thread(target=reply, name="checkpoint-reply", daemon=True).start()
 
     def save(self) -> None:
         """Writes the checkpoint atomically to `save_to`."""

@@ -25,10 +25,13 @@ from typing import Any, TypeVar
 import zenoh
 
 from schemas.errors import MessageRejected
+from schemas.fast_decode import build_decoder
 from schemas.interface import Interface
 from schemas.keys import RunKeys
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
+from .affinity import pin_to
+from .timing import Timings, cpu_and_wakeups
 from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Node", "NodeConfig", "Publisher", "configure_logging"]
@@ -82,6 +85,13 @@ class NodeConfig:
     state_dir: Path | None = None
     """A folder for what this process needs to come back after a crash (its launcher gives
     one to every process with a restart policy, and deletes it at the end of the run)."""
+    cpus: tuple[int, ...] = ()
+    """Pin this process, and every Zenoh thread it starts, to these CPUs (default: wherever the
+    OS puts it). On a small machine every process of a lockstep run on one CPU hands each step
+    to a warm core instead of waking another: `becca bench loop` measures both."""
+    nice: int = 0
+    """Lower this process's scheduling priority by this much (Unix nice, 0 to 19): a process
+    off the step's path (the recorder) then runs in the loop's idle time, not before it."""
 
 
 class Publisher:
@@ -97,14 +107,25 @@ class Publisher:
         self._node = node
         self._pub = node.session.declare_publisher(key, congestion_control=cc)
         self.seq = 0
+        stream = key.rsplit("/", 1)[-1]
+        self._encode_time = node.timings.ring(f"encode:{stream}")
+        self._put_time = node.timings.ring(f"put:{stream}")
 
     def send(self, cls: type[Message], step: int, **body: Any) -> bytes:
         """Builds, encodes and publishes one message; returns the bytes, to re-send if asked."""
+        t0 = time.perf_counter_ns()
         msg = cls(run=self._node.keys.run, step=step, sender=self._node.name, seq=self.seq, **body)
         self.seq += 1
         data = encode(msg)
+        t1 = time.perf_counter_ns()
         self._pub.put(data)
+        self._put_time.add(time.perf_counter_ns() - t1)
+        self._encode_time.add(t1 - t0)
         return data
+
+    def matched(self) -> bool:
+        """Whether any subscriber on the bus listens to this key now (a recorder, a viewer)."""
+        return bool(self._pub.matching_status.matching)
 
     def put_raw(self, data: bytes) -> None:
         """Publishes already-encoded bytes (a cached message sent again)."""
@@ -127,6 +148,9 @@ class Node:
         self.failure: str | None = None
         self.last_step = -1
         self.extra_stats: Callable[[], dict[str, Any]] | None = None
+        self.timings = Timings()
+        self._at_ready: dict[str, float] = {}
+        """Hop latency and the time of each message's decode, handler, encode and put."""
         self._subs: list[Any] = []
         self._token: Any = None
         self._t0 = time.monotonic()
@@ -138,6 +162,12 @@ class Node:
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
+        # before the session: its threads inherit the main thread's CPUs and priority
+        if self.cfg.cpus:
+            pin_to(self.cfg.cpus)
+            self.log.info("pinned to CPUs %s", ",".join(map(str, self.cfg.cpus)))
+        if self.cfg.nice:
+            os.nice(self.cfg.nice)
         self.session = zenoh.open(build_config(self.cfg.zenoh))
         self._stats_out = self.publisher(self.keys.stats(self.name))
         return self
@@ -155,13 +185,25 @@ class Node:
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
         """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
+        stream = key.rsplit("/", 1)[-1]
+        hop, decode_time, handler_time = (
+            self.timings.ring(f"{what}:{stream}") for what in ("hop", "decode", "handler")
+        )
+
+        built = [self.iface, build_decoder(cls, self.iface)]
+        """The stream's decoder and the interface it was built for (the agent's comes later)."""
 
         def on_sample(sample: zenoh.Sample) -> None:
+            arrived = time.time_ns()
+            t0 = time.perf_counter_ns()
+            if built[0] is not self.iface:
+                built[:] = [self.iface, build_decoder(cls, self.iface)]
             try:
-                msg = decode(sample.payload.to_bytes(), cls, self.iface)
+                msg = built[1](sample.payload.to_bytes())
             except MessageRejected as e:
                 self._count_rejection(key, e)
                 return
+            t1 = time.perf_counter_ns()
             if msg.run != self.keys.run:
                 self._count_rejection(
                     key, MessageRejected("wrong_run", f"run {msg.run!r} on {key}")
@@ -174,6 +216,9 @@ class Node:
                     handler(msg)
                 except Exception:
                     self.fail(f"handler for {key} raised:\n{traceback.format_exc()}")
+                hop.add(arrived - msg.stamp_ns)
+                decode_time.add(t1 - t0)
+                handler_time.add(time.perf_counter_ns() - t1)
 
         # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step time.
         callback = zenoh.handlers.Callback(on_sample, indirect=False)
@@ -201,10 +246,12 @@ class Node:
 
     def fail(self, why: str) -> None:
         """Records a fatal error and stops the node; `run_forever` then returns exit code 1."""
-        if self.failure is None:
+        first = self.failure is None
+        if first:
             self.failure = why
+        self.stopping.set()  # after `failure`: whoever sees the node stopping sees why
+        if first:
             self.log.error("%s", why)
-        self.stopping.set()
 
     def serve_interface(self) -> None:
         """Answers queries on `becca/<run>/preprocess/interface` with this node's interface.
@@ -259,7 +306,13 @@ class Node:
     def announce(self) -> None:
         """Declares the liveliness token: call once every subscriber and publisher exists."""
         self._token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+        self._at_ready = cpu_and_wakeups()
         self.log.info("ready on %s (pid %d)", self.keys.alive(self.name), os.getpid())
+
+    def _since_ready(self) -> dict[str, float]:
+        """CPU seconds and wake-ups since `announce`: the run's own, without the start-up's."""
+        now = cpu_and_wakeups()
+        return {k: round(v - self._at_ready.get(k, 0), 4) for k, v in now.items()}
 
     def stats(self) -> dict[str, Any]:
         """Health numbers shared by every process, plus the process's own."""
@@ -274,6 +327,8 @@ class Node:
             "steps_per_s": round(max(rate, 0.0), 1),
             "rejected": dict(self.rejected),
             "uptime_s": round(now - self._t0, 3),
+            "cpus": sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+            "nice": os.nice(0) if hasattr(os, "nice") else None,
         }
         if self.extra_stats is not None:
             values.update(self.extra_stats())
@@ -284,6 +339,8 @@ class Node:
         assert self._stats_out is not None
         with self.lock:
             values = self.stats() | {"final": final}
+            if final:  # what `becca bench loop` reads of where the run's time went
+                values["timing"] = self.timings.summary() | self._since_ready()
             self._stats_out.send(Stats, max(self.last_step, 0), values=values)
 
     def run_forever(self, tick: Callable[[], None] | None = None, period_s: float = 0.05) -> int:
