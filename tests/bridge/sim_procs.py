@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import secrets
 import socket
 import subprocess
 import sys
@@ -92,3 +93,18 @@ class SimProcess(Proc):
         except subprocess.TimeoutExpired:
             self.proc.kill()
             return self.proc.wait()
+
+
+def checkpoint_server(checkpoint: Path) -> tuple[Proc, str, str]:
+    """An agent started from `checkpoint`, alone on a run and endpoint of its own, serving it.
+
+    The sim side of a transfer over the bus, after its run: (process, checkpoint key, endpoint).
+    """
+    run = f"sim-{secrets.token_hex(3)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    proc = Proc(
+        [sys.executable, "-m", "agent_proc.node", "--run", run,
+         "--checkpoint", str(checkpoint), "--zenoh.listen", endpoint,
+         "--zenoh.multicast", "False"]
+    )  # fmt: skip
+    return proc, f"becca/{run}/agent/checkpoint", endpoint

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from sim_procs import Proc, free_port
+from sim_procs import Proc, checkpoint_server
 
 from agent_proc.agent import Agent
 from world_procs.registry import make
@@ -115,15 +115,8 @@ def test_quad3d_checkpoint_flies_mavlink3d_by_file(vehicle_sim, sim_checkpoint):
 def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
     """The sim side's agent listens on its machine's endpoint; the hardware-side agent connects
     to it, pulls the checkpoint from its queryable, verifies it and starts from it."""
-    sim_run = f"sim-{secrets.token_hex(3)}"
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
     # the sim run is over: its agent, started from the file, serves the checkpoint alone
-    server = Proc(
-        [sys.executable, "-m", "agent_proc.node", "--run", sim_run,
-         "--checkpoint", str(sim_checkpoint), "--zenoh.listen", endpoint,
-         "--zenoh.multicast", "False"]
-    )  # fmt: skip
-    key = f"becca/{sim_run}/agent/checkpoint"
+    server, key, endpoint = checkpoint_server(sim_checkpoint)
     hw_run = f"hw-{secrets.token_hex(3)}"
     bus = ["--run", hw_run, "--zenoh.connect", endpoint, "--zenoh.multicast", "False"]
     preprocess = Proc(

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from sim_procs import Proc, free_port
+from sim_procs import Proc, checkpoint_server
 from sitl_procs import Observer, config, wait_disarmed, wait_mode
 
 from bridge.failsafe import FailsafeState
@@ -111,14 +111,8 @@ def test_sim_trained_agent_flies_arducopter_by_file_and_over_the_bus(
     assert f"resumed from {sim_checkpoint}" in log and landed(log), log
     show("ArduCopter", "sim-trained (file)", by_file)
 
-    sim_run = f"sim-{secrets.token_hex(3)}"
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    server = Proc(
-        [sys.executable, "-m", "agent_proc.node", "--run", sim_run,
-         "--checkpoint", str(sim_checkpoint), "--zenoh.listen", endpoint,
-         "--zenoh.multicast", "False"]
-    )  # fmt: skip
-    key = f"becca/{sim_run}/agent/checkpoint"
+    # the sim run is over: its agent, started from the file, serves the checkpoint alone
+    server, key, endpoint = checkpoint_server(sim_checkpoint)
     try:
         server.wait_for(f"serving the checkpoint on {key}")
         config = hardware_config(tmp_path, endpoint)

@@ -115,12 +115,17 @@ def tamper(obj: dict, path: tuple, value: Any, delete: bool) -> dict:
     return obj
 
 
+def draw_message(data: st.DataObject) -> tuple[str, type[Message], dict]:
+    """A task, a per-step message type and a valid message of it as its decoded msgpack map."""
+    task = data.draw(st.sampled_from(TASKS))
+    cls, msg = data.draw(st.sampled_from(list(samples(task).items())))
+    return task, cls, msgpack.unpackb(encode(msg), raw=False)
+
+
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_tampered_messages_decode_or_fail_the_same(data):
-    task = data.draw(st.sampled_from(TASKS))
-    cls, msg = data.draw(st.sampled_from(list(samples(task).items())))
-    obj = msgpack.unpackb(encode(msg), raw=False)
+    task, cls, obj = draw_message(data)
     path = data.draw(st.sampled_from(paths(obj)))
     delete = data.draw(st.booleans())
     value = data.draw(ODD_VALUES)
@@ -138,9 +143,7 @@ FLOATS = st.one_of(
 @given(data=st.data())
 def test_any_values_of_the_right_form_are_judged_the_same(data):
     """Arrays in exactly the wire form the fast path reads, holding any values at all."""
-    task = data.draw(st.sampled_from(TASKS))
-    cls, msg = data.draw(st.sampled_from(list(samples(task).items())))
-    obj = msgpack.unpackb(encode(msg), raw=False)
+    task, cls, obj = draw_message(data)
     body = obj["body"]
     wires = (
         list(body["arrays"].values())

@@ -126,6 +126,14 @@ def assert_same(obs, expected) -> None:
         np.testing.assert_array_equal(obs[name], arr)
 
 
+def a_world_that_died(journal, closing, commands: list, task: str = "grid1d") -> None:
+    """A world process that applied `commands` (journalling and snapshotting them) and stopped."""
+    first = world_process(journal, task)
+    closing.append(first)
+    run_a_world_process(first, commands)
+    first.close()
+
+
 @pytest.mark.parametrize("task", ["grid1d", "arm1d"])
 def test_resume_loads_the_last_snapshot_and_replays_only_what_came_after(
     tmp_path, closing, caplog, task
@@ -133,10 +141,7 @@ def test_resume_loads_the_last_snapshot_and_replays_only_what_came_after(
     pytest.importorskip("mujoco", reason="arm1d is a MuJoCo world")
     journal = tmp_path / "journal"
     commands, expected = commands_and_observations(task, 2 * APPLIED)
-    first = world_process(journal, task)
-    closing.append(first)
-    run_a_world_process(first, commands[:APPLIED])  # snapshots after commands 3 and 6
-    first.close()
+    a_world_that_died(journal, closing, commands[:APPLIED], task)  # snapshots after 3 and 6
     assert sorted(p.name for p in (tmp_path / "journal.snapshots").iterdir()) == [
         "000000000003.snapshot",
         "000000000006.snapshot",
@@ -154,10 +159,7 @@ def test_resume_loads_the_last_snapshot_and_replays_only_what_came_after(
 def test_a_torn_snapshot_is_ignored_for_the_one_before(tmp_path, closing, caplog):
     journal = tmp_path / "journal"
     commands, expected = commands_and_observations("grid1d", APPLIED)
-    first = world_process(journal)
-    closing.append(first)
-    run_a_world_process(first, commands)
-    first.close()
+    a_world_that_died(journal, closing, commands)
     newest = tmp_path / "journal.snapshots" / "000000000006.snapshot"
     newest.write_bytes(newest.read_bytes()[:-10])  # as a disk that lost the end of it would
     with caplog.at_level("INFO"):
@@ -171,10 +173,7 @@ def test_a_torn_snapshot_is_ignored_for_the_one_before(tmp_path, closing, caplog
 def test_with_snapshots_off_a_restart_replays_from_the_seed(tmp_path, closing, caplog):
     journal = tmp_path / "journal"
     commands, expected = commands_and_observations("grid1d", APPLIED)
-    first = world_process(journal)
-    closing.append(first)
-    run_a_world_process(first, commands)
-    first.close()
+    a_world_that_died(journal, closing, commands)
     with caplog.at_level("INFO"):
         proc = world_process(journal, snapshot_every=0)
     closing.append(proc)
