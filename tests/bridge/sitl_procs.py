@@ -218,8 +218,10 @@ class Observer:
             mavutil.mavlink_connection(address, source_system=self.SYSTEM),
             True,
         )
-        if self.conn.wait_heartbeat(timeout=30) is None:
+        beat = self.conn.wait_heartbeat(timeout=30)
+        if beat is None:
             raise AssertionError(f"no heartbeat on the second link {address}")
+        self._record(beat)  # so `seen` is never empty of heartbeats once connected
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
         for message_id, hz in rates_hz.items():

@@ -147,7 +147,12 @@ def test_a_signal_in_flight_lands_and_disarms_arducopter(arducopter, sig):
     world.wait_for("ready on")
     obs = Observer(sitl.serial1, {})
     try:
-        assert obs.seen["HEARTBEAT"][-1].msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        obs.wait(
+            lambda: bool(
+                obs.seen["HEARTBEAT"][-1].msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+            ),
+            "armed",
+        )
         world.proc.send_signal(sig)
         assert world.finish(60) == 0, world.log()
         assert landed(world.log()), world.log()

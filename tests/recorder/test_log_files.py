@@ -19,6 +19,11 @@ ROOT = Path(__file__).resolve().parents[2]
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 
 
+STAMP = 1_700_000_000_000_000_000
+"""Fixed send times: the same bytes, so the same compressed chunks, in every run (a cut at a
+fraction of the file then always lands in the same place)."""
+
+
 def _write(path: Path, n: int, **kw) -> list[bytes]:
     w = LogWriter(path, {"run": "unit"}, **kw)
     sent = []
@@ -26,11 +31,18 @@ def _write(path: Path, n: int, **kw) -> list[bytes]:
         for key, msg in (
             (
                 "becca/unit/reward/reward",
-                Reward(run="unit", step=k, sender="reward", seq=k, value=0.1),
+                Reward(run="unit", step=k, sender="reward", seq=k, value=0.1, stamp_ns=STAMP + k),
             ),
             (
                 "becca/unit/preprocess/sensors",
-                Sensors(run="unit", step=k, sender="preprocess", seq=k, values=np.full(16, k / n)),
+                Sensors(
+                    run="unit",
+                    step=k,
+                    sender="preprocess",
+                    seq=k,
+                    values=np.full(16, k / n),
+                    stamp_ns=STAMP + k,
+                ),
             ),
         ):
             data = encode(msg)
