@@ -163,12 +163,13 @@ def test_a_signal_in_flight_lands_and_disarms_arducopter(arducopter, sig):
 
 
 def test_sim_trained_agent_flies_px4_and_px4_lands_when_its_agent_falls_silent(px4, sim_checkpoint):
-    sitls = []
-
     def run(*args: str) -> tuple[dict, str]:  # each on a fresh autopilot: the same start
-        sitls.append(px4())
-        return becca_run("mavlink3d", "--vehicle", sitls[-1].address, "--steps", PX4_STEPS,
-                         "--period", PX4_PERIOD, *args)  # fmt: skip
+        sitl = px4()
+        try:
+            return becca_run("mavlink3d", "--vehicle", sitl.address, "--steps", PX4_STEPS,
+                             "--period", PX4_PERIOD, *args)  # fmt: skip
+        finally:  # PX4 runs in real time: one left running on the ground slows the next
+            sitl.stop()
 
     by_file, log = run("--checkpoint", str(sim_checkpoint))
     assert f"resumed from {sim_checkpoint}" in log and landed(log), log
@@ -182,7 +183,9 @@ def test_sim_trained_agent_flies_px4_and_px4_lands_when_its_agent_falls_silent(p
 
     # the agent goes silent: hold after agent_timeout_s, land land_after_s later. PX4 reports
     # its own smoothed trajectory as its target, so the hold is the bridge's; LAND is PX4's word
-    vehicle = Vehicle(config(sitls[-1].address, link_timeout_s=3.0))  # PX4 beats at 1 Hz
+    # on an autopilot of its own, alone: beside two others that had landed, one once failed to
+    # reach its first target within the start-up's 30 s
+    vehicle = Vehicle(config(px4().address, link_timeout_s=3.0))  # PX4 beats at 1 Hz
     obs = Observer.on(vehicle.link.conn)
     with vehicle:
         t0 = time.monotonic()
