@@ -149,8 +149,8 @@ class Node:
         self.last_step = -1
         self.extra_stats: Callable[[], dict[str, Any]] | None = None
         self.timings = Timings()
-        self._at_ready: dict[str, float] = {}
         """Hop latency and the time of each message's decode, handler, encode and put."""
+        self._at_ready: dict[str, float] = {}
         self._subs: list[Any] = []
         self._token: Any = None
         self._t0 = time.monotonic()

@@ -93,7 +93,7 @@ class _ArrayCheck:
     def __init__(self, spec: ArraySpec) -> None:
         self.dtype = np.dtype(spec.dtype).newbyteorder("<")
         self.shape = list(spec.shape)
-        self.nbytes = math.prod(spec.shape) * self.dtype.itemsize
+        self.nbytes = spec.nbytes()
         self.reshape = None if len(spec.shape) == 1 else tuple(spec.shape)
         self.finite = self.dtype.kind == "f" and not spec.allow_nonfinite
         self.bounds = (spec.minimum, spec.maximum) if isinstance(spec, BoundedArraySpec) else None
