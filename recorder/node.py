@@ -44,6 +44,7 @@ import tyro
 import zenoh
 
 from runtime.node import Node, NodeConfig, configure_logging
+from runtime.threadstate import keep_thread_state
 
 from .envelope import Envelope, peek
 from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, SequenceTracker
@@ -188,6 +189,7 @@ class Recorder:
         on_sample = self.queue.put
 
         def on_put(sample: zenoh.Sample) -> None:
+            keep_thread_state()
             on_sample((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
 
         def on_alive(sample: zenoh.Sample) -> None:

@@ -24,6 +24,7 @@ import tyro
 import zenoh
 
 from runtime.node import Node, NodeConfig, configure_logging
+from runtime.threadstate import keep_thread_state
 
 from .envelope import peek
 from .rerun_export import APPLICATION_ID, RerunSink, task_scene
@@ -102,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         worker.start()
 
         def on_put(sample: zenoh.Sample) -> None:
+            keep_thread_state()
             q.put((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
 
         def on_alive(sample: zenoh.Sample) -> None:

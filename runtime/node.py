@@ -28,9 +28,11 @@ from schemas.errors import MessageRejected
 from schemas.fast_decode import build_decoder
 from schemas.interface import Interface
 from schemas.keys import RunKeys
+from schemas.layout import Layout, layout_for
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
 from .affinity import pin_to
+from .threadstate import keep_thread_state
 from .timing import Timings, cpu_and_wakeups
 from .zenoh_config import ZenohSettings, build_config
 
@@ -107,16 +109,37 @@ class Publisher:
         self._node = node
         self._pub = node.session.declare_publisher(key, congestion_control=cc)
         self.seq = 0
+        self._layouts: dict[type[Message], tuple[Interface | None, Layout | None]] = {}
+        """Message type → the interface its layout was built for, and the layout (None: none)."""
         stream = key.rsplit("/", 1)[-1]
         self._encode_time = node.timings.ring(f"encode:{stream}")
         self._put_time = node.timings.ring(f"put:{stream}")
 
     def send(self, cls: type[Message], step: int, **body: Any) -> bytes:
-        """Builds, encodes and publishes one message; returns the bytes, to re-send if asked."""
+        """Builds, encodes and publishes one message; returns the bytes, to re-send if asked.
+
+        A per-step message goes out in its fixed layout (`schemas.layout`), which the
+        receivers check in a few C calls; anything else through the general encoder.
+        """
         t0 = time.perf_counter_ns()
-        msg = cls(run=self._node.keys.run, step=step, sender=self._node.name, seq=self.seq, **body)
-        self.seq += 1
-        data = encode(msg)
+        stamp, seq = time.time_ns(), self.seq
+        layout = self._layouts.get(cls)
+        if layout is None or layout[0] is not self._node.iface:
+            make = layout_for(cls, self._node.iface)
+            built = make(self._node.keys.run, self._node.name) if make is not None else None
+            layout = self._layouts[cls] = (self._node.iface, built)
+        data = layout[1].pack(step, stamp, seq, body) if layout[1] is not None else None
+        if data is None:
+            msg = cls(
+                run=self._node.keys.run,
+                step=step,
+                sender=self._node.name,
+                stamp_ns=stamp,
+                seq=seq,
+                **body,
+            )
+            data = encode(msg)
+        self.seq = seq + 1
         t1 = time.perf_counter_ns()
         self._pub.put(data)
         self._put_time.add(time.perf_counter_ns() - t1)
@@ -195,6 +218,7 @@ class Node:
 
         def on_sample(sample: zenoh.Sample) -> None:
             arrived = time.time_ns()
+            keep_thread_state()
             t0 = time.perf_counter_ns()
             if built[0] is not self.iface:
                 built[:] = [self.iface, build_decoder(cls, self.iface)]
