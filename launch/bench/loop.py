@@ -156,6 +156,20 @@ def _pingpong(steps: int) -> float:
                 p.wait()
 
 
+def _cpu_ticks() -> tuple[int, int] | None:
+    """(stolen, all) CPU ticks of the whole host so far, from /proc/stat; None elsewhere.
+
+    On a virtual machine the hypervisor's other guests take ("steal") CPU time: every rate
+    here is then lower than the machine gives when it has its cores to itself.
+    """
+    try:
+        with open("/proc/stat") as f:
+            ticks = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (ticks[7], sum(ticks[:8])) if len(ticks) >= 8 else None
+
+
 TARGETS = (
     ("grid1d, random agent, over Zenoh", "grid1d", "random", 2_000),
     ("grid1d, BECCA agent (becca run)", "grid1d", "becca", 1_500),
@@ -170,6 +184,7 @@ OVERHEAD_TARGET = 2.0
 def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -> dict[str, Any]:
     """Runs the measurements and returns (and prints) steps/s, overheads in µs and the breakdown."""
     pinned = (min(os.sched_getaffinity(0)),) if hasattr(os, "sched_getaffinity") else ()
+    ticks_at_start = _cpu_ticks()
     inproc = _inprocess(steps)
     dist, summary = _distributed(steps)
     lean, lean_summary = _distributed(steps, cpus=pinned, one_thread=True)
@@ -249,5 +264,14 @@ def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -
             print(
                 f"  {'overhead over the raw floor':<34}{ratios[0]:>8.2f}×{'':>11}"
                 f"{ratios[1]:>12.2f}×   ≤ {OVERHEAD_TARGET:g}×  {mark}"
+            )
+    ticks = _cpu_ticks()
+    if ticks is not None and ticks_at_start is not None:
+        stolen, total = (a - b for a, b in zip(ticks, ticks_at_start, strict=True))
+        result["stolen_cpu_share"] = round(stolen / max(total, 1), 3)
+        if verbose:
+            print(
+                f"CPU time taken by the hypervisor's other guests during these runs (steal, "
+                f"/proc/stat): {100 * result['stolen_cpu_share']:.0f}%"
             )
     return result

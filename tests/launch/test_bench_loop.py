@@ -38,3 +38,4 @@ def test_bench_loop_prints_the_breakdown_of_a_real_run():
     assert all(p["cpu_us_per_step"] > 0 and p["wakeups_per_step"] > 0 for p in parts["processes"])
     assert "where a step of (b) goes" in out and "critical path, sum of p50s" in out
     assert result["distributed_steps_per_s"] > 0 and result["raw_pingpong_steps_per_s"] > 0
+    assert 0.0 <= result["stolen_cpu_share"] <= 1.0 and "(steal, /proc/stat)" in out

@@ -15,6 +15,9 @@ import zenoh
 
 from recorder.reader import LogReader, info
 from schemas.keys import LOCKSTEP
+from schemas.layout import Layout
+from schemas.messages import MESSAGE_TYPES, decode
+from world_procs.registry import make
 
 ROOT = Path(__file__).resolve().parents[2]
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
@@ -62,6 +65,23 @@ def test_recorded_times_and_sequences_come_from_the_envelope(recorded_run):
     assert json.loads(schemas["becca.reward"].data)["title"] == "becca.reward"
     encodings = {c.message_encoding for c in reader.channels.values()}
     assert encodings == {"msgpack", "json"}  # json: liveliness records
+
+
+def test_every_lockstep_message_travels_in_its_fixed_layout(recorded_run):
+    """The processes' publishers write the one-struct layout their receivers check fast."""
+    path, summary, _ = recorded_run
+    iface = make("grid1d").interface()
+    streams = {f"becca/{summary['run']}/{s}": s for s in LOCKSTEP}
+    seen = 0
+    for m in LogReader(path).messages():
+        if m.topic not in streams:
+            continue
+        cls = MESSAGE_TYPES[m.schema]
+        msg = decode(m.data, cls, iface)
+        fixed = Layout(cls, iface, msg.run, msg.sender).unpack(m.data)
+        assert fixed is not None and (fixed.step, fixed.seq) == (msg.step, msg.seq), m.topic
+        seen += 1
+    assert seen == STEPS * len(LOCKSTEP)
 
 
 def test_log_info_and_echo_commands(recorded_run):
