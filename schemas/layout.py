@@ -31,8 +31,8 @@ __all__ = ["LAYOUT_TYPES", "Layout", "layout_for"]
 
 LAYOUT_TYPES = (Sensors, Action, Reward, Observation, Command)
 """The per-step message types that have a fixed layout under an interface."""
-_REWARD_RANGE = (-1.0, 1.0)
-_ENVELOPE_BEFORE_STEP = ("schema", "version", "run")
+REWARD_RANGE = (-1.0, 1.0)
+"""The reward's bounds on the wire (the reward calculator's output, [-1, 1])."""
 
 
 def _packb(obj: Any) -> bytes:
@@ -147,7 +147,9 @@ class Layout:
         self.cls = cls
         self.run = run
         self.sender = sender
-        self._arrays, self._scalar, self._names = _fields(cls, iface)
+        self._arrays, self._scalar = _fields(cls, iface)
+        self._nested = cls in (Observation, Command)
+        """The arrays sit in the body's `arrays` map (else each is a body field of its own)."""
         self._array_names = frozenset(a.name for a in self._arrays)
         pieces: list[bytes | tuple[str, str]] = [b"\x88"]  # the envelope's 8 keys, `encode`'s order
         for key, value in (("schema", cls.SCHEMA), ("version", cls.VERSION), ("run", run)):
@@ -161,7 +163,7 @@ class Layout:
         if self._scalar is not None:
             pieces += [b"\x81" + _packb(self._scalar) + b"\xcb", ("d", self._scalar)]
         else:
-            if self._names is None:
+            if self._nested:
                 pieces.append(b"\x81" + _packb("arrays"))
             pieces.append(_map_header(len(self._arrays)))
             for arr in self._arrays:
@@ -179,14 +181,15 @@ class Layout:
         """Variable field → its index among the packed values (an array's key is ("array", name),
         apart from the envelope's: grid1d's command has an array called `step`)."""
         got: dict[str, int] = {}
-        """Constant or number → its index in the unpacked tuple (an array has none: numpy reads it
-        in place, never copied)."""
+        """Number field → its index in the unpacked tuple (an array has none there: numpy reads
+        it in place, never copied)."""
         consts: list[tuple[int, bytes]] = []
-        at = 0
+        """(index in the unpacked tuple, bytes) of every constant."""
+        at = unpacked = 0  # bytes so far, and fields the unpack struct yields so far
         for piece in merged:
             if isinstance(piece, bytes):
-                consts.append((len(got), piece))
-                got[f"const{len(consts)}"] = len(got)
+                consts.append((unpacked, piece))
+                unpacked += 1
                 pack_fmt.append(f"{len(piece)}s")
                 unpack_fmt.append(f"{len(piece)}s")
                 self._template.append(piece)
@@ -202,7 +205,8 @@ class Layout:
                 unpack_fmt.append(f"{arr.nbytes}x")
                 at += arr.nbytes
             else:
-                got[name] = len(got)
+                got[name] = unpacked
+                unpacked += 1
                 pack_fmt.append(code)
                 unpack_fmt.append(code)
                 at += 8
@@ -228,14 +232,12 @@ class Layout:
             except (TypeError, ValueError):
                 return None
         else:
-            given = body.get("arrays") if self._names is None else body
-            if type(given) is not dict:
+            given = body.get("arrays") if self._nested else body
+            if type(given) is not dict or (self._nested and body.keys() != {"arrays"}):
                 return None
-            if self._names is not None and "basic" in self._names and "basic" not in given:
-                given = given | {"basic": np.zeros(0)}  # Sensors' default
-            if given.keys() != self._array_names or (
-                self._names is None and body.keys() != {"arrays"}
-            ):
+            if self.cls is Sensors and "basic" not in given:
+                given = given | {"basic": np.zeros(0)}  # the field's default
+            if given.keys() != self._array_names:
                 return None
             for arr in self._arrays:
                 raw = arr.raw(given[arr.name])
@@ -256,7 +258,7 @@ class Layout:
             return None
         if self._scalar is not None:
             x = v[self._i_scalar]
-            if not _REWARD_RANGE[0] <= x <= _REWARD_RANGE[1]:  # NaN fails
+            if not REWARD_RANGE[0] <= x <= REWARD_RANGE[1]:  # NaN fails
                 return None
             body: dict[str, Any] = {self._scalar: x}
         else:
@@ -266,7 +268,7 @@ class Layout:
                 if a is None:
                     return None
                 arrays[arr.name] = a
-            body = arrays if self._names is not None else {"arrays": arrays}
+            body = {"arrays": arrays} if self._nested else arrays
         msg = object.__new__(self.cls)  # every field is checked: skip the constructor's work
         msg.__dict__.update(
             run=self.run,
@@ -279,26 +281,18 @@ class Layout:
         return msg
 
 
-def _fields(
-    cls: type[Message], iface: Interface | None
-) -> tuple[list[_Array], str | None, tuple[str, ...] | None]:
-    """The body's arrays in wire order, its scalar field, and its top-level names (None: `arrays`)."""
+def _fields(cls: type[Message], iface: Interface | None) -> tuple[list[_Array], str | None]:
+    """The body's arrays in wire order, and its one scalar field (the reward's), if any."""
     if cls is Reward:
-        return [], "value", ("value",)
+        return [], "value"
     assert iface is not None
     if cls is Sensors:
-        return (
-            [
-                _Array("values", _unit_vector(iface.n_sensors)),
-                _Array("basic", _unit_vector(iface.n_basic)),
-            ],
-            None,
-            ("values", "basic"),
-        )
+        n, nb = iface.n_sensors, iface.n_basic
+        return [_Array("values", _unit_vector(n)), _Array("basic", _unit_vector(nb))], None
     if cls is Action:
-        return [_Array("values", _unit_vector(iface.n_actions))], None, ("values",)
+        return [_Array("values", _unit_vector(iface.n_actions))], None
     specs = getattr(iface, cls._SPEC)
-    return [_Array(name, spec) for name, spec in specs.items()], None, None
+    return [_Array(name, spec) for name, spec in specs.items()], None
 
 
 def _unit_vector(n: int) -> BoundedArraySpec:
