@@ -60,12 +60,16 @@ class Proc:
         return "\n".join(self.lines)
 
     def finish(self, timeout_s: float = 60.0) -> int:
-        """Waits for the exit code (killing it after `timeout_s`)."""
+        """Waits for the exit code; after `timeout_s` kills it and fails with its log."""
         try:
             return self.proc.wait(timeout=timeout_s)
-        finally:
-            if self.proc.poll() is None:
-                self.proc.kill()
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            self._reader.join(5)
+            raise AssertionError(
+                f"{self.name} still running after {timeout_s:g} s; log:\n{self.log()}"
+            ) from None
 
 
 class SimProcess(Proc):

@@ -83,6 +83,8 @@ def test_start_up_setpoints_fence_and_agent_silence(arducopter, caplog):
         time.sleep(EARLY_ARM_GAP_S)
     link.close()
     print(f"ArduCopter refused early arms with: {refusals}")
+    # what else it says meanwhile ("Barometer 1 calibration complete") is news, not a refusal
+    refusals = [t for t in refusals if t.lower().startswith(("arm:", "prearm:"))]
     assert refusals and all(retryable(t) for t in refusals), refusals
 
     vehicle, obs, t0 = fly(sitl.serial0, sitl.serial1, max_speed=1.0, agent_timeout_s=2.0)
