@@ -16,12 +16,13 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from .breakdown import breakdown, format_breakdown
 
-__all__ = ["BenchLoop", "bench_loop"]
+__all__ = ["BenchLoop", "bench_loop", "medians"]
 
 PING_BYTES = 160
 """About the size of a grid1d observation message."""
@@ -43,12 +44,17 @@ class BenchLoop:
     targets: bool = True
     """Also run the targets' other runs (BECCA on grid1d, arm1d with the random agent and with
     BECCA) and print every target beside its figure."""
+    rounds: int = 3
+    """Runs of each measurement, interleaved; the median is given (one run on a shared virtual
+    machine can be a third off)."""
     json: bool = False
     """Print the numbers as JSON on the last line."""
 
     def main(self) -> int:
         """Runs the measurements and prints them; returns the exit code."""
-        result = bench_loop(self.steps, targets=self.targets)
+        if self.rounds < 1:
+            raise SystemExit(f"--rounds must be at least 1, got {self.rounds}")
+        result = bench_loop(self.steps, targets=self.targets, rounds=self.rounds)
         if self.json:
             print(json.dumps(result))
         return 0
@@ -170,6 +176,19 @@ def _cpu_ticks() -> tuple[int, int] | None:
     return (ticks[7], sum(ticks[:8])) if len(ticks) >= 8 else None
 
 
+def medians(runs: list[Callable[[], Any]], rounds: int) -> list[Any]:
+    """Each of `runs` `rounds` times, interleaved (A, B, A, B…), and the median result of each.
+
+    A run returns a rate, or (rate, summary): the summary of the median run comes with it.
+    """
+    results: list[list[Any]] = [[] for _ in runs]
+    for _ in range(rounds):
+        for run, out in zip(runs, results, strict=True):
+            out.append(run())
+    rate = lambda r: r[0] if isinstance(r, tuple) else r  # noqa: E731
+    return [sorted(out, key=rate)[len(out) // 2] for out in results]
+
+
 TARGETS = (
     ("grid1d, random agent, over Zenoh", "grid1d", "random", 2_000),
     ("grid1d, BECCA agent (becca run)", "grid1d", "becca", 1_500),
@@ -181,20 +200,31 @@ OVERHEAD_TARGET = 2.0
 """The transport's cost per step should be at most this many times the raw Zenoh floor."""
 
 
-def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -> dict[str, Any]:
-    """Runs the measurements and returns (and prints) steps/s, overheads in µs and the breakdown."""
+def bench_loop(
+    steps: int = 5_000, verbose: bool = True, targets: bool = True, rounds: int = 1
+) -> dict[str, Any]:
+    """Runs the measurements and returns (and prints) steps/s, overheads in µs and the breakdown.
+
+    Each figure is the median of `rounds` interleaved runs; a breakdown is its median run's.
+    """
     pinned = (min(os.sched_getaffinity(0)),) if hasattr(os, "sched_getaffinity") else ()
     ticks_at_start = _cpu_ticks()
-    inproc = _inprocess(steps)
-    dist, summary = _distributed(steps)
-    lean, lean_summary = _distributed(steps, cpus=pinned, one_thread=True)
-    raw = _pingpong(steps)
+    (inproc, (dist, summary), (lean, lean_summary), raw) = medians(
+        [
+            lambda: _inprocess(steps),
+            lambda: _distributed(steps),
+            lambda: _distributed(steps, cpus=pinned, one_thread=True),
+            lambda: _pingpong(steps),
+        ],
+        rounds,
+    )
     overhead_us = 1e6 / dist - 1e6 / inproc
     floor_us = 1e6 / raw
     parts, lean_parts = breakdown(summary), breakdown(lean_summary)
     where = f"one Zenoh thread, all on CPU {pinned[0]}" if pinned else "one Zenoh thread"
     result: dict[str, Any] = {
         "steps": steps,
+        "rounds": rounds,
         "inprocess_steps_per_s": round(inproc, 1),
         "distributed_steps_per_s": round(dist, 1),
         "raw_pingpong_steps_per_s": round(raw, 1),
@@ -209,7 +239,8 @@ def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -
     }
     if verbose:
         print(
-            f"grid1d + random agent, {steps} steps each, 4 hops on the critical path\n"
+            f"grid1d + random agent, {steps} steps each, 4 hops on the critical path"
+            f"{f', median of {rounds} interleaved runs' if rounds > 1 else ''}\n"
             f"  (a) one process, no transport   {inproc:10.0f} steps/s\n"
             f"  (b) processes over Zenoh        {dist:10.0f} steps/s   first step {summary['first_step_s']:.2f} s after launch\n"
             f"  (c) raw Zenoh ping-pong, 4 hops {raw:10.0f} round trips/s\n"
@@ -224,9 +255,15 @@ def bench_loop(steps: int = 5_000, verbose: bool = True, targets: bool = True) -
         result["targets"] = []
         for label, task, agent, want in TARGETS:
             plain = (task, agent) == ("grid1d", "random")
-            free = dist if plain else _distributed(steps, task, agent)[0]
-            one = _distributed(steps, task, agent, pinned)[0] if pinned else None
-            both = lean if plain else _distributed(steps, task, agent, pinned, one_thread=True)[0]
+            others: list[Callable[[], float]] = [
+                lambda t=task, a=agent: _distributed(steps, t, a)[0],
+                lambda t=task, a=agent: _distributed(steps, t, a, pinned, one_thread=True)[0],
+            ]
+            if pinned:
+                others.append(lambda t=task, a=agent: _distributed(steps, t, a, pinned)[0])
+            rates = medians(others[2:] if plain else others, rounds)
+            free, both = (dist, lean) if plain else (rates[0], rates[1])
+            one = (rates[0] if plain else rates[2]) if pinned else None
             best = max(free, one or 0.0, both)
             result["targets"].append(
                 {

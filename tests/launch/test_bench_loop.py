@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 from launch.bench.breakdown import HOPS
+from launch.bench.loop import medians
 
 
 def test_bench_loop_prints_the_breakdown_of_a_real_run():
@@ -20,6 +21,8 @@ def test_bench_loop_prints_the_breakdown_of_a_real_run():
             "--steps",
             "300",
             "--no-targets",
+            "--rounds",
+            "1",
             "--json",
         ],
         capture_output=True,
@@ -39,3 +42,14 @@ def test_bench_loop_prints_the_breakdown_of_a_real_run():
     assert "where a step of (b) goes" in out and "critical path, sum of p50s" in out
     assert result["distributed_steps_per_s"] > 0 and result["raw_pingpong_steps_per_s"] > 0
     assert 0.0 <= result["stolen_cpu_share"] <= 1.0 and "(steal, /proc/stat)" in out
+
+
+def test_each_figure_is_the_median_of_interleaved_runs():
+    order: list[str] = []
+    rates = {"a": iter([5.0, 1.0, 3.0]), "b": iter([(2.0, "x"), (9.0, "y"), (4.0, "z")])}
+
+    def run(name: str):
+        return lambda: order.append(name) or next(rates[name])
+
+    assert medians([run("a"), run("b")], 3) == [3.0, (4.0, "z")]  # b's summary is its median run's
+    assert order == ["a", "b"] * 3
