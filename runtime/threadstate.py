@@ -6,8 +6,8 @@ state, and the matching release destroys it again. Every message therefore paid 
 thread state and its frame stack, which CPython 3.11 maps and unmaps with mmap/munmap: one of
 each per message on the lockstep path (counted with `perf stat -e syscalls:sys_enter_mmap`).
 One extra `PyGILState_Ensure`, never released, keeps the thread's state for the thread's life,
-so later calls reuse it. The state goes with the process; a Zenoh thread lives as long as its
-session.
+so later calls reuse it. Zenoh's threads are shared by every session of the process and live
+as long as it does; so does each kept state.
 """
 
 from __future__ import annotations

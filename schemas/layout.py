@@ -24,15 +24,13 @@ import msgpack
 import numpy as np
 
 from .interface import Interface
-from .messages import Action, Command, Message, Observation, Reward, Sensors
+from .messages import REWARD_RANGE, Action, Command, Message, Observation, Reward, Sensors
 from .specs import ArraySpec, BoundedArraySpec
 
 __all__ = ["LAYOUT_TYPES", "Layout", "layout_for"]
 
 LAYOUT_TYPES = (Sensors, Action, Reward, Observation, Command)
 """The per-step message types that have a fixed layout under an interface."""
-REWARD_RANGE = (-1.0, 1.0)
-"""The reward's bounds on the wire (the reward calculator's output, [-1, 1])."""
 
 
 def _packb(obj: Any) -> bytes:

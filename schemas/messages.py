@@ -32,6 +32,7 @@ __all__ = [
     "Stats",
     "RunInterface",
     "MESSAGE_TYPES",
+    "REWARD_RANGE",
     "encode",
     "decode",
     "now_ns",
@@ -39,6 +40,8 @@ __all__ = [
 
 MAX_DIMS = 32
 """Most dimensions an array on the bus may have (numpy's own limit is 64)."""
+REWARD_RANGE = (-1.0, 1.0)
+"""The reward's bounds on the wire (the reward calculator's output)."""
 CONTROL_KINDS = ("start", "stop", "reset", "done")
 """start: begin stepping; stop: finish and exit; reset: restart the world; done: world finished."""
 
@@ -255,7 +258,7 @@ class Reward(Message):
             raise MessageRejected("bad_field", f"reward: expected a number, got {value!r}")
         if not math.isfinite(value):
             raise MessageRejected("nonfinite", f"reward: {value!r} is not finite")
-        if not -1.0 <= value <= 1.0:
+        if not REWARD_RANGE[0] <= value <= REWARD_RANGE[1]:
             raise MessageRejected("out_of_range", f"reward: must lie in [-1, 1], got {value:g}")
         return cls(**head, value=float(value))
 

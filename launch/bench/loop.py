@@ -255,15 +255,17 @@ def bench_loop(
         result["targets"] = []
         for label, task, agent, want in TARGETS:
             plain = (task, agent) == ("grid1d", "random")
-            others: list[Callable[[], float]] = [
-                lambda t=task, a=agent: _distributed(steps, t, a)[0],
-                lambda t=task, a=agent: _distributed(steps, t, a, pinned, one_thread=True)[0],
-            ]
+            runs: dict[str, Callable[[], float]] = {}  # grid1d random's default and lean ran above
+            if not plain:
+                runs["free"] = lambda t=task, a=agent: _distributed(steps, t, a)[0]
+                runs["both"] = lambda t=task, a=agent: _distributed(
+                    steps, t, a, pinned, one_thread=True
+                )[0]
             if pinned:
-                others.append(lambda t=task, a=agent: _distributed(steps, t, a, pinned)[0])
-            rates = medians(others[2:] if plain else others, rounds)
-            free, both = (dist, lean) if plain else (rates[0], rates[1])
-            one = (rates[0] if plain else rates[2]) if pinned else None
+                runs["one"] = lambda t=task, a=agent: _distributed(steps, t, a, pinned)[0]
+            rates = dict(zip(runs, medians(list(runs.values()), rounds), strict=True))
+            free, both = (dist, lean) if plain else (rates["free"], rates["both"])
+            one = rates.get("one")
             best = max(free, one or 0.0, both)
             result["targets"].append(
                 {
