@@ -56,15 +56,24 @@ Reward: `clip(scale * r + offset + terminated_bonus * terminated, -1, 1)`, per e
 | anything else          | 1        | 0      | 0             | the raw reward, clipped                |
 
 Truncation (a time limit) is not termination and earns no bonus. An episode's first
-observation (no step led to it) has reward 0. Oracles (used only to
-normalise benchmark scores): value iteration on the environment's own transition table
-(`env.unwrapped.P`: FrozenLake, Taxi, CliffWalking) under the mapped reward; CartPole a
-hand-written balance rule; MountainCar energy pumping (push the way it already moves).
+observation (no step led to it) has reward 0.
+
+Oracles (used only to normalise benchmark scores; `oracles.py`, each with its measured level):
+
+| environment                  | oracle                                                       |
+|------------------------------|--------------------------------------------------------------|
+| FrozenLake, Taxi, CliffWalking | value iteration on `env.unwrapped.P` under the mapped reward |
+| Blackjack                    | the optimal strategy, by dynamic programming over the rules  |
+| CartPole                     | a hand-written balance rule                                  |
+| MountainCar(Continuous)      | energy pumping: push (full force) the way the car moves      |
+| Acrobot                      | energy pumping: torque the way the elbow turns               |
+| Pendulum                     | energy-based swing-up, then a PD balance near upright        |
 
 Events (`becca bench suite`, `known.EVENTS`): FrozenLake `goals`, `holes`; Taxi `deliveries`,
 `illegal_moves` (a pickup or drop-off refused, -10); CliffWalking `goals`, `falls` (into the
-cliff, -100); CartPole `falls`; MountainCar `flags`; any other environment `episodes` (ended or
-truncated).
+cliff, -100); CartPole `falls`; MountainCar and MountainCarContinuous `flags`; Acrobot `goals`;
+Pendulum `upright` (a step that costs under 0.1, which only a pendulum within 18 degrees of
+upright and slower than 1 rad/s does); Blackjack `wins`, `losses`, `draws`; any other environment `episodes` (ended or truncated).
 
 An action space without a no-op (CartPole: no active channel draws a random push) says so in
 the interface (`Interface.idle_action` is False), so an agent need not count "no action" as a

@@ -50,7 +50,8 @@ class EnvDefaults:
     a uniformly random action drawn from the world's seeded generator, for environments with
     no no-op, where any fixed action would bias the run."""
     oracle: str | None = None
-    """Oracle kind: `value_iteration`, `cartpole` or `mountaincar` (None: no oracle)."""
+    """Oracle kind (`oracles.make_oracle`): `value_iteration`, `blackjack`, `cartpole`,
+    `mountaincar`, `mountaincar_continuous`, `acrobot` or `pendulum` (None: no oracle)."""
     events: str = "episodes"
     """Which events the reward calculator counts: a key of `EVENTS`."""
     state_attrs: tuple[str, ...] | None = None
@@ -58,6 +59,10 @@ class EnvDefaults:
     its `np_random` (read from its source), so a world process can snapshot it; None: not known,
     a restarted world replays every command from the seed instead."""
 
+
+PENDULUM_UPRIGHT_COST = 0.1
+"""A Pendulum step costs less than this (-reward) only within 18 degrees of upright
+(theta^2 < 0.1) and slower than 1 rad/s (0.1 omega^2 < 0.1): a step a person sees balanced."""
 
 EventRule = Callable[[float, bool, bool], tuple[bool, ...]]
 """(raw reward, terminated, truncated) of a step -> which of its events happened."""
@@ -68,16 +73,26 @@ EVENTS: dict[str, tuple[tuple[str, ...], EventRule]] = {
     "cliffwalking": (("goals", "falls"), lambda r, term, trunc: (term, r == -100.0)),
     "cartpole": (("falls",), lambda r, term, trunc: (term,)),
     "mountaincar": (("flags",), lambda r, term, trunc: (term,)),
+    "acrobot": (("goals",), lambda r, term, trunc: (term,)),
+    "pendulum": (("upright",), lambda r, term, trunc: (r > -PENDULUM_UPRIGHT_COST,)),
+    "blackjack": (
+        ("wins", "losses", "draws"),
+        lambda r, term, trunc: (term and r > 0, term and r < 0, term and r == 0),
+    ),
     "episodes": (("episodes",), lambda r, term, trunc: (term or trunc,)),
 }
 """Each environment family's events, what a person counts to see whether the task is done:
 FrozenLake's goals and holes, Taxi's deliveries (+20) and illegal pickups or drop-offs (-10),
-CliffWalking's goals and falls off the cliff (-100), CartPole's falls, MountainCar's flags; any
-other environment counts its finished episodes."""
+CliffWalking's goals and falls off the cliff (-100), CartPole's falls, MountainCar's (and
+MountainCarContinuous's) flags, Acrobot's goals (the tip above the line), Pendulum's steps spent
+upright, Blackjack's hands won, lost and drawn; any other environment counts its finished
+episodes."""
 
 
 _TOY_TEXT = ("s", "lastaction")
 """The changing state of FrozenLake and CliffWalking: the cell and the last action."""
+_STATE = ("state",)
+"""The changing state of Acrobot and the mountain cars: the `state` vector their `step` reads."""
 
 KNOWN_ENVS: dict[str, EnvDefaults] = {
     "FrozenLake": EnvDefaults(
@@ -134,19 +149,39 @@ KNOWN_ENVS: dict[str, EnvDefaults] = {
         default_action=1,
         oracle="mountaincar",
         events="mountaincar",
-        state_attrs=("state",),
+        state_attrs=_STATE,
     ),
     "Acrobot": EnvDefaults(
         RewardScale(0.01, 0.0, 1.0),
         obs_names=("cos1", "sin1", "cos2", "sin2", "omega1", "omega2"),
         action_names=("torque_neg", "torque_zero", "torque_pos"),
         default_action=1,
+        oracle="acrobot",
+        events="acrobot",
+        state_attrs=_STATE,
     ),
-    "MountainCarContinuous": EnvDefaults(RewardScale(0.01), obs_names=("position", "velocity")),
+    "MountainCarContinuous": EnvDefaults(
+        RewardScale(0.01),
+        obs_names=("position", "velocity"),
+        oracle="mountaincar_continuous",
+        events="mountaincar",
+        state_attrs=_STATE,
+    ),
     "Pendulum": EnvDefaults(
-        RewardScale(1.0 / 16.2736044), obs_names=("cos_theta", "sin_theta", "omega")
+        RewardScale(1.0 / 16.2736044),
+        obs_names=("cos_theta", "sin_theta", "omega"),
+        oracle="pendulum",
+        events="pendulum",
+        state_attrs=("state", "last_u"),  # last_u: the torque drawn (rendering only)
     ),
-    "Blackjack": EnvDefaults(RewardScale(1.0), action_names=("stick", "hit")),
+    # The cards in each hand, and the suit and face drawn for the dealer's card (rendering only).
+    "Blackjack": EnvDefaults(
+        RewardScale(1.0),
+        action_names=("stick", "hit"),
+        oracle="blackjack",
+        events="blackjack",
+        state_attrs=("player", "dealer", "dealer_top_card_suit", "dealer_top_card_value_str"),
+    ),
 }
 """Per-family defaults, keyed by the id without namespace and version (`CartPole-v1` → CartPole)."""
 

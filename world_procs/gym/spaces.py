@@ -323,8 +323,21 @@ class ActionMapping:
             return int(command[0])
         return np.asarray(command, dtype=self.space.dtype)
 
-    def channels_for(self, gym_action: int) -> np.ndarray:
-        """The one-hot action channels that choose discrete action `gym_action`."""
+    def channels_for(self, gym_action: int | np.ndarray) -> np.ndarray:
+        """The action channels that choose `gym_action` (for an oracle).
+
+        Args:
+            gym_action: A discrete action (a Discrete space), or the Box action's values, each
+                element then choosing the level nearest to it.
+
+        Returns:
+            One active channel (per element, for a Box), the others 0.
+        """
         out = np.zeros(self.n_channels)
+        if self.kind == "box":
+            values = np.asarray(gym_action, dtype=np.float64).reshape(-1, 1)
+            nearest = np.abs(self.levels - values).argmin(axis=1)
+            out[np.arange(len(nearest)) * ACTION_LEVELS + nearest] = 1.0
+            return out
         out[int(gym_action) - int(self.starts[0])] = 1.0
         return out
