@@ -47,8 +47,15 @@ GYM_SUITE = (
     "gym:CliffWalking-v1",
     "gym:CartPole-v1",
     "gym:MountainCar-v0",
+    "gym:Acrobot-v1",
+    "gym:FrozenLake8x8-v1",
+    "gym:CliffWalkingSlippery-v1",
+    "gym:Blackjack-v1",
+    "gym:Pendulum-v1",
+    "gym:MountainCarContinuous-v0",
 )
-"""The Gymnasium environments of the suite (issue 4), as the installed gymnasium 1.4 names them."""
+"""The Gymnasium environments of the suite (issues 4 and 23), as the installed gymnasium 1.4
+names them: each has an oracle (`world_procs/gym/oracles.py`), so each has a normalised score."""
 
 LATTICE_TASKS = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
 """The paper's lattice worlds: task `NAME` is `world_procs/lattice/NAME.py`'s `make_task`."""
