@@ -57,7 +57,17 @@ GYM_SUITE = (
 """The Gymnasium environments of the suite (issues 4 and 23), as the installed gymnasium 1.4
 names them: each has an oracle (`world_procs/gym/oracles.py`), so each has a normalised score."""
 
-LATTICE_TASKS = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
+LATTICE_TASKS = (
+    "grid1d",
+    "grid1d_ms",
+    "grid1d_noise",
+    "grid1d_cont",
+    "grid2d",
+    "grid2d_dc",
+    "grid2d_cont",
+    "image1d",
+    "image2d",
+)
 """The paper's lattice worlds: task `NAME` is `world_procs/lattice/NAME.py`'s `make_task`."""
 
 TASKS: dict[str, str] = {

@@ -15,13 +15,25 @@ import pytest
 
 from agent_proc.random_agent import RandomAgent
 from world_procs.base import Task
-from world_procs.inprocess import run_inprocess
+from world_procs.inprocess import rollout, run_inprocess
 from world_procs.lattice.grid1d import Grid1DReward, Grid1DWorld
 from world_procs.lattice.grid1d_ms import Grid1DMSPreprocess
 from world_procs.lattice.retina import CS_GAIN, FOV, center_surround, contrast_normalise
 from world_procs.registry import TASKS, make, oracle_for
 
-SUITE = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
+SUITE = (
+    "grid1d",
+    "grid1d_ms",
+    "grid1d_noise",
+    "grid1d_cont",
+    "grid2d",
+    "grid2d_dc",
+    "grid2d_cont",
+    "image1d",
+    "image2d",
+)
+CONTINUOUS = {"grid1d_cont": ("grid1d", 9, 1), "grid2d_cont": ("grid2d", 5, 2)}
+"""Each continuous-sensor grid: its discrete twin, its cells per axis and its axes."""
 
 
 def _no_jumps(task: Task) -> Task:
@@ -203,6 +215,48 @@ def test_grid2d_punished_and_rewarded_cells():
         (0, 0): 0.0,
     }.items():
         assert task.reward.reward({"position": np.array(cell), "effort": np.zeros(1)}) == value
+
+
+@pytest.mark.parametrize("name", list(CONTINUOUS), ids=list(CONTINUOUS))
+def test_a_continuous_grid_is_its_twin_sensed_as_the_raw_place(name):
+    """The twin's cells and rewards for the same seed and actions; sensors in the cell's span."""
+    twin, cells, ndim = CONTINUOUS[name]
+
+    def run(task_name):
+        task = make(task_name)
+        rng = np.random.default_rng(3)
+        seen: list[tuple] = []
+        rewards = rollout(
+            task,
+            2000,
+            7,
+            act=lambda obs, inputs, reward: (rng.random(8) < 0.3).astype(float),
+            on_step=lambda s: seen.append((tuple(s.obs["position"]), s.sensors.copy())),
+        )
+        return rewards, seen
+
+    rewards, seen = run(name)
+    twin_rewards, twin_seen = run(twin)
+    np.testing.assert_array_equal(rewards, twin_rewards)
+    assert [cell for cell, _ in seen] == [cell for cell, _ in twin_seen]
+    sensors = np.array([s for _, s in seen])
+    assert sensors.shape == (2000, ndim)  # one number per axis
+    place = sensors * cells
+    np.testing.assert_array_equal(np.floor(place), [cell for cell, _ in seen])  # in its cell
+    assert len(np.unique(sensors, axis=0)) == len(sensors)  # no reading repeats
+    # The place is uniform inside the cell: each tenth of a cell holds about a tenth.
+    tenths = np.bincount((10 * (place % 1.0)).astype(int).ravel(), minlength=10)
+    assert tenths.min() > 0.7 * tenths.mean()
+
+
+@pytest.mark.parametrize("name", list(CONTINUOUS), ids=list(CONTINUOUS))
+def test_a_continuous_grid_has_its_twins_oracle(name):
+    twin, cells, ndim = CONTINUOUS[name]
+    oracle, twin_oracle = oracle_for(name), oracle_for(twin)
+    for cell in np.ndindex(*(cells,) * ndim):
+        position = np.array(cell)
+        obs = {"position": position, "point": position + 0.5, "effort": np.zeros(1)}
+        np.testing.assert_array_equal(oracle(obs), twin_oracle({"position": position}))
 
 
 def test_contrast_normalise_puts_the_strongest_channel_at_one():

@@ -8,7 +8,8 @@ lattice's shape, whether it wraps, the step sizes, which cells pay or cost, and 
 sees (one-hot cells, rows and columns, or pixels). Each task module states its own rules in its
 datasheet and builds them from the parts here:
 
-- `LatticeWorld`: the position, the moves, the jumps and optional random distractor bits.
+- `LatticeWorld`: the position, the moves, the jumps, optional random distractor bits and,
+  for the continuous-sensor worlds, the point's place inside its cell (`POINT`).
 - `LatticePreprocess`: actions in [0, 1] to an integer step per axis and an effort.
 - `LatticeReward`: a value per cell minus the energy cost of the effort.
 - `TabularOracle`: the best action in every cell, found by value iteration over the known
@@ -50,12 +51,15 @@ ORACLE_MAX_CHANNELS = 12
 """Most action channels the oracle enumerates every on/off combination of (2**12 candidates)."""
 
 
-def lattice_specs(ndim: int, n_noise: int = 0) -> tuple[dict[str, ArraySpec], dict[str, ArraySpec]]:
+def lattice_specs(
+    ndim: int, n_noise: int = 0, point: bool = False
+) -> tuple[dict[str, ArraySpec], dict[str, ArraySpec]]:
     """The observation and command specs of a lattice world with `ndim` axes.
 
     Args:
         ndim: Number of axes of the lattice.
         n_noise: Number of random distractor bits in each observation (0: none).
+        point: Whether each observation carries the point's continuous place (`POINT`).
 
     Returns:
         (obs_spec, command_spec).
@@ -66,6 +70,8 @@ def lattice_specs(ndim: int, n_noise: int = 0) -> tuple[dict[str, ArraySpec], di
     }
     if n_noise:
         obs["noise"] = ArraySpec("noise", (n_noise,), "float64")
+    if point:
+        obs["point"] = ArraySpec("point", (ndim,), "float64")
     return obs, step_command_spec(ndim)
 
 
@@ -83,7 +89,9 @@ class LatticeWorld(World):
     Step: the position moves by the commanded step (wrapping around on a ring or torus, stopping
     at the edge otherwise); then, with probability `jump_probability`, it jumps to a cell drawn
     uniformly; then the distractor bits (if any) are drawn. All randomness comes from the one
-    generator seeded by `reset(seed=)`.
+    generator seeded by `reset(seed=)`, but for a `POINT` world's place inside its cell, drawn
+    from a generator spawned from that one, so the cells it visits are those of the same world
+    without `POINT`, for the same seed and commands.
 
     Args:
         jump_probability: Chance per step of a jump (default: the class's `JUMP_PROBABILITY`).
@@ -100,6 +108,10 @@ class LatticeWorld(World):
     """Chance per step of a jump to a random cell (the paper's worlds all have it)."""
     N_NOISE: ClassVar[int] = 0
     """Random binary distractor values in each observation."""
+    POINT: ClassVar[bool] = False
+    """True: each observation also carries `point`, the point's place in cell units (cell c
+    spans [c, c + 1) on each axis), drawn afresh and uniformly inside its cell every step, so
+    no two readings repeat while the cell follows the lattice's rules exactly."""
     EXTRA_OBS: ClassVar[bool] = False
     """True when the subclass adds observation fields (`_extra_obs`)."""
     WALLS: ClassVar[frozenset[tuple[int, ...]]] = frozenset()
@@ -115,6 +127,8 @@ class LatticeWorld(World):
         self._rng = np.random.default_rng()
         self._cell: list[int] = [0] * len(self.SHAPE)
         """The position, as plain ints (cheaper than a tiny array on every step)."""
+        self._place = np.random.default_rng()
+        """A `POINT` world's generator of the point's place inside its cell."""
 
     @property
     def _position(self) -> np.ndarray:
@@ -154,6 +168,8 @@ class LatticeWorld(World):
         }
         if self.N_NOISE:
             obs["noise"] = self._rng.integers(0, 2, self.N_NOISE).astype(np.float64)
+        if self.POINT:
+            obs["point"] = obs["position"] + self._place.random(len(self.SHAPE))
         if self.EXTRA_OBS:
             obs.update(self._extra_obs())
         return obs
@@ -161,6 +177,7 @@ class LatticeWorld(World):
     def reset(self, *, seed: int | None = None) -> Arrays:
         """Places the point at a cell drawn from the seed."""
         self._rng = np.random.default_rng(seed)
+        self._place = self._rng.spawn(1)[0]  # spawning draws nothing from the cells' generator
         self._cell = self._random_cell()
         return self._obs(0.0)
 
@@ -172,13 +189,18 @@ class LatticeWorld(World):
         return self._obs(float(command["effort"][0]))
 
     def state(self) -> State:
-        """The position and the generator's state (the lattice and image never change)."""
-        return {"cell": list(self._cell), "rng": self._rng.bit_generator.state}
+        """The position and the generators' states (the lattice and image never change)."""
+        state = {"cell": list(self._cell), "rng": self._rng.bit_generator.state}
+        if self.POINT:
+            state["place"] = self._place.bit_generator.state
+        return state
 
     def load_state(self, state: State) -> None:
-        """Puts the point at the snapshot's cell with the snapshot's generator."""
+        """Puts the point at the snapshot's cell with the snapshot's generators."""
         self._cell = [int(c) for c in state["cell"]]
         self._rng.bit_generator.state = state["rng"]
+        if self.POINT:
+            self._place.bit_generator.state = state["place"]
 
     def _random_cell(self) -> list[int]:
         """A cell drawn uniformly, axis after axis (as `integers(SHAPE)` draws), but no wall."""
