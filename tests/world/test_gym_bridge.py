@@ -178,7 +178,7 @@ def test_unknown_gym_id_suggests_the_closest():
         make("gym:FrozenLak-v1")
     with pytest.raises(TaskNotFound, match="did you mean gym:CartPole-v1"):
         check("gym:CartPol-v1")
-    check("gym:Acrobot-v1")  # registered in gymnasium, not in TASKS: fine
+    check("gym:LunarLander-v3")  # registered in gymnasium, not in TASKS: fine
 
 
 def test_launch_accepts_gym_ids_and_makes_key_safe_run_ids():

@@ -181,10 +181,12 @@ def test_with_snapshots_off_a_restart_replays_from_the_seed(tmp_path, closing, c
     assert_same(proc.rejoin_obs, expected[APPLIED - 1])
 
 
+@pytest.mark.filterwarnings("ignore:Box observation")  # its unbounded velocities: binned anyway
 def test_a_world_that_gives_no_state_comes_back_by_replay(tmp_path, closing, caplog):
-    """Acrobot's state attributes are not known to the bridge: no snapshots, a replay instead."""
+    """InvertedPendulum's state is not known to the bridge: no snapshots, a replay instead."""
     pytest.importorskip("gymnasium", reason="a Gymnasium world")
-    journal, task = tmp_path / "journal", "gym:Acrobot-v1"
+    pytest.importorskip("mujoco", reason="a Gymnasium MuJoCo world")
+    journal, task = tmp_path / "journal", "gym:InvertedPendulum-v5"
     commands, expected = commands_and_observations(task, APPLIED)
     first = world_process(journal, task)
     closing.append(first)
