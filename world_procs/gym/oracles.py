@@ -87,8 +87,9 @@ def _mountaincar_continuous(obs: np.ndarray) -> np.ndarray:
     """Energy pumping at full force: push the way the car moves; from rest, left first.
 
     The start is at rest in the valley; backing up the left slope first gives the run-up that
-    reaches the flag soonest (79 steps from every start, against 105-111 pushing right first).
-    Measured: episodes of 79 steps, +0.0114 mapped reward per step.
+    reaches the flag soonest (75-83 steps from starts across [-0.6, -0.4], against 105-111
+    pushing right first). Measured through the bridge (30,000 steps, seed 0): 372 flags, an
+    episode every 80 steps (its reset step included), +0.0114 mapped reward per step.
     """
     return np.array([1.0 if obs[1] > 0.0 else -1.0])
 
@@ -98,7 +99,8 @@ def _acrobot(obs: np.ndarray) -> int:
 
     The motor's power into the two links is torque times the elbow's angular velocity
     (`obs[5]`), so full torque of that sign adds energy as fast as the motor can.
-    Measured: episodes of 86 steps on average (100 episodes; the longest 224).
+    Measured through the bridge (30,000 steps, seed 0): 341 goals, an episode every 88 steps
+    (its reset step included), +0.0016 mapped reward per step.
     """
     return 2 if obs[5] > 0.0 else 0  # actions: torque -1, 0, +1
 
@@ -118,8 +120,9 @@ def _pendulum(obs: np.ndarray) -> np.ndarray:
 
     Energy E = omega^2 / 2 + 15 (cos theta - 1) is 0 upright at rest and changes at 3 u omega:
     below 0, full torque the way the pendulum swings adds it fastest; at or above, coast. Near
-    upright a PD rule holds it. Measured: -150 raw return per 200-step episode from random
-    starts (100 episodes), -0.046 mapped reward per step.
+    upright a PD rule holds it. Measured: -150 raw return a 200-step episode from random
+    starts (100 episodes, seed 0), and through the bridge (30,000 steps, seed 0) -0.047 mapped
+    reward per step, 25,221 steps upright (`known.EVENTS`).
     """
     cos_theta, sin_theta, omega = obs
     if cos_theta > PENDULUM_BALANCE_COS:
@@ -176,10 +179,13 @@ def blackjack_policy() -> np.ndarray:
     The player's sum, the dealer's card and whether the player's ace counts 11 are a Markov
     state (the deck is infinite), so the value of every state is the larger of sticking (the
     dealer then draws to 17: its finals' distribution, `_dealer_finals`) and hitting (the value
-    of each next state, -1 for a bust), iterated until no value changes (a hand only grows,
-    so that takes as many sweeps as a hand can have cards). Ties stick. Gymnasium's variants
-    (`sab`, `natural`) differ only on a two-card 21, where sticking is best under any rule.
-    Measured: -0.047 per hand, -0.019 mapped reward per step (a hand and its reset step).
+    of each next state, -1 for a bust), swept `BLACKJACK_SUMS` times: each card takes a hand
+    further from its start and no hand holds that many, so the values are then exact. Ties
+    stick. Gymnasium's variants (`sab`, `natural`) differ only on a two-card 21, where sticking
+    is best under any rule. Its expected result over the first deal: -0.043 a hand under
+    Blackjack-v1's registered rules (`sab=True`), -0.047 with `sab=False`. Measured through the
+    bridge (30,000 steps, seed 0): -0.041 a hand, -0.016 mapped reward per step (a hand and its
+    reset step take 2.5 steps).
 
     Returns:
         The action of every observation, indexed [player sum, dealer card, usable ace].
