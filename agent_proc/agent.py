@@ -39,6 +39,8 @@ from .checkpoint import CheckpointError, Interface, InterfaceMismatch
 from .deliberation import Deliberation
 from .exploration import Exploration, Mode
 from .feature_creator import FeatureCreator
+from .discretiser import Discretiser
+from .feature_values import FeatureValues
 from .model import Model
 from .params import AgentParams
 from .planner import Planner
@@ -125,6 +127,9 @@ class Agent:
         self.situations = Situations(ns, p)
         self.model = Model(n_causes, p)
         self.planner = Planner(n_causes, p)
+        self.discretiser = Discretiser(ns, p)
+        self.values = FeatureValues(ns, n_causes, p)
+
         self.deliberation = Deliberation(na, ns, cap, p.tie_tolerance, p.tie_persistence)
         self.reaction = Reaction(na)
         self.exploration = Exploration(na, p)
@@ -170,13 +175,24 @@ class Agent:
             for q in range(n, self.features.n_inputs):
                 self.attention.set_level(q, int(self.features.grouper.level[q]))
         n = self.features.n_inputs
-        situation = self._situation_of(s)
+        sensed = self.discretiser.code(s)
+        situation = self._situation_of(sensed)
+        if self.discretiser.observe(s, self.situations.prototypes[situation]):
+            self.situations.widen(self.discretiser.size)
+            self.values.widen(self.discretiser.size)
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
-        q = self.planner.plan(self.model, self.situations.size, situation)
+        prior = self.params.prior_weight > 0.0
+        if prior:
+            q_features = self.values.predict(sensed)
+            self.planner.prior[situation] = q_features
+        q = self.planner.plan(
+            self.model, self.situations.size, situation, self.situations.visits
+        )
+
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
         mode, channel = self.exploration.draw(self.rng, r)
@@ -184,7 +200,9 @@ class Agent:
         if mode is Mode.DELIBERATE and self.params.deliberation:
             tried = self.model.count[situation] >= self.params.known_count
             cause = self.deliberation.choose(q, self.rng, tried)
-            self.deliberation.set_goals(self.model, situation, cause, self.situations.prototypes)
+            self.deliberation.set_goals(
+                self.model, situation, cause, self.situations.prototypes[:, :ns]
+            )
         if mode is not Mode.OBSERVE and self.params.reaction:
             S = self.situations.size
             action = self.reaction.react(
@@ -203,6 +221,9 @@ class Agent:
             self.memory.feed_back(ns + cause)
         elif action.size and action.max() >= REACTIVE_CAUSE:
             cause = int(action.argmax())
+        if prior:
+            self.values.learn(r, q_features, cause)
+
         self._situation = situation
         self._cause = cause
         self._value = float(self.planner.value[situation])
@@ -217,6 +238,7 @@ class Agent:
         if self.situations.full:
             self._forget_situations()
         situation, new = self.situations.match(sensors)
+        self.planner.note_novelty(new)
         if new:
             self.model.add_situation()
             self.planner.add_situation(situation)

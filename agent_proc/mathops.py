@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["bounded_sum", "bounded_sum_scalar", "angle_similarity", "grow"]
+__all__ = ["bounded_sum", "bounded_sum_scalar", "angle_similarity", "grow", "widen"]
 
 HALF_PI = np.pi / 2.0
 """A right angle: the angle at which two non-negative vectors share nothing (similarity 0)."""
@@ -96,5 +96,16 @@ def grow(array: np.ndarray, needed: int, axis: int = 0, limit: int | None = None
     out = np.zeros(shape, dtype=array.dtype)
     index = [slice(None)] * array.ndim
     index[axis] = slice(0, capacity)
+    out[tuple(index)] = array
+    return out
+
+
+def widen(array: np.ndarray, size: int, axis: int = 0) -> np.ndarray:
+    """Returns `array` zero-padded to exactly `size` slots along `axis` (a layout that grew)."""
+    shape = list(array.shape)
+    shape[axis] = size
+    out = np.zeros(shape, dtype=array.dtype)
+    index = [slice(None)] * array.ndim
+    index[axis] = slice(0, array.shape[axis])
     out[tuple(index)] = array
     return out

@@ -72,6 +72,17 @@ class AgentParams:
     better reward fades (by exp(-tried / span)); see `planner.py`."""
     novelty_bonus: float = 0.0
     """Bonus per step for a cause tried n times in its situation, novelty_bonus / sqrt(n)."""
+    scalar_bins: int = 12
+    """Bins of equal width a graded sensor is split into once situations blur it (0: never)."""
+    scalar_spread: float = 0.05
+    """Root mean square difference from its situations' prototypes past which a graded sensor
+    is binned (views of a camera stay within 0.011, raw positions spread 0.2-0.3)."""
+    prior_weight: float = 0.0
+    """Pseudo-count of the feature values' prior in each pair's value (0: no prior)."""
+    value_rate: float = 0.1
+    """Step size of the feature values' Sarsa(lambda)."""
+    value_trace: float = 0.9
+    """Trace decay (lambda) of the feature values."""
     planning_budget: int = 4096
     """Cause-effect entries backed up per step; a larger model is swept over several steps."""
     idle_cause: bool = True
@@ -121,6 +132,8 @@ class AgentParams:
             "explore_probability": self.explore_probability,
             "observe_probability": self.observe_probability,
             "restless_probability": self.restless_probability,
+            "value_rate": self.value_rate,
+            "value_trace": self.value_trace,
         }
         for name, value in unit.items():
             if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
@@ -131,6 +144,8 @@ class AgentParams:
             "salience_noise",
             "novelty_bonus",
             "tie_tolerance",
+            "prior_weight",
+            "scalar_spread",
         ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
@@ -150,6 +165,7 @@ class AgentParams:
             ("max_entries", 16),
             ("known_count", 1),
             ("planning_budget", 16),
+            ("scalar_bins", 0),
         ):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mathops import HALF_PI, grow
+from .mathops import HALF_PI, grow, widen
 from .params import AgentParams
 
 __all__ = ["Situations"]
@@ -108,6 +108,12 @@ class Situations:
         self.norms[s] = np.sqrt(state @ state)
         self.size = s + 1
         return s
+
+    def widen(self, n_inputs: int) -> None:
+        """Sensed states are `n_inputs` long from now on (the new entries are 0 in the old)."""
+        self.prototypes = widen(self.prototypes, n_inputs, axis=1)
+        self.n_inputs = n_inputs
+        self._cache.clear()
 
     def keep(self, kept: np.ndarray) -> None:
         """Forgets every situation not in `kept` (sorted indices).

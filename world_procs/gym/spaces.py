@@ -151,16 +151,22 @@ class ObsMapping:
                     f"binned, got low={low.tolist()} high={high.tolist()}"
                 )
             sizes = np.array([self._bins_at(first + j) for j in range(size)], dtype=np.int64)
-            if (sizes < 1).any():
-                raise ValueError(f"ObsMapping: bins must be >= 1, got {sizes.tolist()}")
-            self.leaves.append(_Leaf("bins", start, size, sizes, low, high))
+            raw = bool((sizes == 0).all())
+            if not raw and (sizes < 1).any():
+                raise ValueError(f"ObsMapping: bins must be >= 1 (or all 0), got {sizes.tolist()}")
+            if raw:
+                sizes = np.ones(size, dtype=np.int64)
+            self.leaves.append(_Leaf("raw" if raw else "bins", start, size, sizes, low, high))
             for j in range(size):
                 name = (
                     self._names[first + j]
                     if self._names and first + j < len(self._names)
                     else f"x{first + j}"
                 )
-                self.sensor_names += [f"{name}_bin{b}" for b in range(int(sizes[j]))]
+                if raw:
+                    self.sensor_names.append(name)
+                else:
+                    self.sensor_names += [f"{name}_bin{b}" for b in range(int(sizes[j]))]
             self._box_elems += size
             return size
         if isinstance(space, spaces.Tuple):
@@ -199,6 +205,11 @@ class ObsMapping:
         i = 0
         for leaf in self.leaves:
             v = flat[leaf.start : leaf.start + leaf.size]
+            if leaf.kind == "raw":
+                frac = (v - leaf.low) / (leaf.high - leaf.low)
+                out[self._offsets[i] : self._offsets[i] + leaf.size] = np.clip(frac, 0.0, 1.0)
+                i += leaf.size
+                continue
             if leaf.kind == "onehot":
                 idx = np.clip(np.rint(v - leaf.low).astype(np.int64), 0, leaf.sizes - 1)
             elif leaf.kind == "bits":

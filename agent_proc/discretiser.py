@@ -1,0 +1,122 @@
+"""The discretiser: graded sensors whose magnitude the situations would blur become bins.
+
+Situations are matched by angle (`situations.py`), and angle ignores magnitude: one number in
+[0, 1] is always one situation, and (0.1, 0.1) is the same situation as (0.9, 0.9). A camera's
+channels are different: a view is a pattern over many channels, and its direction is what
+tells one view from another. So the agent tells the two apart by what the situations do to each
+channel: every graded channel (one that has taken a value strictly between 0 and 1) is compared,
+step by step, with the same channel of the situation's prototype, and a channel whose mean
+squared difference passes `scalar_spread` squared, over at least `SPREAD_SAMPLES` steps, is
+turned into `scalar_bins` bins of equal width: from then on the sensed state carries a one-hot
+over its bins in place of its raw value, and the situations tile its range.
+
+Measured (5,000 steps, seed 0, root mean square difference from the prototype per graded
+channel): image1d 0.000, handeye 0.003-0.005, visual_search 0.004-0.011 (views within a
+situation are within its angle), against grid1d_cont 0.29 and grid2d_cont 0.21 (raw positions).
+
+The sensed code keeps one layout for the agent's life: the sensors first (a binned channel reads
+0 there), then the bins of each binned channel in the order they were binned. The code only
+grows, so what the situations and feature values have learned keeps its indices.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .params import AgentParams
+
+__all__ = ["Discretiser"]
+
+SPREAD_SAMPLES = 100
+"""Steps of a graded channel compared with the prototypes before it may be binned."""
+
+
+class Discretiser:
+    """Which graded sensors are binned, and the sensed code with their bins."""
+
+    def __init__(self, n_sensors: int, params: AgentParams) -> None:
+        """Starts with no channel seen graded and none binned."""
+        self.n_sensors = n_sensors
+        self.n_bins = params.scalar_bins
+        self.limit = params.scalar_spread**2
+        self.graded = np.zeros(n_sensors, dtype=bool)
+        """Channels that have taken a value strictly between 0 and 1."""
+        self.binned = np.zeros(n_sensors, dtype=bool)
+        self.order = np.zeros(0, dtype=np.int64)
+        """The binned channels, in the order their bins follow the sensors in the code."""
+        self.size = n_sensors
+        """Length of the sensed code."""
+        self._squares = np.zeros(n_sensors)
+        self._samples = 0
+        self._candidates = np.zeros(n_sensors, dtype=bool)
+
+    def code(self, sensors: np.ndarray) -> np.ndarray:
+        """The sensed state: the sensors, with each binned channel's value moved to its bins."""
+        if self.order.size == 0:
+            return sensors
+        out = np.zeros(self.size)
+        out[: self.n_sensors] = sensors
+        out[self.order] = 0.0
+        values = sensors[self.order]
+        index = np.minimum((values * self.n_bins).astype(np.int64), self.n_bins - 1)
+        index += self.n_sensors + self.n_bins * np.arange(self.order.size)
+        out[index] = 1.0
+        return out
+
+    def observe(self, sensors: np.ndarray, prototype: np.ndarray) -> bool:
+        """Compares the graded channels with the situation's prototype; bins those that spread.
+
+        Args:
+            sensors: The raw sensors of this step.
+            prototype: The sensed code of the situation they were matched to.
+
+        Returns:
+            Whether channels were binned (the code is longer from the next step on).
+        """
+        if self.n_bins == 0:
+            return False
+        graded = (sensors > 0.0) & (sensors < 1.0)
+        if graded.any():
+            new = graded & ~self.graded
+            if new.any():
+                self.graded |= new
+                self._candidates = self.graded & ~self.binned
+        candidates = self._candidates
+        if not candidates.any():
+            return False
+        difference = sensors[candidates] - prototype[: self.n_sensors][candidates]
+        self._squares[candidates] += difference * difference
+        self._samples += 1
+        if self._samples < SPREAD_SAMPLES:
+            return False
+        spread = candidates & (self._squares > self.limit * self._samples)
+        self._squares[:] = 0.0
+        self._samples = 0
+        if not spread.any():
+            return False
+        channels = np.flatnonzero(spread)
+        self.binned[channels] = True
+        self.order = np.concatenate([self.order, channels])
+        self.size = self.n_sensors + self.n_bins * self.order.size
+        self._candidates = self.graded & ~self.binned
+        return True
+
+    def state(self) -> dict[str, object]:
+        """What restores this discretiser exactly."""
+        return {
+            "graded": self.graded,
+            "order": self.order,
+            "squares": self._squares,
+            "samples": self._samples,
+        }
+
+    def load_state(self, state: dict[str, object]) -> None:
+        """Restores what `state()` returned."""
+        self.graded = np.asarray(state["graded"], dtype=bool).copy()
+        self.order = np.asarray(state["order"], dtype=np.int64).copy()
+        self.binned = np.zeros(self.n_sensors, dtype=bool)
+        self.binned[self.order] = True
+        self.size = self.n_sensors + self.n_bins * self.order.size
+        self._squares = np.asarray(state["squares"], dtype=np.float64).copy()
+        self._samples = int(state["samples"])  # type: ignore[call-overload]
+        self._candidates = self.graded & ~self.binned
