@@ -45,7 +45,11 @@ __all__ = [
     "FOV",
     "CS_GAIN",
     "make_image",
+    "blocks",
     "center_surround",
+    "gray",
+    "retina_sensor_names",
+    "retina_sensors",
     "contrast_normalise",
     "RetinaWorld",
     "RetinaPreprocess",
@@ -115,6 +119,35 @@ def center_surround(view: np.ndarray) -> np.ndarray:
     return np.concatenate(
         [np.clip(response, 0.0, 1.0).ravel(), np.clip(-response, 0.0, 1.0).ravel()]
     )
+
+
+def gray(image: np.ndarray) -> np.ndarray:
+    """Brightness of each pixel in [0, 1] of a uint8 frame: the mean of its colour channels.
+
+    Args:
+        image: (H, W) gray, or (H, W, C) with C = 1 (gray), 3 (RGB) or 4 (RGBA, alpha left out).
+    """
+    values = np.asarray(image, dtype=np.float64)
+    if values.ndim == 3:
+        values = values[..., :3].mean(axis=2)
+    return values / 255.0
+
+
+def blocks(values: np.ndarray, n: int) -> np.ndarray:
+    """The mean of each of `n` x `n` near-equal blocks of a 2-D array (sides need not divide)."""
+    rows = np.linspace(0, values.shape[0], n + 1).astype(int)
+    cols = np.linspace(0, values.shape[1], n + 1).astype(int)
+    sums = np.add.reduceat(np.add.reduceat(values, rows[:-1], axis=0), cols[:-1], axis=1)
+    return sums / np.outer(np.diff(rows), np.diff(cols))
+
+
+def retina_sensors(image: np.ndarray) -> np.ndarray:
+    """The 50 center-surround channels of a whole frame: gray, `VIEW_PIXELS` blocks a side.
+
+    The camera worlds' and the Gymnasium bridge's image sensors: a frame of any size (each side
+    at least `VIEW_PIXELS`) becomes the field of view the image worlds move over their picture.
+    """
+    return center_surround(blocks(gray(image), VIEW_PIXELS))
 
 
 def contrast_normalise(channels: np.ndarray) -> np.ndarray:

@@ -2,9 +2,9 @@
 
 A camera world publishes its frame as an `image` observation (uint8, `FRAME` x `FRAME` x 3).
 Preprocessing turns it into the same center-surround field of view the image worlds use
-(`world_procs.lattice.retina`): the frame is averaged to gray, then into `retina.VIEW_PIXELS` x
-`retina.VIEW_PIXELS` blocks, then into 50 on/off channels. Nothing here renders, so the
-preprocessing and reward processes never need OpenGL.
+(`world_procs.lattice.retina.retina_sensors`): the frame is averaged to gray, then into
+`retina.VIEW_PIXELS` x `retina.VIEW_PIXELS` blocks, then into 50 on/off channels. Nothing here
+renders, so the preprocessing and reward processes never need OpenGL.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from schemas.specs import ArraySpec
 
 from ..base import Arrays, RewardCalc
 from ..lattice.base import LatticeReward
-from ..lattice.retina import VIEW_PIXELS, center_surround, retina_sensor_names
+from ..lattice.retina import blocks, gray, retina_sensor_names, retina_sensors
 
 __all__ = [
     "FRAME",
@@ -37,24 +37,6 @@ still about six pixels per block of the 10 x 10 field of view."""
 def image_spec() -> ArraySpec:
     """The `image` observation of a camera world: one RGB frame, row 0 at the top."""
     return ArraySpec("image", (FRAME, FRAME, 3), "uint8")
-
-
-def gray(image: np.ndarray) -> np.ndarray:
-    """Brightness of each pixel in [0, 1]: the mean of the RGB channels."""
-    return np.asarray(image, dtype=np.float64).mean(axis=2) / 255.0
-
-
-def blocks(values: np.ndarray, n: int) -> np.ndarray:
-    """The mean of each of `n` x `n` near-equal blocks of a 2-D array (sides need not divide)."""
-    rows = np.linspace(0, values.shape[0], n + 1).astype(int)
-    cols = np.linspace(0, values.shape[1], n + 1).astype(int)
-    sums = np.add.reduceat(np.add.reduceat(values, rows[:-1], axis=0), cols[:-1], axis=1)
-    return sums / np.outer(np.diff(rows), np.diff(cols))
-
-
-def retina_sensors(image: np.ndarray) -> np.ndarray:
-    """The 50 center-surround channels of a frame (`retina.center_surround` of its blocks)."""
-    return center_surround(blocks(gray(image), VIEW_PIXELS))
 
 
 class RenderedCellReward(RewardCalc):
