@@ -6,8 +6,8 @@ Each entry names a task module's `make_task`, a `TaskSpec`: `spec(name)` is the 
 `interface(name)` the run's interface (no world is made), `make(name)` a `Task` whose parts are
 made on first use.
 
-`gym:<EnvId>` names any Gymnasium environment through `world_procs.gym`; gymnasium is imported
-only when such an id is made or checked. The environments of `GYM_SUITE` are also registered
+`gym:[MODULE:]EnvId[(KEY=VALUE, ...)]` names any Gymnasium environment through
+`world_procs.gym` (`task_id`); gymnasium is imported only when such an id is made or checked. The environments of `GYM_SUITE` are also registered
 ids, so they are listed, conformance-tested and run by the suite.
 """
 
@@ -100,7 +100,7 @@ def spec(name: str) -> TaskSpec:
     if name.startswith(GYM_PREFIX):
         from .gym import gym_task_spec
 
-        return gym_task_spec(name[len(GYM_PREFIX) :])
+        return gym_task_spec(name)
     entry = _entry(name)
     if entry is None:
         raise _not_found(name)
@@ -133,9 +133,9 @@ def check(name: str) -> None:
     For a `gym:` id this checks Gymnasium's registry only; it does not make the environment.
     """
     if name.startswith(GYM_PREFIX):
-        from .gym import check_env_id
+        from .gym import check_gym_task
 
-        check_env_id(name[len(GYM_PREFIX) :])
+        check_gym_task(name)
     elif _entry(name) is None:
         raise _not_found(name)
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import subprocess
 
@@ -34,7 +35,7 @@ from world_procs.registry import TaskNotFound, check, make  # noqa: E402
 def test_discrete_observation_is_one_hot():
     m = ObsMapping(spaces.Discrete(5, start=2))
     assert m.size == 1 and m.n_sensors == 5
-    s = m.sensors(m.flatten(4), episode_start=0.0)
+    s = m.sensors(m.arrays(4), episode_start=0.0)
     np.testing.assert_array_equal(s, [0, 0, 1, 0, 0, 0])  # value 4 is category 2; flag last
     assert m.sensor_names[0] == "obs=2"
 
@@ -43,10 +44,10 @@ def test_box_observation_is_binned_per_element_with_given_bounds():
     box = spaces.Box(np.array([0.0, -np.inf]), np.array([1.0, np.inf]), dtype=np.float64)
     m = ObsMapping(box, bins=4, bounds=[(0.0, 1.0), (-2.0, 2.0)], names=["a", "b"])
     assert m.n_sensors == 8 and m.sensor_names[:2] == ["a_bin0", "a_bin1"]
-    s = m.sensors(m.flatten(np.array([0.3, 5.0])), episode_start=1.0)
+    s = m.sensors(m.arrays(np.array([0.3, 5.0])), episode_start=1.0)
     # 0.3 falls in bin 1 of [0, 1]; 5.0 is past the range: the last bin.
     np.testing.assert_array_equal(s, [0, 1, 0, 0, 0, 0, 0, 1, 1])
-    s = m.sensors(m.flatten(np.array([1.0, -9.0])), episode_start=0.0)
+    s = m.sensors(m.arrays(np.array([1.0, -9.0])), episode_start=0.0)
     np.testing.assert_array_equal(s, [0, 0, 0, 1, 1, 0, 0, 0, 0])
 
 
@@ -60,12 +61,12 @@ def test_tuple_and_dict_observations_concatenate_their_parts():
     t = spaces.Tuple((spaces.Discrete(3), spaces.Box(0.0, 1.0, (1,)), spaces.MultiBinary(2)))
     m = ObsMapping(t, bins=2)
     assert m.size == 4 and m.n_sensors == 3 + 2 + 2
-    s = m.sensors(m.flatten((1, np.array([0.9]), np.array([1, 0]))), 0.0)
+    s = m.sensors(m.arrays((1, np.array([0.9]), np.array([1, 0]))), 0.0)
     np.testing.assert_array_equal(s, [0, 1, 0, 0, 1, 1, 0, 0])
     d = ObsMapping(spaces.Dict({"k": spaces.Discrete(2), "v": spaces.MultiDiscrete([2, 3])}))
     assert d.n_sensors == 2 + 5
     np.testing.assert_array_equal(
-        d.sensors(d.flatten({"k": 1, "v": np.array([0, 2])}), 0.0), [0, 1, 1, 0, 0, 0, 1, 0]
+        d.sensors(d.arrays({"k": 1, "v": np.array([0, 2])}), 0.0), [0, 1, 1, 0, 0, 0, 1, 0]
     )
 
 
@@ -78,7 +79,23 @@ def test_unmappable_observation_space_is_refused_naming_it(space):
     with pytest.raises(UnmappableSpace, match=type(space).__name__):
         ObsMapping(space)
     with pytest.raises(UnmappableSpace, match=type(space).__name__):
-        ObsMapping(spaces.Tuple((spaces.Discrete(2), space)))  # also inside a Tuple
+        ObsMapping(spaces.Tuple((space,)))  # a Tuple of nothing else maps to no sensor
+
+
+def test_a_graph_inside_a_tuple_is_refused():
+    graph = spaces.Graph(node_space=spaces.Discrete(3), edge_space=None)
+    with pytest.raises(UnmappableSpace, match="Graph"):
+        ObsMapping(spaces.Tuple((spaces.Discrete(2), graph)))
+
+
+def test_a_text_part_of_a_dict_is_dropped_with_a_log_line_naming_it(caplog):
+    space = spaces.Dict({"note": spaces.Text(8), "cell": spaces.Discrete(3)})
+    with caplog.at_level(logging.INFO, logger="world_procs.gym.spaces"):
+        m = ObsMapping(space)
+    assert m.dropped == ["note (Text)"] and m.n_sensors == 3
+    assert any("note (Text)" in r.getMessage() for r in caplog.records)
+    s = m.sensors(m.arrays({"note": "hello", "cell": 2}), 0.0)
+    np.testing.assert_array_equal(s, [0, 0, 1, 0])
 
 
 def test_unmappable_action_spaces_are_refused():

@@ -1,7 +1,11 @@
 """gym:<EnvId>: any Gymnasium environment as a BECCA world, preprocessing and reward calculator.
 
 `make_gym_task("CartPole-v1")` (task id `gym:CartPole-v1`) wraps `gymnasium.make(env_id)` with
-no rendering. The three parts follow the paper's split, so each runs as its own process:
+no rendering. A task id names what `gymnasium.make` is given (`task_id`):
+`gym:minigrid:MiniGrid-Empty-5x5-v0` imports `minigrid` first, which registers its
+environments, and `gym:FrozenLake-v1(is_slippery=False,map_name='8x8')` passes keyword
+arguments, each a Python literal. The three parts follow the paper's split, so each runs as its
+own process, and each makes its part from the same id:
 
 - `GymWorld` steps the environment and reports its raw observation flattened to numbers, the
   raw reward of the step that led there, and the episode flags. Episodes reset transparently:
@@ -21,7 +25,22 @@ Observation space → sensors (Tuple and Dict spaces concatenate their parts in 
 | MultiDiscrete(nvec)  | sum(nvec), one-hot per element                                    |
 | MultiBinary(n)       | n, the bits                                                       |
 | Box(low, high)       | `bins` per element, one-hot over equal-width bins of [low, high]  |
+| image Box            | 50: the retina's center-surround on/off channels (below)          |
+| category Box         | per element, one-hot over its channel's categories (MiniGrid)     |
+| Text (a part)        | none: dropped, with a log line naming it                          |
 | Tuple, Dict          | the sensors of each part, in order                                |
+
+An image Box is uint8, H x W or H x W x C with C = 1, 3 or 4, each side at least 10 pixels (a
+smaller one is binned as numbers): a camera frame of any size (CarRacing's 96 x 96 x 3, an Atari
+screen's 210 x 160 x 3) becomes the field of view the camera worlds use (`lattice.retina.
+retina_sensors`): the mean of the colour channels, averaged into 10 x 10 blocks, then 5 x 5
+center-surround cells, each an on and an off channel (`image.on_r_c`, `image.off_r_c`), 50
+sensors whatever the frame's size. A category Box is one whose values are indices: MiniGrid's
+symbolic view (`third_party.env_hints`), 7 x 7 cells of (object, colour, state), one-hot over
+MiniGrid's 11 objects, 6 colours and 3 door states: 980 sensors named like
+`image[3,6].object=wall`; its `direction` is Discrete(4), one-hot, and its `mission` (a
+MissionSpace of strings) is dropped. A space whose values are strings (Text, MissionSpace)
+alone is refused, as is a Dict or Tuple that keeps no sensor at all.
 
 A Box element whose bound is infinite takes its range from `KNOWN_ENVS` (e.g. CartPole's
 velocities) or else `UNBOUNDED_FALLBACK`, with a warning; values past the range fall into the
@@ -37,7 +56,8 @@ Action channels → Gymnasium action:
 | Box(low, high)      | `ACTION_LEVELS` per element | strongest level wins; none active: 0 clipped |
 
 A channel is active above `ACTIVE_THRESHOLD`. The default discrete action is the environment's
-no-op where it has one (MountainCar: no push), else `KNOWN_ENVS`' entry, else 0. Any other space
+no-op where it has one (MountainCar: no push; MiniGrid: `done`, and its actions named by its
+`Actions`), else `KNOWN_ENVS`' entry, else 0. Any other space
 (Graph, Text, Sequence, OneOf, an unbounded Box action) is refused with `UnmappableSpace`
 naming the space.
 
@@ -70,15 +90,17 @@ An action space without a no-op (CartPole: no active channel draws a random push
 the interface (`Interface.idle_action` is False), so an agent need not count "no action" as a
 choice of its own.
 
-Observation of the world: `obs` (the flattened raw observation), `reward` (raw reward of the
-step into it), `terminated`, `truncated`, `episode_start` (each 0 or 1). Command: `action`.
+Observation of the world: `obs` (the flattened raw observation, images left out), `reward` (raw
+reward of the step into it), `terminated`, `truncated`, `episode_start` (each 0 or 1), and each
+image part as its own uint8 array: `image` for a whole-space image, else its Dict key (MiniGrid's
+symbolic `image` is numbers, in `obs`). Command: `action`.
 
-Version history: v1, first version.
+Version history: v1, first version; v2, `MODULE:` ids, `gymnasium.make` arguments in the id,
+Text parts dropped, image and category Boxes.
 """
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Sequence
 from typing import Any
 
@@ -88,47 +110,51 @@ from schemas.errors import BeccaError
 from schemas.interface import Interface
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, Preprocess, RewardCalc, State, Task, TaskNotFound, TaskSpec, World
+from ..base import Arrays, Preprocess, RewardCalc, State, Task, TaskSpec, World
 from .known import EVENTS, RewardScale, defaults_for
 from .oracles import make_oracle
 from .spaces import RANDOM_ACTION, ActionMapping, ObsMapping
+from .task_id import (
+    GYM_PREFIX,
+    GymDependencyMissing,
+    GymId,
+    check_env_id,
+    import_module,
+    parse_task,
+)
+from .third_party import env_hints, package_for_id
 
 __all__ = [
-    "GYM_PREFIX",
-    "GymDependencyMissing",
-    "GymEnvNotFound",
+    "GymArgsRefused",
     "GymPreprocess",
     "GymReward",
     "GymTaskSpec",
     "GymWorld",
-    "check_env_id",
+    "check_gym_task",
     "gym_task_spec",
     "make_gym_task",
 ]
 
-GYM_PREFIX = "gym:"
-"""Task ids that start with this name a Gymnasium environment: `gym:<EnvId>`."""
+
+class GymArgsRefused(BeccaError, TypeError):
+    """`gymnasium.make` refused the task's arguments; the message is Gymnasium's own."""
 
 
-class GymEnvNotFound(TaskNotFound):
-    """No Gymnasium environment is registered under the requested id."""
+def _gym_id(env: str | GymId, kwargs: dict[str, Any]) -> GymId:
+    """The id of `env` (a task id, with or without `gym:`, or a GymId) with `kwargs` added."""
+    gid = env if isinstance(env, GymId) else parse_task(env)
+    return gid.with_args(kwargs, "keyword arguments") if kwargs else gid
 
 
-class GymDependencyMissing(BeccaError, ImportError):
-    """The Gymnasium environment needs a package that is not installed (box2d, mujoco...)."""
+def check_gym_task(task: str) -> None:
+    """Checks that `task`'s environment is registered once its module is imported; makes nothing.
 
-
-def check_env_id(env_id: str) -> None:
-    """Raises `GymEnvNotFound` (with the closest id) if Gymnasium has no `env_id`."""
-    import gymnasium
-
-    if env_id not in gymnasium.registry:
-        close = difflib.get_close_matches(env_id, list(gymnasium.registry), n=1)
-        hint = f"; did you mean {GYM_PREFIX}{close[0]}?" if close else ""
-        raise GymEnvNotFound(
-            f"no Gymnasium environment {env_id!r} (task {GYM_PREFIX}{env_id}){hint} "
-            f"(gymnasium {gymnasium.__version__} registers {len(gymnasium.registry)} ids)"
-        )
+    Raises:
+        TaskNotFound: `GymEnvNotFound` or `GymModuleNotFound`, naming the closest match.
+        GymDependencyMissing: The id's module is not installed.
+        BadEnvArg: The id's arguments cannot be read.
+    """
+    check_env_id(parse_task(task))
 
 
 class GymWorld(World):
@@ -136,36 +162,43 @@ class GymWorld(World):
 
     family = "gym"
 
-    def __init__(self, env_id: str, obs_mapping_args: dict[str, Any] | None = None, **kwargs: Any):
+    def __init__(
+        self, env: str | GymId, obs_mapping_args: dict[str, Any] | None = None, **kwargs: Any
+    ) -> None:
         """Makes the environment (no rendering).
 
         Args:
-            env_id: Gymnasium id, e.g. `CartPole-v1`.
+            env: The task id (`gym:` optional, e.g. `CartPole-v1`, `minigrid:MiniGrid-Empty-5x5-v0`
+                or `FrozenLake-v1(is_slippery=False)`), or its parsed `GymId`.
             obs_mapping_args: Overrides of `ObsMapping`'s `bins`, `bounds` and `names`.
-            **kwargs: Passed to `gymnasium.make`.
+            **kwargs: Further arguments of `gymnasium.make`.
 
         Raises:
-            GymEnvNotFound: For an unknown id.
+            GymEnvNotFound: For an unknown id; `GymModuleNotFound` for an unknown module.
+            GymDependencyMissing: The environment needs a package that is not installed.
+            GymArgsRefused: `gymnasium.make` refused the arguments (its message).
             UnmappableSpace: For an observation or action space with no mapping.
         """
-        import gymnasium
-
-        check_env_id(env_id)
-        self.env_id = env_id
-        self.family = f"gym:{env_id}"
-        d = defaults_for(env_id)
-        try:
-            self.env = gymnasium.make(env_id, **kwargs)
-        except gymnasium.error.DependencyNotInstalled as e:
-            raise GymDependencyMissing(
-                f"Gymnasium environment {env_id!r} needs an extra package: {e}"
-            ) from None
+        gid = _gym_id(env, kwargs)
+        check_env_id(gid)
+        self.gid = gid
+        self.env_id = gid.env_id
+        self.family = f"{GYM_PREFIX}{gid.make_id}"
+        self.env = _make(gid)
         self._closed = False
         try:
-            args: dict[str, Any] = {"bounds": d.obs_bounds, "names": d.obs_names}
+            d, hints = defaults_for(gid.env_id), env_hints(self.env)
+            args: dict[str, Any] = {
+                "bounds": d.obs_bounds,
+                "names": d.obs_names,
+                "categories": hints.categories,
+                "channels": hints.channels,
+            }
             args.update(obs_mapping_args or {})
             self.obs_map = ObsMapping(self.env.observation_space, **args)
-            self.action_map = ActionMapping(self.env.action_space, d.default_action, d.action_names)
+            default = d.default_action if hints.default_action is None else hints.default_action
+            names = hints.action_names or d.action_names
+            self.action_map = ActionMapping(self.env.action_space, default, names)
         except BaseException:
             self.close()
             raise
@@ -177,7 +210,7 @@ class GymWorld(World):
         self, obs: Any, reward: float, terminated: bool, truncated: bool, start: bool
     ) -> Arrays:
         return {
-            "obs": self.obs_map.flatten(obs),
+            **self.obs_map.arrays(obs),
             "reward": np.array([float(reward)]),
             "terminated": np.array([float(terminated)]),
             "truncated": np.array([float(truncated)]),
@@ -257,6 +290,29 @@ class GymWorld(World):
             self.env.close()
 
 
+def _make(gid: GymId) -> Any:
+    """`gymnasium.make` of the id (no rendering), its errors told in the task's terms."""
+    import gymnasium
+
+    import_module(gid)
+    try:
+        return gymnasium.make(gid.env_id, **gid.make_kwargs())
+    except gymnasium.error.DependencyNotInstalled as e:
+        package = package_for_id(gid.env_id)
+        hint = f"; {package.hint}" if package else ""
+        raise GymDependencyMissing(
+            f"Gymnasium environment {gid.env_id!r} needs an extra package: {e}{hint}"
+        ) from None
+    except (TypeError, ValueError, KeyError) as e:
+        if not gid.kwargs:
+            raise
+        raise GymArgsRefused(
+            f"task {gid.task}: gymnasium.make({gid.env_id!r}, "
+            f"{', '.join(f'{k}={v!r}' for k, v in gid.kwargs)}) refused its arguments: "
+            f"{type(e).__name__}: {e}"
+        ) from None
+
+
 class GymPreprocess(Preprocess):
     """Observation to sensors and action channels to a Gymnasium action (module tables).
 
@@ -274,7 +330,7 @@ class GymPreprocess(Preprocess):
 
     def sensors(self, obs: Arrays) -> np.ndarray:
         """One-hot and binned sensors, then `episode_start`."""
-        return self.obs_map.sensors(obs["obs"], float(obs["episode_start"][0]))
+        return self.obs_map.sensors(obs, float(obs["episode_start"][0]))
 
     def command(self, action: np.ndarray) -> Arrays:
         """The strongest channel (per element) wins; none active gives the default."""
@@ -313,43 +369,46 @@ def _world_specs(obs_map: ObsMapping, action_map: ActionMapping) -> tuple[dict, 
         "terminated": ArraySpec("terminated", (1,), "float64"),
         "truncated": ArraySpec("truncated", (1,), "float64"),
         "episode_start": ArraySpec("episode_start", (1,), "float64"),
+        **obs_map.images,
     }
     return obs, {"action": action_map.spec}
 
 
 class GymTaskSpec(TaskSpec):
-    """The declaration of the task `gym:<env_id>`.
+    """The declaration of a `gym:` task (`task_id`: `gym:[MODULE:]ENV_ID[(KEY=VALUE, ...)]`).
 
     Gymnasium declares an environment's spaces only on an instance, so the first part that
     needs them (the interface, the preprocessing) makes the environment, reads its spaces and
     closes it again, unless this task's world is made already, whose own mappings are used.
-    The reward calculator needs no environment at all.
+    The reward calculator needs no environment at all. The task's name is the id's canonical
+    spelling (`GymId.task`), arguments included.
 
     Args:
-        env_id: Gymnasium id, e.g. `CartPole-v1`.
+        env: The task id (`gym:` optional) or its parsed `GymId`.
         bins: Bins per Box observation element (default `DEFAULT_BINS`).
         reward_scale: Reward mapping (default: `KNOWN_ENVS`' entry, else the raw reward clipped).
-        **kwargs: Passed to `gymnasium.make` (e.g. `is_slippery=False`).
+        **kwargs: Further arguments of `gymnasium.make` (e.g. `is_slippery=False`).
 
     Raises:
-        GymEnvNotFound: For an unknown id.
+        GymEnvNotFound: For an unknown id; `GymModuleNotFound` for an unknown module.
+        BadEnvArg: For arguments that are not keywords of Python literals.
     """
 
     def __init__(
         self,
-        env_id: str,
+        env: str | GymId,
         bins: int | Sequence[int] | None = None,
         reward_scale: RewardScale | None = None,
         **kwargs: Any,
     ) -> None:
-        check_env_id(env_id)
-        self.env_id = env_id
-        self.scale = reward_scale or defaults_for(env_id).reward
+        self.gid = _gym_id(env, kwargs)
+        check_env_id(self.gid)
+        self.env_id = self.gid.env_id
+        self.scale = reward_scale or defaults_for(self.env_id).reward
         self._obs_args = None if bins is None else {"bins": bins}
-        self._kwargs = kwargs
         self._maps: tuple[ObsMapping, ActionMapping] | None = None
         super().__init__(
-            f"{GYM_PREFIX}{env_id}",
+            self.gid.task,
             GymWorld,
             self._preprocess,
             lambda: GymReward(self.scale, defaults_for(self.env_id).events),
@@ -357,7 +416,7 @@ class GymTaskSpec(TaskSpec):
 
     def make_world(self, **world_kwargs: Any) -> GymWorld:
         """Makes the environment (no rendering); its mappings serve the other parts."""
-        world = GymWorld(self.env_id, self._obs_args, **self._kwargs, **world_kwargs)
+        world = GymWorld(self.gid, self._obs_args, **world_kwargs)
         if self._maps is None:
             self._maps = (world.obs_map, world.action_map)
         return world
@@ -390,39 +449,39 @@ class GymTaskSpec(TaskSpec):
             command_spec=command_spec,
             sensor_names=tuple(pre.sensor_names),
             action_names=tuple(pre.action_names),
-            family=f"{GYM_PREFIX}{self.env_id}",
+            family=f"{GYM_PREFIX}{self.gid.make_id}",
             idle_action=pre.idle_action,
         )
 
     def __repr__(self) -> str:
-        return f"GymTaskSpec({self.env_id!r})"
+        return f"GymTaskSpec({self.gid.task!r})"
 
 
-def gym_task_spec(env_id: str, **kwargs: Any) -> GymTaskSpec:
-    """The declaration of the task `gym:<env_id>` (see `GymTaskSpec` for the arguments)."""
-    return GymTaskSpec(env_id.removeprefix(GYM_PREFIX), **kwargs)
+def gym_task_spec(task: str | GymId, **kwargs: Any) -> GymTaskSpec:
+    """The declaration of a `gym:` task (see `GymTaskSpec` for the arguments)."""
+    return GymTaskSpec(task, **kwargs)
 
 
 def make_gym_task(
-    env_id: str,
+    env: str | GymId,
     bins: int | Sequence[int] | None = None,
     reward_scale: RewardScale | None = None,
     **kwargs: Any,
 ) -> Task:
-    """The task `gym:<env_id>`: world, preprocessing, reward and (where known) oracle.
+    """A `gym:` task: world, preprocessing, reward and (where known) oracle.
 
     The world is made at once, so a space with no mapping is refused here.
 
     Args:
-        env_id: Gymnasium id (with or without the `gym:` prefix).
+        env: The task id, with or without the `gym:` prefix (e.g. `FrozenLake-v1`).
         bins: Bins per Box observation element (default `DEFAULT_BINS`).
         reward_scale: Reward mapping (default: `KNOWN_ENVS`' entry, else the raw reward clipped).
-        **kwargs: Passed to `gymnasium.make` (e.g. `is_slippery=False`).
+        **kwargs: Further arguments of `gymnasium.make` (e.g. `is_slippery=False`).
 
     Raises:
         GymEnvNotFound: For an unknown id.
         UnmappableSpace: For a space with no mapping.
     """
-    task = gym_task_spec(env_id, bins=bins, reward_scale=reward_scale, **kwargs)()
+    task = gym_task_spec(env, bins=bins, reward_scale=reward_scale, **kwargs)()
     task.world  # noqa: B018 - made now: an unmappable space is an error here
     return task

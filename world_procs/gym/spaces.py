@@ -1,7 +1,9 @@
 """Gymnasium spaces to BECCA's sensors and action channels, and back (the tables of `bridge`).
 
 `ObsMapping` flattens an observation of a space and turns it into sensors in [0, 1]: one-hot
-for discrete parts, bins for Box elements, the bits of MultiBinary. `ActionMapping` turns action
+for discrete parts and for Boxes of category indices, bins for Box elements, the bits of
+MultiBinary, the retina's 50 channels for an image Box; a Text part of a Tuple or Dict is
+dropped, with a log line. `ActionMapping` turns action
 channels in [0, 1] into an action of the space: the strongest channel wins, none active gives
 the default. A space neither maps is refused with `UnmappableSpace`. Gymnasium is imported only
 when a mapping is built.
@@ -9,8 +11,9 @@ when a mapping is built.
 
 from __future__ import annotations
 
+import logging
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,15 +22,19 @@ import numpy as np
 from schemas.errors import BeccaError
 from schemas.specs import ArraySpec
 
+from ..lattice.retina import VIEW_PIXELS, retina_sensor_names, retina_sensors
+
 __all__ = [
     "ACTION_LEVELS",
     "ACTIVE_THRESHOLD",
     "DEFAULT_BINS",
+    "IMAGE_KEY",
     "RANDOM_ACTION",
     "UNBOUNDED_FALLBACK",
     "ActionMapping",
     "ObsMapping",
     "UnmappableSpace",
+    "is_image",
 ]
 
 DEFAULT_BINS = 8
@@ -41,6 +48,14 @@ RANDOM_ACTION = int(np.iinfo(np.int64).min)
 """Command value meaning "no channel active, draw an action" (no real action is this low)."""
 UNBOUNDED_FALLBACK = 10.0
 """Range (+-) assumed for an infinite Box bound of an environment not in `KNOWN_ENVS`."""
+IMAGE_KEY = "image"
+"""The world's array of an observation that is one image (and the prefix of a clashing name)."""
+IMAGE_CHANNELS = (1, 3, 4)
+"""Channels of an image Box's last axis: gray, RGB, RGBA."""
+RESERVED_KEYS = ("obs", "reward", "terminated", "truncated", "episode_start")
+"""The world's other arrays: an image part of one of these names is called `image_<name>`."""
+
+log = logging.getLogger(__name__)
 
 
 class UnmappableSpace(BeccaError, ValueError):
@@ -49,18 +64,74 @@ class UnmappableSpace(BeccaError, ValueError):
 
 @dataclass
 class _Leaf:
-    """One part of a flattened observation: where it lies and how it becomes sensors."""
+    """One part of an observation: where it lies and how it becomes sensors."""
 
-    kind: str  # "onehot" (Discrete, MultiDiscrete), "bits" (MultiBinary), "bins" (Box)
-    start: int  # first index in the flat observation
-    size: int  # flat elements
-    sizes: np.ndarray  # sensors per element
+    kind: str  # "onehot" (Discrete, MultiDiscrete, categories), "bits", "bins" (Box), "image"
+    start: int  # first index in the flat observation (an image is not in it)
+    size: int  # flat elements (0 for an image)
+    sizes: np.ndarray  # sensors per element (an image: one per retina channel)
     low: np.ndarray  # one-hot: the value of the first category; bins: the range's low end
     high: np.ndarray  # bins: the range's high end (unused otherwise)
+    key: str = ""  # an image: the name of its own array in the world's observation
+
+
+def is_image(space: Any) -> bool:
+    """Whether a space is a picture: a uint8 Box, H x W or H x W x C with C = 1, 3 or 4.
+
+    Each side must be at least the retina's window (`retina.VIEW_PIXELS`), so every block of
+    the field of view has pixels; a smaller uint8 Box is binned as numbers.
+    """
+    from gymnasium import spaces
+
+    shape = getattr(space, "shape", None) or ()
+    return (
+        isinstance(space, spaces.Box)
+        and space.dtype == np.uint8
+        and (len(shape) == 2 or (len(shape) == 3 and shape[2] in IMAGE_CHANNELS))
+        and min(shape[:2]) >= VIEW_PIXELS
+    )
+
+
+def _image_key(label: str) -> str:
+    """The name of an image part's own array: after its label, `IMAGE_KEY` for a whole space."""
+    key = IMAGE_KEY if label == "obs" else label
+    return key if key not in RESERVED_KEYS else f"{IMAGE_KEY}_{key}"
+
+
+def _parts(space: Any, label: str) -> list[tuple[str, Any, Any]]:
+    """A Tuple's or Dict's parts: (label, index into an observation, space), in order."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Dict):
+        return [(str(k), k, s) for k, s in space.spaces.items()]
+    return [(f"{label}{i}", i, s) for i, s in enumerate(space.spaces)]
+
+
+def _is_text(space: Any) -> bool:
+    """Whether a space's values are strings (Text; MiniGrid's MissionSpace)."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Text):
+        return True
+    if getattr(space, "shape", None) is not None:
+        return False  # arrays, even of strings, are no such space
+    dtype = getattr(space, "dtype", None)
+    if dtype is not None and np.dtype(dtype).kind == "U":
+        return True
+    try:
+        return isinstance(space.sample(), str)
+    except Exception:  # a space that cannot sample tells nothing; it is refused below
+        return False
 
 
 class ObsMapping:
-    """Flattens observations of a Gymnasium space and maps them to sensors in [0, 1]."""
+    """Maps observations of a Gymnasium space to the world's arrays and to sensors in [0, 1].
+
+    The world's `obs` array is the observation flattened to numbers; each image part (see
+    `is_image`) travels as its own uint8 array instead, named `IMAGE_KEY` for a whole-space
+    image, else after its Dict key (or Tuple label). A part whose values are strings (Text)
+    carries no sensor value: inside a Dict or Tuple it is dropped and logged (`dropped`).
+    """
 
     def __init__(
         self,
@@ -68,6 +139,8 @@ class ObsMapping:
         bins: int | Sequence[int] = DEFAULT_BINS,
         bounds: Sequence[tuple[float, float]] | None = None,
         names: Sequence[str] | None = None,
+        categories: Mapping[str, Sequence[Sequence[str]]] | None = None,
+        channels: Sequence[str] = (),
     ) -> None:
         """Builds the mapping.
 
@@ -76,6 +149,10 @@ class ObsMapping:
             bins: Bins per Box element: one count for all, or one per Box element in order.
             bounds: Binning range per Box element (replacing the space's bounds), in order.
             names: Names of the Box elements, in order (default x0, x1, ...).
+            categories: Box parts (by Dict key or label) holding category indices along their
+                last axis: per channel, the names of its categories in index order; each
+                element is then one-hot over its channel's categories (MiniGrid's view).
+            channels: Names of those channels (default c0, c1, ...).
 
         Raises:
             UnmappableSpace: For a space (or a part of one) with no mapping.
@@ -83,12 +160,26 @@ class ObsMapping:
         self.space = space
         self.leaves: list[_Leaf] = []
         self.sensor_names: list[str] = []
+        self.images: dict[str, ArraySpec] = {}
+        """The image parts' own arrays of the world's observation, by name."""
+        self.dropped: list[str] = []
+        """The parts that carry no sensor value, as `label (space)`."""
         self._bins = bins
         self._bounds = None if bounds is None else [tuple(map(float, b)) for b in bounds]
         self._names = None if names is None else list(names)
+        self._categories = {k: [tuple(c) for c in v] for k, v in (categories or {}).items()}
+        self._channels = list(channels)
         self._box_elems = 0
+        if _is_text(space):
+            self._refuse(space)
         self.size = self._add(space, "obs")
+        if self.dropped:
+            log.info(
+                "observation parts dropped, they carry no sensor value: %s", ", ".join(self.dropped)
+            )
         self.n_sensors = sum(int(leaf.sizes.sum()) for leaf in self.leaves)
+        if self.n_sensors == 0:
+            self._refuse(space)
         self._offsets = np.concatenate(
             [[0], np.cumsum(np.concatenate([leaf.sizes for leaf in self.leaves]))]
         ).astype(np.int64)
@@ -99,6 +190,13 @@ class ObsMapping:
         if i >= len(self._bins):
             raise ValueError(f"ObsMapping: bins has {len(self._bins)} entries, needs > {i}")
         return int(self._bins[i])
+
+    def _refuse(self, space: Any) -> None:
+        raise UnmappableSpace(
+            f"observation space {space!r} ({type(space).__name__}) has no sensor mapping; "
+            f"the bridge maps Discrete, MultiDiscrete, MultiBinary, Box, and Tuple/Dict of "
+            f"these (a Text part of a Tuple/Dict is dropped)"
+        )
 
     def _add(self, space: Any, label: str) -> int:
         from gymnasium import spaces
@@ -123,86 +221,146 @@ class ObsMapping:
             )
             self.sensor_names += [f"{label}[{j}]" for j in range(size)]
             return size
+        if isinstance(space, spaces.Box) and label in self._categories:
+            return self._add_categories(space, label, start)
+        if is_image(space):
+            key = _image_key(label)
+            self.images[key] = ArraySpec(key, tuple(int(d) for d in space.shape), "uint8")
+            n = len(retina_sensor_names())
+            self.leaves.append(
+                _Leaf("image", start, 0, np.ones(n, np.int64), np.zeros(0), np.zeros(0), key)
+            )
+            self.sensor_names += [f"{key}.{name}" for name in retina_sensor_names()]
+            return 0
         if isinstance(space, spaces.Box):
-            size = int(np.prod(space.shape))
-            low = np.asarray(space.low, dtype=np.float64).ravel().copy()
-            high = np.asarray(space.high, dtype=np.float64).ravel().copy()
-            first = self._box_elems
-            if self._bounds is not None:
-                if len(self._bounds) < first + size:
-                    raise ValueError(
-                        f"ObsMapping: bounds has {len(self._bounds)} entries, the Box "
-                        f"observation elements need {first + size}"
-                    )
-                for j in range(size):
-                    low[j], high[j] = self._bounds[first + j]
-            bad = ~(np.isfinite(low) & np.isfinite(high))
-            if bad.any():
-                warnings.warn(
-                    f"Box observation {label} {space} has infinite bounds at elements "
-                    f"{np.flatnonzero(bad).tolist()}; binning them over "
-                    f"+-{UNBOUNDED_FALLBACK:g} (give bounds to choose the range)",
-                    stacklevel=3,
-                )
-                low[bad], high[bad] = -UNBOUNDED_FALLBACK, UNBOUNDED_FALLBACK
-            if not np.all(high > low):
-                raise UnmappableSpace(
-                    f"Box observation {label} {space}: every element needs high > low to be "
-                    f"binned, got low={low.tolist()} high={high.tolist()}"
-                )
-            sizes = np.array([self._bins_at(first + j) for j in range(size)], dtype=np.int64)
-            if (sizes < 1).any():
-                raise ValueError(f"ObsMapping: bins must be >= 1, got {sizes.tolist()}")
-            self.leaves.append(_Leaf("bins", start, size, sizes, low, high))
-            for j in range(size):
-                name = (
-                    self._names[first + j]
-                    if self._names and first + j < len(self._names)
-                    else f"x{first + j}"
-                )
-                self.sensor_names += [f"{name}_bin{b}" for b in range(int(sizes[j]))]
-            self._box_elems += size
+            return self._add_box(space, label, start)
+        if isinstance(space, spaces.Tuple | spaces.Dict):
+            size = 0
+            for key, _, part in _parts(space, label):
+                if _is_text(part):
+                    self.dropped.append(f"{key} ({type(part).__name__})")
+                else:
+                    size += self._add(part, key)
             return size
-        if isinstance(space, spaces.Tuple):
-            return sum(self._add(s, f"{label}{i}") for i, s in enumerate(space.spaces))
-        if isinstance(space, spaces.Dict):
-            return sum(self._add(s, str(k)) for k, s in space.spaces.items())
-        raise UnmappableSpace(
-            f"observation space {space!r} ({type(space).__name__}) has no sensor mapping; "
-            f"the bridge maps Discrete, MultiDiscrete, MultiBinary, Box, and Tuple/Dict of these"
-        )
+        self._refuse(space)
+        raise AssertionError  # _refuse raises
 
-    def flatten(self, obs: Any) -> np.ndarray:
-        """The raw observation as a float64 vector of `size` numbers."""
-        out = np.empty(self.size)
-        self._flatten(self.space, obs, out, 0)
+    def _add_categories(self, space: Any, label: str, start: int) -> int:
+        """A Box of category indices along its last axis: one-hot per element."""
+        per_channel = self._categories[label]
+        shape = tuple(int(d) for d in space.shape)
+        if shape[-1] != len(per_channel):
+            raise UnmappableSpace(
+                f"observation {label} {space}: its last axis has {shape[-1]} channels, the "
+                f"categories name {len(per_channel)}"
+            )
+        counts = np.array([len(c) for c in per_channel], dtype=np.int64)
+        size = int(np.prod(shape))
+        self.leaves.append(
+            _Leaf(
+                "onehot",
+                start,
+                size,
+                np.tile(counts, size // counts.size),
+                np.zeros(size),
+                np.zeros(size),
+            )
+        )
+        channels = self._channels or [f"c{j}" for j in range(counts.size)]
+        for index in np.ndindex(*shape):
+            cell = ",".join(map(str, index[:-1]))
+            channel = index[-1]
+            self.sensor_names += [
+                f"{label}[{cell}].{channels[channel]}={name}" for name in per_channel[channel]
+            ]
+        return size
+
+    def _add_box(self, space: Any, label: str, start: int) -> int:
+        """A Box of numbers: `bins` equal-width bins per element."""
+        size = int(np.prod(space.shape))
+        low = np.asarray(space.low, dtype=np.float64).ravel().copy()
+        high = np.asarray(space.high, dtype=np.float64).ravel().copy()
+        first = self._box_elems
+        if self._bounds is not None:
+            if len(self._bounds) < first + size:
+                raise ValueError(
+                    f"ObsMapping: bounds has {len(self._bounds)} entries, the Box "
+                    f"observation elements need {first + size}"
+                )
+            for j in range(size):
+                low[j], high[j] = self._bounds[first + j]
+        bad = ~(np.isfinite(low) & np.isfinite(high))
+        if bad.any():
+            warnings.warn(
+                f"Box observation {label} {space} has infinite bounds at elements "
+                f"{np.flatnonzero(bad).tolist()}; binning them over "
+                f"+-{UNBOUNDED_FALLBACK:g} (give bounds to choose the range)",
+                stacklevel=4,
+            )
+            low[bad], high[bad] = -UNBOUNDED_FALLBACK, UNBOUNDED_FALLBACK
+        if not np.all(high > low):
+            raise UnmappableSpace(
+                f"Box observation {label} {space}: every element needs high > low to be "
+                f"binned, got low={low.tolist()} high={high.tolist()}"
+            )
+        sizes = np.array([self._bins_at(first + j) for j in range(size)], dtype=np.int64)
+        if (sizes < 1).any():
+            raise ValueError(f"ObsMapping: bins must be >= 1, got {sizes.tolist()}")
+        self.leaves.append(_Leaf("bins", start, size, sizes, low, high))
+        for j in range(size):
+            name = (
+                self._names[first + j]
+                if self._names and first + j < len(self._names)
+                else f"x{first + j}"
+            )
+            self.sensor_names += [f"{name}_bin{b}" for b in range(int(sizes[j]))]
+        self._box_elems += size
+        return size
+
+    def arrays(self, obs: Any) -> dict[str, np.ndarray]:
+        """The world's arrays of a raw observation: `obs` (the flat numbers) and each image."""
+        out = {"obs": np.empty(self.size)}
+        self._flatten(self.space, obs, out, 0, "obs")
         return out
 
-    def _flatten(self, space: Any, obs: Any, out: np.ndarray, at: int) -> int:
+    def flatten(self, obs: Any) -> np.ndarray:
+        """The raw observation's numbers (images left out) as a float64 vector of `size`."""
+        return self.arrays(obs)["obs"]
+
+    def _flatten(
+        self, space: Any, obs: Any, out: dict[str, np.ndarray], at: int, label: str
+    ) -> int:
         from gymnasium import spaces
 
-        if isinstance(space, spaces.Tuple):
-            for s, o in zip(space.spaces, obs, strict=True):
-                at = self._flatten(s, o, out, at)
+        if isinstance(space, spaces.Tuple | spaces.Dict):
+            for key, index, part in _parts(space, label):
+                if not _is_text(part):
+                    at = self._flatten(part, obs[index], out, at, key)
             return at
-        if isinstance(space, spaces.Dict):
-            for k, s in space.spaces.items():
-                at = self._flatten(s, obs[k], out, at)
+        if is_image(space) and label not in self._categories:
+            out[_image_key(label)] = np.asarray(obs, dtype=np.uint8)
             return at
         values = np.asarray(obs, dtype=np.float64).ravel()
-        out[at : at + values.size] = values
+        out["obs"][at : at + values.size] = values
         return at + values.size
 
-    def sensors(self, flat: np.ndarray, episode_start: float) -> np.ndarray:
-        """Sensors of a flattened observation, then the `episode_start` flag."""
+    def sensors(self, arrays: Mapping[str, np.ndarray], episode_start: float) -> np.ndarray:
+        """Sensors of the world's arrays of an observation, then the `episode_start` flag."""
+        flat = arrays["obs"]
         out = np.zeros(self.n_sensors + 1)
         i = 0
         for leaf in self.leaves:
+            at = self._offsets[i]
+            if leaf.kind == "image":
+                n = int(leaf.sizes.size)
+                out[at : at + n] = retina_sensors(arrays[leaf.key])
+                i += n
+                continue
             v = flat[leaf.start : leaf.start + leaf.size]
             if leaf.kind == "onehot":
                 idx = np.clip(np.rint(v - leaf.low).astype(np.int64), 0, leaf.sizes - 1)
             elif leaf.kind == "bits":
-                out[self._offsets[i] : self._offsets[i] + leaf.size] = v > 0.5
+                out[at : at + leaf.size] = v > 0.5
                 i += leaf.size
                 continue
             else:
