@@ -13,6 +13,15 @@
     [process.agent]      # sensors + reward -> action
     agent = "random"     # any other key becomes a flag of the process: --agent random
 
+A Gymnasium task (`gym:EnvId` or `gym:MODULE:EnvId`) takes `gymnasium.make`'s keyword arguments
+as an `env_args` table in `[run]` or in `[process.world]`; they become part of the task id that
+every process, the summary and the recording get (`gym:FrozenLake-v1(is_slippery=False,
+map_name='8x8')` below; writing that id as `task` does the same):
+
+    [run]
+    task = "gym:FrozenLake-v1"
+    env_args = { map_name = "8x8", is_slippery = false }
+
 A process table may name its `module` (run as `python -m MODULE`); the four roles of a
 lockstep run have default modules. `validate` checks the wiring before anything spawns.
 
@@ -349,10 +358,15 @@ class RunSpec:
                 )
 
     def _validate_gym(self, where: str) -> None:
-        """A `gym:<EnvId>` task: the id is in Gymnasium's registry and its spaces map."""
-        from world_procs.registry import interface
+        """A `gym:` task: the id is in Gymnasium's registry and its spaces map.
+
+        Its spelling becomes the canonical one (`GymId.task`), which every process, the
+        summary and the recording get.
+        """
+        from world_procs.registry import canonical, interface
 
         try:
+            self.task = canonical(self.task)
             interface(self.task)  # reads the environment's spaces (and closes it again)
         except BeccaError as e:
             raise LaunchError(f"{where} {e}") from None
@@ -365,10 +379,12 @@ class RunSpec:
 def new_run_id(task: str) -> str:
     """A fresh run id, so two runs on one machine never share keys.
 
-    The task id is made key-safe: anything but letters, digits, `_`, `-` and `.` becomes `-`
-    (`gym:CartPole-v1` → `gym-CartPole-v1-1a2b3c`).
+    The task id is made key-safe: each run of anything but letters, digits, `_`, `-` and `.`
+    becomes one `-` (`gym:CartPole-v1` → `gym-CartPole-v1-1a2b3c`, `gym:FrozenLake-v1(map_name=
+    '8x8')` → `gym-FrozenLake-v1-map_name-8x8-1a2b3c`).
     """
-    return f"{re.sub(r'[^A-Za-z0-9_.-]', '-', task)}-{secrets.token_hex(3)}"
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "-", task).strip("-")
+    return f"{safe}-{secrets.token_hex(3)}"
 
 
 def default_spec(
@@ -435,7 +451,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
     if "run" in given:
         given["name"] = given.pop("run")  # [run] calls the run id `name`
     run.update(given)
-    task = run.pop("task", "grid1d")
+    task = _with_env_args(path, run.pop("task", "grid1d"), run.pop("env_args", None), doc)
     tls_ca, acl = _tls(path, doc.get("tls"), acl_default="auth" not in doc)
     passwords = _auth(path, doc.get("auth"))
     machines = _machines(path, doc.get("machine", {}), tls_ca, passwords)
@@ -477,6 +493,31 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
     return spec.validate()
+
+
+def _with_env_args(path: Path, task: str, in_run: Any, doc: dict[str, Any]) -> str:
+    """The task id with `env_args` of `[run]` or `[process.world]` (popped from its table)."""
+    from world_procs.gym.task_id import with_env_args
+
+    world = doc.get("process", {}).get("world")
+    in_world = world.pop("env_args", None) if isinstance(world, dict) else None
+    args: dict[str, Any] = {}
+    for where, table in (("[run] env_args", in_run), ("[process.world] env_args", in_world)):
+        if table is None:
+            continue
+        if not isinstance(table, dict):
+            raise LaunchError(
+                f"{path}: {where} must be a table of gymnasium.make's arguments, e.g."
+                f' env_args = {{ map_name = "8x8", is_slippery = false }}; got {table!r}'
+            )
+        twice = sorted(set(args) & set(table))
+        if twice:
+            raise LaunchError(f"{path}: {', '.join(twice)} given in both env_args tables")
+        args.update(table)
+    try:
+        return with_env_args(str(task), args, f"{path}: env_args")
+    except BeccaError as e:
+        raise LaunchError(str(e)) from None
 
 
 def _endpoints(path: Path, where: str, value: Any) -> tuple[str, ...]:

@@ -47,7 +47,13 @@ class Run:
     """
 
     task: tyro.conf.Positional[str] = "grid1d"
-    """Registered task to run (see `becca tasks`)."""
+    """Registered task to run (see `becca tasks`), or any Gymnasium environment:
+    gym:EnvId, gym:MODULE:EnvId (MODULE is imported first, e.g. gym:minigrid:MiniGrid-Empty-5x5-v0)
+    or with gymnasium.make's arguments, gym:FrozenLake-v1(map_name='8x8',is_slippery=False)."""
+    env_arg: tyro.conf.UseAppendAction[tuple[str, ...]] = ()
+    """A keyword argument of gymnasium.make for a gym: task, KEY=VALUE with VALUE a Python
+    literal (a string needs quotes); repeat it for more: --env-arg "map_name='8x8'" --env-arg
+    is_slippery=False. The run's task id then carries them, so its log says how to repeat it."""
     agent: str = "becca"
     """Agent: becca (the paper's agent), qlearn (tabular Q-learning, the textbook baseline) or
     random (the chance baseline)."""
@@ -127,7 +133,13 @@ class Run:
         if self.checkpoint_from:
             agent_args["checkpoint_from"] = self.checkpoint_from
         spec = default_spec(
-            self.task, self.agent, self.steps, self.seed, self.run, agent_args, self._world_args()
+            self._task(),
+            self.agent,
+            self.steps,
+            self.seed,
+            self.run,
+            agent_args,
+            self._world_args(),
         )
         if self.record is not None:
             spec.processes.append(
@@ -163,6 +175,12 @@ class Run:
             save.parent.mkdir(parents=True, exist_ok=True)
             spec.process("agent").args |= {"save_to": str(save), "save_every": self.save_every}
         return spec
+
+    def _task(self) -> str:
+        """The task id with the `--env-arg`s in it."""
+        from world_procs.gym.task_id import with_env_args
+
+        return with_env_args(self.task, self.env_arg, "--env-arg")
 
     def _world_args(self) -> dict[str, Any] | None:
         """The world process's vehicle flags for a hardware task; refuses them for a sim task."""

@@ -31,6 +31,7 @@ __all__ = [
     "TASKS",
     "TaskNotFound",
     "Tasks",
+    "canonical",
     "check",
     "interface",
     "make",
@@ -82,6 +83,19 @@ def _not_found(name: str) -> TaskNotFound:
     close = difflib.get_close_matches(name, known, n=1)
     hint = f"; did you mean {close[0]!r}?" if close else ""
     return TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(sorted(known))})")
+
+
+def canonical(name: str) -> str:
+    """The id as every summary spells it: a `gym:` id with its arguments sorted, else `name`.
+
+    Raises:
+        BadEnvArg: A `gym:` id whose arguments cannot be read.
+    """
+    if name.startswith(GYM_PREFIX):
+        from .gym import parse_task
+
+        return parse_task(name).task
+    return name
 
 
 def names() -> list[str]:
