@@ -16,7 +16,11 @@ task's events over the last quarter (`RewardCalc.events`: goals, falls, deliveri
 table and curves are `suite_report`'s.
 
 Every run is one job of a process pool with one worker per core, stepped by the one loop
-(`world_procs.inprocess.rollout`). Unless `in_process`, the learners' and the random agent's
+(`world_procs.inprocess.rollout`); with `ray` every run is a Ray task instead, on a cluster or
+a local one (`suite_ray`), and the results are merged the same way, so suite.json's scores are
+the same to the byte. A task may be any `gym:` id, with `gymnasium.make`'s arguments in it
+(`gym:FrozenLake-v1(map_name='8x8',is_slippery=False)`), which the rows and runs carry in its
+canonical spelling. Unless `in_process`, the learners' and the random agent's
 jobs also run over the bus like `becca run` (world, preprocess, reward and agent processes under
 the supervisor): their score is the reward process's own ledger, their curve and events come
 from the in-process reference run of the same task, agent and seed, and the job checks that the
@@ -41,13 +45,17 @@ import struct
 import sys
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from types import TracebackType
+from typing import Annotated, Any
 
 import numpy as np
+import tyro
+
+from schemas.errors import BeccaError
 
 from .suite_report import format_table, plot_curves
 from .suite_scores import (
@@ -112,7 +120,13 @@ class BenchSuite:
     seeds: int = 1
     """Seeds per task and policy (seeds 0 .. seeds - 1)."""
     tasks: tuple[str, ...] = ()
-    """Tasks to run (default: every registered task)."""
+    """Tasks to run (default: every registered task); any gym: id too, with gymnasium.make's
+    arguments in it, quoted for the shell: 'gym:FrozenLake-v1(map_name="8x8",is_slippery=False)'
+    'gym:minigrid:MiniGrid-Empty-5x5-v0'."""
+    ray: Annotated[tuple[str, ...] | None, tyro.conf.arg(metavar="[ADDRESS]")] = None
+    """Run every (task, policy, seed) as a Ray task (needs the ray extra): --ray alone on a local
+    Ray cluster started here (or RAY_ADDRESS), --ray auto on the cluster this machine is a node
+    of, --ray HEAD:6379 on that one. Every node needs becca and the tasks' packages installed."""
     in_process: bool = False
     """Run without the bus (fast); by default the agents' runs also go over the bus."""
     out: Path = Path("runs/suite")
@@ -126,6 +140,8 @@ class BenchSuite:
 
     def main(self) -> int:
         """Runs the suite; returns 1 if any run failed."""
+        if self.ray is not None and len(self.ray) > 1:
+            raise BeccaError(f"--ray takes at most one address, got {list(self.ray)}")
         result = bench_suite(
             self.steps,
             self.seeds,
@@ -134,6 +150,8 @@ class BenchSuite:
             self.out,
             floor_from=self.floor_from,
             reuse=self.reuse,
+            ray=self.ray is not None,
+            ray_address=self.ray[0] if self.ray else None,
         )
         return 1 if result["failures"] else 0
 
@@ -248,6 +266,39 @@ def run_job(job: Job) -> dict[str, Any]:
     return out
 
 
+class LocalPool:
+    """The suite's runs on this machine: a process pool, one worker per core by default."""
+
+    def __init__(self, workers: int, jobs: int) -> None:
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(
+            max_workers=max(1, min(workers, jobs)),
+            mp_context=multiprocessing.get_context("spawn"),  # no inherited threads or sessions
+        )
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self._pool.shutdown(cancel_futures=True)
+
+    def info(self) -> None:
+        """No cluster to record."""
+        return None
+
+    def results(
+        self, run: Callable[[Job], dict[str, Any]], jobs: Sequence[Job]
+    ) -> Iterator[dict[str, Any]]:
+        """`run(job)` of every job, in the order they finish."""
+        for fut in as_completed([self._pool.submit(run, job) for job in jobs]):
+            yield fut.result()
+
+
 def _reused_runs(
     path: Path, steps: int, seeds: int, block_steps: int, reuse: Sequence[str] = ()
 ) -> list[dict[str, Any]]:
@@ -282,6 +333,8 @@ def bench_suite(
     verbose: bool = True,
     floor_from: Path | None = None,
     reuse: Sequence[str] = (),
+    ray: bool = False,
+    ray_address: str | None = None,
 ) -> dict[str, Any]:
     """Runs the suite and writes `suite.json`, `suite.md` and `curves.png` under `out`.
 
@@ -298,6 +351,8 @@ def bench_suite(
         verbose: Print the table.
         floor_from: An earlier suite.json whose trivial policies' runs are reused.
         reuse: Further policies whose runs are taken from `floor_from` (not "becca").
+        ray: Run every job as a Ray task (`suite_ray`) instead of in the local pool.
+        ray_address: The Ray cluster's address (None: a local cluster, or `RAY_ADDRESS`).
 
     Returns:
         The result written to `suite.json`: settings, rows, breadths, runs, paths.
@@ -307,11 +362,11 @@ def bench_suite(
         ValueError: For a non-positive step or seed count, a `floor_from` of other settings,
             or `reuse` without `floor_from`, or naming BECCA or an unknown policy.
     """
-    from world_procs.registry import interface, names
+    from world_procs.registry import canonical, interface, names
 
     if steps < 1 or seeds < 1:
         raise ValueError(f"bench_suite: steps and seeds must be >= 1, got {steps=} and {seeds=}")
-    tasks = tuple(tasks) or tuple(names())
+    tasks = tuple(map(canonical, tasks)) or tuple(names())
     actions = {t: interface(t).n_actions for t in tasks}  # unknown ids fail here, with a hint
     reusable = {name for name in (*LEARNERS, "oracle") if name != "becca"}
     if reuse and (floor_from is None or not set(reuse) <= reusable):
@@ -336,7 +391,6 @@ def bench_suite(
         if (t, p, s) not in have
     ]
     jobs.sort(key=lambda j: j.policy not in LEARNERS)  # the learners first: they are the longest
-    workers = workers or os.cpu_count() or 1
     t0 = time.perf_counter()
     results: list[dict[str, Any]] = list(reused)
     from tqdm import tqdm
@@ -344,18 +398,22 @@ def bench_suite(
     bar = tqdm(
         total=len(jobs), unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True
     )
-    if jobs:
-        ctx = multiprocessing.get_context("spawn")  # no inherited threads or sessions in workers
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-            futures = {pool.submit(run_job, job): job for job in jobs}
-            for fut in as_completed(futures):
-                r = fut.result()
-                results.append(r)
-                j, score = r["job"], r["score"]
-                shown = "failed" if score is None else f"{score:+.3f}"
-                bar.set_postfix_str(f"{j['task']}/{j['policy']} {shown}", refresh=False)
-                bar.update(1)
+    pool: Any
+    if ray:
+        from .suite_ray import RayPool
+
+        pool = RayPool(ray_address)
+    else:
+        pool = LocalPool(workers or os.cpu_count() or 1, len(jobs))
+    with pool:
+        for r in pool.results(run_job, jobs):
+            results.append(r)
+            j, score = r["job"], r["score"]
+            shown = "failed" if score is None else f"{score:+.3f}"
+            bar.set_postfix_str(f"{j['task']}/{j['policy']} {shown}", refresh=False)
+            bar.update(1)
     bar.close()
+    workers = pool.workers
     rows = aggregate(tasks, results)
     result: dict[str, Any] = {
         "steps": steps,
@@ -363,6 +421,7 @@ def bench_suite(
         "in_process": in_process,
         "block_steps": block_steps,
         "workers": workers,
+        **({"ray": pool.info()} if ray else {}),
         "adequate_threshold": ADEQUATE,
         "floor_from": None if floor_from is None else str(floor_from),
         "rows": rows,
