@@ -30,7 +30,9 @@ CPUS_PER_RUN = 1
 """Ray CPUs each run asks for: a run steps one loop (over the bus, its processes take turns)."""
 UV_HOOK = "RAY_ENABLE_UV_RUN_RUNTIME_ENV"
 """Ray's switch for re-running `uv run` in a copy of the working folder for each worker; off
-here (unless set), so the workers use this environment, extras and all, as they are."""
+here (unless set), so the workers use this environment, extras and all, as they are. Under
+`uv run` with it on, the copy is synced without the extras and every worker dies on `import
+ray`. Ray reads it when it is imported, so this module imports Ray only after setting it."""
 
 
 class RayMissing(BeccaError, ImportError):

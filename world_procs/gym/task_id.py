@@ -19,6 +19,7 @@ from __future__ import annotations
 import ast
 import difflib
 import importlib
+import importlib.util
 import pkgutil
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -124,14 +125,15 @@ def _check_value(key: str, value: Any, where: str) -> None:
         )
 
 
-def _literal(key: str, text: str, where: str) -> Any:
+def _literal(key: str, text: str, where: str, quoted: str) -> Any:
+    """`text` read as a Python literal; `quoted` shows how a string value is written."""
     try:
         return ast.literal_eval(text.strip())
     except (ValueError, SyntaxError):
         raise BadEnvArg(
             f"{where}: the value of {key}, {text.strip()!r}, is not a Python literal (a string "
-            f"needs quotes: {key}={text.strip()!r}; numbers, True/False/None, tuples, lists and "
-            "dicts are written as in Python)"
+            f"needs quotes: {quoted}; numbers, True/False/None, tuples, lists and dicts are "
+            "written as in Python)"
         ) from None
 
 
@@ -147,9 +149,10 @@ def parse_env_arg(text: str) -> tuple[str, Any]:
     if not eq or not key.isidentifier():
         raise BadEnvArg(
             f"{where}: expected KEY=VALUE with KEY a keyword of gymnasium.make, e.g. "
-            "--env-arg map_name=\"'8x8'\" --env-arg is_slippery=False"
+            "--env-arg \"map_name='8x8'\" --env-arg is_slippery=False"
         )
-    return key, _literal(key, value, where)
+    hint = f"--env-arg \"{key}='{value.strip()}'\", the outer quotes for the shell"
+    return key, _literal(key, value, where, hint)
 
 
 def _parse_args(task: str, inner: str) -> tuple[tuple[str, Any], ...]:
@@ -160,7 +163,7 @@ def _parse_args(task: str, inner: str) -> tuple[tuple[str, Any], ...]:
         for part in inner.split(","):  # name the first argument that does not read
             key, eq, value = part.partition("=")
             if eq and key.strip().isidentifier():
-                _literal(key.strip(), value, task)
+                _literal(key.strip(), value, task, f"{key.strip()}={value.strip()!r}")
         raise BadEnvArg(
             f"{task}: the arguments ({inner}) are not KEY=VALUE pairs of Python literals, "
             f"e.g. {EXAMPLE}"
@@ -173,9 +176,8 @@ def _parse_args(task: str, inner: str) -> tuple[tuple[str, Any], ...]:
         assert kw.arg is not None
         if kw.arg in out:
             raise BadEnvArg(f"{task}: {kw.arg} is given twice")
-        out[kw.arg] = _literal(
-            kw.arg, ast.get_source_segment(f"make({inner})", kw.value) or "", task
-        )
+        source = ast.get_source_segment(f"make({inner})", kw.value) or ""
+        out[kw.arg] = _literal(kw.arg, source, task, f"{kw.arg}={source!r}")
     return _sorted(out)
 
 
@@ -282,9 +284,10 @@ def check_env_id(gid: GymId) -> None:
     hint = f"; did you mean {prefix}{close[0]}?" if close else ""
     package = None if gid.module else package_for_id(gid.env_id)
     if package is not None and package.module:
+        installed = importlib.util.find_spec(package.module) is not None
         hint = (
-            f"; {package.name} registers it when imported: {GYM_PREFIX}{package.module}:"
-            f"{gid.env_id} ({package.hint})"
+            f"; module {package.module!r} registers it when imported: {GYM_PREFIX}"
+            f"{package.module}:{gid.env_id}" + ("" if installed else f" ({package.hint})")
         )
     counted = (
         f"module {gid.module!r} registers {len(mine)} ids"

@@ -39,7 +39,7 @@ class EnvPackage:
     @property
     def hint(self) -> str:
         """How to install it."""
-        return f"install it with becca's extra: uv sync --extra {self.name} (or pip install {self.pip})"
+        return f"becca's extra {self.name} installs it: uv sync --extra {self.name}, or pip install {self.pip}"
 
 
 ENV_PACKAGES = (
