@@ -13,6 +13,9 @@
     [process.agent]      # sensors + reward -> action
     agent = "random"     # any other key becomes a flag of the process: --agent random
 
+A process table may name its `module` (run as `python -m MODULE`); the four roles of a
+lockstep run have default modules. `validate` checks the wiring before anything spawns.
+
 A Gymnasium task (`gym:EnvId` or `gym:MODULE:EnvId`) takes `gymnasium.make`'s keyword arguments
 as an `env_args` table in `[run]` or in `[process.world]`; they become part of the task id that
 every process, the summary and the recording get (`gym:FrozenLake-v1(is_slippery=False,
@@ -21,9 +24,6 @@ map_name='8x8')` below; writing that id as `task` does the same):
     [run]
     task = "gym:FrozenLake-v1"
     env_args = { map_name = "8x8", is_slippery = false }
-
-A process table may name its `module` (run as `python -m MODULE`); the four roles of a
-lockstep run have default modules. `validate` checks the wiring before anything spawns.
 
 Across machines, each machine gets a table with its Zenoh endpoints and each process names its
 machine (default: the supervisor's machine); `becca launch FILE --machine NAME` then starts only
