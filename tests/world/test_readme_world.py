@@ -17,6 +17,7 @@ from mujoco_runs import BECCA, ROOT
 
 from agent_proc.agents import make_agent
 from launch.bench.suite import reward_digest
+from recorder.reader import info
 from world_procs.check import check_task
 from world_procs.inprocess import oracle_policy, rollout, run_inprocess
 from world_procs.registry import make
@@ -69,10 +70,14 @@ def test_the_corridor_passes_the_checks_and_its_note_is_dropped(corridor, caplog
 
 
 @pytest.mark.slow
-def test_the_corridor_runs_over_the_bus_by_its_id_with_the_in_process_digest(corridor):
+def test_the_corridor_runs_over_the_bus_by_its_id_with_the_in_process_digest(corridor, tmp_path):
+    """Its log says how to repeat it: the summary and the recording name the task, arguments
+    and all."""
+    log = tmp_path / "run.mcap"
     r = subprocess.run(
         [*BECCA, "run", "gym:mycorridor:MyCorridor-v0", "--env-arg", "length=10"]
-        + ["--agent", "random", "--steps", "300", "--json", "--no-progress", "--quiet"],
+        + ["--agent", "random", "--steps", "300", "--json", "--no-progress", "--quiet"]
+        + ["--record", str(log)],
         capture_output=True,
         text=True,
         timeout=180,
@@ -83,6 +88,7 @@ def test_the_corridor_runs_over_the_bus_by_its_id_with_the_in_process_digest(cor
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["task"] == CORRIDOR
+    assert info(log)["metadata"]["becca.recording"]["task"] == CORRIDOR
     with make(CORRIDOR) as task:
         task.world  # noqa: B018 - made first, as the suite's reference run does
         rewards = rollout(task, 300, 0, agent=make_agent("random", task.interface(), seed=0))
