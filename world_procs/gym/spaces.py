@@ -171,7 +171,7 @@ class ObsMapping:
         self._channels = list(channels)
         self._box_elems = 0
         if _is_text(space):
-            self._refuse(space)
+            raise self._refusal(space)
         self.size = self._add(space, "obs")
         if self.dropped:
             log.info(
@@ -179,7 +179,7 @@ class ObsMapping:
             )
         self.n_sensors = sum(int(leaf.sizes.sum()) for leaf in self.leaves)
         if self.n_sensors == 0:
-            self._refuse(space)
+            raise self._refusal(space)
         self._offsets = np.concatenate(
             [[0], np.cumsum(np.concatenate([leaf.sizes for leaf in self.leaves]))]
         ).astype(np.int64)
@@ -191,8 +191,9 @@ class ObsMapping:
             raise ValueError(f"ObsMapping: bins has {len(self._bins)} entries, needs > {i}")
         return int(self._bins[i])
 
-    def _refuse(self, space: Any) -> None:
-        raise UnmappableSpace(
+    @staticmethod
+    def _refusal(space: Any) -> UnmappableSpace:
+        return UnmappableSpace(
             f"observation space {space!r} ({type(space).__name__}) has no sensor mapping; "
             f"the bridge maps Discrete, MultiDiscrete, MultiBinary, Box, and Tuple/Dict of "
             f"these (a Text part of a Tuple/Dict is dropped)"
@@ -242,8 +243,7 @@ class ObsMapping:
                 else:
                     size += self._add(part, key)
             return size
-        self._refuse(space)
-        raise AssertionError  # _refuse raises
+        raise self._refusal(space)
 
     def _add_categories(self, space: Any, label: str, start: int) -> int:
         """A Box of category indices along its last axis: one-hot per element."""
