@@ -24,7 +24,7 @@ from typing import Any
 
 from schemas.errors import BeccaError
 
-__all__ = ["RayPool", "RayMissing"]
+__all__ = ["RayMissing", "RayPool", "RayUnreachable"]
 
 CPUS_PER_RUN = 1
 """Ray CPUs each run asks for: a run steps one loop (over the bus, its processes take turns)."""
@@ -37,6 +37,10 @@ ray`. Ray reads it when it is imported, so this module imports Ray only after se
 
 class RayMissing(BeccaError, ImportError):
     """`--ray` was asked for, and Ray is not installed."""
+
+
+class RayUnreachable(BeccaError, ConnectionError):
+    """`--ray ADDRESS` names no running Ray cluster."""
 
 
 class RayPool:
@@ -61,7 +65,10 @@ class RayPool:
             raise RayMissing(
                 "--ray needs Ray: uv sync --extra ray (or pip install 'ray==2.61.0')"
             ) from None
-        ray.init(address=self.address, include_dashboard=False, log_to_driver=False)
+        try:
+            ray.init(address=self.address, include_dashboard=False, log_to_driver=False)
+        except ConnectionError as e:
+            raise RayUnreachable(f"--ray {self.address}: no Ray cluster to join: {e}") from None
         self.workers = int(ray.cluster_resources().get("CPU", 0))
         self.nodes = sum(1 for n in ray.nodes() if n.get("Alive"))
         return self

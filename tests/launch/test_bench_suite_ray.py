@@ -62,3 +62,13 @@ def test_ray_takes_one_address_at_most(capsys):
         cli.main(["bench", "suite", "--ray", "a:6379", "b:6379", "--tasks", "grid1d"])
     assert exit_info.value.code == 2
     assert "--ray takes at most one address" in capsys.readouterr().err
+
+
+def test_an_address_with_no_cluster_is_a_clear_error(tmp_path, capsys):
+    if importlib.util.find_spec("ray") is None:
+        pytest.skip("--ray needs the ray extra: uv sync --extra ray")
+    argv = ["bench", "suite", "--ray", "auto", "--tasks", "grid1d", "--out", str(tmp_path)]
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(argv)
+    assert exit_info.value.code == 2
+    assert "--ray auto: no Ray cluster to join" in capsys.readouterr().err
