@@ -5,7 +5,7 @@ its `main()` runs it and returns the exit code; `main`, not `run`, since `becca 
 `becca replay` have a `--run` flag): `Run` and `Launch` in `launch/run.py`, `Router`, `Status`
 and `Certs` in their modules, `Tasks` in `world_procs/registry.py`, `Check` in
 `world_procs/check.py`, the checkpoint command in `agent_proc/checkpoint.py`, the log and replay
-commands in `recorder/commands.py`, the vehicle simulator's in `bridge/commands.py`, the
+commands in `recorder/commands.py`, the vehicle simulator's in `mavlink/commands.py`, the
 benchmarks and `render` in `launch/bench/`. tyro nests the groups (`becca bench loop`, `becca
 log info`). A command imports the heavy packages it needs (MuJoCo, Gymnasium, Rerun, pymavlink,
 matplotlib) only when it runs.
@@ -20,7 +20,7 @@ from typing import Annotated, Any
 import tyro
 
 from agent_proc.checkpoint import CheckpointCommand
-from bridge.commands import VehicleSimCommand
+from mavlink.commands import VehicleSimCommand
 from recorder.commands import LogEcho, LogInfo, LogRepair, Replay
 from schemas.errors import BeccaError
 from world_procs.check import Check

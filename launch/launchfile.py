@@ -98,9 +98,10 @@ MOVED_MODULES: dict[str, str] = {
     "world_procs.realtime_node": "world_procs.nodes.realtime_world",
     "recorder.bench_camera": "launch.bench.camera",
     "launch.pingpong": "launch.bench.pingpong",
+    "bridge.vehicle_sim": "mavlink.vehicle_sim",
 }
-"""Process modules that moved when the house was reshaped (issue 15): a launch file naming the
-old one is told the new name."""
+"""Process modules that moved when the house was reshaped (issue 15) or renamed (the MAVLink link's
+`bridge` became `mavlink`, issue 26): a launch file naming the old one is told the new name."""
 
 LOCAL = "local"
 """The one machine of a launch file that names none: every process runs here."""

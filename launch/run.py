@@ -32,7 +32,7 @@ HARDWARE_READY_TIMEOUT_S = 180.0
 is in the air (an autopilot's estimator alone may take a minute after boot)."""
 HARDWARE_STOP_TIMEOUT_S = 60.0
 """Grace for a hardware run's world process to land and disarm after `stop` before it is
-terminated (PX4 SIH takes about 10 s from the lowest layer to disarmed; the bridge's flight
+terminated (PX4 SIH takes about 10 s from the lowest layer to disarmed; the MAVLink link's flight
 timeout is 30 s)."""
 MACHINES_READY_TIMEOUT_S = 120.0
 """Default wait for every process across machines: people start the machines one by one."""

@@ -1,9 +1,9 @@
 """The house's one import direction, read from the source with `ast` (no package is imported).
 
-    schemas  <-  runtime  <-  agent_proc, world_procs, bridge, recorder  <-  launch
+    schemas  <-  runtime  <-  agent_proc, world_procs, mavlink, recorder  <-  launch
 
 `launch` names process modules only as strings when it spawns them; among the process packages
-only a world may use the bridge (the MAVLink world) and the recorder a world's bodies (to draw
+only a world may use the MAVLink link (the MAVLink world) and the recorder a world's bodies (to draw
 them); the agent never imports a world, nor a world the agent. Within the packages no file
 imports a file that imports it back, at any distance.
 """
@@ -17,15 +17,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("schemas", "runtime", "agent_proc", "world_procs", "bridge", "recorder", "launch")
+PACKAGES = ("schemas", "runtime", "agent_proc", "world_procs", "mavlink", "recorder", "launch")
 ALLOWED: dict[str, set[str]] = {
     "schemas": set(),
     "runtime": {"schemas"},
     "agent_proc": {"schemas", "runtime"},
-    "world_procs": {"schemas", "runtime", "bridge"},
-    "bridge": {"schemas", "runtime"},
+    "world_procs": {"schemas", "runtime", "mavlink"},
+    "mavlink": {"schemas", "runtime"},
     "recorder": {"schemas", "runtime", "world_procs"},
-    "launch": {"schemas", "runtime", "agent_proc", "world_procs", "bridge", "recorder"},
+    "launch": {"schemas", "runtime", "agent_proc", "world_procs", "mavlink", "recorder"},
 }
 """Package → the packages of ours it may import."""
 

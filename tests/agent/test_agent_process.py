@@ -136,7 +136,7 @@ def test_the_agent_process_imports_no_world_code():
     code = (
         "import sys, agent_proc.node\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in"
-        " ('world_procs', 'mujoco', 'gymnasium', 'bridge', 'pymavlink', 'launch'))\n"
+        " ('world_procs', 'mujoco', 'gymnasium', 'mavlink', 'pymavlink', 'launch'))\n"
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

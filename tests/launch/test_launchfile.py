@@ -246,6 +246,16 @@ def test_a_moved_process_module_is_named_in_the_error(tmp_path):
         load(path)
 
 
+def test_a_renamed_package_is_named_in_the_error(tmp_path):
+    path = tmp_path / "old.toml"
+    roles = "\n".join(f"[process.{r}]" for r in ROLE_MODULES)
+    path.write_text(roles + '\n[process.sim]\nmodule = "bridge.vehicle_sim"\n')
+    with pytest.raises(
+        LaunchError, match="'bridge.vehicle_sim' not found; it is 'mavlink.vehicle_sim'"
+    ):
+        load(path)
+
+
 def test_one_zenoh_thread_is_refused_for_a_task_with_large_messages():
     from launch.launchfile import default_spec
     from launch.run import ONE_THREAD_MAX_MESSAGE_BYTES, check_one_thread

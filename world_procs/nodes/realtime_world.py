@@ -5,7 +5,7 @@ with the vehicle in the air. On `start` it publishes obs(0), then obs(k+1) every
 whatever happens: command(k) is applied the moment it arrives; a step with no command holds
 the target and is counted (`missed_commands`), as is a command that comes after its step
 (`late_commands`). When the agent's liveliness token goes, or (once the run has started) no
-command comes for `--agent-timeout-s`, the bridge's failsafe holds the vehicle, then lands it
+command comes for `--agent-timeout-s`, the link's failsafe holds the vehicle, then lands it
 after `--land-after-s`; until `start` the vehicle hovers over its first cell. On `stop`,
 SIGINT or SIGTERM it lands and disarms before exiting.
 """
@@ -152,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.nodes.realtime_world`."""
     cfg = tyro.cli(RealtimeConfig, args=argv)
     log = configure_logging("world", cfg.log_level)
-    from bridge.vehicle import VehicleConfig
+    from mavlink.vehicle import VehicleConfig
 
     vehicle = VehicleConfig(
         address=cfg.vehicle,

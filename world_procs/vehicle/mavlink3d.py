@@ -1,11 +1,11 @@
 """mavlink3d: a real vehicle over MAVLink flown between the cells of `quad3d`'s grid.
 
 The hardware twin of `quad3d`: the same grid, actions, sensors, reward and interface (so a
-checkpoint trained on `quad3d` loads here), flown by an autopilot through `bridge/` instead of
+checkpoint trained on `quad3d` loads here), flown by an autopilot through `mavlink/` instead of
 MuJoCo and a world-side PID. It runs in real time (`world_procs.nodes.realtime_world`): at start-up
 the vehicle takes off and flies to the centre of the lowest cell under it; every `period_s`
 (default 1 s, long enough to fly one cell) its measured position is binned into a cell and
-published; a command moves the commanded cell (edges stop moves) and the bridge streams the
+published; a command moves the commanded cell (edges stop moves) and the link streams the
 cell's centre as position setpoints. A step at whose end the vehicle is not yet in its
 commanded cell is counted (`incomplete_moves`), as is a step with no command (`missed_commands`,
 the target is held). The geofence is the grid's box plus `FENCE_MARGIN_M`.
@@ -43,13 +43,13 @@ from .quad_grid import (
 )
 from .realtime import RealTimeWorld
 
-if TYPE_CHECKING:  # the bridge (pymavlink) is imported only when a vehicle is flown
-    from bridge.vehicle import Vehicle, VehicleConfig
+if TYPE_CHECKING:  # the link (pymavlink) is imported only when a vehicle is flown
+    from mavlink.vehicle import Vehicle, VehicleConfig
 
 __all__ = ["FENCE_MARGIN_M", "Mavlink3DWorld", "make_task"]
 
 PERIOD_S = 1.0
-"""Seconds per agent step: a one-cell move (1 m) at the bridge's 3 m/s with room to settle."""
+"""Seconds per agent step: a one-cell move (1 m) at the link's 3 m/s with room to settle."""
 FENCE_MARGIN_M = 0.5
 """Geofence beyond the outer cells' centres, m: half a cell, so a target never leaves the grid."""
 
@@ -78,7 +78,7 @@ class Mavlink3DWorld(RealTimeWorld):
         """Keeps the settings; nothing is opened until `reset`.
 
         Args:
-            vehicle: A `bridge.vehicle.VehicleConfig` (its geofence is replaced by the grid's).
+            vehicle: A `mavlink.vehicle.VehicleConfig` (its geofence is replaced by the grid's).
             period_s: Seconds per agent step.
             abort: A `threading.Event` that gives up a start-up in progress (SIGTERM).
         """
@@ -101,7 +101,7 @@ class Mavlink3DWorld(RealTimeWorld):
         The seed is unused: a vehicle starts where it stands.
         """
         if self.vehicle is None:
-            from bridge.vehicle import Vehicle
+            from mavlink.vehicle import Vehicle
 
             if self.vehicle_cfg is None:
                 raise ValueError("mavlink3d needs a vehicle: pass --vehicle ADDRESS")
@@ -146,11 +146,11 @@ class Mavlink3DWorld(RealTimeWorld):
         return obs
 
     def begin(self) -> None:
-        """Arms the bridge's agent-silence failsafe (before the run, the vehicle just hovers)."""
+        """Arms the link's agent-silence failsafe (before the run, the vehicle just hovers)."""
         self._flying().expect_agent()
 
     def agent_lost(self, gone: bool) -> None:
-        """Tells the bridge's failsafe: hold now, land if the agent stays away."""
+        """Tells the link's failsafe: hold now, land if the agent stays away."""
         if self.vehicle is not None:
             self.vehicle.agent_lost(gone)
 

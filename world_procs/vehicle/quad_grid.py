@@ -1,7 +1,7 @@
 """The quadcopter's grid task, shared by the MuJoCo twin (`quad3d`) and the MAVLink world.
 
 Both worlds fly a vehicle between the centres of the cells of one small 3D grid; they differ
-only in what flies (MuJoCo physics with a world-side PID, or a vehicle through `bridge/`). They
+only in what flies (MuJoCo physics with a world-side PID, or a vehicle through `mavlink/`). They
 share this module's grid, cell conversion, preprocessing and reward calculator, so an agent
 trained on the twin sees the same sensors and actions on hardware. Nothing here imports
 MuJoCo or pymavlink.

@@ -1,4 +1,4 @@
-"""The bridge's command: `becca vehicle-sim`, a MAVLink vehicle simulator for tests.
+"""The MAVLink package's command: `becca vehicle-sim`, a MAVLink vehicle simulator for tests.
 
 Its options are the simulator's (`sim_config.SimConfig`); pymavlink is imported only when it runs.
 """

@@ -109,9 +109,9 @@ class MavLink:
         Args:
             address: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device.
             baud: Serial baud rate (ignored for network addresses).
-            log: Where events go (default: the `bridge` logger).
+            log: Where events go (default: the `mavlink` logger).
         """
-        self.log = log or logging.getLogger("bridge")
+        self.log = log or logging.getLogger("mavlink")
         self.address = check_address(address)
         try:
             self.conn = mavutil.mavlink_connection(

@@ -1,4 +1,4 @@
-"""Fixtures of the bridge tests: the vehicle simulator as a real process on a free loopback port,
+"""Fixtures of the MAVLink tests: the vehicle simulator as a real process on a free loopback port,
 and the real autopilots (ArduCopter and PX4 SITL), each in its own directory and instance."""
 
 from __future__ import annotations

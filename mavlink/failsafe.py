@@ -15,7 +15,7 @@ __all__ = ["Failsafe", "FailsafeState"]
 
 
 class FailsafeState(enum.Enum):
-    """What the bridge lets the vehicle do."""
+    """What the link lets the vehicle do."""
 
     NORMAL = "normal"
     HOLD = "hold"

@@ -69,7 +69,7 @@ class StartupError(BeccaError):
 
 @dataclass
 class VehicleConfig:
-    """How the bridge reaches and protects the vehicle."""
+    """How the link reaches and protects the vehicle."""
 
     address: str = "tcp:127.0.0.1:5760"
     """pymavlink address: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device."""
@@ -112,7 +112,7 @@ class VehicleConfig:
 
 
 class Vehicle:
-    """One vehicle flown through the bridge; use as a context manager (it lands on exit)."""
+    """One vehicle flown through the MAVLink link; use as a context manager (it lands on exit)."""
 
     def __init__(
         self,
@@ -124,13 +124,13 @@ class Vehicle:
 
         Args:
             cfg: Address and safety limits.
-            log: Where events go (default: the `bridge` logger).
+            log: Where events go (default: the `mavlink` logger).
             abort: Set (by a signal handler) to give up a start-up in progress.
         """
         self.cfg = cfg
         self.abort = abort or threading.Event()
         self._starting = False
-        self.log = log or logging.getLogger("bridge")
+        self.log = log or logging.getLogger("mavlink")
         self.fence = Geofence(cfg.geofence_low, cfg.geofence_high)
         self.link = MavLink(cfg.address, cfg.baud, self.log)
         self.failsafe = Failsafe(cfg.agent_timeout_s, cfg.land_after_s)
@@ -264,7 +264,7 @@ class Vehicle:
     def _take_off(self, altitude: float) -> None:
         here = self.link.state.position.copy()
         above = np.array([here[0], here[1], altitude])
-        if self._airborne():  # a restarted bridge finds the vehicle flying: fly on from here
+        if self._airborne():  # a restarted link finds the vehicle flying: fly on from here
             self.log.info("start-up: already airborne at %.2f m, no take-off", here[2])
             self._set_setpoint(here)
             return
@@ -513,7 +513,7 @@ class Vehicle:
         self._wait(lambda: not self.link.state.armed, "disarm", MODE_CONFIRM_S)
 
     def stats(self) -> dict[str, Any]:
-        """The bridge's numbers for the world's stats."""
+        """The link's numbers for the world's stats."""
         return {
             "setpoints_sent": self.setpoints_sent,
             "geofence_clamps": self.clamped,

@@ -1,7 +1,7 @@
 """pymavlink, loaded for MAVLink 2 (the `common`+`ardupilotmega` dialect), and address checks.
 
 pymavlink picks the wire version from the MAVLINK20 environment variable when it is first
-imported, so everything in `bridge` imports it through here.
+imported, so everything in `mavlink` imports it through here.
 """
 
 from __future__ import annotations

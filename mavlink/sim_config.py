@@ -1,4 +1,4 @@
-"""The vehicle simulator's options (`python -m bridge.vehicle_sim`, `becca vehicle-sim`).
+"""The vehicle simulator's options (`python -m mavlink.vehicle_sim`, `becca vehicle-sim`).
 
 Apart from `vehicle_sim`, which imports pymavlink, so the command line can read them cheaply.
 """

@@ -1,8 +1,8 @@
-"""The bridge flies real ArduCopter SITL: start-up, setpoints, geofence and every failsafe.
+"""The MAVLink link flies real ArduCopter SITL: start-up, setpoints, geofence and every failsafe.
 
 Everything is judged on what the autopilot itself reports on a second link (SERIAL1): its
 heartbeat (mode, armed), its position, and the position target it is following
-(POSITION_TARGET_LOCAL_NED), which changes once per setpoint the bridge streams while the
+(POSITION_TARGET_LOCAL_NED), which changes once per setpoint the link streams while the
 setpoint walks. Times are wall-clock at `ARDUCOPTER_SPEEDUP`; they are printed (run with -s),
 and asserted only as loosely as a loaded 2-core machine allows.
 """
@@ -27,11 +27,11 @@ from sitl_procs import (
     wait_mode,
 )
 
-from bridge.autopilot import retryable
-from bridge.frames import ned_to_enu
-from bridge.link import CommandFailed, MavLink
-from bridge.mav import mavlink
-from bridge.vehicle import Vehicle
+from mavlink.autopilot import retryable
+from mavlink.frames import ned_to_enu
+from mavlink.link import CommandFailed, MavLink
+from mavlink.mav import mavlink
+from mavlink.vehicle import Vehicle
 
 pytestmark = pytest.mark.slow
 
@@ -47,9 +47,9 @@ SLACK_S = 1.5
 FENCE_SLACK_M = 0.3
 """How far past the geofence a position may overshoot (the autopilot's own tracking error)."""
 LAND_MODE = "LAND"
-"""ArduCopter's mode for the bridge's failsafe landing and for FS_GCS_ENABLE 5."""
+"""ArduCopter's mode for the link's failsafe landing and for FS_GCS_ENABLE 5."""
 EARLY_ARMS = 3
-"""Arming tries before the estimator is ready: each refusal must be one the bridge retries."""
+"""Arming tries before the estimator is ready: each refusal must be one the link retries."""
 EARLY_ARM_GAP_S = 0.5
 """Pause between them, so they meet the autopilot at different stages of its boot."""
 
@@ -60,8 +60,8 @@ def report(what: str, seconds: float) -> None:
 
 
 def fly(address: str, serial1: str, **overrides: float) -> tuple[Vehicle, Observer, float]:
-    """A vehicle through the bridge, started and hovering at the lowest layer; the second link;
-    and the time the bridge was started."""
+    """A vehicle through the link, started and hovering at the lowest layer; the second link;
+    and the time the link was started."""
     vehicle = Vehicle(config(address, **overrides))
     t0 = time.monotonic()
     vehicle.link.wait_heartbeat(30)  # SERIAL1 opens once SERIAL0 has its client
@@ -71,9 +71,9 @@ def fly(address: str, serial1: str, **overrides: float) -> tuple[Vehicle, Observ
 
 
 def test_start_up_setpoints_fence_and_agent_silence(arducopter, caplog):
-    caplog.set_level(logging.INFO, logger="bridge")
+    caplog.set_level(logging.INFO, logger="mavlink")
     sitl = arducopter()
-    link = MavLink(sitl.serial0)  # before the bridge: arm at once, as an impatient user would
+    link = MavLink(sitl.serial0)  # before the link: arm at once, as an impatient user would
     link.wait_heartbeat(30)
     refusals = []
     for _ in range(EARLY_ARMS):
@@ -146,7 +146,7 @@ def test_start_up_setpoints_fence_and_agent_silence(arducopter, caplog):
 
 
 def test_agent_gone_link_cut_and_the_autopilots_gcs_failsafe(arducopter, caplog):
-    caplog.set_level(logging.INFO, logger="bridge")
+    caplog.set_level(logging.INFO, logger="mavlink")
     sitl = arducopter()
     host, port = sitl.serial0.removeprefix("tcp:").rsplit(":", 1)
     cutter = LinkCutter(host, int(port))
@@ -168,7 +168,7 @@ def test_agent_gone_link_cut_and_the_autopilots_gcs_failsafe(arducopter, caplog)
     vehicle.close()
     obs.close()
 
-    # the bridge stops hearing the vehicle (its setpoints still arrive): hold, then land
+    # the link stops hearing the vehicle (its setpoints still arrive): hold, then land
     cutter = LinkCutter(host, int(port))
     vehicle, obs, _ = fly(cutter.address, sitl.serial1, max_speed=1.0)
     vehicle.expect_agent()

@@ -1,7 +1,7 @@
 """Frame conversion at the vehicle boundary: z-up ENU (MuJoCo, our worlds) to NED (MAVLink).
 
 ENU: x east, y north, z up. MAVLink's LOCAL_NED: x north, y east, z down, from the EKF origin.
-x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu; the map is its own inverse. `bridge` keeps its own
+x_ned = y_enu, y_ned = x_enu, z_ned = -z_enu; the map is its own inverse. `mavlink` keeps its own
 copy so it imports nothing but `schemas` (the worlds' `quad_grid` has the same pair).
 """
 

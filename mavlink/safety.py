@@ -1,6 +1,6 @@
 """Safety limits no agent can override: the geofence, the speed limit, the command check.
 
-Every target the bridge is asked to fly to passes `check_target` (a bad one is rejected and
+Every target the link is asked to fly to passes `check_target` (a bad one is rejected and
 never reaches the vehicle), then `Geofence.clamp` (a target outside the box is moved onto
 its surface, and the caller logs it); the streamed setpoint then walks towards the target no
 faster than `max_speed` (`step_towards`), so even a far target is approached slowly. All in

@@ -10,7 +10,7 @@ take-off with MAV_CMD_NAV_TAKEOFF; position setpoints followed by simple point-m
 setpoints stop; LAND descends and disarms on touch-down. `--autopilot px4` answers as PX4
 instead: OFFBOARD refused unless setpoints are already streaming, take-off by a setpoint, no
 EKF_STATUS_REPORT, and a lost offboard stream switches to LOITER. `--mute-after-s` and `--mute-for-s`
-silence everything it sends for a while (a lost downlink), to test the bridge's link failsafe.
+silence everything it sends for a while (a lost downlink), to test the link's failsafe.
 """
 
 from __future__ import annotations
@@ -346,7 +346,7 @@ class VehicleSim:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `python -m bridge.vehicle_sim`."""
+    """Entry point of `python -m mavlink.vehicle_sim`."""
     return run_sim(tyro.cli(SimConfig, args=argv))
 
 

@@ -22,9 +22,9 @@ import pytest
 from sim_procs import Proc, checkpoint_server
 from sitl_procs import Observer, config, wait_disarmed, wait_mode
 
-from bridge.failsafe import FailsafeState
-from bridge.mav import mavlink
-from bridge.vehicle import Vehicle
+from mavlink.failsafe import FailsafeState
+from mavlink.mav import mavlink
+from mavlink.vehicle import Vehicle
 
 pytestmark = pytest.mark.slow
 
@@ -182,7 +182,7 @@ def test_sim_trained_agent_flies_px4_and_px4_lands_when_its_agent_falls_silent(p
     # moves at 1 to 1.5 s a step), and the sim-trained agent then wins some runs, not all
 
     # the agent goes silent: hold after agent_timeout_s, land land_after_s later. PX4 reports
-    # its own smoothed trajectory as its target, so the hold is the bridge's; LAND is PX4's word
+    # its own smoothed trajectory as its target, so the hold is the link's; LAND is PX4's word
     # on an autopilot of its own, alone: beside two others that had landed, one once failed to
     # reach its first target within the start-up's 30 s
     vehicle = Vehicle(config(px4().address, link_timeout_s=3.0))  # PX4 beats at 1 Hz

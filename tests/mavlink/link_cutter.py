@@ -1,7 +1,7 @@
-"""A TCP relay between the bridge and an autopilot that can cut the link on demand.
+"""A TCP relay between the MAVLink link and an autopilot that can cut the link on demand.
 
-The bridge connects to `address`; every byte is relayed to the autopilot's port and back.
-`cut_downlink` drops what the vehicle sends (the bridge stops hearing it, while its own
+The link connects to `address`; every byte is relayed to the autopilot's port and back.
+`cut_downlink` drops what the vehicle sends (the link stops hearing it, while its own
 setpoints and commands still arrive: a one-way radio fade); `cut` closes both ways (the
 ground station is gone entirely).
 """
@@ -51,7 +51,7 @@ class LinkCutter:
                 return
 
     def cut_downlink(self) -> None:
-        """From now on nothing the vehicle sends reaches the bridge."""
+        """From now on nothing the vehicle sends reaches the link."""
         self.downlink.clear()
 
     def cut(self) -> None:

@@ -1,4 +1,4 @@
-"""The bridge against the vehicle simulator over real UDP and TCP loopback sockets.
+"""The MAVLink link against the vehicle simulator over real UDP and TCP loopback sockets.
 
 Start-up (arming refused while the estimator settles) on ArduPilot and PX4, the setpoint rate,
 the geofence, a rejected command, and the failsafe on agent silence and on link silence.
@@ -13,9 +13,9 @@ import time
 import numpy as np
 import pytest
 
-from bridge.autopilot import RetryPolicy
-from bridge.failsafe import FailsafeState
-from bridge.vehicle import Vehicle, VehicleConfig
+from mavlink.autopilot import RetryPolicy
+from mavlink.failsafe import FailsafeState
+from mavlink.vehicle import Vehicle, VehicleConfig
 
 pytestmark = pytest.mark.slow
 
@@ -28,12 +28,12 @@ def vehicle(address: str, **overrides: object) -> Vehicle:
     cfg = VehicleConfig(address=address, **FENCE, max_speed=6.0, retry=RetryPolicy(40, 0.25))
     for k, v in overrides.items():
         setattr(cfg, k, v)
-    return Vehicle(cfg, logging.getLogger("bridge-test"))
+    return Vehicle(cfg, logging.getLogger("mavlink-test"))
 
 
 @pytest.mark.parametrize("transport", ["tcp", "udp"])
 def test_startup_refused_arming_setpoint_rate_and_geofence(vehicle_sim, transport, caplog):
-    caplog.set_level(logging.INFO, "bridge-test")
+    caplog.set_level(logging.INFO, "mavlink-test")
     sim = vehicle_sim(
         transport, "--estimator-delay-s", "0.5", "--arm-delay-s", "3", "--report-every-s", "1",
         *FAST,
@@ -64,7 +64,7 @@ def test_startup_refused_arming_setpoint_rate_and_geofence(vehicle_sim, transpor
 
 
 def test_agent_silence_holds_then_lands(vehicle_sim, caplog):
-    caplog.set_level(logging.INFO, "bridge-test")
+    caplog.set_level(logging.INFO, "mavlink-test")
     sim = vehicle_sim("udp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", *FAST)
     with vehicle(sim.address, agent_timeout_s=0.5, land_after_s=1.0) as v:
         v.start(1.0)
@@ -83,7 +83,7 @@ def test_agent_silence_holds_then_lands(vehicle_sim, caplog):
 
 
 def test_link_silence_holds_then_lands(vehicle_sim, caplog):
-    caplog.set_level(logging.INFO, "bridge-test")
+    caplog.set_level(logging.INFO, "mavlink-test")
     sim = vehicle_sim(
         "tcp", "--estimator-delay-s", "0.2", "--arm-delay-s", "0", "--mute-after-s", "1",
         "--mute-for-s", "3", *FAST,
@@ -102,7 +102,7 @@ def test_link_silence_holds_then_lands(vehicle_sim, caplog):
 
 
 def test_px4_startup_streams_before_offboard_and_lands(vehicle_sim, caplog):
-    caplog.set_level(logging.INFO, "bridge-test")
+    caplog.set_level(logging.INFO, "mavlink-test")
     sim = vehicle_sim(
         "udp", "--autopilot", "px4", "--estimator-delay-s", "0.3", "--arm-delay-s", "3", *FAST
     )

@@ -1,4 +1,4 @@
-"""Helpers of the bridge tests: free loopback ports, the vehicle simulator and other processes."""
+"""Helpers of the MAVLink tests: free loopback ports, the vehicle simulator and other processes."""
 
 from __future__ import annotations
 
@@ -73,7 +73,7 @@ class Proc:
 
 
 class SimProcess(Proc):
-    """`python -m bridge.vehicle_sim`, started and listening."""
+    """`python -m mavlink.vehicle_sim`, started and listening."""
 
     name = "vehicle sim"
     wait_s = 30.0
@@ -84,7 +84,7 @@ class SimProcess(Proc):
         self.listen = f"{transport}in:127.0.0.1:{port}"
         self.address = f"udpout:127.0.0.1:{port}" if transport == "udp" else f"tcp:127.0.0.1:{port}"
         super().__init__(
-            [sys.executable, "-m", "bridge.vehicle_sim", "--listen", self.listen, *args]
+            [sys.executable, "-m", "mavlink.vehicle_sim", "--listen", self.listen, *args]
         )
         self.wait_for("listening on")
 

@@ -1,4 +1,4 @@
-"""The bridge's pure parts: geofence, command check, speed limit, failsafe, frames, autopilots."""
+"""The MAVLink link's pure parts: geofence, command check, speed limit, failsafe, frames, autopilots."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from bridge.autopilot import Flavour, estimator_ready, flavour_of, retryable
-from bridge.failsafe import Failsafe, FailsafeState
-from bridge.frames import enu_to_ned, ned_to_enu
-from bridge.link import euler_to_quaternion
-from bridge.mav import check_address, mavlink
-from bridge.safety import CommandRejected, Geofence, check_target, step_towards
+from mavlink.autopilot import Flavour, estimator_ready, flavour_of, retryable
+from mavlink.failsafe import Failsafe, FailsafeState
+from mavlink.frames import enu_to_ned, ned_to_enu
+from mavlink.link import euler_to_quaternion
+from mavlink.mav import check_address, mavlink
+from mavlink.safety import CommandRejected, Geofence, check_target, step_towards
 from world_procs.vehicle import quad_grid
 
 FENCE = Geofence((-0.5, -0.5, 0.5), (2.5, 2.5, 2.5))

@@ -1,4 +1,4 @@
-"""Real autopilots in software (SITL) for the bridge tests: ArduCopter and PX4 SIH.
+"""Real autopilots in software (SITL) for the MAVLink tests: ArduCopter and PX4 SIH.
 
 Each autopilot comes from an environment variable (`BECCA_ARDUCOPTER`: the `arducopter`
 binary; `BECCA_PX4_SIH`: the `px4-sitl-sih` folder) or else from `../shared/sitl/` beside the
@@ -31,9 +31,9 @@ import numpy as np
 import pytest
 from sim_procs import ROOT, Proc
 
-from bridge.frames import ned_to_enu
-from bridge.mav import mavlink, mavutil
-from bridge.vehicle import Vehicle, VehicleConfig
+from mavlink.frames import ned_to_enu
+from mavlink.mav import mavlink, mavutil
+from mavlink.vehicle import Vehicle, VehicleConfig
 from world_procs.vehicle.mavlink3d import grid_fence
 
 SHARED_SITL = ROOT.parent / "shared" / "sitl"
@@ -44,7 +44,7 @@ REQUIRED_ENV = "BECCA_SITL_REQUIRED"
 """Set (as .ci/run does) to fail rather than skip when an autopilot is missing."""
 ARDUCOPTER_SPEEDUP = 10
 """Simulated seconds per wall second: the estimator is ready about 3 s after start. The
-bridge's timers are wall-clock and still fit: ArduPilot's telemetry (asked in simulated Hz)
+link's timers are wall-clock and still fit: ArduPilot's telemetry (asked in simulated Hz)
 comes 10 times as often, and its GCS failsafe (off in copter.parm) sees our 1 Hz heartbeat
 as one every 10 simulated seconds, which the GCS failsafe test allows for."""
 ARDUCOPTER_BASE_PORT = 5760
@@ -199,7 +199,7 @@ class Observer:
 
     On its own link (ArduCopter's SERIAL1) it never sends a heartbeat and uses a system id that
     is not the ground station's (SYSID_MYGCS, 255), so the autopilot's GCS failsafe does not
-    count it. `Observer.on(conn)` records from a link the bridge holds instead (PX4's offboard
+    count it. `Observer.on(conn)` records from the link a `Vehicle` holds instead (PX4's offboard
     link is its only private one), by pymavlink's message hook.
     """
 
@@ -292,7 +292,7 @@ class Observer:
 
 
 def config(address: str, **overrides: float) -> VehicleConfig:
-    """The bridge as mavlink3d sets it up, with quick failsafes."""
+    """The vehicle link as mavlink3d sets it up, with quick failsafes."""
     low, high = grid_fence()
     return VehicleConfig(
         address=address, geofence_low=low, geofence_high=high,
