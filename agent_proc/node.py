@@ -26,11 +26,15 @@ import tyro
 import zenoh
 
 from runtime.node import Node, NodeConfig, configure_logging
+from runtime.renamed_flags import refuse_renamed_flags
 from schemas.interface import agent_inputs
 from schemas.messages import Action, Reward, Sensors, Stats
 
 from .agents import agent_class, inputs_of, make_agent
 from .checkpoint import CheckpointError
+
+RENAMED_FLAGS = {"--realtime": "--skip-missed-steps"}
+"""Flags of this process that were renamed (issue 26: "realtime" named four things)."""
 
 
 @dataclass
@@ -54,9 +58,9 @@ class AgentConfig(NodeConfig):
     becca/<sim-run>/agent/checkpoint (the bytes are verified like a file's, never unpickled)."""
     checkpoint_timeout_s: float = 10.0
     """Longest wait for the --checkpoint-from reply."""
-    realtime: bool = False
-    """The world runs by the clock: when a newer step arrives before this one is complete,
-    skip to it (a lockstep world never sends one)."""
+    skip_missed_steps: bool = False
+    """The world runs by the clock (a hardware task's): when a newer step arrives before this one
+    is complete, skip to it (a lockstep world never sends one)."""
 
 
 class AgentProcess:
@@ -74,7 +78,7 @@ class AgentProcess:
         self.learns = False
         self.next_step = 0
         self.skipped = 0
-        """Steps a real-time world moved past before this agent had both inputs."""
+        """Steps a clocked world moved past before this agent had both inputs."""
         if cfg.checkpoint is not None or cfg.checkpoint_from is not None:
             if not hasattr(self.cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
@@ -160,7 +164,7 @@ class AgentProcess:
             self._maybe_act()
 
     def _fresh(self, step: int) -> bool:
-        if (self.joining or self.cfg.realtime) and step > self.next_step:
+        if (self.joining or self.cfg.skip_missed_steps) and step > self.next_step:
             if self.joining:
                 self.node.log.info("joining the run at step %d", step)
             else:
@@ -234,6 +238,7 @@ class AgentProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m agent_proc.node`."""
+    refuse_renamed_flags("agent_proc.node", RENAMED_FLAGS, argv)
     cfg = tyro.cli(AgentConfig, args=argv)
     configure_logging("agent", cfg.log_level)
     with Node("agent", cfg) as node:

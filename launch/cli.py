@@ -22,6 +22,7 @@ import tyro
 from agent_proc.checkpoint import CheckpointCommand
 from mavlink.commands import VehicleSimCommand
 from recorder.commands import LogEcho, LogInfo, LogRepair, Replay
+from runtime.renamed_flags import refuse_renamed_flags
 from schemas.errors import BeccaError
 from world_procs.check import Check
 from world_procs.registry import Tasks
@@ -36,6 +37,7 @@ from .bench.suite import BenchSuite
 from .bench.world import BenchWorld
 from .certs import Certs
 from .router import Router
+from .run import RENAMED_FLAGS as RUN_RENAMED_FLAGS
 from .run import Launch, Run
 from .status import Status
 
@@ -76,6 +78,8 @@ Command = (
     | Annotated[VehicleSimCommand, sub("vehicle-sim")]
 )
 """Every `becca` command."""
+RENAMED_FLAGS: dict[str, dict[str, str]] = {"run": RUN_RENAMED_FLAGS}
+"""Command → its flags that were renamed (old → new), so an old command line is told the new name."""
 DESCRIPTION = (
     "BECCA, a general reinforcement-learning agent, as a distributed system: run a task's"
     " processes (run, launch), across machines (router, status, certs), check and list tasks,"
@@ -90,7 +94,10 @@ def main(argv: list[str] | None = None) -> None:
         format="%(asctime)s.%(msecs)03d %(name)s %(levelname)s %(message)s",
         datefmt="%H:%M:%S",
     )
-    cmd: Any = tyro.cli(Command, args=argv, prog="becca", description=DESCRIPTION)
+    args = sys.argv[1:] if argv is None else argv
+    if args and args[0] in RENAMED_FLAGS:
+        refuse_renamed_flags(f"becca {args[0]}", RENAMED_FLAGS[args[0]], args[1:])
+    cmd: Any = tyro.cli(Command, args=args, prog="becca", description=DESCRIPTION)
     try:
         code = cmd.main()
     except BeccaError as e:

@@ -68,7 +68,7 @@ from typing import Any
 
 from schemas.errors import BeccaError
 from schemas.keys import validate_name
-from world_procs.registry import GYM_PREFIX, HARDWARE_TASKS, REALTIME_WORLD_MODULE, TASKS
+from world_procs.registry import GYM_PREFIX, HARDWARE_TASKS, TASKS, VEHICLE_WORLD_MODULE
 
 __all__ = [
     "LaunchError",
@@ -95,13 +95,15 @@ MOVED_MODULES: dict[str, str] = {
     "world_procs.world_node": "world_procs.nodes.world",
     "world_procs.preprocess_node": "world_procs.nodes.preprocess",
     "world_procs.reward_node": "world_procs.nodes.reward",
-    "world_procs.realtime_node": "world_procs.nodes.realtime_world",
+    "world_procs.realtime_node": "world_procs.nodes.vehicle_world",
+    "world_procs.nodes.realtime_world": "world_procs.nodes.vehicle_world",
     "recorder.bench_camera": "launch.bench.camera",
     "launch.pingpong": "launch.bench.pingpong",
     "bridge.vehicle_sim": "mavlink.vehicle_sim",
 }
-"""Process modules that moved when the house was reshaped (issue 15) or renamed (the MAVLink link's
-`bridge` became `mavlink`, issue 26): a launch file naming the old one is told the new name."""
+"""Process modules that moved when the house was reshaped (issue 15) or were renamed (issue 26:
+`bridge` became `mavlink`, `realtime_world` `vehicle_world`): a launch file naming the old one is
+told the new name."""
 
 LOCAL = "local"
 """The one machine of a launch file that names none: every process runs here."""
@@ -383,21 +385,21 @@ def default_spec(
 ) -> RunSpec:
     """The built-in launch of `becca run`: one process per role.
 
-    A hardware task's world is the real-time world process (given `world_args`, e.g. its
+    A hardware task's world is the vehicle world process (given `world_args`, e.g. its
     vehicle and period), and its agent skips steps it missed rather than waiting for them.
     """
     procs = [ProcessSpec(name, role_module(name, task)) for name in ROLE_MODULES]
     procs[0].args = dict(world_args or {})
     procs[-1].args = {"agent": agent, **(agent_args or {})}
     if task in HARDWARE_TASKS:
-        procs[-1].args["realtime"] = True
+        procs[-1].args["skip_missed_steps"] = True
     return RunSpec(run or new_run_id(task), task, steps, seed, procs).validate()
 
 
 def role_module(role: str, task: str) -> str | None:
-    """The module a role runs by default: the real-time world process for hardware tasks."""
+    """The module a role runs by default: the vehicle world process for hardware tasks."""
     if role == "world" and task in HARDWARE_TASKS:
-        return REALTIME_WORLD_MODULE
+        return VEHICLE_WORLD_MODULE
     return ROLE_MODULES.get(role)
 
 
@@ -457,7 +459,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
             raise LaunchError(f"{path}: [process.{name}] machine must be a string, got {machine!r}")
         policy = {k: table.pop(k) for k in ("restart", "max_restarts", "backoff_s") if k in table}
         if name == "agent" and task in HARDWARE_TASKS:
-            table.setdefault("realtime", True)  # a clock-driven world may move past a step
+            table.setdefault("skip_missed_steps", True)  # a clock-driven world may move past a step
         procs.append(ProcessSpec(name, module, table, machine, **policy))
     run_name = run.pop("name", None)
     spec = RunSpec(

@@ -25,7 +25,7 @@ from schemas.interface import Interface
 from .children import exit_text
 from .launchfile import RunSpec
 
-__all__ = ["Launch", "Run", "format_summary"]
+__all__ = ["RENAMED_FLAGS", "Launch", "Run", "format_summary"]
 
 HARDWARE_READY_TIMEOUT_S = 180.0
 """Default wait for a hardware run's processes: the world announces itself once its vehicle
@@ -36,6 +36,8 @@ terminated (PX4 SIH takes about 10 s from the lowest layer to disarmed; the MAVL
 timeout is 30 s)."""
 MACHINES_READY_TIMEOUT_S = 120.0
 """Default wait for every process across machines: people start the machines one by one."""
+RENAMED_FLAGS = {"--realtime": "--wall-clock"}
+"""Flags of `becca run` that were renamed (issue 26: "realtime" named four things)."""
 
 
 @dataclass
@@ -92,7 +94,7 @@ class Run:
     """Port of the web viewer's page for --rerun-serve."""
     rerun_host: str = "127.0.0.1"
     """Interface of the --rerun-serve viewer; any other than loopback lets other machines watch."""
-    realtime: bool = False
+    wall_clock: bool = False
     """MuJoCo worlds: step at wall-clock rate, one agent step per control_timestep seconds
     (default: as fast as the processes allow)."""
     trainer: str | None = None
@@ -138,8 +140,8 @@ class Run:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node", serve))
         elif self.rerun:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
-        if self.realtime:
-            spec.process("world").args["realtime"] = True
+        if self.wall_clock:
+            spec.process("world").args["wall_clock"] = True
         use_trainer(
             spec,
             TrainerChoice(

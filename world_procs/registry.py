@@ -26,7 +26,6 @@ __all__ = [
     "GYM_PREFIX",
     "GYM_SUITE",
     "HARDWARE_TASKS",
-    "REALTIME_WORLD_MODULE",
     "LATTICE_TASKS",
     "TASKS",
     "TaskNotFound",
@@ -37,6 +36,7 @@ __all__ = [
     "names",
     "oracle_for",
     "spec",
+    "VEHICLE_WORLD_MODULE",
 ]
 
 GYM_PREFIX = "gym:"
@@ -69,7 +69,7 @@ HARDWARE_TASKS: dict[str, str] = {
 }
 """Tasks whose world is a vehicle, stepped in real time: they need hardware (or `becca
 vehicle-sim`), so `names()`, the suite and the conformance tests leave them out."""
-REALTIME_WORLD_MODULE = "world_procs.nodes.realtime_world"
+VEHICLE_WORLD_MODULE = "world_procs.nodes.vehicle_world"
 """The world process of every hardware task (the lockstep one is `world_procs.nodes.world`)."""
 
 

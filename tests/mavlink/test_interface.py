@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from world_procs.registry import HARDWARE_TASKS, REALTIME_WORLD_MODULE, make, names
+from world_procs.registry import HARDWARE_TASKS, VEHICLE_WORLD_MODULE, make, names
 
 pytest.importorskip("mujoco", reason="quad3d needs MuJoCo")
 
@@ -19,13 +19,13 @@ def test_hardware_tasks_are_made_but_not_listed_with_the_sim_tasks():
     assert make("mavlink3d").name == "mavlink3d"
 
 
-def test_a_hardware_run_uses_the_real_time_world_process():
+def test_a_hardware_run_uses_the_vehicle_world_process():
     from launch.launchfile import default_spec
 
     spec = default_spec("mavlink3d", world_args={"vehicle": "tcp:127.0.0.1:5760"})
-    assert spec.process("world").module == REALTIME_WORLD_MODULE
+    assert spec.process("world").module == VEHICLE_WORLD_MODULE
     assert spec.process("world").argv() == ["--vehicle", "tcp:127.0.0.1:5760"]
-    assert spec.process("agent").args["realtime"] is True
+    assert spec.process("agent").args["skip_missed_steps"] is True
     assert default_spec("quad3d").process("world").module == "world_procs.nodes.world"
 
 
@@ -59,6 +59,6 @@ def test_a_launch_file_for_a_hardware_task(tmp_path):
         "period = 1.5\n[process.preprocess]\n[process.reward]\n[process.agent]\n"
     )
     spec = load(toml).validate()
-    assert spec.process("world").module == REALTIME_WORLD_MODULE
+    assert spec.process("world").module == VEHICLE_WORLD_MODULE
     assert spec.process("world").argv() == ["--vehicle", "udpin:0.0.0.0:14550", "--period", "1.5"]
-    assert spec.process("agent").args["realtime"] is True
+    assert spec.process("agent").args["skip_missed_steps"] is True

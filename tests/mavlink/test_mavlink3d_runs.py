@@ -26,7 +26,7 @@ BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 
 def world_process(address: str, run: str, *args: str) -> Proc:
     return Proc(
-        [sys.executable, "-m", "world_procs.nodes.realtime_world", "--run", run, "--vehicle", address,
+        [sys.executable, "-m", "world_procs.nodes.vehicle_world", "--run", run, "--vehicle", address,
          "--period", "0.2", "--max-speed", "10", *args]
     )  # fmt: skip
 
@@ -125,7 +125,15 @@ def test_quad3d_checkpoint_pulled_over_the_bus(sim_checkpoint):
     try:
         server.wait_for(f"serving the checkpoint on {key}")
         hardware = Proc(
-            [sys.executable, "-m", "agent_proc.node", "--realtime", "--checkpoint-from", key, *bus]
+            [
+                sys.executable,
+                "-m",
+                "agent_proc.node",
+                "--skip-missed-steps",
+                "--checkpoint-from",
+                key,
+                *bus,
+            ]
         )
         hardware.wait_for("ready on")
         hardware.proc.send_signal(signal.SIGINT)

@@ -135,7 +135,7 @@ def test_sim_trained_agent_flies_arducopter_by_file_and_over_the_bus(
 def world_process(address: str, *args: str) -> Proc:
     """mavlink3d's world process alone: it starts the vehicle, then waits for a run."""
     return Proc(
-        [sys.executable, "-m", "world_procs.nodes.realtime_world", "--run",
+        [sys.executable, "-m", "world_procs.nodes.vehicle_world", "--run",
          f"t-{secrets.token_hex(3)}", "--vehicle", address, *args]
     )  # fmt: skip
 

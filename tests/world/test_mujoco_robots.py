@@ -287,8 +287,8 @@ def test_render_writes_a_gif_of_frames_that_change(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.timeout(120)
-def test_becca_run_realtime_keeps_the_control_rate():
-    args = ["run", "arm3d", "--agent", "random", "--steps", "12", "--realtime", "--json"]
+def test_becca_run_wall_clock_keeps_the_control_rate():
+    args = ["run", "arm3d", "--agent", "random", "--steps", "12", "--wall-clock", "--json"]
     result = summary(becca([*args, "--no-progress"]))
     assert result["rewards_received"] == 12
     # 0.3 s of simulated time per step: 12 steps in 11 periods, about 3.6 steps/s, not hundreds

@@ -1,4 +1,4 @@
-"""Wall-clock pacing of a simulated world (`--realtime`): one agent step per control period.
+"""Wall-clock pacing of a simulated world (`--wall-clock`): one agent step per control period.
 
 A lockstep sim world normally steps as fast as the run allows. Paced, the world process holds
 each new observation back until `period_s` after the previous one went out, so simulated time
@@ -27,7 +27,7 @@ def control_period(world: Any, task: str) -> float:
     period = getattr(world, "control_timestep", None)
     if not isinstance(period, int | float) or period <= 0:
         raise ValueError(
-            f"--realtime paces a world by its control_timestep; task {task!r} has none "
+            f"--wall-clock paces a world by its control_timestep; task {task!r} has none "
             f"(the MuJoCo worlds arm1d, arm3d, quad3d, handeye and visual_search do)"
         )
     return float(period)

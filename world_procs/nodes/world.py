@@ -27,6 +27,7 @@ import tyro
 
 from runtime.journal import Journal
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
+from runtime.renamed_flags import refuse_renamed_flags
 from runtime.snapshot import SNAPSHOT_EVERY, Snapshots
 from schemas.messages import Command, Control, Observation, encode
 
@@ -35,6 +36,8 @@ from ..registry import make
 from .comeback import come_back, snapshot_record
 from .pacer import Pacer, control_period
 
+RENAMED_FLAGS = {"--realtime": "--wall-clock"}
+"""Flags of this process that were renamed (issue 26: "realtime" named four things)."""
 FIRST_STEP_RESEND_S = 0.2
 """Re-send period of obs(0) while no command(0) has come back."""
 STALL_RESEND_S = 1.0
@@ -50,7 +53,7 @@ class WorldConfig(NodeConfig):
     """Registered task whose world this process steps."""
     step_timeout_s: float = 10.0
     """Longest wait for a command before the run is declared stalled."""
-    realtime: bool = False
+    wall_clock: bool = False
     """Step at wall-clock rate: each observation goes out one control_timestep (simulated
     seconds per agent step) after the previous one (MuJoCo worlds); default: as fast as the
     run allows."""
@@ -81,7 +84,7 @@ class WorldProcess:
         self.cfg = cfg
         self.world = world
         self.pacer = (
-            Pacer(control_period(self.world, cfg.task), node.lock) if cfg.realtime else None
+            Pacer(control_period(self.world, cfg.task), node.lock) if cfg.wall_clock else None
         )
         self.obs_out: Publisher = node.publisher(node.keys.obs)
         self.control_out: Publisher = node.publisher(node.keys.control)
@@ -222,6 +225,7 @@ class WorldProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.nodes.world`."""
+    refuse_renamed_flags("world_procs.nodes.world", RENAMED_FLAGS, argv)
     cfg = tyro.cli(WorldConfig, args=argv)
     configure_logging("world", cfg.log_level)
     with make(cfg.task) as task:

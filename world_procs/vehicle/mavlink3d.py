@@ -2,7 +2,7 @@
 
 The hardware twin of `quad3d`: the same grid, actions, sensors, reward and interface (so a
 checkpoint trained on `quad3d` loads here), flown by an autopilot through `mavlink/` instead of
-MuJoCo and a world-side PID. It runs in real time (`world_procs.nodes.realtime_world`): at start-up
+MuJoCo and a world-side PID. It runs in real time (`world_procs.nodes.vehicle_world`): at start-up
 the vehicle takes off and flies to the centre of the lowest cell under it; every `period_s`
 (default 1 s, long enough to fly one cell) its measured position is binned into a cell and
 published; a command moves the commanded cell (edges stop moves) and the link streams the
@@ -30,6 +30,7 @@ from schemas.specs import ArraySpec
 
 from ..base import Arrays, TaskSpec
 from ..mujoco.bodies import BODY_QUAT, BODY_XYZ
+from .clocked import ClockedWorld
 from .quad3d import Quad3DWorld
 from .quad_grid import (
     FAMILY,
@@ -41,7 +42,6 @@ from .quad_grid import (
     grid_oracle,
     position_to_cell,
 )
-from .realtime import RealTimeWorld
 
 if TYPE_CHECKING:  # the link (pymavlink) is imported only when a vehicle is flown
     from mavlink.vehicle import Vehicle, VehicleConfig
@@ -61,7 +61,7 @@ def grid_fence() -> tuple[tuple[float, ...], tuple[float, ...]]:
     return tuple(low.tolist()), tuple(high.tolist())
 
 
-class Mavlink3DWorld(RealTimeWorld):
+class Mavlink3DWorld(ClockedWorld):
     """The grid flown by a MAVLink vehicle; the vehicle is reached only in `reset`."""
 
     family = FAMILY

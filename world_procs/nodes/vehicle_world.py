@@ -1,4 +1,4 @@
-"""Real-time world process: steps a vehicle world by the clock, for hardware tasks (`mavlink3d`).
+"""Vehicle world process: steps a vehicle world by the clock, for hardware tasks (`mavlink3d`).
 
 Before it announces itself it starts the vehicle (take-off, first cell), so the run begins
 with the vehicle in the air. On `start` it publishes obs(0), then obs(k+1) every `--period`
@@ -24,15 +24,15 @@ from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from schemas.messages import Command, Control, Observation
 
 from ..registry import interface, make
-from ..vehicle.realtime import RealTimeWorld
+from ..vehicle.clocked import ClockedWorld
 
 TICK_S = 0.005
 """Scheduler resolution: how late past its period an observation may go out."""
 
 
 @dataclass
-class RealtimeConfig(NodeConfig):
-    """World process of a real-time (hardware) run."""
+class VehicleWorldConfig(NodeConfig):
+    """World process of a hardware run: a vehicle, stepped by the clock."""
 
     task: str = "mavlink3d"
     """Registered hardware task whose world this process steps."""
@@ -56,10 +56,10 @@ class RealtimeConfig(NodeConfig):
     """Longest wait for the vehicle's position estimate at start-up."""
 
 
-class RealtimeWorldProcess:
+class VehicleWorldProcess:
     """The clock-driven side of a run: observe every period, apply commands as they come."""
 
-    def __init__(self, node: Node, cfg: RealtimeConfig, world: RealTimeWorld) -> None:
+    def __init__(self, node: Node, cfg: VehicleWorldConfig, world: ClockedWorld) -> None:
         self.node = node
         self.cfg = cfg
         self.world = world
@@ -149,8 +149,8 @@ class RealtimeWorldProcess:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `python -m world_procs.nodes.realtime_world`."""
-    cfg = tyro.cli(RealtimeConfig, args=argv)
+    """Entry point of `python -m world_procs.nodes.vehicle_world`."""
+    cfg = tyro.cli(VehicleWorldConfig, args=argv)
     log = configure_logging("world", cfg.log_level)
     from mavlink.vehicle import VehicleConfig
 
@@ -166,9 +166,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     with Node("world", cfg, interface(cfg.task)) as node:
         world = make(cfg.task, vehicle=vehicle, period_s=cfg.period, abort=node.stopping).world
-        if not isinstance(world, RealTimeWorld):
+        if not isinstance(world, ClockedWorld):
             log.error(
-                "task %r is not a real-time world; run it with world_procs.nodes.world", cfg.task
+                "task %r is not a clocked world; run it with world_procs.nodes.world", cfg.task
             )
             world.close()
             return 2
@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
                     return 0
                 node.fail(f"vehicle start-up failed: {e}")
                 return 1
-            proc = RealtimeWorldProcess(node, cfg, world)
+            proc = VehicleWorldProcess(node, cfg, world)
             node.extra_stats = proc.extra_stats
             node.announce()
             code = node.run_forever(proc.tick, period_s=TICK_S)

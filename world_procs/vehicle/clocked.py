@@ -1,7 +1,7 @@
-"""Real-time worlds: a vehicle that moves whether or not the agent answers.
+"""Clocked worlds: a vehicle that moves whether or not the agent answers.
 
-A lockstep world waits for each command; a real-time world is stepped by the clock instead
-(`world_procs.nodes.realtime_world`): every `period_s` it is observed and the observation published,
+A lockstep world waits for each command; a clocked world is stepped by the clock instead
+(`world_procs.nodes.vehicle_world`): every `period_s` it is observed and the observation published,
 and a command is applied the moment it arrives. A step with no command holds the last target.
 When the agent vanishes the world goes to its safe state (a vehicle holds, then lands).
 """
@@ -14,10 +14,10 @@ from typing import Any
 
 from ..base import Arrays, World
 
-__all__ = ["RealTimeWorld"]
+__all__ = ["ClockedWorld"]
 
 
-class RealTimeWorld(World):
+class ClockedWorld(World):
     """A world stepped by the clock; `step` also works in-process (apply, wait, observe)."""
 
     period_s: float
