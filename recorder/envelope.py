@@ -94,6 +94,20 @@ _BODIES: dict[str, dict[str, Any]] = {
     },
     "becca.stats": {"values": {"type": "object"}},
     "becca.interface": {"interface": {"type": "object"}},
+    "becca.scene": {
+        "scene": {
+            "type": "object",
+            "description": "bodies (name, geoms), fixed geoms, meshes (vertices, faces arrays), "
+            "cameras: see schemas/scene.py",
+            "properties": {
+                "bodies": {"type": "array"},
+                "fixed": {"type": "array"},
+                "meshes": {"type": "object", "additionalProperties": {"type": "object"}},
+                "cameras": {"type": "array"},
+            },
+            "required": ["bodies", "fixed", "meshes", "cameras"],
+        }
+    },
 }
 
 

@@ -103,6 +103,11 @@ class RunKeys:
         return self.stream("agent", "checkpoint")
 
     @property
+    def scene(self) -> str:
+        """The world's scene (`becca.scene`): published once, and a queryable for late joiners."""
+        return self.stream("world", "scene")
+
+    @property
     def interface(self) -> str:
         """Queryable: the run's interface (`becca.interface`), served by the preprocessing."""
         return self.stream("preprocess", "interface")

@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import MessageRejected
 from .interface import Interface
+from .scene import Scene
 from .specs import SpecViolation
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "Control",
     "Stats",
     "RunInterface",
+    "WorldScene",
     "MESSAGE_TYPES",
     "REWARD_RANGE",
     "encode",
@@ -375,9 +377,45 @@ class RunInterface(Message):
         return cls(**head, interface=interface)
 
 
+@dataclass(frozen=True, kw_only=True)
+class WorldScene(Message):
+    """World → whoever draws it (recorder, viewers): its bodies, shapes, meshes and cameras.
+
+    Published once when the run starts (and when a restarted world comes back) on
+    `becca/<run>/world/scene`, where the world also answers queries for it (`schemas.scene`).
+    """
+
+    SCHEMA = "becca.scene"
+    scene: Scene
+
+    def body(self) -> dict[str, Any]:
+        """The scene's wire form (`Scene.to_wire`), its mesh arrays as raw bytes."""
+        return {"scene": self.scene.to_wire(_pack_array)}
+
+    @classmethod
+    def from_body(cls, head, body, iface):  # noqa: D102
+        try:
+            scene = Scene.from_wire(_field(body, "scene"), _unpack_array)
+        except MessageRejected:  # a malformed mesh array
+            raise
+        except ValueError as e:
+            raise MessageRejected("bad_field", str(e)) from None
+        return cls(**head, scene=scene)
+
+
 MESSAGE_TYPES: dict[str, type[Message]] = {
     t.SCHEMA: t
-    for t in (Observation, Command, Sensors, Reward, Action, Control, Stats, RunInterface)
+    for t in (
+        Observation,
+        Command,
+        Sensors,
+        Reward,
+        Action,
+        Control,
+        Stats,
+        RunInterface,
+        WorldScene,
+    )
 }
 """Every message type by schema name."""
 

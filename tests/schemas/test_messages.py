@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from typing import Any
 
 import msgpack
@@ -27,15 +28,43 @@ from schemas.messages import (
     RunInterface,
     Sensors,
     Stats,
+    WorldScene,
     decode,
     encode,
 )
+from schemas.scene import CameraPlacement, GeomShape, Mesh, Scene
 from schemas.specs import ArraySpec, BoundedArraySpec
 from world_procs.registry import make
 
 IFACE = make("grid1d").interface()
 ENVELOPE = ("schema", "version", "run", "step", "sender", "stamp_ns", "seq", "body")
 HEAD = dict(run="demo", step=7, sender="tester", stamp_ns=123_456_789, seq=3)
+
+
+SCENE = Scene(
+    bodies={
+        "arm": (
+            GeomShape("link", "capsule", (0.02, 0.2, 0.0), (0.2, 0, 0), (1, 0, 0, 0), (1, 0, 0, 1)),
+        ),
+        "hand": (GeomShape("tet", "mesh", (0, 0, 0), (0, 0, 0), (1, 0, 0, 0), (0, 1, 0, 1), "t"),),
+    },
+    fixed=(
+        GeomShape(
+            "floor", "box", (1.0, 1.0, 0.01), (0, 0, -0.01), (1, 0, 0, 0), (0.5, 0.5, 0.5, 1)
+        ),
+    ),
+    meshes={
+        "t": Mesh(
+            np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=np.float32),
+            np.array([[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]], dtype=np.uint32),
+        )
+    },
+    cameras=(
+        CameraPlacement("eye", "hand", (0, 0, 0.1), (1, 0, 0, 0), 45.0, (64, 48)),
+        CameraPlacement("side", "", (1, 1, 1), (0.5, 0.5, 0.5, 0.5), 60.0),
+    ),
+)
+"""A scene with a shape of every kind of body, a mesh, and cameras on a body and in the world."""
 
 
 def one_hot(n: int, i: int) -> np.ndarray:
@@ -56,6 +85,7 @@ VALID: dict[str, Message] = {
     "action": Action(**HEAD, values=one_hot(8, 6)),
     "control": Control(**HEAD, kind="start", seed=5, steps=1000, reason="go"),
     "interface": RunInterface(**HEAD, interface=IFACE),
+    "scene": WorldScene(**HEAD, scene=SCENE),
     "stats": Stats(
         **HEAD,
         values={
@@ -276,6 +306,8 @@ def test_round_trip_property(head, data):
         )
     elif cls is RunInterface:
         msg = cls(**head, interface=IFACE)
+    elif cls is WorldScene:
+        msg = cls(**head, scene=SCENE)
     else:
         msg = cls(**head, values=data.draw(STATS_VALUES))
     back = decode(encode(msg), cls)
@@ -322,6 +354,59 @@ def test_a_malformed_interface_is_rejected(change):
     obj = unpacked(VALID["interface"])
     obj["body"]["interface"].update(change)
     assert reason_of(packed(obj), RunInterface) == "bad_field"
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "says"),
+    [
+        (("bodies",), {"arm": []}, "bodies must be a list"),
+        (("bodies", 0, "geoms", 0, "kind"), "plane", "kind must be one of"),
+        (("bodies", 0, "geoms", 0, "pos"), [0.0, float("nan"), 0.0], "3 finite numbers"),
+        (("bodies", 0, "geoms", 0, "rgba"), [2.0, 0, 0, 1], "colours in [0, 1]"),
+        (("bodies", 1, "geoms", 0, "mesh"), "nosuchmesh", "names one of the scene's meshes"),
+        (
+            ("meshes", "t", "faces"),
+            array_map(np.array([[0, 1, 9]], dtype=np.uint32)),
+            "index vertex 9",
+        ),
+        (
+            ("meshes", "t", "vertices"),
+            array_map(np.zeros((2, 2), dtype=np.float32)),
+            "(n, 3) floats",
+        ),
+        (("cameras", 0, "body"), "leg", "rides on body 'leg'"),
+        (("cameras", 0, "fovy"), 200.0, "fovy must lie in (0, 180)"),
+        (("cameras", 1, "resolution"), [64], "resolution must be [] or [width, height]"),
+    ],
+    ids=[
+        "bodies",
+        "kind",
+        "nan",
+        "colour",
+        "mesh",
+        "face",
+        "vertices",
+        "camera-body",
+        "fovy",
+        "res",
+    ],
+)
+def test_a_malformed_scene_is_rejected_saying_what(path, value, says):
+    obj = unpacked(VALID["scene"])
+    node = obj["body"]["scene"]
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    with pytest.raises(MessageRejected, match=re.escape(says)) as e:
+        decode(packed(obj), WorldScene)
+    assert e.value.reason == "bad_field"
+
+
+def test_a_scene_without_its_parts_is_rejected():
+    obj = unpacked(VALID["scene"])
+    del obj["body"]["scene"]["cameras"]
+    with pytest.raises(MessageRejected, match="scene has no cameras"):
+        decode(packed(obj), WorldScene)
 
 
 @settings(max_examples=40)
