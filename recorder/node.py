@@ -15,6 +15,10 @@ channel (no schema, encoding application/octet-stream), and counted. A message w
 but not written again (`--keep-repeats` writes it). A skipped sequence number is a gap: logged
 as a warning and listed in the `becca.gaps` metadata record of the file.
 
+The world's scene (`becca.scene`, what a viewer draws) is said once: the recorder asks for it
+when it starts (a recorder started after the world published it), and writes it again at the
+start of every split file, so each file describes itself.
+
 On `stop` (control) it lingers until the other processes are gone (their final stats are the
 last messages of a run), queries the agent's checkpoint when the world announced `done`,
 attaches it, and finishes the file with its summary; SIGINT/SIGTERM finish the file too.
@@ -43,8 +47,10 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.latched import fetch_latched
 from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
+from schemas.messages import WorldScene
 
 from .envelope import Envelope, peek
 from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, SequenceTracker
@@ -184,7 +190,10 @@ class Recorder:
     # --- bus side: Zenoh's threads; keep these short ------------------------------------------
 
     def subscribe(self) -> None:
-        """Declares the subscribers: every key of the run, and its liveliness tokens."""
+        """Declares the subscribers: every key of the run, and its liveliness tokens.
+
+        Then it asks for the world's scene, in case it went out before this recorder listened.
+        """
         session = self.node.session
         on_sample = self.queue.put
 
@@ -200,6 +209,9 @@ class Recorder:
         self._subs.append(session.declare_subscriber(f"{self.keys.prefix}/**", cb))
         self._subs.append(
             session.liveliness().declare_subscriber(self.keys.all_alive, on_alive, history=True)
+        )
+        fetch_latched(
+            session, self.keys.scene, lambda key, data: on_sample((key, data, time.time_ns()))
         )
 
     def unsubscribe(self) -> None:
@@ -266,7 +278,7 @@ class Recorder:
             )
         if verdict == "repeat" and not self.cfg.keep_repeats:
             return
-        self.writer.write(key, data, log_time, env)
+        self.writer.write(key, data, log_time, env, carry=env.schema == WorldScene.SCHEMA)
         if key == self.keys.control:
             self._on_control(env)
         self.node.last_step = max(self.node.last_step, env.step)

@@ -11,15 +11,17 @@ it). Entities:
 | `obs/<name>[/<i>]`, `command/<name>[/<i>]` | observation, command | Image for H×W(×C) arrays, Scalars per element for short vectors |
 | `agent/<stat>`, `agent/<stat>/<i>` | agent internals (Stats) | Scalars: groups, features, model entries, attended, ... |
 | `stats/<process>/<stat>` | each process's stats | Scalars: steps/s, last step, ... |
-| `world/<body>`, `world/<body>/<geom>`, `world/scene/<geom>` | a MuJoCo world's `body_xyz` (n, 3) and `body_quat` (n, 4), bodies named by the task's scene (`world_procs.mujoco.bodies`) | Transform3D per body per step; its geoms as static Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D (`recorder.rerun_bodies`) |
+| `world/<body>`, `world/<body>/<geom>`, `world/scene/<geom>`, `.../cameras/<camera>` | the world's scene (`becca.scene`: bodies, geoms, meshes, cameras) and the observation's `body_xyz` (n, 3) and `body_quat` (n, 4) | Transform3D per body per step; its geoms as static Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D, Mesh3D, its cameras as static Pinholes (`recorder.rerun_bodies`) |
 | `world/body`, `world/path` | an observation with `xyz` (3,) metres, z up, and optionally `attitude` (4,) quaternion w, x, y, z (MuJoCo's order) | Transform3D per step (only without `body_xyz`), and the path of `xyz` so far as a thin LineStrips3D |
 | `logs/control`, `logs/liveliness`, `logs/recorder` | control, liveliness, undecodable messages, gaps | TextLog |
 
 `RerunSink` turns messages into these entities and sends them with the layout of
 `recorder.rerun_blueprint` (at the end of a conversion; live, whenever a new kind of entity
 appears); `to_rrd` feeds it a log, `to_viewer` shows one in a viewer, and the live viewer
-process (`recorder.rerun_node`, `becca run --rerun`) feeds it the bus. Both build the body
-shapes from the run's task (the log's `becca.recording` metadata, or the node's `--task`).
+process (`recorder.rerun_node`, `becca run --rerun`) feeds it the bus. The body shapes come
+with the messages, in the world's `becca.scene`: nothing here builds a world or needs its
+simulator. A log without one (recorded before worlds published their scene) still converts,
+its bodies as unnamed frames without shapes, and the conversion says so.
 Converting, scalars go in with `send_columns` (one call per series) at the end; live, each is
 logged as it comes.
 Per-step bar charts and images are logged one by one.
@@ -33,18 +35,27 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.records import Message as McapMessage
 
-from schemas.errors import BeccaError, MessageRejected
-from schemas.messages import Action, Command, Control, Observation, Reward, Sensors, Stats, decode
-from world_procs.mujoco.bodies import BODY_QUAT, BODY_XYZ, Scene, scene_for_task
+from schemas.errors import MessageRejected
+from schemas.messages import (
+    Action,
+    Command,
+    Control,
+    Observation,
+    Reward,
+    Sensors,
+    Stats,
+    WorldScene,
+    decode,
+)
+from schemas.scene import BODY_QUAT, BODY_XYZ, Scene
 
 from .reader import LogReader
 from .rerun_blueprint import Contents, layout
 from .rerun_bodies import log_poses, log_scene
 from .rerun_serve import ServedViewer, analytics_off
 
-__all__ = ["to_rrd", "to_viewer", "task_scene", "RerunSink", "APPLICATION_ID", "ShownLog"]
+__all__ = ["to_rrd", "to_viewer", "RerunSink", "APPLICATION_ID", "ShownLog"]
 
 log = logging.getLogger("replay")
 
@@ -52,8 +63,6 @@ APPLICATION_ID = "becca"
 """Rerun application id of every converted log."""
 RECENT = 100
 """Window of `reward/mean_100`, the same as the run's progress bar."""
-RECORDING_METADATA = "becca.recording"
-"""The recorder's metadata record naming the run's task."""
 PATH_POINTS = 200
 """Most recent positions drawn as a body's path."""
 PATH_RADIUS = 0.003
@@ -101,13 +110,15 @@ def _is_image(arr: np.ndarray) -> bool:
 class RerunSink:
     """Logs becca messages to a Rerun recording stream.
 
+    The world's scene (`becca.scene`) names the bodies and gives their shapes; poses that come
+    before it, or without one, are drawn as unnamed frames, `body_<i>` (`poses_without_scene`).
+
     Args:
         rec: The recording stream (saving to a file, or connected to a viewer).
         live: Log scalars as they come (a live viewer) instead of in columns at `finish`.
-        scene: The world's body shapes, logged at once; without it bodies are `body_<i>`.
     """
 
-    def __init__(self, rec: Any, live: bool = False, scene: Scene | None = None) -> None:
+    def __init__(self, rec: Any, live: bool = False) -> None:
         import rerun as rr
 
         self.rr = rr
@@ -121,12 +132,14 @@ class RerunSink:
         self._n_reward = 0
         self._recent: collections.deque[float] = collections.deque(maxlen=RECENT)
         self._path: collections.deque[np.ndarray] = collections.deque(maxlen=PATH_POINTS)
-        self._body_names = list(scene.bodies) if scene else []
+        self.scene: Scene | None = None
+        self.body_names: list[str] = []
+        """The names of the rows of `body_xyz`: the scene's bodies, else `body_<i>`."""
+        self.poses_without_scene = 0
+        """Steps whose body poses came before any scene: drawn as `body_<i>`, no shapes."""
         self.images: set[str] = set()
         self._known = 0
         self.layout_sent: Contents | None = None
-        if scene is not None:
-            self.counts.update(log_scene(rec, self.rr, scene))
 
     def contents(self) -> Contents:
         """What the recording holds so far, for its layout."""
@@ -178,13 +191,26 @@ class RerunSink:
         self._path.append(np.asarray(xyz, dtype=np.float32))
         self.rec.log("world/path", rr.LineStrips3D([np.stack(self._path)], radii=PATH_RADIUS))
 
+    def _draw_scene(self, scene: Scene) -> None:
+        """Logs the world's shapes and cameras (static) and names its bodies.
+
+        Only the first scene counts: a world's scene does not change during a run.
+        """
+        if self.scene is not None:
+            return
+        self.scene = scene
+        self.body_names = list(scene.bodies)
+        self.counts.update(log_scene(self.rec, self.rr, scene))
+
     def _bodies(self, step: int, t: int, xyz: np.ndarray, quat: np.ndarray) -> None:
         """One transform per body; rows the scene does not name are `body_<i>`."""
         n = xyz.shape[0]
-        if len(self._body_names) != n:
-            self._body_names = [f"body_{i}" for i in range(n)]
+        if self.scene is None:
+            self.poses_without_scene += 1
+        if len(self.body_names) != n:
+            self.body_names = [f"body_{i}" for i in range(n)]
         self._at(step, t)
-        self.counts.update(log_poses(self.rec, self.rr, self._body_names, xyz, quat))
+        self.counts.update(log_poses(self.rec, self.rr, self.body_names, xyz, quat))
 
     def add(self, topic: str, t: int, data: bytes, encoding: str = "msgpack") -> None:
         """One message (bytes as on the bus) received at `t` ns on `topic`."""
@@ -242,6 +268,8 @@ class RerunSink:
                 _scalar_stats("agent", msg.values, batch, k, t)
             else:
                 _scalar_stats(f"stats/{msg.sender}", msg.values, batch, k, t)
+        elif isinstance(msg, WorldScene):
+            self._draw_scene(msg.scene)
         elif isinstance(msg, Control):
             detail = f" ({msg.reason})" if msg.reason else ""
             extra = "" if msg.seed is None else f" seed={msg.seed} steps={msg.steps}"
@@ -273,34 +301,23 @@ class RerunSink:
         return dict(sorted(self.counts.items()))
 
 
-def task_scene(task: str) -> Scene | None:
-    """The body shapes of `task`'s world, or None (no task, no bodies, or a world not here)."""
-    if not task:
-        return None
-    try:
-        return scene_for_task(task)
-    except BeccaError as e:  # TaskNotFound, DependencyNotInstalled: poses stay, unnamed
-        log.warning("no body shapes for task %r: %s", task, e)
-        return None
+NO_SCENE = (
+    "{where} has no becca.scene message before the bodies' poses (body_xyz, body_quat), "
+    "as logs recorded before worlds published their scene: its {n} bodies are drawn as "
+    "unnamed frames (body_0, ...) without their shapes"
+)
+"""What a conversion says of a log whose bodies come without the world's scene."""
 
 
-def _recorded_task(path: Path) -> str:
-    """The task in the log's `becca.recording` metadata (written before any message), or ""."""
-    reader = LogReader(path)
-    for r in reader.records():
-        if (meta := reader.metadata_named(RECORDING_METADATA)) is not None:
-            return meta.get("task", "")
-        if isinstance(r, McapMessage):  # messages began without it
-            break
-    return ""
-
-
-def _feed(path: Path, rec: Any, recording_id: str | None) -> dict[str, Any]:
-    """Logs every message of the log at `path` into `rec`; returns what it wrote."""
-    sink = RerunSink(rec, scene=task_scene(_recorded_task(path)))
-    reader = LogReader(path)
+def _feed(reader: LogReader, rec: Any, recording_id: str | None) -> dict[str, Any]:
+    """Logs every message of the log `reader` walks into `rec`; returns what it wrote."""
+    sink = RerunSink(rec)
     for m in reader.messages():
         sink.add(m.topic, m.log_time, m.data, m.encoding)
+    if sink.poses_without_scene:
+        missing = NO_SCENE.format(where=reader.path, n=len(sink.body_names))
+        log.warning("%s", missing)
+        sink.text("logs/recorder", 0, sink.last_t, missing, "WARN")
     gaps = reader.metadata_named("becca.gaps")
     if gaps and gaps.get("complete") == "false":
         sink.text(
@@ -325,11 +342,11 @@ def to_rrd(path: Path, out: Path, recording_id: str | None = None) -> dict[str, 
     import rerun as rr
 
     path, out = Path(path), Path(out)
-    LogReader(path)  # fail on a non-MCAP file before creating `out`
+    reader = LogReader(path)  # fails on a non-MCAP file before `out` is created
     out.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or path.stem)
     rec.save(str(out))
-    result = _feed(path, rec, recording_id)
+    result = _feed(reader, rec, recording_id)
     rec.disconnect()
     return {"rrd": str(out), **result}
 
@@ -371,7 +388,7 @@ def to_viewer(path: Path, served: ServedViewer | None = None) -> ShownLog:
     import rerun as rr
 
     path = Path(path)
-    LogReader(path)
+    reader = LogReader(path)  # fails on a non-MCAP file before a viewer is started
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=path.stem)
     if served is not None:
         served.start()
@@ -381,7 +398,7 @@ def to_viewer(path: Path, served: ServedViewer | None = None) -> ShownLog:
         rec.spawn()
         where = {"viewer": "spawned"}
     try:
-        info = {**where, **_feed(path, rec, None)}
+        info = {**where, **_feed(reader, rec, None)}
     except BaseException:
         rec.disconnect()
         if served is not None:

@@ -4,7 +4,9 @@ It subscribes to `becca/<run>/**` and the liveliness tokens like the recorder (Z
 only queues the bytes, a worker thread logs them) and sends them to a Rerun viewer: a spawned
 one (the default), the web viewer served from this machine (`--serve`: loopback unless
 `--web-host` names another interface; its URL is logged), one at `--connect URL`, or a `.rrd`
-file (`--save`). Every recording carries our layout (`recorder.rerun_blueprint`), and Rerun's
+file (`--save`). The robot's shapes come from the world's scene (`becca.scene`), received with
+the rest or, for a viewer started after the world published it, asked for once; the viewer
+builds no world. Every recording carries our layout (`recorder.rerun_blueprint`), and Rerun's
 analytics are off (`recorder.rerun_serve.rerun_env`). It stops on the run's `stop` control, or
 SIGINT/SIGTERM; a served viewer stops with it.
 """
@@ -23,11 +25,12 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.latched import fetch_latched
 from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
 
 from .envelope import peek
-from .rerun_export import APPLICATION_ID, RerunSink, task_scene
+from .rerun_export import APPLICATION_ID, NO_SCENE, RerunSink
 from .rerun_serve import (
     DEFAULT_HOST,
     DEFAULT_WEB_PORT,
@@ -82,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             node.log.info("the run is live at %s (until it ends)", served.web_url)
         else:
             rec.spawn()
-        sink = RerunSink(rec, live=True, scene=task_scene(cfg.task))
+        sink = RerunSink(rec, live=True)
         q: queue.SimpleQueue[Any] = queue.SimpleQueue()
         control = node.keys.control
         stop_at: list[float] = []
@@ -116,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
                 node.keys.all_alive, on_alive, history=True
             ),
         ]
+        fetch_latched(
+            node.session, node.keys.scene, lambda key, data: q.put((key, data, time.time_ns()))
+        )
         node.announce()
 
         def tick() -> None:
@@ -129,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
                 sub.undeclare()
             q.put(_STOP)
             worker.join()
+            if sink.poses_without_scene:
+                node.log.warning("%s", NO_SCENE.format(where="the run", n=len(sink.body_names)))
             counts = sink.finish()
             rec.disconnect()
             node.log.info("sent %d rows to Rerun", sum(counts.values()))

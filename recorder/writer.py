@@ -186,6 +186,9 @@ class LogWriter:
         split_duration_s: Start a new file after this many seconds (0: never).
         closing_metadata: Called as each file is finished; its records (name → map) are
             written just before the file's summary (the gaps found so far, for example).
+
+    A message written with `carry` (the world's scene) is written again at the start of every
+    later file, so each file of a split recording describes itself.
     """
 
     def __init__(
@@ -219,6 +222,8 @@ class LogWriter:
         self._opened_at = 0.0
         self._in_file = 0
         self._split_due = False
+        self._carried: dict[str, tuple[bytes, int, Envelope]] = {}
+        """Key → the newest message written with `carry`, for the next files."""
         self._open(0)
 
     @property
@@ -244,6 +249,8 @@ class LogWriter:
         self._writer.add_metadata(
             "becca.recording", self.metadata | {"split_index": str(index), "file": path.name}
         )
+        for key, (data, log_time_ns, env) in self._carried.items():
+            self._add(key, data, log_time_ns, env)
 
     def _channel(self, key: str, schema: str, encoding: str) -> int:
         cid = self._channels.get((key, schema))
@@ -266,9 +273,23 @@ class LogWriter:
             self._finish_file()
             self._open(len(self.files))
 
-    def write(self, key: str, data: bytes, log_time_ns: int, env: Envelope | None) -> None:
-        """Adds one message; `env` None files it on the key's undecodable channel."""
+    def write(
+        self, key: str, data: bytes, log_time_ns: int, env: Envelope | None, carry: bool = False
+    ) -> None:
+        """Adds one message; `env` None files it on the key's undecodable channel.
+
+        With `carry` the message is also written at the start of every later split file.
+        """
         self._maybe_split()
+        if carry and env is not None:
+            self._carried[key] = (data, log_time_ns, env)
+        self._add(key, data, log_time_ns, env)
+        self._in_file += 1
+        self.messages += 1
+        self.bytes += len(data)
+
+    def _add(self, key: str, data: bytes, log_time_ns: int, env: Envelope | None) -> None:
+        """Adds one message to the file being written (a carried copy is not counted)."""
         assert self._writer is not None
         if env is None:
             cid = self._channel(key, "", UNDECODABLE_ENCODING)
@@ -277,9 +298,6 @@ class LogWriter:
             cid = self._channel(key, env.schema, MESSAGE_ENCODING)
             publish, seq = env.stamp_ns, env.seq & 0xFFFFFFFF  # MCAP's sequence is 32 bits
         self._writer.add_message(cid, log_time_ns, data, publish, seq)
-        self._in_file += 1
-        self.messages += 1
-        self.bytes += len(data)
         if self._pending_since is None:
             self._pending_since = time.monotonic()
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from schemas.errors import BeccaError
 from schemas.interface import Interface, agent_inputs
+from schemas.scene import Scene
 from schemas.specs import ArraySpec
 
 __all__ = [
@@ -95,6 +96,15 @@ class World(abc.ABC):
     def load_state(self, state: State) -> None:
         """Puts the world, just reset with its run's seed, in `state`, one of its `state()`s."""
         raise NotImplementedError(f"{type(self).__name__} has no state() to load")
+
+    def scene(self) -> Scene | None:
+        """What a viewer draws of the world (bodies, shapes, meshes, cameras), or None (the default).
+
+        The world process publishes it once when the run starts, so a log shows the robot
+        without anyone building the world again; the observation's `body_xyz` and `body_quat`
+        move its bodies (`schemas.scene`).
+        """
+        return None
 
     def close(self) -> None:  # noqa: B027 - most worlds hold nothing to release
         """Releases resources; safe to call more than once."""

@@ -4,7 +4,8 @@
 calls it for every registered task, and `becca check TASK` runs it for yours), in the manner of
 Gymnasium's `check_env`: the declaration agrees with the world it makes; every observation,
 sensor vector, basic-feature vector, reward, command and oracle action fits its spec, is finite
-and has no extra keys; the run's own messages pass the wire's validation; the same seed gives
+and has no extra keys; the run's own messages, and the world's scene if it has one (which names
+the rows of its body poses), pass the wire's validation; the same seed gives
 the same trajectory, in a fresh task and after a reset; a world's snapshot (`World.state`),
 loaded into a fresh world, gives the same future as the world it was taken from; `close()` is
 idempotent. The task is
@@ -25,7 +26,17 @@ import tyro
 from runtime.plain import seal, unseal
 from schemas.errors import BeccaError
 from schemas.interface import Interface
-from schemas.messages import Action, Command, Observation, Reward, Sensors, decode, encode
+from schemas.messages import (
+    Action,
+    Command,
+    Observation,
+    Reward,
+    Sensors,
+    WorldScene,
+    decode,
+    encode,
+)
+from schemas.scene import BODY_XYZ
 
 from .base import Arrays, Task, TaskSpec
 from .inprocess import Step, rollout
@@ -172,7 +183,28 @@ def _check_declaration(declared: TaskSpec, task: Task) -> Interface:
     )
     for spec_name, spec in {**task.world.obs_spec, **task.world.command_spec}.items():
         _require(spec.name == spec_name, f"spec {spec_name!r} calls itself {spec.name!r}")
+    _check_scene(task)
     return iface
+
+
+def _check_scene(task: Task) -> None:
+    """The world's scene, if it has one, passes the wire and names the rows of its body poses."""
+    scene = task.world.scene()
+    if scene is None:
+        return
+    msg = WorldScene(run="conformance", step=0, sender="check", scene=scene)
+    try:
+        back = decode(encode(msg), WorldScene)
+    except BeccaError as e:
+        raise TaskCheckFailed(f"the world's scene is refused on the wire: {e}") from None
+    _require(back.scene == scene, "the world's scene does not come back the same from the wire")
+    poses = task.world.obs_spec.get(BODY_XYZ)
+    if poses is not None:
+        _require(
+            tuple(scene.bodies) == poses.labels,
+            f"the scene's bodies {tuple(scene.bodies)} are not the rows of {BODY_XYZ} "
+            f"{poses.labels}",
+        )
 
 
 def check_snapshot(

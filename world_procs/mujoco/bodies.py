@@ -4,38 +4,28 @@ Each MuJoCo world adds two arrays to its observation: `body_xyz` (n, 3), the nam
 positions in the world frame (m, z up), and `body_quat` (n, 4), their orientations (w, x, y, z,
 MuJoCo's order). Their specs carry the body names as `labels`, so the run's interface says
 which row is which. float32 keeps the cost small (28 bytes a body a step); preprocessing and
-reward never read them. The shapes do not travel on the bus: `scene_for_task` rebuilds them
-from the task's own model, where the live viewer and the converter know the task's name.
+reward never read them. The shapes travel once: `scene_of` reads them, the meshes and the
+cameras from the model into the world's `Scene` (`schemas.scene`), which the world process
+publishes when the run starts.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from schemas.scene import BODY_QUAT, BODY_XYZ, CameraPlacement, GeomShape, Mesh, Scene
 from schemas.specs import ArraySpec
 
-__all__ = [
-    "BODY_QUAT",
-    "BODY_XYZ",
-    "BodyPoses",
-    "GeomShape",
-    "Scene",
-    "body_specs",
-    "scene_for_task",
-    "scene_of",
-]
+__all__ = ["BodyPoses", "body_specs", "scene_of"]
 
-BODY_XYZ = "body_xyz"
-"""Observation array of the bodies' positions, (n, 3), m."""
-BODY_QUAT = "body_quat"
-"""Observation array of the bodies' orientations, (n, 4), w, x, y, z."""
 POSE_DTYPE = "float32"
 """Millimetre precision within 100 m at half float64's size."""
-SHAPE_KINDS = {2: "sphere", 3: "capsule", 4: "ellipsoid", 5: "cylinder", 6: "box"}
-"""MuJoCo geom types (mjtGeom) drawn as simple shapes; planes, height fields and meshes are not."""
+MESH = 7
+"""mjGEOM_MESH: a geom drawn from its mesh's vertices and faces."""
+SHAPE_KINDS = {2: "sphere", 3: "capsule", 4: "ellipsoid", 5: "cylinder", 6: "box", MESH: "mesh"}
+"""MuJoCo geom types (mjtGeom) a scene draws; planes and height fields are left out."""
 
 
 def body_specs(names: tuple[str, ...]) -> dict[str, ArraySpec]:
@@ -73,85 +63,84 @@ class BodyPoses:
         }
 
 
-@dataclass(frozen=True)
-class GeomShape:
-    """One geom as a simple shape, in its body's frame, with MuJoCo's size convention."""
-
-    name: str
-    kind: str
-    """sphere, capsule, ellipsoid, cylinder or box."""
-    size: tuple[float, ...]
-    """MuJoCo's `geom_size`: radius (sphere), radius and half-length (capsule, cylinder), half
-    sizes (box, ellipsoid)."""
-    pos: tuple[float, ...]
-    quat: tuple[float, ...]
-    """w, x, y, z: the geom's frame in its body's; capsules and cylinders lie along its z."""
-    rgba: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class Scene:
-    """What a converter draws: each body's shapes in the order of the pose rows, and the fixed ones."""
-
-    bodies: dict[str, tuple[GeomShape, ...]]
-    fixed: tuple[GeomShape, ...]
-    """Geoms of the world body (a base, a post, walls), in the world frame."""
-
-
 def _floats(values: Any) -> tuple[float, ...]:
     return tuple(float(v) for v in values)
 
 
-def _shapes(model: Any, body: int) -> tuple[GeomShape, ...]:
+def _mesh(model: Any, mesh: int) -> Mesh:
+    """Mesh `mesh` of the model: its vertices, in the frame of the geoms that use it, and faces."""
+    v0, nv = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+    f0, nf = int(model.mesh_faceadr[mesh]), int(model.mesh_facenum[mesh])
+    return Mesh(
+        vertices=np.array(model.mesh_vert[v0 : v0 + nv], dtype=np.float32),
+        faces=np.array(model.mesh_face[f0 : f0 + nf], dtype=np.uint32),
+    )
+
+
+def _shapes(model: Any, body: int, meshes: dict[str, Mesh]) -> tuple[GeomShape, ...]:
+    """The drawn geoms of `body`; the meshes they use are added to `meshes`."""
     out = []
     for g in range(int(model.ngeom)):
         kind = SHAPE_KINDS.get(int(model.geom_type[g]))
         if int(model.geom_bodyid[g]) != body or kind is None:
             continue
+        mesh = ""
+        if kind == "mesh":
+            m = int(model.geom_dataid[g])
+            mesh = model.mesh(m).name or f"mesh_{m}"
+            meshes.setdefault(mesh, _mesh(model, m))
         mat = int(model.geom_matid[g])
         rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
         out.append(
             GeomShape(
                 name=model.geom(g).name or f"geom_{g}",
                 kind=kind,
-                size=_floats(model.geom_size[g]),
-                pos=_floats(model.geom_pos[g]),
-                quat=_floats(model.geom_quat[g]),
-                rgba=_floats(rgba),
+                size=_floats(model.geom_size[g]),  # type: ignore[arg-type]
+                pos=_floats(model.geom_pos[g]),  # type: ignore[arg-type]
+                quat=_floats(model.geom_quat[g]),  # type: ignore[arg-type]
+                rgba=_floats(rgba),  # type: ignore[arg-type]
+                mesh=mesh,
             )
         )
     return tuple(out)
 
 
-def scene_of(model: Any, names: tuple[str, ...]) -> Scene:
-    """The shapes of the bodies `names` of `model`, and of its world body."""
-    return Scene(
-        bodies={n: _shapes(model, int(model.body(n).id)) for n in names},
-        fixed=_shapes(model, 0),
-    )
+def _cameras(
+    model: Any, bodies: tuple[str, ...], eye: str | None, eye_size: tuple[int, int]
+) -> tuple[CameraPlacement, ...]:
+    """The model's cameras on the world body or on one of `bodies`, the eye with its frames' size.
 
-
-def scene_for_task(task: str) -> Scene | None:
-    """The scene of the task's world, or None if its observation has no body poses.
-
-    Reads the task's declared interface first; only a world that has body poses is made
-    (which loads its model, never a GL context), and it is closed again.
-
-    Raises:
-        TaskNotFound: No task is registered under `task`.
-        DependencyNotInstalled: The world needs MuJoCo, which is missing.
+    A camera on another body is left out: nothing would move it with what it rides on.
     """
-    from ..registry import spec as task_spec
+    out = []
+    for c in range(int(model.ncam)):
+        body_id = int(model.cam_bodyid[c])
+        body = "" if body_id == 0 else model.body(body_id).name
+        if body and body not in bodies:
+            continue
+        name = model.cam(c).name or f"camera_{c}"
+        out.append(
+            CameraPlacement(
+                name=name,
+                body=body,
+                pos=_floats(model.cam_pos[c]),  # type: ignore[arg-type]
+                quat=_floats(model.cam_quat[c]),  # type: ignore[arg-type]
+                fovy=float(model.cam_fovy[c]),
+                resolution=eye_size if name == eye else (),
+            )
+        )
+    return tuple(out)
 
-    declared = task_spec(task)
-    if BODY_XYZ not in declared.interface().obs_spec:
-        return None
-    world = declared.make_world()
-    try:
-        spec = world.obs_spec.get(BODY_XYZ)
-        physics = getattr(world, "physics", None)
-        if spec is None or physics is None:
-            return None
-        return scene_of(physics.model, spec.labels)
-    finally:
-        world.close()
+
+def scene_of(
+    model: Any, names: tuple[str, ...], eye: str | None = None, eye_size: tuple[int, int] = (0, 0)
+) -> Scene:
+    """The scene of `model`: the shapes of the bodies `names` and of its world body, and more.
+
+    Also the meshes the shapes use and the cameras (`eye`, the one the agent sees through,
+    renders `eye_size` frames).
+    """
+    meshes: dict[str, Mesh] = {}
+    bodies = {n: _shapes(model, int(model.body(n).id), meshes) for n in names}
+    fixed = _shapes(model, 0, meshes)
+    return Scene(bodies, fixed, meshes, _cameras(model, names, eye, eye_size))

@@ -20,8 +20,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from schemas.scene import Scene
+
 from ..base import Arrays
-from .bodies import BodyPoses
+from .bodies import BodyPoses, scene_of
 from .model import import_mujoco, load_model
 
 if TYPE_CHECKING:  # imported only when an eye renders: the camera needs OpenGL
@@ -61,7 +63,7 @@ class MujocoPhysics:
     (preprocessing, reward) never touches OpenGL.
 
     Args:
-        model_file: The MJCF model under `world_procs/models/`.
+        model_file: The MJCF model under `world_procs/mujoco/models/`.
         bodies: The bodies whose world poses go in the observation (`body_poses`).
         eye: The model's camera the agent sees through (`render`); None: no camera in the loop.
     """
@@ -70,6 +72,7 @@ class MujocoPhysics:
         self.mujoco = import_mujoco()
         self.model = load_model(model_file)
         self.data = self.mujoco.MjData(self.model)
+        self._body_names = bodies
         self._bodies = BodyPoses(self.model, bodies)
         self._eye_name = eye
         self._eye: Camera | None = None
@@ -77,6 +80,12 @@ class MujocoPhysics:
     def body_poses(self) -> Arrays:
         """The world poses of the bodies, as `body_xyz` and `body_quat`."""
         return self._bodies.arrays(self.data)
+
+    def scene(self) -> Scene:
+        """What a viewer draws of the model: the bodies' shapes and meshes, the cameras, the eye."""
+        from .camera_sensors import FRAME
+
+        return scene_of(self.model, self._body_names, self._eye_name, (FRAME, FRAME))
 
     def integration_state(self) -> np.ndarray:
         """MuJoCo's integration state (`mjSTATE_INTEGRATION`), as one float64 vector.
@@ -137,7 +146,7 @@ class ServoPhysics(MujocoPhysics):
     """A MuJoCo model whose hinge joints each carry a position servo: an actuator of its name.
 
     Args:
-        model_file: The MJCF model under `world_procs/models/`.
+        model_file: The MJCF model under `world_procs/mujoco/models/`.
         bodies: The bodies whose world poses go in the observation (`body_poses`).
         joints: The servoed joints, in the order of `joints` and `velocity`.
         eye: The model's camera the agent sees through (`render`); None: no camera in the loop.

@@ -16,6 +16,7 @@ from typing import ClassVar, Generic, TypeVar
 
 import numpy as np
 
+from schemas.scene import Scene
 from schemas.specs import ArraySpec
 
 from ..base import Arrays, State, World
@@ -114,6 +115,10 @@ class ServoCellWorld(World, Generic[P]):
         self._target = self.rules.move(self._target, command["step"])
         self._follow(p, self._target)
         return self._obs(float(command["effort"][0]))
+
+    def scene(self) -> Scene:
+        """The robot's bodies, shapes, meshes and cameras, read from its model."""
+        return self._live().scene()
 
     def state(self) -> State:
         """The commanded cell, the generator's state and MuJoCo's integration state."""

@@ -1,7 +1,9 @@
 """World process: steps a world in lockstep with the run.
 
-On `start` it resets the world from the seed and publishes obs(0); each command(k) steps it
-and publishes obs(k+1), until the run's step count is reached, when it announces `done`.
+On `start` it resets the world from the seed, publishes the world's scene if it has one (its
+bodies and cameras, for recorders and viewers; `runtime.latched` answers those that join later)
+and obs(0); each command(k) steps it and publishes obs(k+1), until the run's step count is
+reached, when it announces `done`.
 Until the first command arrives it re-sends obs(0) (every stage answers a repeated step with
 the same output), so a peer whose routes are still forming cannot lose the first step. After
 that a missing command is a timeout error naming the step, never a hang.
@@ -26,10 +28,11 @@ from typing import Any
 import tyro
 
 from runtime.journal import Journal
+from runtime.latched import LatchedPublisher
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from runtime.renamed_flags import refuse_renamed_flags
 from runtime.snapshot import SNAPSHOT_EVERY, Snapshots
-from schemas.messages import Command, Control, Observation, encode
+from schemas.messages import Command, Control, Observation, WorldScene, encode
 
 from ..base import Arrays, World
 from ..registry import make
@@ -88,6 +91,8 @@ class WorldProcess:
         )
         self.obs_out: Publisher = node.publisher(node.keys.obs)
         self.control_out: Publisher = node.publisher(node.keys.control)
+        self.scene = world.scene()
+        self.scene_out = None if self.scene is None else LatchedPublisher(node, node.keys.scene)
         self.step: int | None = None
         self.steps = 0
         self.last_obs = b""
@@ -148,6 +153,12 @@ class WorldProcess:
         except OSError as exc:  # a full disk costs the fast restart, never the run
             self.node.log.warning("snapshot at step %d not written: %s", self.step, exc)
 
+    def _publish_scene(self) -> None:
+        """Publishes the world's scene, once, before its first observation (or its comeback's)."""
+        if self.scene_out is not None and not self.scene_out.sent:
+            assert self.step is not None
+            self.scene_out.send(WorldScene, self.step, scene=self.scene)
+
     def _publish(self, obs: dict) -> None:
         assert self.step is not None
         self.last_obs = self.obs_out.send(Observation, self.step, arrays=obs)
@@ -160,7 +171,9 @@ class WorldProcess:
             self.step = msg.step
             self.node.log.info("start: seed %s, %d steps", msg.seed, self.steps)
             self.journal_start(msg.seed)
-            self._publish(self.world.reset(seed=msg.seed))
+            obs = self.world.reset(seed=msg.seed)
+            self._publish_scene()
+            self._publish(obs)
             if self.pacer is not None:
                 self.pacer.mark()
 
@@ -202,6 +215,7 @@ class WorldProcess:
             return
         if self.rejoin_obs is not None:
             obs, self.rejoin_obs = self.rejoin_obs, None
+            self._publish_scene()
             self._publish(obs)
             return
         now = time.monotonic()

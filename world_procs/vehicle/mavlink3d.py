@@ -26,10 +26,10 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from schemas.scene import BODY_QUAT, BODY_XYZ
 from schemas.specs import ArraySpec
 
 from ..base import Arrays, TaskSpec
-from ..mujoco.bodies import BODY_QUAT, BODY_XYZ
 from .clocked import ClockedWorld
 from .quad3d import Quad3DWorld
 from .quad_grid import (
