@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from runtime.hosts import is_loopback
 from runtime.zenoh_config import free_port
 from schemas.errors import BeccaError
-from world_procs.trainer.config import is_loopback
 
 from .rerun_page import PageProxy, content_security_policy
 

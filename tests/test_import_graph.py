@@ -3,9 +3,10 @@
     schemas  <-  runtime  <-  agent_proc, world_procs, mavlink, recorder  <-  launch
 
 `launch` names process modules only as strings when it spawns them; among the process packages
-only a world may use the MAVLink link (the MAVLink world) and the recorder a world's bodies (to draw
-them); the agent never imports a world, nor a world the agent. Within the packages no file
-imports a file that imports it back, at any distance.
+only a world may use the MAVLink link (the MAVLink world); the recorder imports nothing of the
+worlds (it draws a robot from the scene the world published, `schemas.scene`), the agent never
+imports a world, nor a world the agent. Within the packages no file imports a file that
+imports it back, at any distance.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ ALLOWED: dict[str, set[str]] = {
     "agent_proc": {"schemas", "runtime"},
     "world_procs": {"schemas", "runtime", "mavlink"},
     "mavlink": {"schemas", "runtime"},
-    "recorder": {"schemas", "runtime", "world_procs"},
+    "recorder": {"schemas", "runtime"},
     "launch": {"schemas", "runtime", "agent_proc", "world_procs", "mavlink", "recorder"},
 }
 """Package → the packages of ours it may import."""
@@ -153,15 +154,28 @@ def test_launch_names_process_modules_only_as_strings():
     assert not wrong, "\n".join(wrong)
 
 
-def test_the_agent_process_needs_no_world_code():
-    """Everything `agent_proc.node` imports, at any depth, is the agent's, the runtime's or the
-    wire contract's: a workstation that runs only the agent needs neither MuJoCo nor Gymnasium."""
+def _reached_from(module: str) -> set[str]:
+    """Every module of ours `module` imports, at any depth, and itself."""
     seen: set[str] = set()
-    todo = ["agent_proc.node"]
+    todo = [module]
     while todo:
         m = todo.pop()
         if m in seen:
             continue
         seen.add(m)
         todo.extend(GRAPH[m])
+    return seen
+
+
+def test_the_recorder_needs_no_world_code():
+    """Recording, replay and Rerun read the world's scene from the log or the bus: a machine
+    that converts or shows a log needs neither MuJoCo nor Gymnasium, nor any world."""
+    seen = set().union(*(_reached_from(m) for m in FILES if m.startswith("recorder")))
+    assert {m.split(".")[0] for m in seen} <= {"recorder", "runtime", "schemas"}, sorted(seen)
+
+
+def test_the_agent_process_needs_no_world_code():
+    """Everything `agent_proc.node` imports, at any depth, is the agent's, the runtime's or the
+    wire contract's: a workstation that runs only the agent needs neither MuJoCo nor Gymnasium."""
+    seen = _reached_from("agent_proc.node")
     assert {m.split(".")[0] for m in seen} <= {"agent_proc", "runtime", "schemas"}, sorted(seen)

@@ -12,8 +12,8 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
+from runtime.hosts import is_loopback
 from world_procs.trainer.clicks import BURST, ClickQueue
-from world_procs.trainer.config import is_loopback
 from world_procs.trainer.server import WebServer
 from world_procs.trainer.source import TrainerView
 from world_procs.trainer.web import make_app

@@ -6,13 +6,14 @@ anything starts; the trainer process parses the same `TrainerConfig`.
 
 from __future__ import annotations
 
-import ipaddress
 from dataclasses import dataclass
 from pathlib import Path
 
+from runtime.hosts import is_loopback
+
 from ..nodes.reward import RewardConfig
 
-__all__ = ["DEFAULT_PERIOD_S", "DEFAULT_PORT", "MAX_PERIOD_S", "TrainerConfig", "is_loopback"]
+__all__ = ["DEFAULT_PERIOD_S", "DEFAULT_PORT", "MAX_PERIOD_S", "TrainerConfig"]
 
 DEFAULT_PORT = 8765
 """The page's default port."""
@@ -21,16 +22,6 @@ DEFAULT_PERIOD_S = 0.5
 below the world's 1 s re-send of an unanswered observation."""
 MAX_PERIOD_S = 5.0
 """Longest pace allowed: the world times out a step after 10 s."""
-
-
-def is_loopback(host: str) -> bool:
-    """True for localhost and loopback addresses, where only this machine can reach the page."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 @dataclass

@@ -14,12 +14,13 @@ import sys
 
 import tyro
 
+from runtime.hosts import is_loopback
 from runtime.node import Node, configure_logging
 
 from ..nodes.reward import RewardStage
 from ..registry import make
 from .clicks import ClickQueue
-from .config import TrainerConfig, is_loopback
+from .config import TrainerConfig
 from .script import ScriptError, load_script
 from .server import WebServer
 from .source import TrainerSource, TrainerView
