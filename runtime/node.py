@@ -206,8 +206,14 @@ class Node:
         """A `Publisher` on `key`; a reliable one blocks rather than drops under load."""
         return Publisher(self, key, reliable=reliable)
 
-    def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
-        """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
+    def subscribe(
+        self, key: str, cls: type[M], handler: Callable[..., None], *, with_bytes: bool = False
+    ) -> None:
+        """Calls `handler` with every valid `cls` message on `key`, under the node's lock.
+
+        With `with_bytes` it is called with the message and the bytes it came in (to keep them
+        as they are, e.g. in a journal, rather than encode the message again).
+        """
         stream = key.rsplit("/", 1)[-1]
         hop, decode_time, handler_time = (
             self.timings.ring(f"{what}:{stream}") for what in ("hop", "decode", "handler")
@@ -222,8 +228,9 @@ class Node:
             t0 = time.perf_counter_ns()
             if built[0] is not self.iface:
                 built[:] = [self.iface, build_decoder(cls, self.iface)]
+            data = sample.payload.to_bytes()
             try:
-                msg = built[1](sample.payload.to_bytes())
+                msg = built[1](data)
             except MessageRejected as e:
                 self._count_rejection(key, e)
                 return
@@ -237,7 +244,10 @@ class Node:
                 if self.stopping.is_set():
                     return
                 try:
-                    handler(msg)
+                    if with_bytes:
+                        handler(msg, data)
+                    else:
+                        handler(msg)
                 except Exception:
                     self.fail(f"handler for {key} raised:\n{traceback.format_exc()}")
                 hop.add(arrived - msg.stamp_ns)

@@ -61,7 +61,8 @@ def run_a_world_process(proc: WorldProcess, commands: list) -> None:
         Control(run="t", step=0, sender="supervisor", kind="start", seed=SEED, steps=STEPS)
     )
     for k, arrays in enumerate(commands):
-        proc.on_command(Command(run="t", step=k, sender="preprocess", seq=k, arrays=arrays))
+        msg = Command(run="t", step=k, sender="preprocess", seq=k, arrays=arrays)
+        proc.on_command(msg, encode(msg))
 
 
 @pytest.fixture

@@ -32,7 +32,7 @@ from runtime.latched import LatchedPublisher
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from runtime.renamed_flags import refuse_renamed_flags
 from runtime.snapshot import SNAPSHOT_EVERY, Snapshots
-from schemas.messages import Command, Control, Observation, WorldScene, encode
+from schemas.messages import Command, Control, Observation, WorldScene
 
 from ..base import Arrays, World
 from ..registry import make
@@ -117,7 +117,7 @@ class WorldProcess:
             self.journal = Journal(path)
             self._come_back(path)
         node.follow_control(self.on_control)
-        node.subscribe(node.keys.command, Command, self.on_command)
+        node.subscribe(node.keys.command, Command, self.on_command, with_bytes=True)
 
     def _come_back(self, journal: Path) -> None:
         """Rebuilds (or resets) the world from its previous self's journal, at the run's step."""
@@ -177,12 +177,12 @@ class WorldProcess:
             if self.pacer is not None:
                 self.pacer.mark()
 
-    def on_command(self, msg: Command) -> None:
-        """Applies command(k) for the current step; older steps are re-sends and ignored."""
+    def on_command(self, msg: Command, data: bytes) -> None:
+        """Applies command(k) (`data`: its bytes) for the current step; older ones are re-sends."""
         if self.step is None or self.done or msg.step != self.step:
             return
         if self.journal is not None:  # before applying: a restart replays every applied command
-            self.journal.append({"command": encode(msg)})
+            self.journal.append({"command": data})
         obs = self.world.step(msg.arrays)
         self.applied += 1
         self.node.last_step = self.step
