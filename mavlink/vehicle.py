@@ -15,9 +15,10 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+import tyro
 
 from schemas.errors import BeccaError
 
@@ -69,15 +70,20 @@ class StartupError(BeccaError):
 
 @dataclass
 class VehicleConfig:
-    """How the link reaches and protects the vehicle."""
+    """How the link reaches and protects the vehicle.
 
-    address: str = "tcp:127.0.0.1:5760"
-    """pymavlink address: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device."""
+    The vehicle world process takes its flags from here (`world_procs.nodes.vehicle_world`):
+    the address is `--vehicle`, and the geofence is the world's to set, not a flag.
+    """
+
+    address: Annotated[str, tyro.conf.arg(name="vehicle")] = "tcp:127.0.0.1:5760"
+    """The vehicle's MAVLink address (pymavlink's): udpin:HOST:PORT, udpout:HOST:PORT,
+    tcp:HOST:PORT or a serial device."""
     baud: int = 57600
     """Serial baud rate."""
-    geofence_low: tuple[float, float, float] = (-0.5, -0.5, 0.5)
-    """Lowest corner of the geofence box, ENU m from the EKF origin."""
-    geofence_high: tuple[float, float, float] = (2.5, 2.5, 2.5)
+    geofence_low: Annotated[tuple[float, float, float], tyro.conf.Suppress] = (-0.5, -0.5, 0.5)
+    """Lowest corner of the geofence box, ENU m from the EKF origin (mavlink3d sets its grid's)."""
+    geofence_high: Annotated[tuple[float, float, float], tyro.conf.Suppress] = (2.5, 2.5, 2.5)
     """Highest corner of the geofence box, ENU m."""
     max_speed: float = 3.0
     """Largest speed of the streamed setpoint, m/s."""

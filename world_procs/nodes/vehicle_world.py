@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Annotated, Any
 
 import tyro
 import zenoh
 
+from mavlink.vehicle import VehicleConfig
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from schemas.messages import Command, Control, Observation
 
@@ -36,24 +37,11 @@ class VehicleWorldConfig(NodeConfig):
 
     task: str = "mavlink3d"
     """Registered hardware task whose world this process steps."""
-    vehicle: str = "tcp:127.0.0.1:5760"
-    """MAVLink address: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device."""
-    baud: int = 57600
-    """Serial baud rate."""
     period: float = 1.0
     """Seconds per agent step."""
-    max_speed: float = 3.0
-    """Largest setpoint speed, m/s."""
-    setpoint_hz: float = 10.0
-    """Position setpoint stream rate (>= 5 Hz)."""
-    agent_timeout_s: float = 3.0
-    """Hold position after this long without a command."""
-    land_after_s: float = 5.0
-    """Land when the agent (or the link) stays silent this much longer."""
-    link_timeout_s: float = 3.0
-    """Vehicle heartbeat silence that counts as a lost link."""
-    estimator_timeout_s: float = 120.0
-    """Longest wait for the vehicle's position estimate at start-up."""
+    vehicle: Annotated[VehicleConfig, tyro.conf.arg(name="")] = field(default_factory=VehicleConfig)
+    """How the link reaches and protects the vehicle: its flags (`--vehicle ADDRESS`, `--baud`,
+    `--max-speed`, the timeouts) are `mavlink.vehicle.VehicleConfig`'s, declared there once."""
 
 
 class VehicleWorldProcess:
@@ -152,20 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.nodes.vehicle_world`."""
     cfg = tyro.cli(VehicleWorldConfig, args=argv)
     log = configure_logging("world", cfg.log_level)
-    from mavlink.vehicle import VehicleConfig
-
-    vehicle = VehicleConfig(
-        address=cfg.vehicle,
-        baud=cfg.baud,
-        max_speed=cfg.max_speed,
-        setpoint_hz=cfg.setpoint_hz,
-        agent_timeout_s=cfg.agent_timeout_s,
-        land_after_s=cfg.land_after_s,
-        link_timeout_s=cfg.link_timeout_s,
-        estimator_timeout_s=cfg.estimator_timeout_s,
-    )
     with Node("world", cfg, interface(cfg.task)) as node:
-        world = make(cfg.task, vehicle=vehicle, period_s=cfg.period, abort=node.stopping).world
+        world = make(cfg.task, vehicle=cfg.vehicle, period_s=cfg.period, abort=node.stopping).world
         if not isinstance(world, ClockedWorld):
             log.error(
                 "task %r is not a clocked world; run it with world_procs.nodes.world", cfg.task
