@@ -5,17 +5,16 @@ calls it for every registered task, and `becca check TASK` runs it for yours), i
 Gymnasium's `check_env`: the declaration agrees with the world it makes; every observation,
 sensor vector, basic-feature vector, reward, command and oracle action fits its spec, is finite
 and has no extra keys; the run's own messages, and the world's scene if it has one (which names
-the rows of its body poses), pass the wire's validation; the same seed gives
-the same trajectory, in a fresh task and after a reset; a world's snapshot (`World.state`),
-loaded into a fresh world, gives the same future as the world it was taken from; `close()` is
-idempotent. The task is
-stepped by the one in-process loop (`inprocess.rollout`) with a fixed action sequence: nothing,
-everything, each channel alone, then random ones.
+the rows of its body poses), pass the wire's validation; the same seed gives the same
+trajectory, in a fresh task and after a reset; a world's snapshot (`World.state`), loaded into
+a fresh world, gives the same future as the world it was taken from; `close()` is idempotent.
+The trajectories are stepped by the one in-process loop (`inprocess.rollout`) with a fixed
+action sequence: nothing, everything, each channel alone, then random ones; the snapshot's
+check steps its two worlds by hand (`check_snapshot` says why).
 """
 
 from __future__ import annotations
 
-import importlib
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -40,6 +39,7 @@ from schemas.scene import BODY_XYZ
 
 from .base import Arrays, Task, TaskSpec
 from .inprocess import Step, rollout
+from .registry import spec as declaration_of
 
 __all__ = [
     "STEPS",
@@ -213,7 +213,10 @@ def check_snapshot(
     """A snapshot taken halfway through, loaded into a fresh world, gives the same future.
 
     The state goes through the bytes a snapshot file holds (`runtime.plain`), and the fresh
-    world is reset with the same seed first, as a restarted world process does.
+    world is reset with the same seed first, as a restarted world process does. It steps the
+    two worlds by hand, not through `rollout`: the restored world goes on from its loaded state
+    (`rollout` begins with a reset), in step with the one it was taken from, and only the
+    worlds and the reward take part (the commands are made once, up front).
 
     Args:
         declared: The task's declaration, which makes the fresh world.
@@ -258,23 +261,6 @@ def check_snapshot(
     return len(commands) - half
 
 
-def resolve(name: str) -> TaskSpec:
-    """The declaration of a registered task id, or of `module:make_task` (a task not registered).
-
-    Raises:
-        TaskNotFound: `name` is neither.
-    """
-    from .registry import GYM_PREFIX, spec
-
-    if ":" in name and not name.startswith(GYM_PREFIX):
-        module, _, attr = name.partition(":")
-        declared = getattr(importlib.import_module(module), attr)
-        if not isinstance(declared, TaskSpec):
-            raise TaskCheckFailed(f"{name} is a {type(declared).__name__}, not a TaskSpec")
-        return declared
-    return spec(name)
-
-
 def check_task(name: str, seed: int = 0, steps: int = STEPS) -> int:
     """Checks task `name` (a registered id, or `module:make_task`) against the contract.
 
@@ -291,7 +277,10 @@ def check_task(name: str, seed: int = 0, steps: int = STEPS) -> int:
         TaskNotFound: No such task.
         ImportError: The task needs a package that is not installed.
     """
-    declared = resolve(name)
+    try:
+        declared = declaration_of(name)
+    except TypeError as e:  # a `module:make_task` that names something else
+        raise TaskCheckFailed(str(e)) from None
     task = declared()
     iface = _check_declaration(declared, task)
     actions = actions_for(iface.n_actions, np.random.default_rng(seed), steps)

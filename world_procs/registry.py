@@ -92,22 +92,27 @@ def names() -> list[str]:
 def spec(name: str) -> TaskSpec:
     """The declaration of the task registered as `name`; nothing of the task is made.
 
-    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge.
+    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge,
+    and a `module:make_task` entry point the declaration it names (a task not registered yet,
+    as `becca check` takes it).
 
     Raises:
         TaskNotFound: No task is registered as `name` (the message suggests the closest id).
+        TypeError: The entry point names something that is not a `TaskSpec`.
+        ImportError: Its module cannot be imported.
     """
     if name.startswith(GYM_PREFIX):
         from .gym import gym_task_spec
 
         return gym_task_spec(name[len(GYM_PREFIX) :])
-    entry = _entry(name)
+    entry = name if ":" in name else _entry(name)
     if entry is None:
         raise _not_found(name)
-    module, attr = entry.split(":")
+    module, _, attr = entry.partition(":")
     declared = getattr(importlib.import_module(module), attr)
     if not isinstance(declared, TaskSpec):
-        raise TypeError(f"task {name!r}: {entry} is a {type(declared).__name__}, not a TaskSpec")
+        named = entry if entry == name else f"task {name!r}: {entry}"
+        raise TypeError(f"{named} is a {type(declared).__name__}, not a TaskSpec")
     return declared
 
 
