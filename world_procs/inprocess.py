@@ -2,9 +2,13 @@
 
 Step k: obs(k) → sensors(k), basic(k), reward(k) → action(k) → command(k) → obs(k+1), exactly
 as the world, preprocessing, reward and agent processes pass them over the bus, so a
-distributed run gives the rewards this loop gives for the same seed. Everything that steps a
-task in-process goes through `rollout`: `run_inprocess` (an agent), the suite's oracle runs, the
-benchmarks, `becca render` and the conformance checks (`world_procs.check`, through `on_step`).
+distributed run gives the rewards this loop gives for the same seed. What steps a task
+in-process goes through `rollout`: `run_inprocess` (an agent), the suite's runs, the benchmarks
+(`becca bench restart`'s uninterrupted reference too), `becca render` and the conformance
+checks' trajectories (`world_procs.check`, through `on_step`). Two loops step worlds on their
+own, and say why: `check.check_snapshot` (a world restored from a snapshot must go on without
+a reset) and a world process's comeback (`nodes/comeback.py`, which replays journalled
+commands).
 """
 
 from __future__ import annotations

@@ -85,12 +85,11 @@ class BenchRestart:
         return 0 if result["digest_unchanged"] else 1
 
 
-def _commands(task: Any, seed: int) -> Iterator[dict[str, np.ndarray]]:
-    """The run's commands: the task's preprocessing of uniform random actions."""
+def _actions(n_actions: int, seed: int) -> Iterator[np.ndarray]:
+    """The run's actions, uniform random in [0, 1] from the seed: preprocessing makes the commands."""
     rng = np.random.default_rng(seed)
-    pre = task.preprocess
     while True:
-        yield pre.command(rng.random(pre.n_actions))
+        yield rng.random(n_actions)
 
 
 def _digest(rewards: np.ndarray) -> str:
@@ -99,17 +98,13 @@ def _digest(rewards: np.ndarray) -> str:
 
 
 def _reference(name: str, steps: int, seed: int) -> np.ndarray:
-    """The rewards of the same commands stepped in this process, uninterrupted."""
+    """The rewards of the same commands stepped in this process, uninterrupted (`rollout`)."""
+    from world_procs.inprocess import rollout
     from world_procs.registry import make
 
     with make(name) as task:
-        obs = task.world.reset(seed=seed)
-        commands = _commands(task, seed)
-        rewards = np.empty(steps)
-        for k in range(steps):
-            rewards[k] = task.reward.reward(obs)
-            obs = task.world.step(next(commands))
-    return rewards
+        actions = _actions(task.preprocess.n_actions, seed)
+        return rollout(task, steps, seed, act=lambda obs, inputs, reward: next(actions))
 
 
 class _Driver:
@@ -132,7 +127,7 @@ class _Driver:
         self._command_out = self.node.publisher(self.node.keys.command)
         self._control_out = self.node.publisher(self.node.keys.control)
         self._classes = (Command, Control)
-        self._commands = _commands(self.task, seed)
+        self._actions = _actions(self.task.preprocess.n_actions, seed)
         self.rewards = np.full(total, np.nan)
         self.last_obs: dict[str, np.ndarray] | None = None
         self._lock = threading.Lock()
@@ -175,7 +170,8 @@ class _Driver:
             self._reached.set()
             return
         self._expect, self._held = k + 1, False
-        self._command_out.send(self._classes[0], k, arrays=next(self._commands))
+        command = self.task.preprocess.command(next(self._actions))
+        self._command_out.send(self._classes[0], k, arrays=command)
 
     def run_to(self, step: int, start: bool = False) -> None:
         """Waits for obs(`step`), answering each observation before it; `start` starts the run."""
