@@ -340,6 +340,20 @@ class TaskSpec:
         """
         return interface_of(self.world, preprocess or self.make_preprocess())
 
+    def observation_interface(self) -> Interface:
+        """What a process that reads only observations (the reward's) checks them against.
+
+        The world class's declared specs and family, no sensors or actions: nothing is made,
+        not even the preprocessing, which such a process never uses.
+        """
+        return Interface(
+            n_sensors=0,
+            n_actions=0,
+            obs_spec=dict(self.world.obs_spec),
+            command_spec=dict(self.world.command_spec),
+            family=self.world.family,
+        )
+
     def __call__(self, **world_kwargs: Any) -> Task:
         """A task of this spec whose parts are made on first use."""
         return Task.declared(self, **world_kwargs)

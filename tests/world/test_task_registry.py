@@ -2,7 +2,7 @@ import pytest
 
 from schemas.errors import BeccaError
 from world_procs import Task, TaskNotFound, make, names
-from world_procs.registry import TASKS
+from world_procs.registry import TASKS, spec
 
 
 def test_names_sorted_and_include_grid1d():
@@ -79,3 +79,24 @@ def test_a_gym_reward_calculator_makes_no_environment(monkeypatch):
     task.world  # noqa: B018
     assert len(made) == 2
     task.close()
+
+
+@pytest.mark.parametrize("name", ["grid1d", "handeye", "gym:FrozenLake-v1"])
+def test_the_reward_process_checks_observations_without_a_preprocessing(name, monkeypatch):
+    """It decodes only observations: their specs come from the declaration, no preprocessing."""
+    if name.startswith("gym:"):
+        pytest.importorskip("gymnasium", reason="gym: tasks need gymnasium")
+    declared = spec(name)
+    full = declared.interface()
+
+    def no_preprocessing():
+        raise AssertionError("the reward process made a preprocessing")
+
+    monkeypatch.setattr(declared, "preprocess", no_preprocessing)  # what make_preprocess calls
+    seen = declared.observation_interface()
+    assert (seen.obs_spec, seen.command_spec, seen.family) == (
+        full.obs_spec,
+        full.command_spec,
+        full.family,
+    )
+    assert (seen.n_sensors, seen.n_actions) == (0, 0)

@@ -378,6 +378,12 @@ class GymTaskSpec(TaskSpec):
         assert isinstance(world, GymWorld)
         return make_oracle(self.env_id, world.env, world.action_map, self.scale)
 
+    def observation_interface(self) -> Interface:
+        """The environment's observation and command specs, from its spaces (no preprocessing)."""
+        obs_spec, command_spec = _world_specs(*self.mappings())
+        family = f"{GYM_PREFIX}{self.env_id}"
+        return Interface(0, 0, obs_spec=obs_spec, command_spec=command_spec, family=family)
+
     def interface(self, preprocess: Preprocess | None = None) -> Interface:
         """The task's interface, from the environment's spaces."""
         obs_map, action_map = self.mappings()

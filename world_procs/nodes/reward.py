@@ -26,7 +26,7 @@ from runtime.node import Node, NodeConfig, configure_logging
 from schemas.messages import Control, Observation, Reward
 
 from ..base import Arrays, RewardCalc
-from ..registry import make
+from ..registry import spec
 
 RECENT = 100
 """Steps in the running mean reward shown while the run goes."""
@@ -195,9 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.nodes.reward`."""
     cfg = tyro.cli(RewardConfig, args=argv)
     configure_logging("reward", cfg.log_level)
-    task = make(cfg.task)  # only its reward calculator is made: never the world
-    with Node("reward", cfg, task.interface()) as node:
-        RewardStage(node, task.reward, journal=cfg.ledger_path())
+    declared = spec(cfg.task)  # only its reward calculator is made: no world, no preprocessing
+    with Node("reward", cfg, declared.observation_interface()) as node:
+        RewardStage(node, declared.make_reward(), journal=cfg.ledger_path())
         node.announce()
         return node.run_forever()
 

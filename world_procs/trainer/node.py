@@ -18,7 +18,7 @@ from runtime.hosts import is_loopback
 from runtime.node import Node, configure_logging
 
 from ..nodes.reward import RewardStage
-from ..registry import make
+from ..registry import spec
 from .clicks import ClickQueue
 from .config import TrainerConfig
 from .script import ScriptError, load_script
@@ -36,8 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.trainer.node`."""
     cfg = tyro.cli(TrainerConfig, args=argv)
     log = configure_logging("reward", cfg.log_level)
-    task = make(cfg.task)  # only its reward calculator is made: never the world
-    iface = task.interface()
+    declared = spec(cfg.task)  # only its reward calculator is made: no world, no preprocessing
+    iface = declared.observation_interface()
     script = None
     if cfg.script is not None:
         try:
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         source = TrainerSource(
             queue, view, script, cfg.world_reward, run_steps=lambda: stage.ledger.steps
         )
-        stage = RewardStage(node, task.reward, source, cfg.period_s, cfg.ledger_path())
+        stage = RewardStage(node, declared.make_reward(), source, cfg.period_s, cfg.ledger_path())
         node.extra_stats = lambda: stage.ledger.stats() | source.stats()
         log.info(
             "trainer: %s%s, %s, one reward per %g s",
