@@ -227,7 +227,7 @@ class AgentProcess:
         )
 
     def extra_stats(self) -> dict[str, Any]:
-        """The agent's model size in the 1 Hz stats."""
+        """The agent's numbers in its stats (skipped steps, checkpoint, model size)."""
         checkpoint = self.cfg.save_to if self.learns else None
         return {
             "agent": self.cfg.agent,

@@ -142,7 +142,11 @@ class LogRepair:
 
 @dataclass
 class Replay:
-    """Replay an MCAP log onto the bus (--bus), or convert it to a Rerun recording (--rrd)."""
+    """Replay an MCAP log onto the bus (--bus), or show it in Rerun (--rrd, --serve, --spawn).
+
+    --rrd writes a Rerun recording, --serve serves the log in the web viewer from this machine,
+    --spawn shows it in a native viewer (it needs a display).
+    """
 
     file: tyro.conf.Positional[Path]
     """The MCAP log."""

@@ -4,7 +4,7 @@ A `Node` opens the Zenoh session, declares reliable publishers (blocking congest
 a slow reader slows the writer instead of losing steps), decodes and validates every incoming
 message (a bad one is logged, counted by reason and dropped; the process keeps running),
 serialises handlers under one lock, announces the process with a liveliness token once it is
-ready, publishes its stats once a second and at exit, and stops cleanly on SIGINT/SIGTERM.
+ready, publishes its stats twice a second (`STATS_PERIOD_S`) and at exit, and stops cleanly on SIGINT/SIGTERM.
 """
 
 from __future__ import annotations

@@ -122,9 +122,9 @@ class Preprocess(abc.ABC):
     sensor_names: ClassVar[tuple[str, ...]]
     action_names: ClassVar[tuple[str, ...]]
     basic_names: ClassVar[tuple[str, ...]] = ()
+    """Names of the engineered basic features `basic()` returns (none by default)."""
     idle_action: ClassVar[bool] = True
     """Whether `command` of all-zero actions leaves the world alone (see `Interface`)."""
-    """Names of the engineered basic features `basic()` returns (none by default)."""
 
     @property
     def n_sensors(self) -> int:

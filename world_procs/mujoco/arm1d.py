@@ -73,7 +73,7 @@ __all__ = [
 ]
 
 MODEL_FILE = "arm1d.xml"
-"""The MJCF model under world_procs/models/."""
+"""The MJCF model under world_procs/mujoco/models/."""
 BODIES = ("link",)
 """The robot's one moving body (the link)."""
 N_POSITIONS = 5

@@ -80,7 +80,7 @@ __all__ = [
 ]
 
 MODEL_FILE = "arm3d.xml"
-"""The MJCF model under world_procs/models/."""
+"""The MJCF model under world_procs/mujoco/models/."""
 BODIES = ("waist", "upper", "fore")
 """The arm's links, base to hand: their poses go in the observation."""
 SHAPE = (5, 5, 2)

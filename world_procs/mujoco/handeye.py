@@ -84,7 +84,7 @@ __all__ = [
 ]
 
 MODEL_FILE = "handeye.xml"
-"""The MJCF model under world_procs/models/."""
+"""The MJCF model under world_procs/mujoco/models/."""
 BODIES = ("pan", "link")
 """The arm's links, base to hand: their poses go in the observation."""
 EYE = "eye"

@@ -96,7 +96,7 @@ __all__ = [
 ]
 
 MODEL_FILE = "visual_search.xml"
-"""The MJCF model under world_procs/models/."""
+"""The MJCF model under world_procs/mujoco/models/."""
 BODIES = ("robot",)
 """The robot's one body (chassis, wheels, mast, eye)."""
 EYE = "eye"

@@ -60,7 +60,7 @@ from .quad_grid import (
 __all__ = ["CascadedPid", "Quad3DPhysics", "Quad3DWorld", "make_task"]
 
 MODEL_FILE = "quad3d.xml"
-"""The MJCF model under world_procs/models/."""
+"""The MJCF model under world_procs/mujoco/models/."""
 BODY = "quad"
 BODIES = (BODY,)
 """The vehicle's one body, whose pose goes in the observation."""
