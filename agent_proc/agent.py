@@ -197,8 +197,9 @@ class Agent:
         else:
             action = np.zeros(self.n_actions)
         if cause < self.no_action:
-            # bounded_sum(reactive, deliberate) where the deliberate action is one channel at 1:
-            # that channel becomes 1 and the others keep their reactive value.
+            # The paper adds the reactive and deliberate actions so that none exceeds 1 (map each
+            # x to x / (1 - |x|), add, map back with t / (1 + |t|)): with the deliberate action one
+            # channel at full strength, that channel becomes 1, the others keep their reactive value.
             action[cause] = 1.0
             self.memory.feed_back(ns + cause)
         elif action.size and action.max() >= REACTIVE_CAUSE:

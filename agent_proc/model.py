@@ -96,10 +96,6 @@ class Model:
         """The entries whose context is `context`."""
         return np.array(self._of_situation[context], dtype=np.int64)
 
-    def mean_reward(self, n: int) -> np.ndarray:
-        """Mean reward of every pair of the first `n` situations (0 where never tried)."""
-        return self.reward_sum[:n] / np.maximum(self.count[:n], 1.0)
-
     def predict(self, context: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What each cause in `context` leads to: (causes, effects, probabilities).
 

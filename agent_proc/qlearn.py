@@ -78,11 +78,6 @@ class QLearner:
         self._previous: tuple[int, int] | None = None
         """(row, action) of the step before, waiting for its reward and next state."""
 
-    @property
-    def n_states(self) -> int:
-        """Distinct sensor vectors seen so far."""
-        return len(self._rows)
-
     def _row(self, sensors: np.ndarray) -> int:
         key = np.asarray(sensors, dtype=np.float64).tobytes()
         row = self._rows.get(key)

@@ -37,10 +37,6 @@ class Geofence:
         if self.low[2] < 0:
             raise ValueError(f"geofence floor must be at or above the ground, got z={self.low[2]}")
 
-    def contains(self, p: np.ndarray) -> bool:
-        """True when `p` lies inside the box (edges included)."""
-        return bool(np.all(p >= self.low) and np.all(p <= self.high))
-
     def clamp(self, p: np.ndarray) -> tuple[np.ndarray, bool]:
         """The nearest point of the box to `p`, and whether `p` had to be moved."""
         clamped = np.clip(p, self.low, self.high)

@@ -17,10 +17,9 @@ view sends it again when a new kind of entity appears (the first camera frame, a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-__all__ = ["Contents", "layout", "view_names"]
+__all__ = ["Contents", "layout"]
 
 MAIN_SHARE = 3.0
 """Width of the main (robot or camera) view against the 2 of the reward/agent column."""
@@ -124,18 +123,3 @@ def layout(c: Contents) -> Any:
         rrb.TimePanel(timeline="step", state="collapsed"),
         auto_views=False,
     )
-
-
-def view_names(rrd: Path) -> set[str]:
-    """The names of the views and tabs of the layout stored in the .rrd file `rrd` (none: empty)."""
-    from rerun.chunk import RrdReader
-
-    reader = RrdReader(rrd)
-    names: set[str] = set()
-    for store in reader.blueprints():
-        for chunk in reader.stream(store=store):
-            batch = chunk.to_record_batch()
-            for col in batch.schema.names:
-                if col.endswith(":display_name"):
-                    names.update(n for row in batch.column(col).to_pylist() if row for n in row)
-    return names

@@ -2,8 +2,32 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+
 import pytest
 
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "slow: starts real processes on loopback (seconds each)")
+
+
+def _view_names(rrd: Path) -> set[str]:
+    """The names of the views and tabs of the layout stored in the .rrd file `rrd` (none: empty)."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(rrd)
+    names: set[str] = set()
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            for col in batch.schema.names:
+                if col.endswith(":display_name"):
+                    names.update(n for row in batch.column(col).to_pylist() if row for n in row)
+    return names
+
+
+@pytest.fixture
+def view_names() -> Callable[[Path], set[str]]:
+    """Reads the names of a recording's views and tabs: what a person sees in the viewer."""
+    return _view_names

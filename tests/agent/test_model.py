@@ -21,7 +21,7 @@ def test_the_same_experience_counts_up_and_a_new_effect_makes_a_new_entry():
     other = model.record(0, 1, -0.5, 3)
     assert other != first and model.size == 2
     assert model.count[0, 1] == 3
-    assert model.mean_reward(1)[0, 1] == pytest.approx(0.5 / 3)
+    assert model.reward_sum[0, 1] / model.count[0, 1] == pytest.approx(0.5 / 3)
 
 
 def test_a_cause_with_several_effects_is_predicted_by_their_frequencies():
@@ -43,7 +43,7 @@ def test_a_full_table_forgets_its_rarest_entries_and_keeps_mean_rewards():
     for s in range(1, 30):
         model.record(s, 1, -1.0, s + 1)
     assert model.size <= 16
-    assert model.count[0, 0] == 5 and model.mean_reward(1)[0, 0] == 1.0
+    assert model.count[0, 0] == 5 and model.reward_sum[0, 0] == 5.0
     total = np.bincount(
         model.source[: model.size], weights=model.weight[: model.size], minlength=40 * CAUSES
     )
@@ -60,7 +60,7 @@ def test_forgetting_situations_renumbers_entries_and_drops_those_touching_them()
     model.keep_situations(remap)
     assert model.n_situations == 2 and model.size == 2
     assert model.predict(0)[1].tolist() == [1]  # 1 -> 3 became 0 -> 1
-    assert model.count[0, 1] == 1 and model.mean_reward(2)[1, 0] == 0.25
+    assert model.count[0, 1] == 1 and model.reward_sum[1, 0] == 0.25
     assert model.record(0, 1, 0.5, 1) == model.predict(0)[0].size - 1  # the entry is found
 
 

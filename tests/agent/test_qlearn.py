@@ -35,7 +35,6 @@ def test_the_update_is_the_textbook_one():
     a = agent.step(np.array([1.0, 0.0]), 0.0).argmax()
     agent.step(np.array([0.0, 1.0]), 1.0)
     assert agent.q[0, a] == pytest.approx(0.5 * (1.0 + 0.9 * 0.0))
-    assert agent.n_states == 2
 
 
 def test_qlearn_is_a_registered_agent_and_refuses_bad_parameters():

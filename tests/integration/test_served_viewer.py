@@ -22,7 +22,6 @@ from pathlib import Path
 import pytest
 from browser import chromium, off_machine_requests
 
-from recorder.rerun_blueprint import view_names
 from recorder.rerun_export import to_rrd
 from runtime.zenoh_config import free_port
 
@@ -100,7 +99,7 @@ def arm3d_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.timeout(150)
 def test_the_served_viewer_shows_the_whole_log_in_our_layout_and_stays_on_this_machine(
-    arm3d_log, tmp_path
+    arm3d_log, tmp_path, view_names
 ):
     expected = _rows(Path(to_rrd(arm3d_log, tmp_path / "converted.rrd")["rrd"]))
     web, grpc = free_port(), free_port()

@@ -116,7 +116,7 @@ def test_start_up_setpoints_fence_and_agent_silence(arducopter, caplog):
         # a target far outside the fence: clamped, and the vehicle stays inside the box
         fence = vehicle.fence
         flown = vehicle.go_to(np.array([10.0, -10.0, 10.0]))
-        assert flown is not None and fence.contains(flown) and vehicle.clamped == 1
+        assert flown is not None and not fence.clamp(flown)[1] and vehicle.clamped == 1
         outside = time.monotonic()
         wait_at(obs, flown, "the clamped corner")
         positions = [r.msg for r in obs.seen["LOCAL_POSITION_NED"] if r.at > outside]

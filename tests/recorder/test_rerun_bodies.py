@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 from recorder.reader import LogReader
-from recorder.rerun_blueprint import view_names
 from recorder.rerun_bodies import shape_archetype
 from recorder.rerun_export import to_rrd
 from schemas.messages import WorldScene
@@ -99,7 +98,7 @@ def test_link_shapes_are_static_and_sized_from_the_model(arm3d_rrd):
     assert "Cylinders3D:radii" in static["/world/scene/base"]
 
 
-def test_the_converted_recording_opens_on_the_robot_beside_reward_and_bars(arm3d_rrd):
+def test_the_converted_recording_opens_on_the_robot_beside_reward_and_bars(arm3d_rrd, view_names):
     names = view_names(arm3d_rrd)
     assert {"Run", "Robot", "Sensors", "Actions", "World", "Processes", "world process"} <= names
     assert not any(n.startswith("Camera") for n in names)  # arm3d has no camera
@@ -137,7 +136,7 @@ def test_arm3d_observation_carries_named_float32_body_poses():
         ArraySpec("body_xyz", (3, 3), labels=("a", "b"))
 
 
-def test_live_rerun_process_draws_the_arm3d_links(tmp_path):
+def test_live_rerun_process_draws_the_arm3d_links(tmp_path, view_names):
     rrd = tmp_path / "live.rrd"
     launch = tmp_path / "live.toml"
     launch.write_text(

@@ -14,7 +14,6 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from recorder.rerun_blueprint import view_names
 from recorder.rerun_serve import ServedViewer, ViewerNotServed, rerun_cli, rerun_env
 from runtime.zenoh_config import free_port
 from schemas.keys import RunKeys
@@ -88,7 +87,7 @@ def _saved_rows(rrd: Path, entity: str) -> int:
 
 @pytest.mark.slow
 @pytest.mark.timeout(90)
-def test_the_live_node_serves_the_bus_to_a_grpc_reader_with_our_layout(bus, tmp_path):
+def test_the_live_node_serves_the_bus_to_a_grpc_reader_with_our_layout(bus, tmp_path, view_names):
     """`recorder.rerun_node --serve` alone on a test bus; Rerun's own CLI reads the served URL."""
     run, grpc, n = f"live{bus.port}", free_port(), 20
     keys = RunKeys(run)
