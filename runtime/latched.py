@@ -35,7 +35,7 @@ class LatchedPublisher:
         self.key = key
         self._out: Publisher = node.publisher(key)
         self._data: bytes | None = None
-        self._queryable = node.session.declare_queryable(key, self._reply)
+        self._queryable = node.session.declare_queryable(key, self._reply)  # held: lives as long
 
     def _reply(self, query: zenoh.Query) -> None:
         data = self._data  # one reference read: no lock needed

@@ -1,1 +1,1 @@
-"""The wire contract: keys, message types, msgpack codec, validation, array specs. Imports nothing else of ours."""
+"""The wire contract: keys, message types, msgpack codec, validation, array specs, a world's scene. Imports nothing else of ours."""
