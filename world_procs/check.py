@@ -4,17 +4,17 @@
 calls it for every registered task, and `becca check TASK` runs it for yours), in the manner of
 Gymnasium's `check_env`: the declaration agrees with the world it makes; every observation,
 sensor vector, basic-feature vector, reward, command and oracle action fits its spec, is finite
-and has no extra keys; the run's own messages pass the wire's validation; the same seed gives
-the same trajectory, in a fresh task and after a reset; a world's snapshot (`World.state`),
-loaded into a fresh world, gives the same future as the world it was taken from; `close()` is
-idempotent. The task is
-stepped by the one in-process loop (`inprocess.rollout`) with a fixed action sequence: nothing,
-everything, each channel alone, then random ones.
+and has no extra keys; the run's own messages, and the world's scene if it has one (which names
+the rows of its body poses), pass the wire's validation; the same seed gives the same
+trajectory, in a fresh task and after a reset; a world's snapshot (`World.state`), loaded into
+a fresh world, gives the same future as the world it was taken from; `close()` is idempotent.
+The trajectories are stepped by the one in-process loop (`inprocess.rollout`) with a fixed
+action sequence: nothing, everything, each channel alone, then random ones; the snapshot's
+check steps its two worlds by hand (`check_snapshot` says why).
 """
 
 from __future__ import annotations
 
-import importlib
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -25,10 +25,21 @@ import tyro
 from runtime.plain import seal, unseal
 from schemas.errors import BeccaError
 from schemas.interface import Interface
-from schemas.messages import Action, Command, Observation, Reward, Sensors, decode, encode
+from schemas.messages import (
+    Action,
+    Command,
+    Observation,
+    Reward,
+    Sensors,
+    WorldScene,
+    decode,
+    encode,
+)
+from schemas.scene import BODY_XYZ
 
 from .base import Arrays, Task, TaskSpec
 from .inprocess import Step, rollout
+from .registry import spec as declaration_of
 
 __all__ = [
     "STEPS",
@@ -172,7 +183,28 @@ def _check_declaration(declared: TaskSpec, task: Task) -> Interface:
     )
     for spec_name, spec in {**task.world.obs_spec, **task.world.command_spec}.items():
         _require(spec.name == spec_name, f"spec {spec_name!r} calls itself {spec.name!r}")
+    _check_scene(task)
     return iface
+
+
+def _check_scene(task: Task) -> None:
+    """The world's scene, if it has one, passes the wire and names the rows of its body poses."""
+    scene = task.world.scene()
+    if scene is None:
+        return
+    msg = WorldScene(run="conformance", step=0, sender="check", scene=scene)
+    try:
+        back = decode(encode(msg), WorldScene)
+    except BeccaError as e:
+        raise TaskCheckFailed(f"the world's scene is refused on the wire: {e}") from None
+    _require(back.scene == scene, "the world's scene does not come back the same from the wire")
+    poses = task.world.obs_spec.get(BODY_XYZ)
+    if poses is not None:
+        _require(
+            tuple(scene.bodies) == poses.labels,
+            f"the scene's bodies {tuple(scene.bodies)} are not the rows of {BODY_XYZ} "
+            f"{poses.labels}",
+        )
 
 
 def check_snapshot(
@@ -181,7 +213,10 @@ def check_snapshot(
     """A snapshot taken halfway through, loaded into a fresh world, gives the same future.
 
     The state goes through the bytes a snapshot file holds (`runtime.plain`), and the fresh
-    world is reset with the same seed first, as a restarted world process does.
+    world is reset with the same seed first, as a restarted world process does. It steps the
+    two worlds by hand, not through `rollout`: the restored world goes on from its loaded state
+    (`rollout` begins with a reset), in step with the one it was taken from, and only the
+    worlds and the reward take part (the commands are made once, up front).
 
     Args:
         declared: The task's declaration, which makes the fresh world.
@@ -226,23 +261,6 @@ def check_snapshot(
     return len(commands) - half
 
 
-def resolve(name: str) -> TaskSpec:
-    """The declaration of a registered task id, or of `module:make_task` (a task not registered).
-
-    Raises:
-        TaskNotFound: `name` is neither.
-    """
-    from .registry import GYM_PREFIX, spec
-
-    if ":" in name and not name.startswith(GYM_PREFIX):
-        module, _, attr = name.partition(":")
-        declared = getattr(importlib.import_module(module), attr)
-        if not isinstance(declared, TaskSpec):
-            raise TaskCheckFailed(f"{name} is a {type(declared).__name__}, not a TaskSpec")
-        return declared
-    return spec(name)
-
-
 def check_task(name: str, seed: int = 0, steps: int = STEPS) -> int:
     """Checks task `name` (a registered id, or `module:make_task`) against the contract.
 
@@ -259,7 +277,10 @@ def check_task(name: str, seed: int = 0, steps: int = STEPS) -> int:
         TaskNotFound: No such task.
         ImportError: The task needs a package that is not installed.
     """
-    declared = resolve(name)
+    try:
+        declared = declaration_of(name)
+    except TypeError as e:  # a `module:make_task` that names something else
+        raise TaskCheckFailed(str(e)) from None
     task = declared()
     iface = _check_declaration(declared, task)
     actions = actions_for(iface.n_actions, np.random.default_rng(seed), steps)

@@ -26,7 +26,6 @@ __all__ = [
     "GYM_PREFIX",
     "GYM_SUITE",
     "HARDWARE_TASKS",
-    "REALTIME_WORLD_MODULE",
     "LATTICE_TASKS",
     "TASKS",
     "TaskNotFound",
@@ -38,6 +37,7 @@ __all__ = [
     "names",
     "oracle_for",
     "spec",
+    "VEHICLE_WORLD_MODULE",
 ]
 
 GYM_PREFIX = "gym:"
@@ -87,7 +87,7 @@ HARDWARE_TASKS: dict[str, str] = {
 }
 """Tasks whose world is a vehicle, stepped in real time: they need hardware (or `becca
 vehicle-sim`), so `names()`, the suite and the conformance tests leave them out."""
-REALTIME_WORLD_MODULE = "world_procs.nodes.realtime_world"
+VEHICLE_WORLD_MODULE = "world_procs.nodes.vehicle_world"
 """The world process of every hardware task (the lockstep one is `world_procs.nodes.world`)."""
 
 
@@ -123,22 +123,27 @@ def names() -> list[str]:
 def spec(name: str) -> TaskSpec:
     """The declaration of the task registered as `name`; nothing of the task is made.
 
-    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge.
+    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge,
+    and a `module:make_task` entry point the declaration it names (a task not registered yet,
+    as `becca check` takes it).
 
     Raises:
         TaskNotFound: No task is registered as `name` (the message suggests the closest id).
+        TypeError: The entry point names something that is not a `TaskSpec`.
+        ImportError: Its module cannot be imported.
     """
     if name.startswith(GYM_PREFIX):
         from .gym import gym_task_spec
 
         return gym_task_spec(name)
-    entry = _entry(name)
+    entry = name if ":" in name else _entry(name)
     if entry is None:
         raise _not_found(name)
-    module, attr = entry.split(":")
+    module, _, attr = entry.partition(":")
     declared = getattr(importlib.import_module(module), attr)
     if not isinstance(declared, TaskSpec):
-        raise TypeError(f"task {name!r}: {entry} is a {type(declared).__name__}, not a TaskSpec")
+        named = entry if entry == name else f"task {name!r}: {entry}"
+        raise TypeError(f"{named} is a {type(declared).__name__}, not a TaskSpec")
     return declared
 
 
