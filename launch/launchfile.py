@@ -16,6 +16,15 @@
 A process table may name its `module` (run as `python -m MODULE`); the four roles of a
 lockstep run have default modules. `validate` checks the wiring before anything spawns.
 
+A Gymnasium task (`gym:EnvId` or `gym:MODULE:EnvId`) takes `gymnasium.make`'s keyword arguments
+as an `env_args` table in `[run]` or in `[process.world]`; they become part of the task id that
+every process, the summary and the recording get (`gym:FrozenLake-v1(is_slippery=False,
+map_name='8x8')` below; writing that id as `task` does the same):
+
+    [run]
+    task = "gym:FrozenLake-v1"
+    env_args = { map_name = "8x8", is_slippery = false }
+
 Across machines, each machine gets a table with its Zenoh endpoints and each process names its
 machine (default: the supervisor's machine); `becca launch FILE --machine NAME` then starts only
 NAME's processes:
@@ -68,7 +77,7 @@ from typing import Any
 
 from schemas.errors import BeccaError
 from schemas.keys import validate_name
-from world_procs.registry import GYM_PREFIX, HARDWARE_TASKS, REALTIME_WORLD_MODULE, TASKS
+from world_procs.registry import GYM_PREFIX, HARDWARE_TASKS, TASKS, VEHICLE_WORLD_MODULE
 
 __all__ = [
     "LaunchError",
@@ -95,12 +104,15 @@ MOVED_MODULES: dict[str, str] = {
     "world_procs.world_node": "world_procs.nodes.world",
     "world_procs.preprocess_node": "world_procs.nodes.preprocess",
     "world_procs.reward_node": "world_procs.nodes.reward",
-    "world_procs.realtime_node": "world_procs.nodes.realtime_world",
+    "world_procs.realtime_node": "world_procs.nodes.vehicle_world",
+    "world_procs.nodes.realtime_world": "world_procs.nodes.vehicle_world",
     "recorder.bench_camera": "launch.bench.camera",
     "launch.pingpong": "launch.bench.pingpong",
+    "bridge.vehicle_sim": "mavlink.vehicle_sim",
 }
-"""Process modules that moved when the house was reshaped (issue 15): a launch file naming the
-old one is told the new name."""
+"""Process modules that moved when the house was reshaped (issue 15) or were renamed (issue 26:
+`bridge` became `mavlink`, `realtime_world` `vehicle_world`): a launch file naming the old one is
+told the new name."""
 
 LOCAL = "local"
 """The one machine of a launch file that names none: every process runs here."""
@@ -349,10 +361,15 @@ class RunSpec:
                 )
 
     def _validate_gym(self, where: str) -> None:
-        """A `gym:<EnvId>` task: the id is in Gymnasium's registry and its spaces map."""
-        from world_procs.registry import interface
+        """A `gym:` task: the id is in Gymnasium's registry and its spaces map.
+
+        Its spelling becomes the canonical one (`GymId.task`), which every process, the
+        summary and the recording get.
+        """
+        from world_procs.registry import canonical, interface
 
         try:
+            self.task = canonical(self.task)
             interface(self.task)  # reads the environment's spaces (and closes it again)
         except BeccaError as e:
             raise LaunchError(f"{where} {e}") from None
@@ -365,10 +382,12 @@ class RunSpec:
 def new_run_id(task: str) -> str:
     """A fresh run id, so two runs on one machine never share keys.
 
-    The task id is made key-safe: anything but letters, digits, `_`, `-` and `.` becomes `-`
-    (`gym:CartPole-v1` → `gym-CartPole-v1-1a2b3c`).
+    The task id is made key-safe: each run of anything but letters, digits, `_`, `-` and `.`
+    becomes one `-` (`gym:CartPole-v1` → `gym-CartPole-v1-1a2b3c`, `gym:FrozenLake-v1(map_name=
+    '8x8')` → `gym-FrozenLake-v1-map_name-8x8-1a2b3c`).
     """
-    return f"{re.sub(r'[^A-Za-z0-9_.-]', '-', task)}-{secrets.token_hex(3)}"
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "-", task).strip("-")
+    return f"{safe}-{secrets.token_hex(3)}"
 
 
 def default_spec(
@@ -382,21 +401,21 @@ def default_spec(
 ) -> RunSpec:
     """The built-in launch of `becca run`: one process per role.
 
-    A hardware task's world is the real-time world process (given `world_args`, e.g. its
+    A hardware task's world is the vehicle world process (given `world_args`, e.g. its
     vehicle and period), and its agent skips steps it missed rather than waiting for them.
     """
     procs = [ProcessSpec(name, role_module(name, task)) for name in ROLE_MODULES]
     procs[0].args = dict(world_args or {})
     procs[-1].args = {"agent": agent, **(agent_args or {})}
     if task in HARDWARE_TASKS:
-        procs[-1].args["realtime"] = True
+        procs[-1].args["skip_missed_steps"] = True
     return RunSpec(run or new_run_id(task), task, steps, seed, procs).validate()
 
 
 def role_module(role: str, task: str) -> str | None:
-    """The module a role runs by default: the real-time world process for hardware tasks."""
+    """The module a role runs by default: the vehicle world process for hardware tasks."""
     if role == "world" and task in HARDWARE_TASKS:
-        return REALTIME_WORLD_MODULE
+        return VEHICLE_WORLD_MODULE
     return ROLE_MODULES.get(role)
 
 
@@ -435,7 +454,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
     if "run" in given:
         given["name"] = given.pop("run")  # [run] calls the run id `name`
     run.update(given)
-    task = run.pop("task", "grid1d")
+    task = _with_env_args(path, run.pop("task", "grid1d"), run.pop("env_args", None), doc)
     tls_ca, acl = _tls(path, doc.get("tls"), acl_default="auth" not in doc)
     passwords = _auth(path, doc.get("auth"))
     machines = _machines(path, doc.get("machine", {}), tls_ca, passwords)
@@ -456,7 +475,7 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
             raise LaunchError(f"{path}: [process.{name}] machine must be a string, got {machine!r}")
         policy = {k: table.pop(k) for k in ("restart", "max_restarts", "backoff_s") if k in table}
         if name == "agent" and task in HARDWARE_TASKS:
-            table.setdefault("realtime", True)  # a clock-driven world may move past a step
+            table.setdefault("skip_missed_steps", True)  # a clock-driven world may move past a step
         procs.append(ProcessSpec(name, module, table, machine, **policy))
     run_name = run.pop("name", None)
     spec = RunSpec(
@@ -477,6 +496,31 @@ def load(path: Path, overrides: dict[str, Any] | None = None) -> RunSpec:
     if run:
         raise LaunchError(f"{path}: unknown keys in [run]: {sorted(run)}")
     return spec.validate()
+
+
+def _with_env_args(path: Path, task: str, in_run: Any, doc: dict[str, Any]) -> str:
+    """The task id with `env_args` of `[run]` or `[process.world]` (popped from its table)."""
+    from world_procs.gym.task_id import with_env_args
+
+    world = doc.get("process", {}).get("world")
+    in_world = world.pop("env_args", None) if isinstance(world, dict) else None
+    args: dict[str, Any] = {}
+    for where, table in (("[run] env_args", in_run), ("[process.world] env_args", in_world)):
+        if table is None:
+            continue
+        if not isinstance(table, dict):
+            raise LaunchError(
+                f"{path}: {where} must be a table of gymnasium.make's arguments, e.g."
+                f' env_args = {{ map_name = "8x8", is_slippery = false }}; got {table!r}'
+            )
+        twice = sorted(set(args) & set(table))
+        if twice:
+            raise LaunchError(f"{path}: {', '.join(twice)} given in both env_args tables")
+        args.update(table)
+    try:
+        return with_env_args(str(task), args, f"{path}: env_args")
+    except BeccaError as e:
+        raise LaunchError(str(e)) from None
 
 
 def _endpoints(path: Path, where: str, value: Any) -> tuple[str, ...]:

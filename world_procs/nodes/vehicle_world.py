@@ -1,11 +1,11 @@
-"""Real-time world process: steps a vehicle world by the clock, for hardware tasks (`mavlink3d`).
+"""Vehicle world process: steps a vehicle world by the clock, for hardware tasks (`mavlink3d`).
 
 Before it announces itself it starts the vehicle (take-off, first cell), so the run begins
 with the vehicle in the air. On `start` it publishes obs(0), then obs(k+1) every `--period`
 whatever happens: command(k) is applied the moment it arrives; a step with no command holds
 the target and is counted (`missed_commands`), as is a command that comes after its step
 (`late_commands`). When the agent's liveliness token goes, or (once the run has started) no
-command comes for `--agent-timeout-s`, the bridge's failsafe holds the vehicle, then lands it
+command comes for `--agent-timeout-s`, the link's failsafe holds the vehicle, then lands it
 after `--land-after-s`; until `start` the vehicle hovers over its first cell. On `stop`,
 SIGINT or SIGTERM it lands and disarms before exiting.
 """
@@ -14,52 +14,40 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Annotated, Any
 
 import tyro
 import zenoh
 
+from mavlink.vehicle import VehicleConfig
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
 from schemas.messages import Command, Control, Observation
 
 from ..registry import interface, make
-from ..vehicle.realtime import RealTimeWorld
+from ..vehicle.clocked import ClockedWorld
 
 TICK_S = 0.005
 """Scheduler resolution: how late past its period an observation may go out."""
 
 
 @dataclass
-class RealtimeConfig(NodeConfig):
-    """World process of a real-time (hardware) run."""
+class VehicleWorldConfig(NodeConfig):
+    """World process of a hardware run: a vehicle, stepped by the clock."""
 
     task: str = "mavlink3d"
     """Registered hardware task whose world this process steps."""
-    vehicle: str = "tcp:127.0.0.1:5760"
-    """MAVLink address: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial device."""
-    baud: int = 57600
-    """Serial baud rate."""
     period: float = 1.0
     """Seconds per agent step."""
-    max_speed: float = 3.0
-    """Largest setpoint speed, m/s."""
-    setpoint_hz: float = 10.0
-    """Position setpoint stream rate (>= 5 Hz)."""
-    agent_timeout_s: float = 3.0
-    """Hold position after this long without a command."""
-    land_after_s: float = 5.0
-    """Land when the agent (or the link) stays silent this much longer."""
-    link_timeout_s: float = 3.0
-    """Vehicle heartbeat silence that counts as a lost link."""
-    estimator_timeout_s: float = 120.0
-    """Longest wait for the vehicle's position estimate at start-up."""
+    vehicle: Annotated[VehicleConfig, tyro.conf.arg(name="")] = field(default_factory=VehicleConfig)
+    """How the link reaches and protects the vehicle: its flags (`--vehicle ADDRESS`, `--baud`,
+    `--max-speed`, the timeouts) are `mavlink.vehicle.VehicleConfig`'s, declared there once."""
 
 
-class RealtimeWorldProcess:
+class VehicleWorldProcess:
     """The clock-driven side of a run: observe every period, apply commands as they come."""
 
-    def __init__(self, node: Node, cfg: RealtimeConfig, world: RealTimeWorld) -> None:
+    def __init__(self, node: Node, cfg: VehicleWorldConfig, world: ClockedWorld) -> None:
         self.node = node
         self.cfg = cfg
         self.world = world
@@ -149,26 +137,14 @@ class RealtimeWorldProcess:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `python -m world_procs.nodes.realtime_world`."""
-    cfg = tyro.cli(RealtimeConfig, args=argv)
+    """Entry point of `python -m world_procs.nodes.vehicle_world`."""
+    cfg = tyro.cli(VehicleWorldConfig, args=argv)
     log = configure_logging("world", cfg.log_level)
-    from bridge.vehicle import VehicleConfig
-
-    vehicle = VehicleConfig(
-        address=cfg.vehicle,
-        baud=cfg.baud,
-        max_speed=cfg.max_speed,
-        setpoint_hz=cfg.setpoint_hz,
-        agent_timeout_s=cfg.agent_timeout_s,
-        land_after_s=cfg.land_after_s,
-        link_timeout_s=cfg.link_timeout_s,
-        estimator_timeout_s=cfg.estimator_timeout_s,
-    )
     with Node("world", cfg, interface(cfg.task)) as node:
-        world = make(cfg.task, vehicle=vehicle, period_s=cfg.period, abort=node.stopping).world
-        if not isinstance(world, RealTimeWorld):
+        world = make(cfg.task, vehicle=cfg.vehicle, period_s=cfg.period, abort=node.stopping).world
+        if not isinstance(world, ClockedWorld):
             log.error(
-                "task %r is not a real-time world; run it with world_procs.nodes.world", cfg.task
+                "task %r is not a clocked world; run it with world_procs.nodes.world", cfg.task
             )
             world.close()
             return 2
@@ -181,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
                     return 0
                 node.fail(f"vehicle start-up failed: {e}")
                 return 1
-            proc = RealtimeWorldProcess(node, cfg, world)
+            proc = VehicleWorldProcess(node, cfg, world)
             node.extra_stats = proc.extra_stats
             node.announce()
             code = node.run_forever(proc.tick, period_s=TICK_S)
