@@ -1,19 +1,21 @@
 """The BECCA agent: the feature creator and the reinforcement learner composed, one step at a time.
 
 One step (the paper's figure 1): read sensors and reward; update groups and features; express
-the input as feature activity (`feature_creator.py`); find the situation the sensed state is in
-(`situations.py`) and train the model on the transition that just ended (`model.py`); plan over
-the model within a bounded budget (`planner.py`); attend to the most salient feature and update
-working memory (`attention.py`, `working_memory.py`); select a deliberate action (or explore,
-`exploration.py`: a random action held for a while when the running reward sits near the worst
-seen), add the reactive actions with a bounded sum (`reaction.py`, off by
-default), and feed the deliberate or exploratory action back to working memory (the paper feeds
-back the deliberate action; soft reactive parts are not fed back). The cause the model learns
+the input as feature activity (`feature_creator.py`); code the sensed state, binning every graded
+sensor that the situations would blur (`discretiser.py`); find the situation the sensed state is
+in (`situations.py`) and train the model on the transition that just ended (`model.py`); plan
+over the model within a bounded budget (`planner.py`); value every cause from the sensed features
+(`reaction.py`); attend to the most salient feature and update working memory (`attention.py`,
+`working_memory.py`); let the arbiter say who acts (`arbiter.py`): deliberation, the cause of
+highest planned value (or explore, `exploration.py`: a random action held for a while when the
+running reward sits near the worst seen), or reaction, the cause of highest feature value; feed
+the executed action back to working memory. The cause the model and the feature values learn
 from is the action executed at full strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
 a planner links its transitions instead of a one-step choice with a 10-step reward trace, equally
-good choices persist for a while, and a dissatisfied agent holds random actions; each module's
+good choices persist for a while, a dissatisfied agent holds random actions and gives reaction
+turns, and deliberation and reaction take turns rather than adding their actions; each module's
 docstring gives the measurements behind it.
 
 Example:
@@ -34,13 +36,13 @@ from typing import Any
 import numpy as np
 
 from . import checkpoint as ckpt
+from .arbiter import Arbiter, Controller
 from .attention import Attention
 from .checkpoint import CheckpointError, Interface, InterfaceMismatch
 from .deliberation import Deliberation
+from .discretiser import Discretiser
 from .exploration import Exploration, Mode
 from .feature_creator import FeatureCreator
-from .discretiser import Discretiser
-from .feature_values import FeatureValues
 from .model import Model
 from .params import AgentParams
 from .planner import Planner
@@ -52,9 +54,6 @@ __all__ = ["Agent"]
 
 NO_SITUATION = -1
 """Marks that no transition is pending (before the first step)."""
-REACTIVE_CAUSE = 0.5
-"""A reactive action at least this strong counts as the step's cause when nothing was chosen
-at full strength (only with deliberation off)."""
 
 
 class Agent:
@@ -128,10 +127,10 @@ class Agent:
         self.model = Model(n_causes, p)
         self.planner = Planner(n_causes, p)
         self.discretiser = Discretiser(ns, p)
-        self.values = FeatureValues(ns, n_causes, p)
 
         self.deliberation = Deliberation(na, ns, cap, p.tie_tolerance, p.tie_persistence)
-        self.reaction = Reaction(na)
+        self.reaction = Reaction(ns, n_causes, p)
+        self.arbiter = Arbiter(p)
         self.exploration = Exploration(na, p)
         self.step_count = 0
         self._inputs = np.zeros(cap)
@@ -179,52 +178,36 @@ class Agent:
         situation = self._situation_of(sensed)
         if self.discretiser.observe(s, self.situations.prototypes[situation]):
             self.situations.widen(self.discretiser.size)
-            self.values.widen(self.discretiser.size)
+            self.reaction.widen(self.discretiser.size)
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
-        prior = self.params.prior_weight > 0.0
-        if prior:
-            q_features = self.values.predict(sensed)
-            self.planner.prior[situation] = q_features
-        q = self.planner.plan(
-            self.model, self.situations.size, situation, self.situations.visits
-        )
-
+        q = self.planner.plan(self.model, self.situations.size, situation)
+        react = self.params.reaction
+        q_react = self.reaction.predict(sensed) if react else q
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
-        mode, channel = self.exploration.draw(self.rng, r)
-        cause = self.no_action if channel < 0 else channel
-        if mode is Mode.DELIBERATE and self.params.deliberation:
-            tried = self.model.count[situation] >= self.params.known_count
-            cause = self.deliberation.choose(q, self.rng, tried)
-            self.deliberation.set_goals(
-                self.model, situation, cause, self.situations.prototypes[:, :ns]
-            )
-        if mode is not Mode.OBSERVE and self.params.reaction:
-            S = self.situations.size
-            action = self.reaction.react(
-                s,
-                self.situations.prototypes[:S],
-                self.situations.norms[:S],
-                self.planner.q[:S],
-                self.situations.visits[:S],
-            )
+        acting = self.arbiter.step(r, self.exploration.dissatisfaction)
+        if acting is Controller.REACTION:
+            self.exploration.watch(r)
+            mode, cause = Mode.DELIBERATE, self.reaction.choose(q_react, self.rng)
         else:
-            action = np.zeros(self.n_actions)
+            mode, channel = self.exploration.draw(self.rng, r)
+            cause = self.no_action if channel < 0 else channel
+            if mode is Mode.DELIBERATE and self.params.deliberation:
+                tried = self.model.count[situation] >= self.params.known_count
+                cause = self.deliberation.choose(q, self.rng, tried)
+                self.deliberation.set_goals(
+                    self.model, situation, cause, self.situations.prototypes[:, :ns]
+                )
+        action = np.zeros(self.n_actions)
         if cause < self.no_action:
-            # The paper adds the reactive and deliberate actions so that none exceeds 1 (map each
-            # x to x / (1 - |x|), add, map back with t / (1 + |t|)): with the deliberate action one
-            # channel at full strength, that channel becomes 1, the others keep their reactive value.
             action[cause] = 1.0
             self.memory.feed_back(ns + cause)
-        elif action.size and action.max() >= REACTIVE_CAUSE:
-            cause = int(action.argmax())
-        if prior:
-            self.values.learn(r, q_features, cause)
-
+        if react:
+            self.reaction.learn(r, q_react, cause)
         self._situation = situation
         self._cause = cause
         self._value = float(self.planner.value[situation])
@@ -239,7 +222,6 @@ class Agent:
         if self.situations.full:
             self._forget_situations()
         situation, new = self.situations.match(sensors)
-        self.planner.note_novelty(new)
         if new:
             self.model.add_situation()
             self.planner.add_situation(situation)
@@ -310,6 +292,8 @@ class Agent:
             "model_entries": self.model.size,
             "attended": self._attended,
             "mode": self._mode.name.lower(),
+            "acting": self.arbiter.acting.name.lower(),
+            "binned_sensors": int(self.discretiser.order.size),
             "cause": self._cause,
             "value": self._value,
             "backups": self.planner.backups,
@@ -366,6 +350,9 @@ class Agent:
                 "situations": self.situations.state(),
                 "model": self.model.state(),
                 "planner": self.planner.state(self.situations.size),
+                "discretiser": self.discretiser.state(),
+                "reaction": self.reaction.state(),
+                "arbiter": self.arbiter.state(),
                 "memory": self.memory.vector,
                 "goals": self.deliberation.goals,
                 "inputs": self._inputs,
@@ -453,7 +440,15 @@ class Agent:
         self.features.feature_map.load_state(state["feature_map"])
         for q in range(self.n_base, self.features.n_inputs):
             self.attention.set_level(q, int(self.features.grouper.level[q]))
+        if "discretiser" in state:  # absent from checkpoints before the discretiser: none binned
+            self.discretiser.load_state(state["discretiser"])
+        self.situations.widen(self.discretiser.size)
         self.situations.load_state(state["situations"])
+        self.reaction.widen(self.discretiser.size)
+        if "reaction" in state:  # absent before reaction learned: its values start at 0
+            self.reaction.load_state(state["reaction"])
+        if "arbiter" in state:
+            self.arbiter.load_state(state["arbiter"])
         self.model.load_state(state["model"])
         if self.model.n_situations != self.situations.size:
             raise CheckpointError(

@@ -78,8 +78,7 @@ class Exploration:
             rng: The agent's generator.
             reward: The reward of this step, for the running average.
         """
-        self.average += (reward - self.average) / self.horizon
-        self.worst = min(self.worst, reward)
+        self.watch(reward)
         if self.left > 0:
             self.left -= 1
             return Mode.EXPLORE, self.held
@@ -95,6 +94,11 @@ class Exploration:
             self.left = int(rng.geometric(self.hold_end)) - 1
             return Mode.EXPLORE, self.held
         return Mode.DELIBERATE, -1
+
+    def watch(self, reward: float) -> None:
+        """Follows the running average and the worst reward (on every step, whoever acts)."""
+        self.average += (reward - self.average) / self.horizon
+        self.worst = min(self.worst, reward)
 
     def state(self) -> dict[str, float | int]:
         """What restores this exploration exactly."""

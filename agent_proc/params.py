@@ -72,17 +72,13 @@ class AgentParams:
     better reward fades (by exp(-tried / span)); see `planner.py`."""
     novelty_bonus: float = 0.0
     """Bonus per step for a cause tried n times in its situation, novelty_bonus / sqrt(n)."""
-    scalar_bins: int = 12
-    """Bins of equal width a graded sensor is split into once situations blur it (0: never)."""
+    scalar_bins: int = 16
+    """Bins of equal width a graded sensor is split into once situations blur it (0: never).
+    grid1d_cont and grid2d_cont, seeds 0-1: 12 bins +0.68 and +0.83, 16 +0.82 and +0.82, 24
+    +0.88 and +0.81 (see `discretiser.py`)."""
     scalar_spread: float = 0.05
     """Root mean square difference from its situations' prototypes past which a graded sensor
     is binned (views of a camera stay within 0.011, raw positions spread 0.2-0.3)."""
-    prior_weight: float = 0.0
-    """Pseudo-count of the feature values' prior in each pair's value (0: no prior)."""
-    value_rate: float = 0.1
-    """Step size of the feature values' Sarsa(lambda)."""
-    value_trace: float = 0.9
-    """Trace decay (lambda) of the feature values."""
     planning_budget: int = 4096
     """Cause-effect entries backed up per step; a larger model is swept over several steps."""
     idle_cause: bool = True
@@ -98,9 +94,14 @@ class AgentParams:
     tie_persistence: float = 20.0
     """Mean steps the agent keeps the same one of equally good causes before drawing another
     at random; see `deliberation.py`."""
-    reaction: bool = False
-    """Whether reactive action selection runs. The paper runs both; off by default as in the
-    January 2012 release (see `reaction.py` for what it measures)."""
+    reaction: bool = True
+    """Whether reactive action selection runs (the paper runs both; `arbiter.py` says which acts)."""
+    reaction_rate: float = 0.02
+    """Step of the feature values' Sarsa(lambda), normalised by the active features."""
+    reaction_trace: float = 0.9
+    """Trace decay (lambda) of the feature values: how far back a reward's credit reaches."""
+    arbiter_block: int = 1000
+    """Steps of each turn of deliberation or reaction (`arbiter.py`)."""
     # --- exploration ---------------------------------------------------------------------------
     explore_probability: float = 0.0
     """Chance per step of one random action at full strength instead of deliberation (2012: 0.1;
@@ -132,8 +133,8 @@ class AgentParams:
             "explore_probability": self.explore_probability,
             "observe_probability": self.observe_probability,
             "restless_probability": self.restless_probability,
-            "value_rate": self.value_rate,
-            "value_trace": self.value_trace,
+            "reaction_rate": self.reaction_rate,
+            "reaction_trace": self.reaction_trace,
         }
         for name, value in unit.items():
             if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
@@ -144,7 +145,6 @@ class AgentParams:
             "salience_noise",
             "novelty_bonus",
             "tie_tolerance",
-            "prior_weight",
             "scalar_spread",
         ):
             value = getattr(self, name)
@@ -166,6 +166,7 @@ class AgentParams:
             ("known_count", 1),
             ("planning_budget", 16),
             ("scalar_bins", 0),
+            ("arbiter_block", 1),
         ):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):

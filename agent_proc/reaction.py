@@ -1,60 +1,110 @@
-"""Reactive action selection: soft actions from every situation the present resembles.
+"""Reactive action selection: the value of each cause, read straight off the sensed features.
 
 The paper: "the entire feature activity vector is used to seed predictions from the model and
-actions are executed with a magnitude proportional to the quality of match with each
-transition". The sensed state is matched by angle similarity against every known situation;
-each situation it resembles votes for its best action (by the planner's values) with weight
-similarity x log(count + 1), so well-known, well-matched situations weigh most; an action's
-magnitude is its share of the votes (1 only when every resembling situation agrees). Votes for
-"no action" push nothing. It is summed with the deliberate action by the bounded sum.
+actions are executed with a magnitude proportional to the quality of match". Here the sensed
+features (the sensors, with graded ones binned by the discretiser) each carry a value per cause,
+and the value of a cause in the present is the sum over the active features,
 
-Off by default (`AgentParams.reaction`), as in the January 2012 release: its soft actions add
-to the lattice worlds' steps and move the agent off a rewarded cell. `becca bench agent`
-measures what it contributes.
+    Q(phi, c) = w_0c + sum_f phi_f w_fc,
+
+learned by Sarsa(lambda) with replacing traces and steps normalised by |phi|^2. A state never met
+before is valued by what its features earned elsewhere: this is where experience carries over
+between similar states, which the situations (`situations.py`), one table row per sensed state,
+cannot do. Acrobot is the case in point: its tip rises when the torque follows one joint's turn,
+a rule over one velocity feature, while its 6 readings make a new situation on most steps.
+
+Reaction chooses the cause of highest value (ties at random), at full strength; whether it or
+deliberation acts is the arbiter's call (`arbiter.py`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .mathops import angle_similarity
+from .mathops import widen
+from .params import AgentParams
 
 __all__ = ["Reaction"]
 
 
 class Reaction:
-    """Soft, immediate actions from the situations that resemble the present."""
+    """A linear value of every cause over the sensed features, and its choice."""
 
-    def __init__(self, n_actions: int) -> None:
-        """For `n_actions` action channels (cause `n_actions` is no action)."""
-        self.n_actions = n_actions
+    def __init__(self, n_sensed: int, n_causes: int, params: AgentParams) -> None:
+        """Starts with every value at 0, for a sensed code of `n_sensed` entries."""
+        self.n_causes = n_causes
+        self.rate = params.reaction_rate
+        self.decay = params.discount * params.reaction_trace
+        """Per step, the fading of the eligibility of past features (gamma * lambda)."""
+        self.discount = params.discount
+        size = n_sensed + 1
+        self.weights = np.zeros((size, n_causes))
+        """Row 0: the constant feature; row 1 + i: sensed feature i."""
+        self.trace = np.zeros((size, n_causes))
+        self._phi = np.zeros(size)
+        self._phi[0] = 1.0
+        self._prev = np.zeros(size)
+        self._prev_cause = -1
 
-    def react(
-        self,
-        state: np.ndarray,
-        prototypes: np.ndarray,
-        norms: np.ndarray,
-        q: np.ndarray,
-        visits: np.ndarray,
-    ) -> np.ndarray:
-        """Reactive magnitudes in [0, 1] for the sensed `state`.
+    def widen(self, n_sensed: int) -> None:
+        """The sensed code grew to `n_sensed` entries; the new features start at 0."""
+        size = n_sensed + 1
+        for name in ("weights", "trace", "_phi", "_prev"):
+            setattr(self, name, widen(getattr(self, name), size))
+
+    def predict(self, sensed: np.ndarray) -> np.ndarray:
+        """The value of every cause for the sensed code (kept for `learn`)."""
+        phi = self._phi
+        phi[1 : 1 + sensed.size] = sensed
+        phi[1 + sensed.size :] = 0.0
+        return phi @ self.weights
+
+    def choose(self, q: np.ndarray, rng: np.random.Generator) -> int:
+        """The cause of highest value in `q`, ties drawn at random."""
+        best = np.flatnonzero(q >= q.max())
+        return int(best[rng.integers(best.size)]) if best.size > 1 else int(best[0])
+
+    def learn(self, reward: float, q: np.ndarray, cause: int) -> None:
+        """The Sarsa(lambda) step of the transition that ended now; then traces the new pair.
 
         Args:
-            state: The sensed state.
-            prototypes: The known situations' states (one row each).
-            norms: Their norms.
-            q: The planner's values of every situation's causes.
-            visits: Steps spent in each situation.
+            reward: The reward that came with the present state.
+            q: `predict`'s values for the present state.
+            cause: The cause taken now (outside 0..n_causes-1: none to learn from).
         """
-        out = np.zeros(self.n_actions)
-        if prototypes.shape[0] == 0:
-            return out
-        norm = float(np.sqrt(state @ state))
-        similarity = angle_similarity(prototypes @ state, norms * norm)
-        weight = np.maximum(similarity, 0.0) * np.log1p(visits)
-        best = q.argmax(axis=1)
-        acts = best < self.n_actions
-        total = float(weight.sum())
-        if total > 0.0 and acts.any():
-            out += np.bincount(best[acts], weights=weight[acts], minlength=self.n_actions) / total
-        return np.minimum(out, 1.0, out=out)
+        learnable = 0 <= cause < self.n_causes
+        if self._prev_cause >= 0:
+            target = reward + self.discount * float(q.max())
+            delta = target - float(self._prev @ self.weights[:, self._prev_cause])
+            self.weights += (self.rate * delta) * self.trace
+        if not learnable or q[cause] < q.max():  # off the greedy path: earlier credit stops here
+            self.trace[:] = 0.0
+        else:
+            self.trace *= self.decay
+        if not learnable:
+            self._prev_cause = -1
+            return
+        phi = self._phi
+        active = phi > 0.0
+        self.trace[active] = 0.0
+        self.trace[active, cause] = phi[active] / float(phi @ phi)
+        self._prev[:] = phi
+        self._prev_cause = cause
+
+    def state(self) -> dict[str, object]:
+        """Arrays that restore this learner exactly."""
+        return {
+            "weights": self.weights,
+            "trace": self.trace,
+            "prev": self._prev,
+            "prev_cause": self._prev_cause,
+        }
+
+    def load_state(self, state: dict[str, object]) -> None:
+        """Restores what `state()` returned."""
+        self.weights = np.array(state["weights"], dtype=np.float64)
+        self.trace = np.array(state["trace"], dtype=np.float64)
+        self._prev = np.array(state["prev"], dtype=np.float64)
+        self._prev_cause = int(state["prev_cause"])  # type: ignore[call-overload]
+        self._phi = np.zeros(self.weights.shape[0])
+        self._phi[0] = 1.0

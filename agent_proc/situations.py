@@ -2,8 +2,9 @@
 
 The paper matches "the current state (either the working memory or the feature activity in its
 entirety)" against the model. Here the current state is the sensed part of the feature activity
-(the sensors and basic features, the paper's level-0 features) and it is matched by the same
-rule the feature creator uses for features: a state within `context_match` angle similarity of
+(the sensors and basic features, the paper's level-0 features, with every graded sensor that
+angle would blur replaced by its bins, `discretiser.py`) and it is matched by the same rule the
+feature creator uses for features: a state within `context_match` angle similarity of
 a known situation *is* that situation; a state farther from all of them becomes a new one. The
 situations tile only the part of the sensor space the agent visits: one-hot worlds get exactly
 their cells, camera worlds a few dozen views.

@@ -180,7 +180,7 @@ def test_inspect_checkpoint_reports_sizes(tmp_path):
 def test_feature_creator_builds_a_hierarchy_from_correlated_sensors():
     # two sensor pairs that always fire together, alternating: groups, then features (the
     # agent does not act, so no action channel joins the sensors' groups)
-    agent = Agent(4, 2, seed=0, deliberation=False)
+    agent = Agent(4, 2, seed=0, deliberation=False, reaction=False)
     patterns = np.array([[1.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 1.0]])
     for k in range(6000):
         agent.step(patterns[k % 2], 0.0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from agent_proc.agents import make_agent
+from agent_proc.arbiter import Controller
 from world_procs.inprocess import Step, rollout
 from world_procs.registry import make
 
@@ -68,3 +69,51 @@ def test_mountaincar_the_restless_agent_reaches_the_flag_and_learns_to_swing():
     assert score > _best_trivial("gym:MountainCar-v0", 30_000) + 0.002
     calm, calm_events = _run("gym:MountainCar-v0", "becca", 30_000, 1, restless_probability=0.0)
     assert calm_events["flags"] == 0 and score > calm + 0.002  # without restlessness: no flag
+
+
+def _bandit(steps: int, seed: int, **params) -> float:
+    """Mean reward of the last quarter where one number, 0.2 or 0.8 (give or take 0.05), says
+    which of two actions pays: the two readings have one direction, so only magnitude parts them."""
+    rng = np.random.default_rng(seed)
+    agent = make_agent_for(1, 2, seed, **params)
+    rewards = np.zeros(steps)
+    x, reward = 0.2, 0.0
+    for k in range(steps):
+        action = agent.step(np.array([x]), reward)
+        right = 0 if x < 0.5 else 1
+        reward = 1.0 if action[right] == 1.0 and action[1 - right] == 0.0 else 0.0
+        rewards[k] = reward
+        x = (0.2 if rng.random() < 0.5 else 0.8) + rng.uniform(-0.05, 0.05)
+    return float(rewards[-steps // 4 :].mean())
+
+
+def make_agent_for(n_sensors: int, n_actions: int, seed: int, **params):
+    from agent_proc import Agent
+
+    return Agent(n_sensors, n_actions, seed=seed, **params)
+
+
+def test_only_a_created_feature_tells_apart_two_states_that_need_different_actions():
+    for seed in (0, 1):
+        assert _bandit(3000, seed) > 0.9  # binned: two situations, each with its own action
+        assert _bandit(3000, seed, scalar_bins=0) < 0.65  # by angle alone: one situation
+
+
+def test_a_raw_continuous_position_is_binned_and_learned():
+    floor = _best_trivial("grid1d_cont", 10_000)
+    score, events = _run("grid1d_cont", "becca", 10_000)
+    assert score > floor + 0.5 and events["rewarded_cell"] > 10 * events["punished_cell"]
+    blind, _ = _run("grid1d_cont", "becca", 10_000, scalar_bins=0)
+    assert blind < floor + 0.1  # the raw number is one situation: nothing to plan over
+
+
+def test_acrobot_reaction_takes_over_where_situations_never_repeat():
+    with make("gym:Acrobot-v1") as task:
+        agent = make_agent("becca", task.interface(), seed=1)
+        rewards = rollout(task, 20_000, 1, agent=agent)
+    assert agent.arbiter.contest >= 0 and agent.arbiter.acting is Controller.REACTION
+    deliberate, _ = _run("gym:Acrobot-v1", "becca", 20_000, seed=1, reaction=False)
+    score = float(rewards[-5000:].mean())
+    assert (
+        score > deliberate + 0.003 and score > _run("gym:Acrobot-v1", "random", 20_000)[0] + 0.003
+    )
