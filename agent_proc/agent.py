@@ -139,6 +139,8 @@ class Agent:
         """[sensors, previous action, current created-feature activity]: the feature activity."""
         self._situation = NO_SITUATION
         """The situation the pending transition started in."""
+        self._new_situation = False
+        """Whether the latest sensed state made a new situation (for the arbiter)."""
         self._cause = self.no_action
         """The cause of the pending transition."""
         self._value = 0.0
@@ -189,7 +191,7 @@ class Agent:
         q_react = self.reaction.predict(sensed) if react else q
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
-        acting = self.arbiter.step(r, self.exploration.dissatisfaction)
+        acting = self.arbiter.step(r, self.exploration.dissatisfaction, self._new_situation)
         if acting is Controller.REACTION:
             self.exploration.watch(r)
             mode, cause = Mode.DELIBERATE, self.reaction.choose(q_react, self.rng)
@@ -222,6 +224,7 @@ class Agent:
         if self.situations.full:
             self._forget_situations()
         situation, new = self.situations.match(sensors)
+        self._new_situation = new
         if new:
             self.model.add_situation()
             self.planner.add_situation(situation)

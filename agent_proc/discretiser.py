@@ -13,6 +13,11 @@ over its bins in place of its raw value, and the situations tile its range.
 Measured (5,000 steps, seed 0, root mean square difference from the prototype per graded
 channel): image1d 0.000, handeye 0.003-0.005, visual_search 0.004-0.011 (views within a
 situation are within its angle), against grid1d_cont 0.29 and grid2d_cont 0.21 (raw positions).
+Over 30,000 steps a few camera channels do pass (handeye 3 of its 50 center-surround channels,
+visual_search 4), and both score as without them (seed 0: +0.8785 and +0.9817; the issue-14
+table has +0.878 and +0.984 over seeds 0-4). Without the discretiser grid1d_cont scores -0.013
+and grid2d_cont +0.127; with 16 bins +0.82 and +0.82 (seeds 0-1; 12 bins +0.68 and +0.83, 24
+bins +0.88 and +0.81).
 
 The sensed code keeps one layout for the agent's life: the sensors first (a binned channel reads
 0 there), then the bins of each binned channel in the order they were binned. The code only

@@ -7,7 +7,10 @@ and the value of a cause in the present is the sum over the active features,
 
     Q(phi, c) = w_0c + sum_f phi_f w_fc,
 
-learned by Sarsa(lambda) with replacing traces and steps normalised by |phi|^2. A state never met
+learned by Watkins's Q(lambda): off-policy, so it learns the greedy values from every step
+whoever acts, with replacing traces cut where the step left the greedy path, and steps
+normalised by |phi|^2. (Sarsa(lambda) learned less inside the arbiter's contest: Acrobot seed 0
+-0.0067 against -0.0027.) A state never met
 before is valued by what its features earned elsewhere: this is where experience carries over
 between similar states, which the situations (`situations.py`), one table row per sensed state,
 cannot do. Acrobot is the case in point: its tip rises when the torque follows one joint's turn,
@@ -65,7 +68,7 @@ class Reaction:
         return int(best[rng.integers(best.size)]) if best.size > 1 else int(best[0])
 
     def learn(self, reward: float, q: np.ndarray, cause: int) -> None:
-        """The Sarsa(lambda) step of the transition that ended now; then traces the new pair.
+        """The Q(lambda) step of the transition that ended now; then traces the new pair.
 
         Args:
             reward: The reward that came with the present state.

@@ -110,10 +110,11 @@ def test_a_raw_continuous_position_is_binned_and_learned():
 def test_acrobot_reaction_takes_over_where_situations_never_repeat():
     with make("gym:Acrobot-v1") as task:
         agent = make_agent("becca", task.interface(), seed=1)
-        rewards = rollout(task, 20_000, 1, agent=agent)
-    assert agent.arbiter.contest >= 0 and agent.arbiter.acting is Controller.REACTION
-    deliberate, _ = _run("gym:Acrobot-v1", "becca", 20_000, seed=1, reaction=False)
-    score = float(rewards[-5000:].mean())
-    assert (
-        score > deliberate + 0.003 and score > _run("gym:Acrobot-v1", "random", 20_000)[0] + 0.003
-    )
+        rewards = rollout(task, 30_000, 1, agent=agent)
+    arbiter = agent.arbiter
+    assert arbiter.contest >= 0 and arbiter.acting is Controller.REACTION
+    # deliberation's own blocks in the same run, the latest weighing most, against reaction's
+    deliberate, react = arbiter.record
+    assert react > deliberate + 0.003
+    score = float(rewards[-7500:].mean())
+    assert score > _run("gym:Acrobot-v1", "random", 30_000)[0] + 0.003
