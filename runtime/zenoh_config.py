@@ -4,6 +4,8 @@ Layered like zenoh's own examples: an optional JSON5 file, then the flags, then 
 overrides. With no file and no endpoints it is the embedded default: peer mode, listening on
 loopback only. When endpoints are given, multicast scouting is off (it costs ~0.5 s per session
 and is often unavailable on real networks); gossip over the given endpoints finds the other peers.
+Every link gets the largest send queue Zenoh allows (`TX_QUEUE_BATCHES`), before the overrides:
+the readers' window (`runtime.gate`) is sized to fit in it.
 """
 
 from __future__ import annotations
@@ -16,12 +18,28 @@ from typing import Literal
 
 import zenoh
 
-__all__ = ["ZenohSettings", "build_config", "free_port", "read_passwords", "LOOPBACK_ANY"]
+__all__ = [
+    "ZenohSettings",
+    "build_config",
+    "free_port",
+    "read_passwords",
+    "LOOPBACK_ANY",
+    "TX_QUEUE_BATCHES",
+    "TX_QUEUE_BYTES",
+]
 
 LOOPBACK_ANY = "tcp/127.0.0.1:0"
 """Listen on loopback, on a port the OS picks."""
 CONNECT_RETRY_MS = 50
 """First retry of a failed connect: peers start in parallel, so the first try may be early."""
+TX_QUEUE_BATCHES = 16
+"""Batches in a link's send queue for the data priority: Zenoh's most (default 2). Batches are
+allocated as they are needed, so a link that keeps up holds one or two."""
+BATCH_BYTES = 65535
+"""Zenoh's batch size (its default and most)."""
+TX_QUEUE_BYTES = TX_QUEUE_BATCHES * BATCH_BYTES
+"""What a link's send queue holds before a put has to wait for it to drain (measured: a 750 KB
+message from a handler on one Zenoh thread went through, a 900 KB one stalled)."""
 
 
 @dataclass
@@ -125,6 +143,7 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
         conf.insert_json5("scouting/multicast/enabled", json.dumps(multicast))
     if settings.user is not None:
         conf.insert_json5("transport/auth/usrpwd", _usrpwd(settings))
+    conf.insert_json5("transport/link/tx/queue/size/data", str(TX_QUEUE_BATCHES))
     for item in settings.cfg:
         key, sep, value = item.partition(":")
         if not sep or not key:
