@@ -5,6 +5,12 @@ a slow reader slows the writer instead of losing steps), decodes and validates e
 message (a bad one is logged, counted by reason and dropped; the process keeps running),
 serialises handlers under one lock, announces the process with a liveliness token once it is
 ready, publishes its stats once a second and at exit, and stops cleanly on SIGINT/SIGTERM.
+
+Every message but the stats goes through the node's send gate (`runtime.gate`): it goes out at
+once when every process the run expects is on the bus and the readers keep up, else the main
+thread (`run_forever`) sends it when they do, so no handler ever waits on a put. A process with
+a state folder keeps its last message of each stream there (`runtime.lastsent`), and the one
+that replaces it sends them again before anything of its own.
 """
 
 from __future__ import annotations
@@ -32,8 +38,10 @@ from schemas.layout import Layout, layout_for
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
 from .affinity import pin_to
+from .gate import SendGate, window_steps
+from .lastsent import LastSent
 from .threadstate import keep_thread_state
-from .timing import Timings, cpu_and_wakeups
+from .timing import Timings, cpu_and_wakeups, zenoh_threads
 from .zenoh_config import ZenohSettings, build_config
 
 __all__ = ["Node", "NodeConfig", "Publisher", "configure_logging"]
@@ -94,6 +102,14 @@ class NodeConfig:
     nice: int = 0
     """Lower this process's scheduling priority by this much (Unix nice, 0 to 19): a process
     off the step's path (the recorder) then runs in the loop's idle time, not before it."""
+    expect: tuple[str, ...] = ()
+    """The run's processes (its launcher gives every process the list): this one sends nothing
+    but its stats while any of them is off the bus, so a process that comes back, or a new
+    one, never sends a message a subscriber of the run has not matched yet (`runtime.gate`)."""
+    readers: tuple[str, ...] = ()
+    """The run's processes that take every message at their own pace (a recorder, a viewer),
+    given to the process that leads the loop (the lockstep world): it keeps within a window
+    of steps of the slowest one's reports, so no send queue between them ever fills."""
 
 
 class Publisher:
@@ -103,11 +119,15 @@ class Publisher:
     instead of losing steps; `reliable=False` drops under load instead.
     """
 
-    def __init__(self, node: Node, key: str, *, reliable: bool = True) -> None:
+    def __init__(self, node: Node, key: str, *, reliable: bool = True, gated: bool = True) -> None:
         cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
         self.key = key
         self._node = node
         self._pub = node.session.declare_publisher(key, congestion_control=cc)
+        self._gate = node.gate if gated else None
+        self._keep = node.last_sent if gated else None
+        self._step = 0
+        """The step of the last message sent (a re-send is of that step)."""
         self.seq = 0
         self._layouts: dict[type[Message], tuple[Interface | None, Layout | None]] = {}
         """Message type → the interface its layout was built for, and the layout (None: none)."""
@@ -139,9 +159,14 @@ class Publisher:
                 **body,
             )
             data = encode(msg)
-        self.seq = seq + 1
+        self.seq, self._step = seq + 1, step
         t1 = time.perf_counter_ns()
-        self._pub.put(data)
+        if self._keep is not None:
+            self._keep.keep(self.key, data)
+        if self._gate is None:
+            self._pub.put(data)
+        else:
+            self._gate.send(self._pub.put, data, step)
         self._put_time.add(time.perf_counter_ns() - t1)
         self._encode_time.add(t1 - t0)
         return data
@@ -151,8 +176,11 @@ class Publisher:
         return bool(self._pub.matching_status.matching)
 
     def put_raw(self, data: bytes) -> None:
-        """Publishes already-encoded bytes (a cached message sent again)."""
-        self._pub.put(data)
+        """Publishes already-encoded bytes: the last message sent, sent again."""
+        if self._gate is None:
+            self._pub.put(data)
+        else:
+            self._gate.send(self._pub.put, data, self._step)
 
 
 class Node:
@@ -180,6 +208,9 @@ class Node:
         self._steps_at_last_stats = (self._t0, 0)
         self._next_stats = 0.0
         self.session: zenoh.Session = None  # type: ignore[assignment]
+        self.gate: SendGate = None  # type: ignore[assignment]
+        self.last_sent: LastSent | None = None
+        """Each stream's last message, in the state folder (a process with one)."""
         self._stats_out: Publisher | None = None
 
     def __enter__(self) -> Node:
@@ -192,7 +223,12 @@ class Node:
         if self.cfg.nice:
             os.nice(self.cfg.nice)
         self.session = zenoh.open(build_config(self.cfg.zenoh))
-        self._stats_out = self.publisher(self.keys.stats(self.name))
+        self.gate = SendGate(self.session, self.keys, self.name, self.cfg.expect, self.log)
+        if self.cfg.readers and self.iface is not None:
+            self.gate.lead(window_steps(self.iface))
+        if self.cfg.state_dir is not None:
+            self._resend_predecessors()
+        self._stats_out = self.publisher(self.keys.stats(self.name), gated=False)
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -202,9 +238,25 @@ class Node:
         self.log.info("received %s, stopping", signal.Signals(signum).name)
         self.stopping.set()
 
-    def publisher(self, key: str, *, reliable: bool = True) -> Publisher:
-        """A `Publisher` on `key`; a reliable one blocks rather than drops under load."""
-        return Publisher(self, key, reliable=reliable)
+    def publisher(self, key: str, *, reliable: bool = True, gated: bool = True) -> Publisher:
+        """A `Publisher` on `key`; a reliable one blocks rather than drops under load.
+
+        Its messages go through the send gate unless `gated` is False (the node's own stats).
+        """
+        return Publisher(self, key, reliable=reliable, gated=gated)
+
+    def _resend_predecessors(self) -> None:
+        """Holds the last messages the process this one replaces kept, to go out before ours."""
+        assert self.cfg.state_dir is not None
+        self.last_sent = LastSent(self.cfg.state_dir / "last")
+        if not self.cfg.restarted:
+            return
+        kept = self.last_sent.load()
+        block = zenoh.CongestionControl.BLOCK
+        for key, data in kept.items():
+            self.gate.hold(lambda d, k=key: self.session.put(k, d, congestion_control=block), data)
+        if kept:
+            self.log.info("sending again the last message of %s", ", ".join(sorted(kept)))
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
         """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
@@ -330,6 +382,7 @@ class Node:
     def announce(self) -> None:
         """Declares the liveliness token: call once every subscriber and publisher exists."""
         self._token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+        self.gate.ready()
         self._at_ready = cpu_and_wakeups()
         self.log.info("ready on %s (pid %d)", self.keys.alive(self.name), os.getpid())
 
@@ -353,6 +406,7 @@ class Node:
             "uptime_s": round(now - self._t0, 3),
             "cpus": sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
             "nice": os.nice(0) if hasattr(os, "nice") else None,
+            "zenoh_threads": zenoh_threads(),
         }
         if self.extra_stats is not None:
             values.update(self.extra_stats())
@@ -365,12 +419,26 @@ class Node:
             values = self.stats() | {"final": final}
             if final:  # what `becca bench loop` reads of where the run's time went
                 values["timing"] = self.timings.summary() | self._since_ready()
-            self._stats_out.send(Stats, max(self.last_step, 0), values=values)
+            step = max(self.last_step, 0)
+        # outside the lock: a put that waits for the send queue must not hold up the handlers
+        self._stats_out.send(Stats, step, values=values)
 
     def run_forever(self, tick: Callable[[], None] | None = None, period_s: float = 0.05) -> int:
-        """Waits for stop, calling `tick` (under the lock) every `period_s`; returns an exit code."""
-        while not self.stopping.wait(period_s):
+        """Waits for stop, calling `tick` (under the lock) every `period_s`; returns an exit code.
+
+        Meanwhile it sends the messages the send gate held, as soon as they may go (outside
+        the lock: such a put may wait for the send queue, and the handlers must not).
+        """
+        next_tick = time.monotonic() + period_s
+        while not self.stopping.is_set():
+            self.gate.wake.wait(max(0.0, next_tick - time.monotonic()))
+            self.gate.wake.clear()
+            if self.gate.held:
+                self.gate.flush()
             now = time.monotonic()
+            if now < next_tick or self.stopping.is_set():
+                continue
+            next_tick = now + period_s
             if tick is not None:
                 with self.lock:
                     try:
@@ -387,6 +455,9 @@ class Node:
         if self.session is None or self.session.is_closed():
             return
         self.stopping.set()
+        held = self.gate.drop_held()
+        if held:
+            self.log.warning("stopping with %d messages never sent (the gate stayed shut)", held)
         try:
             self.publish_stats(final=True)
         except Exception as e:  # the session may already be going down
@@ -395,6 +466,9 @@ class Node:
             self._token.undeclare()
         for sub in self._subs:
             sub.undeclare()
+        self.gate.close()
+        if self.last_sent is not None:
+            self.last_sent.close()
         self.session.close()
         self.log.info(
             "stopped (rejected %d messages: %s)", sum(self.rejected.values()), dict(self.rejected)

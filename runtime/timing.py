@@ -11,6 +11,7 @@ between processes of one host (one clock).
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -86,3 +87,26 @@ def cpu_and_wakeups() -> dict[str, float | int]:
                     involuntary += int(line.split()[1])
         out |= {"wakeups": voluntary, "preempted": involuntary}
     return out
+
+
+ZENOH_THREAD = re.compile(r"^(app|acc|tx|rx|net)-\d+$")
+"""The names Zenoh gives its threads: its pool's, then a number (a pool's blocking threads too)."""
+
+
+def zenoh_threads() -> dict[str, int] | None:
+    """Zenoh's threads in this process, counted by pool (from /proc; None elsewhere).
+
+    With every pool handed over to one (`launch.placement`) only `app` threads exist.
+    """
+    tasks = Path("/proc/self/task")
+    if not tasks.is_dir():
+        return None
+    pools: dict[str, int] = {}
+    for comm in tasks.glob("*/comm"):
+        try:
+            m = ZENOH_THREAD.match(comm.read_text().strip())
+        except OSError:  # a thread that ended while we looked
+            continue
+        if m:
+            pools[m[1]] = pools.get(m[1], 0) + 1
+    return pools

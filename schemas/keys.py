@@ -97,6 +97,15 @@ class RunKeys:
         """Selector of every liveliness token of the run."""
         return f"{self.prefix}/@alive/*"
 
+    def progress(self, reader: str) -> str:
+        """A reader's reports of the newest step it has taken in (for the loop's window)."""
+        return f"{self.prefix}/@progress/{validate_name('process', reader)}"
+
+    @property
+    def all_progress(self) -> str:
+        """Selector of every reader's progress reports (not under `**`: `@` chunks are verbatim)."""
+        return f"{self.prefix}/@progress/*"
+
     @property
     def checkpoint(self) -> str:
         """Queryable: the agent's current checkpoint."""

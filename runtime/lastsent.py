@@ -1,0 +1,71 @@
+"""A process's last message on each stream, kept in its state folder for the one that replaces it.
+
+A put goes out on each subscriber's link separately, so a process killed just after one can
+leave it with some subscribers and not others: preprocessing has the agent's action and the
+run goes on, while the recorder never gets it. A process with a state folder (its launcher
+gives one to every process with a restart policy) therefore writes each message there before
+it sends it, one file per stream, and the process that replaces it sends those bytes again
+before anything of its own. Every receiver takes them as what they are, a re-send: the same
+sender, sequence number and step.
+
+A file holds one record: a header (key length, data length, CRC-32 of key and data), the key,
+the data. It is overwritten in place, without fsync: a SIGKILL leaves the page cache to the
+next process (a power cut loses the run anyway), and a record torn by the kill fails its CRC
+and is skipped, which loses nothing: it was written before its message was sent.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from pathlib import Path
+
+__all__ = ["LastSent"]
+
+_HEAD = struct.Struct("<HII")
+"""Key length, data length, CRC-32 of key + data."""
+
+
+class LastSent:
+    """The last message of each stream of one process, in `folder` (one file per stream)."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        folder.mkdir(parents=True, exist_ok=True)
+        self._fds: dict[str, int] = {}
+
+    def keep(self, key: str, data: bytes) -> None:
+        """Writes `data`, the next message on `key`, over that stream's last one."""
+        fd = self._fds.get(key)
+        if fd is None:
+            name = key.rsplit("/", 1)[-1]
+            fd = self._fds[key] = os.open(self.folder / name, os.O_RDWR | os.O_CREAT, 0o600)
+        raw = key.encode()
+        os.pwrite(
+            fd, _HEAD.pack(len(raw), len(data), zlib.crc32(data, zlib.crc32(raw))) + raw + data, 0
+        )
+
+    def load(self) -> dict[str, bytes]:
+        """Key → the last message a previous process kept for it (torn records left out)."""
+        out = {}
+        for path in sorted(self.folder.iterdir()):
+            blob = path.read_bytes()
+            if len(blob) < _HEAD.size:
+                continue
+            n_key, n_data, crc = _HEAD.unpack_from(blob)
+            raw = blob[_HEAD.size : _HEAD.size + n_key]
+            data = blob[_HEAD.size + n_key : _HEAD.size + n_key + n_data]
+            if (
+                len(raw) == n_key
+                and len(data) == n_data
+                and zlib.crc32(data, zlib.crc32(raw)) == crc
+            ):
+                out[raw.decode()] = data
+        return out
+
+    def close(self) -> None:
+        """Closes the files (idempotent)."""
+        for fd in self._fds.values():
+            os.close(fd)
+        self._fds.clear()
