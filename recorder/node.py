@@ -4,7 +4,9 @@ It subscribes to `becca/<run>/**` and to the run's liveliness tokens. Zenoh's re
 only stamps each sample with its receive time and appends the raw bytes to a queue; a writer
 thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up per period, not per
 message), so a slow disk never makes the recorder miss a sample (reliable publishers block
-instead of dropping).
+instead of dropping). After each round it reports the newest lockstep step it has written
+(`runtime.gate.ProgressReport`): the world keeps the loop within a window of steps of it, so
+neither a send queue nor this queue grows without bound when the recorder falls behind.
 
 What is written: one channel per key (and message type), `message_encoding` msgpack, a JSON
 Schema per message type, `log_time` = receive time, `publish_time` = the sender's `stamp_ns`,
@@ -22,7 +24,9 @@ attaches it, and finishes the file with its summary; SIGINT/SIGTERM finish the f
 A recorder restarted mid-run (`--restarted`, from its launcher) keeps what its previous self wrote
 and writes FILE_r1.mcap (the first free FILE_rN.mcap) beside it. When another process comes back
 on the bus after it left (a restart), its sequence numbers start again from 0: its streams are
-then checked afresh, so the new process's messages are recorded, not dropped as re-sends.
+then checked afresh, so the new process's messages are recorded, not dropped as re-sends; the
+last messages of the process it replaced, which it sends again first (`runtime.lastsent`), are
+recorded only if they were missed.
 """
 
 from __future__ import annotations
@@ -43,8 +47,10 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.gate import ProgressReport
 from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
+from schemas.keys import LOCKSTEP
 
 from .envelope import Envelope, peek
 from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, SequenceTracker
@@ -149,6 +155,9 @@ class Recorder:
         self._gaps_written = 0
         self._ckpt_thread: threading.Thread | None = None
         self._subs: list[Any] = []
+        self.progress = ProgressReport(node.session, node.keys, node.name)
+        """How far the writer has got, for the loop's window (`runtime.gate`)."""
+        self._lockstep = frozenset(f"{node.keys.prefix}/{s}" for s in LOCKSTEP)
         meta = {
             "run": self.keys.run,
             "task": cfg.task,
@@ -229,6 +238,7 @@ class Recorder:
                     self._handle(*item)
                 except Exception as e:  # a bad sample must not stop the recording
                     self.node.fail(f"recorder could not write a sample on {item[0]}: {e!r}")
+            self.progress.flush()
             n_files = len(writer.files)
             writer.tick()
             if len(writer.files) != n_files:
@@ -267,6 +277,8 @@ class Recorder:
         if verdict == "repeat" and not self.cfg.keep_repeats:
             return
         self.writer.write(key, data, log_time, env)
+        if key in self._lockstep:
+            self.progress.took(env.step)
         if key == self.keys.control:
             self._on_control(env)
         self.node.last_step = max(self.node.last_step, env.step)

@@ -1,7 +1,8 @@
 """Live Rerun process: the same views as `becca replay --rrd`, streamed during a run.
 
 It subscribes to `becca/<run>/**` and the liveliness tokens like the recorder (Zenoh's thread
-only queues the bytes, a worker thread logs them) and sends them to a Rerun viewer: a spawned
+only queues the bytes, a worker thread logs them, and reports how far it has got to the world,
+which keeps the loop within a window of steps of it) and sends them to a Rerun viewer: a spawned
 one (the default), the web viewer served from this machine (`--serve`: loopback unless
 `--web-host` names another interface; its URL is logged), one at `--connect URL`, or a `.rrd`
 file (`--save`). Every recording carries our layout (`recorder.rerun_blueprint`), and Rerun's
@@ -23,6 +24,7 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.gate import ProgressReport
 from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
 
@@ -84,8 +86,9 @@ def main(argv: list[str] | None = None) -> int:
             rec.spawn()
         sink = RerunSink(rec, live=True, scene=task_scene(cfg.task))
         q: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        control = node.keys.control
+        control, obs = node.keys.control, node.keys.obs
         stop_at: list[float] = []
+        progress = ProgressReport(node.session, node.keys, node.name)
 
         def work() -> None:
             while (item := q.get()) is not _STOP:
@@ -94,10 +97,14 @@ def main(argv: list[str] | None = None) -> int:
                     sink.text("logs/liveliness", 0, t, f"{key}: {'up' if data else 'gone'}")
                     continue
                 sink.add(key, t, data)
-                if key == control:
+                if key == obs and (env := peek(data)) is not None:
+                    progress.took(env.step)
+                elif key == control:
                     env = peek(data)
                     if env and isinstance(env.body, dict) and env.body.get("kind") == "stop":
                         stop_at.append(time.monotonic())
+                if q.empty():
+                    progress.flush()  # the loop may be waiting for exactly this report
 
         worker = threading.Thread(target=work, name="rerun", daemon=True)
         worker.start()

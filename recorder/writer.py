@@ -109,7 +109,9 @@ class SequenceTracker:
     A stream's first message may have any sequence number (a recorder started late joins an
     ongoing run); it is noted as the stream's start, not as a gap. A re-send is the same bytes,
     so it carries its original stamp: a lower sequence number with a later stamp is a restarted
-    sender numbering from 0 again, even before its liveliness token reaches `forget`.
+    sender numbering from 0 again, even before its liveliness token reaches `forget`. After
+    `forget`, a message no newer than the last one recorded from the sender's previous process
+    (a restarted process first sends its predecessor's last messages again) is a re-send too.
     """
 
     last: dict[tuple[str, str], int] = field(default_factory=dict)
@@ -119,6 +121,8 @@ class SequenceTracker:
     gaps: list[Gap] = field(default_factory=list)
     missing: int = 0
     repeats: int = 0
+    before: dict[tuple[str, str], tuple[int, int]] = field(default_factory=dict)
+    """Each forgotten stream's last recorded (seq, stamp): its sender's previous process's."""
 
     def check(self, key: str, sender: str, seq: int, log_time_ns: int, stamp_ns: int = 0) -> str:
         """Returns "new", "repeat" (seq already seen) or "gap" (new, after missing ones).
@@ -132,6 +136,10 @@ class SequenceTracker:
         """
         stream = (sender, key)
         prev = self.last.get(stream)
+        old = self.before.get(stream) if prev is None else None
+        if old is not None and seq <= old[0] and 0 < stamp_ns <= old[1]:
+            self.repeats += 1
+            return "repeat"
         restarted = prev is not None and seq < prev and stamp_ns > self.stamps.get(stream, 0) > 0
         if prev is None or restarted:
             self.first[stream] = seq
@@ -153,6 +161,7 @@ class SequenceTracker:
     def forget(self, sender: str) -> None:
         """Checks `sender`'s streams afresh: a restarted process numbers its messages from 0."""
         for stream in [s for s in self.last if s[0] == sender]:
+            self.before[stream] = (self.last[stream], self.stamps.get(stream, 0))
             del self.last[stream], self.first[stream]
             self.stamps.pop(stream, None)
 
