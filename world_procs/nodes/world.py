@@ -49,7 +49,8 @@ class WorldConfig(NodeConfig):
     task: str = "grid1d"
     """Registered task whose world this process steps."""
     step_timeout_s: float = 10.0
-    """Longest wait for a command before the run is declared stalled."""
+    """Longest wait for a command, while every process of the run is on the bus, before the run
+    is declared stalled (a process that is off the bus is its launcher's to bring back)."""
     realtime: bool = False
     """Step at wall-clock rate: each observation goes out one control_timestep (simulated
     seconds per agent step) after the previous one (MuJoCo worlds); default: as fast as the
@@ -90,6 +91,9 @@ class WorldProcess:
         self.last_obs = b""
         self.last_sent = 0.0
         self.last_progress = 0.0
+        """When the current step's observation went out, or the wait for it last paused."""
+        self.published = 0.0
+        """When the current step's observation first went out."""
         self.done = False
         self.applied = 0
         """Commands this process applied (a restarted one re-sends faster until its first)."""
@@ -148,7 +152,7 @@ class WorldProcess:
     def _publish(self, obs: dict) -> None:
         assert self.step is not None
         self.last_obs = self.obs_out.send(Observation, self.step, arrays=obs)
-        self.last_sent = self.last_progress = time.monotonic()
+        self.last_sent = self.last_progress = self.published = time.monotonic()
 
     def on_control(self, msg: Control) -> None:
         """Starts once: later starts are re-sends."""
@@ -169,6 +173,7 @@ class WorldProcess:
             self.journal.append({"command": encode(msg)})
         obs = self.world.step(msg.arrays)
         self.applied += 1
+        self.rejoin_obs = None  # the step it was for is answered (its predecessor's copy went out)
         self.node.last_step = self.step
         self.step += 1
         if self.snapshots is not None and self.step % self.cfg.snapshot_every == 0:
@@ -202,6 +207,9 @@ class WorldProcess:
             self._publish(obs)
             return
         now = time.monotonic()
+        if not self.node.gate.open:  # a process is off the bus: its launcher brings it back
+            self.last_progress = now
+            return
         period = FIRST_STEP_RESEND_S if not self.applied else STALL_RESEND_S
         if now - self.last_progress > self.cfg.step_timeout_s:
             self.node.fail(
@@ -213,7 +221,7 @@ class WorldProcess:
                 self.node.log.warning(
                     "no command(%d) for %.0f s: re-sending obs(%d)",
                     self.step,
-                    now - self.last_progress,
+                    now - self.published,
                     self.step,
                 )
             self.obs_out.put_raw(self.last_obs)
