@@ -36,6 +36,18 @@ def test_forget_leaves_other_senders_alone():
     assert t.check(KEY, "agent", 5, 0) == "new"
 
 
+def test_a_restarted_senders_resend_of_its_predecessors_last_message_is_new_only_if_missed():
+    t = SequenceTracker()
+    assert [t.check(KEY, "agent", s, 0, 100 + s) for s in (0, 1, 2)] == ["new"] * 3
+    t.forget("agent")  # its token came back: a new process
+    assert t.check(KEY, "agent", 2, 0, 102) == "repeat"  # the predecessor's last, recorded
+    assert t.check(KEY, "agent", 0, 0, 900) == "new"  # the new process's first
+    t.forget("agent")
+    assert t.check(KEY, "agent", 1, 0, 901) == "new"  # a last message the recorder missed
+    assert t.check(KEY, "agent", 0, 0, 950) == "new"
+    assert t.repeats == 1 and not t.gaps
+
+
 def test_a_restarted_recorder_writes_beside_its_first_file(tmp_path):
     out = tmp_path / "run.mcap"
     assert restart_path(out) == out
