@@ -6,7 +6,8 @@ process takes (`runtime.node.NodeConfig`: `--run`, `--task`, `--seed`, the Zenoh
 then its own flags from the launch file. A process with a restart policy also gets a state
 folder of its own (`--state-dir`, in the system's temp folder, deleted with the run), and when
 the policy starts it again, `--restarted`: each process decides what to keep there and how to
-come back. Nothing here knows any process's own flags.
+come back. Nothing here knows any process's own flags. Where each runs, on how many Zenoh
+threads and which CPU, and what its send gate waits for, is `launch.placement`'s.
 """
 
 from __future__ import annotations
@@ -29,21 +30,15 @@ from typing import Any
 from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
+from .placement import place
 
-__all__ = ["Child", "Children", "exit_text", "ZENOH_RUNTIME", "ZENOH_RUNTIME_ONE_THREAD"]
+__all__ = ["Child", "Children", "exit_text"]
 
-ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worker_threads: 1), rx: (worker_threads: 1), net: (worker_threads: 1))"
-"""One Zenoh worker thread per pool in each child: fewer thread hand-offs per message (~10% more
-steps/s on 2 cores); a user's own ZENOH_RUNTIME wins."""
-ZENOH_RUNTIME_ONE_THREAD = "(app: (worker_threads: 1), acc: (handover: app), tx: (handover: app), rx: (handover: app), net: (handover: app))"
-"""Every Zenoh pool of a child on one thread: a message is read, handled and the answer written
-without waking another thread (about 5 wake-ups per lockstep step instead of 19). A put from a
-handler then cannot wait for the queue to drain (the thread that drains it is the one waiting):
-one larger than the send queue, or to a reader that lags, stalls 5 s and is lost. So it is an
-option (`becca run --one-zenoh-thread`), refused for tasks with large messages and with a
-recorder or viewer."""
 MAX_BACKOFF_S = 30.0
 """Longest wait before a restart, however many came before."""
+STABLE_S = 5.0
+"""A process that ran this long before it died is restarted after its first backoff again: the
+backoff doubles only for deaths in quick succession."""
 TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
 TERMINATE_WAIT_S = 3.0
@@ -65,6 +60,8 @@ class Child:
     """Copies the child's stderr into `tail` (and onto our stderr)."""
     restart_at: float | None = None
     """When its restart policy starts it again (monotonic time); None: not due for one."""
+    started: float = field(default_factory=time.monotonic)
+    """When it was spawned (monotonic time)."""
 
 
 def exit_text(code: int) -> str:
@@ -86,7 +83,7 @@ class Children:
         settings: The bus settings of each process.
         echo_logs: Forward the children's log lines to stderr.
         log: The launcher's logger (restarts are logged there).
-        zenoh_runtime: The children's ZENOH_RUNTIME unless the environment sets its own.
+        pin: Pin the loop's processes to one CPU leased for the run (`launch.placement`).
     """
 
     def __init__(
@@ -96,18 +93,22 @@ class Children:
         settings: Callable[[ProcessSpec], ZenohSettings],
         echo_logs: bool = True,
         log: logging.Logger = log,
-        zenoh_runtime: str = ZENOH_RUNTIME,
+        pin: bool = True,
     ) -> None:
         self.spec = spec
         self.local = local
         self.settings = settings
         self.echo_logs = echo_logs
         self.log = log
-        self.zenoh_runtime = zenoh_runtime
+        self.placement = place(spec, local, pin)
+        if self.placement.lease is not None:
+            log.info("the loop's processes run on CPU %d", self.placement.lease.cpu)
         self.all: list[Child] = []
         """The children, in the order of `local` (a restarted one replaces its predecessor)."""
         self.restarts: collections.Counter[str] = collections.Counter()
         """Restarts so far per process."""
+        self._quick: collections.Counter[str] = collections.Counter()
+        """Restarts per process since it last ran for STABLE_S: the backoff's exponent."""
         self._state_dir: Path | None = None
         self._echo_lock = threading.Lock()
 
@@ -119,10 +120,11 @@ class Children:
             self._state_dir = Path(tempfile.mkdtemp(prefix=f"becca-{self.spec.run}-"))
         return self._state_dir
 
-    def remove_state(self) -> None:
-        """Deletes the run's restart state once the launcher is done with its processes."""
+    def done(self) -> None:
+        """Deletes the run's restart state and gives its CPU back, once the processes are gone."""
         if self._state_dir is not None:
             shutil.rmtree(self._state_dir, ignore_errors=True)
+        self.placement.release()
 
     # --- spawning -----------------------------------------------------------------------------
 
@@ -138,7 +140,8 @@ class Children:
             run["state_dir"] = self.state_dir() / p.name
         if restart:
             run["restarted"] = True
-        flags = ProcessSpec(p.name, p.module, {**run, **p.args}).argv()  # the file's flags win
+        placed = self.placement.args.get(p.name, {})
+        flags = ProcessSpec(p.name, p.module, {**run, **placed, **p.args}).argv()  # the file's win
         return [
             sys.executable,
             "-m",
@@ -152,7 +155,7 @@ class Children:
     def start(self, p: ProcessSpec, restart: bool = False) -> Child:
         """Spawns process `p` (its stderr pumped into the child's `tail`)."""
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        env.setdefault("ZENOH_RUNTIME", self.zenoh_runtime)
+        env.setdefault("ZENOH_RUNTIME", self.placement.runtime[p.name])
         cmd = self.command(p, restart)
         self.log.debug("spawning %s: %s", p.name, " ".join(cmd))
         proc = subprocess.Popen(
@@ -195,7 +198,9 @@ class Children:
                 return c
             now = time.monotonic()
             if c.restart_at is None:
-                c.restart_at = now + min(p.backoff_s * 2**n, MAX_BACKOFF_S)
+                if now - c.started >= STABLE_S:
+                    self._quick[c.name] = 0
+                c.restart_at = now + min(p.backoff_s * 2 ** self._quick[c.name], MAX_BACKOFF_S)
                 if c.pump is not None:
                     c.pump.join(1.0)
                 tail = "\n".join(f"    {line}" for line in list(c.tail)[-4:])
@@ -212,9 +217,14 @@ class Children:
                 )
             elif now >= c.restart_at:
                 self.restarts[c.name] += 1
+                self._quick[c.name] += 1
                 self.all[i] = self.start(p, restart=True)
                 self.log.info("restarted %r as pid %d", c.name, self.all[i].proc.pid)
         return None
+
+    def restarting(self) -> bool:
+        """Whether a child is dead and waiting for its restart policy's backoff."""
+        return any(c.restart_at is not None and c.proc.poll() is not None for c in self.all)
 
     def death_report(self, c: Child, when: str, steps: dict[str, Any]) -> str:
         """Why child `c` died: its exit, its restarts, the run's last steps and its last lines."""

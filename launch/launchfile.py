@@ -51,8 +51,9 @@ NAME's processes:
                                    # process's keys; with [tls] it uses certs/router.pem and .key
 
 A process may also have a restart policy: `restart = "on-failure"` (or "always"; default
-"never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart). Its
-launcher (the supervisor, or the machine launcher of its machine) starts it again when it dies.
+"never"), `max_restarts = 3` and `backoff_s = 1.0` (doubled for each further restart in quick
+succession, back to `backoff_s` once it had run for 5 s). Its launcher (the supervisor, or the
+machine launcher of its machine) starts it again when it dies.
 """
 
 from __future__ import annotations
@@ -154,7 +155,8 @@ class ProcessSpec:
     max_restarts: int = 3
     """Most restarts before its death fails the run."""
     backoff_s: float = 1.0
-    """Wait before the first restart; doubled for each further one."""
+    """Wait before the first restart; doubled for each further one that follows a short life
+    (`launch.children.STABLE_S`)."""
 
     def argv(self) -> list[str]:
         """The process's own flags, from its table."""

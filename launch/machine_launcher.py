@@ -64,6 +64,7 @@ class MachineLauncher:
             process_settings(spec, kids, cfg.machine),
             cfg.echo_logs,
             log,
+            cfg.pin,
         )
         self.watch = RunWatch(self.keys)
         self.stop_reason: str | None = None
@@ -107,10 +108,10 @@ class MachineLauncher:
                 self._watch()
             except BaseException:
                 self.children.terminate(FAILURE_GRACE_S)
-                self.children.remove_state()
+                self.children.done()
                 raise
             self.children.stop(self.cfg.stop_timeout_s)
-            self.children.remove_state()
+            self.children.done()
             token.undeclare()
         self._report_deaths("before the run's stop")
         codes = {c.name: c.proc.returncode for c in self.children.all}

@@ -20,7 +20,6 @@ import tyro
 from runtime.affinity import check_cpus
 from runtime.zenoh_config import ZenohSettings
 from schemas.errors import BeccaError
-from schemas.interface import Interface
 
 from .children import exit_text
 from .launchfile import RunSpec
@@ -109,12 +108,13 @@ class Run:
     """Seconds per step in a trainer run (default 0.5 with the page, 0 with a script)."""
     world_reward: bool = True
     """With --trainer: add the world's own reward to the clicks (--no-world-reward: clicks only)."""
-    one_zenoh_thread: bool = False
-    """Run each process's Zenoh on one thread: fewer wake-ups per message (see `becca bench loop`),
-    for tasks whose messages are small; refused with --record or --rerun, whose lag would stall it."""
+    pin: bool = True
+    """Pin the lockstep loop's processes to one free CPU, leased for the run (concurrent runs take
+    different ones): a step's hand-offs are then switches on a warm core instead of wake-ups
+    of another (`becca bench loop` measures both ways); --no-pin lets the OS place them."""
     cpus: tuple[int, ...] = ()
-    """Pin every process of the run to these CPUs, e.g. `--cpus 0`: on a small machine one CPU
-    for the whole lockstep loop runs it faster (see `becca bench loop`); default: the OS decides."""
+    """Pin every process of the run, the recorder and viewer too, to these CPUs instead, e.g.
+    `--cpus 0`."""
 
     def spec(self) -> RunSpec:
         """The run's launch description: the four roles and what the flags add to them."""
@@ -183,20 +183,9 @@ class Run:
         from world_procs.registry import HARDWARE_TASKS
 
         spec = self.spec()
-        if self.one_zenoh_thread:
-            from world_procs.registry import interface
-
-            check_one_thread(spec, interface(spec.task))
         ready = HARDWARE_READY_TIMEOUT_S if self.task in HARDWARE_TASKS else None
         return supervise(
-            spec,
-            self.zenoh_config,
-            self.progress,
-            self.quiet,
-            self.json,
-            None,
-            ready,
-            one_zenoh_thread=self.one_zenoh_thread,
+            spec, self.zenoh_config, self.progress, self.quiet, self.json, None, ready, self.pin
         )
 
 
@@ -225,6 +214,9 @@ class Launch:
     it on every machine. Default: every process here, on the loopback default."""
     ready_timeout_s: float | None = None
     """Longest wait for every process to be alive (default: 30 s, or 120 s with --machine)."""
+    pin: bool = True
+    """Pin this machine's lockstep processes to one free CPU, leased for the run (see `becca run
+    --help`); --no-pin lets the OS place them. A process's own `cpus` in the file wins."""
 
     def spec(self) -> RunSpec:
         """The file's run, with the command line's overrides and recorder."""
@@ -268,36 +260,14 @@ class Launch:
         if ready is None and spec.task in HARDWARE_TASKS:
             ready = HARDWARE_READY_TIMEOUT_S
         return supervise(
-            spec, self.zenoh_config, self.progress, self.quiet, self.json, self.machine, ready
-        )
-
-
-ONE_THREAD_MAX_MESSAGE_BYTES = 32 * 1024
-"""Largest per-step message a run on one Zenoh thread may have: well inside the send queue (two
-64 KB batches), so a handler's put never waits for it to drain."""
-LAGGING_READERS = ("recorder.node", "recorder.rerun_node")
-"""Processes that read everything at their own pace: behind one, a put must be able to wait."""
-
-
-def check_one_thread(spec: RunSpec, iface: Interface) -> None:
-    """Refuses `--one-zenoh-thread` for a run whose puts might have to wait (see children.py)."""
-    readers = [p.name for p in spec.processes if p.module in LAGGING_READERS]
-    if readers:
-        raise BeccaError(
-            f"--one-zenoh-thread: not with {', '.join(readers)}: a reader that falls behind "
-            "would stall a handler's put (run without it, or without --record/--rerun)"
-        )
-    sizes = {
-        "observation": sum(s.nbytes() for s in iface.obs_spec.values()),
-        "command": sum(s.nbytes() for s in iface.command_spec.values()),
-        "sensors": 8 * (iface.n_sensors + iface.n_basic),
-        "action": 8 * iface.n_actions,
-    }
-    name, biggest = max(sizes.items(), key=lambda kv: kv[1])
-    if biggest > ONE_THREAD_MAX_MESSAGE_BYTES:
-        raise BeccaError(
-            f"--one-zenoh-thread: {spec.task}'s {name} is {biggest / 1024:.0f} KiB, over the "
-            f"{ONE_THREAD_MAX_MESSAGE_BYTES // 1024} KiB a handler may put on one Zenoh thread"
+            spec,
+            self.zenoh_config,
+            self.progress,
+            self.quiet,
+            self.json,
+            self.machine,
+            ready,
+            self.pin,
         )
 
 
@@ -309,7 +279,7 @@ def supervise(
     as_json: bool,
     machine: str | None = None,
     ready_timeout_s: float | None = None,
-    one_zenoh_thread: bool = False,
+    pin: bool = True,
 ) -> int:
     """Runs `spec` under the supervisor, or `machine`'s launcher; prints the summary.
 
@@ -324,7 +294,7 @@ def supervise(
         progress=progress,
         echo_logs=not quiet,
         machine=machine,
-        one_zenoh_thread=one_zenoh_thread,
+        pin=pin,
     )
     if ready_timeout_s is not None:
         cfg.ready_timeout_s = ready_timeout_s

@@ -42,7 +42,7 @@ from schemas.keys import RunKeys
 from schemas.messages import Control, Reward, encode
 
 from .auth import as_user
-from .children import ZENOH_RUNTIME, ZENOH_RUNTIME_ONE_THREAD, Children
+from .children import Children
 from .launchfile import ProcessSpec, RunSpec
 from .machines import all_machines_key, launcher_settings, machine_key
 from .watch import RunWatch
@@ -84,9 +84,9 @@ class SupervisorConfig:
     machine: str | None = None
     """Start only this machine's processes, on its endpoints from the launch file, and wait for
     the other machines' too; None: every process here, on the embedded loopback default."""
-    one_zenoh_thread: bool = False
-    """Every child's Zenoh on one thread (`children.ZENOH_RUNTIME_ONE_THREAD`): fewer wake-ups per
-    message, but a handler's put must never have to wait; the launcher checks the run allows it."""
+    pin: bool = True
+    """Pin the lockstep loop's processes to one CPU of this machine, leased for the run so that
+    concurrent runs take different ones (`launch.placement`); False: the OS places them."""
 
 
 def process_settings(
@@ -115,13 +115,12 @@ class Supervisor:
         )
         """The processes this launcher spawns; the rest run on other machines."""
         self.own, kids = launcher_settings(spec, self.cfg.machine, self.cfg.zenoh)
-        runtime = ZENOH_RUNTIME_ONE_THREAD if self.cfg.one_zenoh_thread else ZENOH_RUNTIME
         self.children = Children(
             spec,
             self.local,
             process_settings(spec, kids, self.cfg.machine),
             self.cfg.echo_logs,
-            zenoh_runtime=runtime,
+            pin=self.cfg.pin,
         )
         self.watch = RunWatch(self.keys)
         self.machines_alive: set[str] = set()
@@ -242,10 +241,10 @@ class Supervisor:
             except BaseException as e:
                 send("stop", reason=f"supervisor stopping: {type(e).__name__}")
                 self.children.stop(FAILURE_GRACE_S)
-                self.children.remove_state()
+                self.children.done()
                 raise
             self.children.stop(self.cfg.stop_timeout_s)
-            self.children.remove_state()
+            self.children.done()
             self._warn_unclean_exits()
             self._wait_final_stats()
             del token
@@ -324,6 +323,8 @@ class Supervisor:
                             bar.set_postfix_str(
                                 f"mean reward (last 100) {recent:+.3f}", refresh=False
                             )
+                elif self.children.restarting():
+                    last_change = now  # waiting out a restart's backoff is not a stall
                 elif now - last_change > self.cfg.stall_timeout_s:
                     raise RunFailed(self._stall_diagnosis())
                 elif t_first is not None and not paused and now - last_change > PAUSE_WARN_S:

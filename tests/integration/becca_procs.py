@@ -44,11 +44,11 @@ PROCESS_MODULES = dict(
 """Role → module of the four processes of a lockstep run."""
 
 
-def becca_ok(*args: str) -> subprocess.CompletedProcess[str]:
-    """Runs `becca ARGS` to the end and fails the test unless it exits 0."""
+def becca_ok(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    """Runs `becca ARGS` (with `env` added to the environment) and fails unless it exits 0."""
     r = subprocess.run(
         [*BECCA, *args], cwd=ROOT, stdin=subprocess.DEVNULL, capture_output=True, text=True,
-        timeout=60,
+        timeout=60, env={**os.environ, **(env or {})},
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     return r

@@ -1,7 +1,9 @@
-"""`becca run --cpus` pins every process, and the recorder runs at a lower priority than the loop.
+"""The loop's scheduling: by default every process of the loop runs Zenoh on one thread and the
+loop shares one CPU; `--no-pin` leaves the placement to the OS; `--cpus` pins every process, and
+the recorder runs at a lower priority than the loop.
 
-Both are read back from the run's own log: every process's stats say which CPUs it may run on
-and at what nice value.
+Each is read back from the run itself: every process's stats say which CPUs it may run on, at
+what nice value, and how many Zenoh threads it runs.
 """
 
 from __future__ import annotations
@@ -60,8 +62,8 @@ def test_a_cpu_this_machine_does_not_offer_is_refused_before_anything_starts():
     assert "ready on" not in r.stderr
 
 
-def run_json(*args: str) -> dict:
-    r = becca_ok("run", "grid1d", "--agent", "random", "--json", "--no-progress", *args)
+def run_json(*args: str, env: dict[str, str] | None = None) -> dict:
+    r = becca_ok("run", "grid1d", "--agent", "random", "--json", "--no-progress", *args, env=env)
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
@@ -69,22 +71,36 @@ def wakeups_per_step(summary: dict) -> float:
     return sum(t["wakeups"] for t in summary["timing"].values()) / summary["steps"]
 
 
-def test_one_zenoh_thread_runs_the_same_steps_with_a_fraction_of_the_wakeups():
-    default = run_json("--steps", "400", "--seed", "3")
-    lean = run_json("--steps", "400", "--seed", "3", "--one-zenoh-thread")
-    assert lean["reward_digest"] == default["reward_digest"]
-    assert lean["rewards_received"] == 400
-    assert wakeups_per_step(lean) < 0.5 * wakeups_per_step(default)
-
-
-def test_one_zenoh_thread_is_refused_beside_a_reader_that_may_lag(tmp_path):
-    import subprocess
-
-    from becca_procs import BECCA, ROOT
-
-    r = subprocess.run(
-        [*BECCA, "run", "--one-zenoh-thread", "--record", str(tmp_path / "x.mcap"), "--steps", "10"],
-        cwd=ROOT, capture_output=True, text=True, timeout=60,
+def test_the_default_is_the_fast_path_one_zenoh_thread_each_and_one_cpu(tmp_path):
+    log = tmp_path / "run.mcap"
+    r = becca_ok(
+        "run", "grid1d", "--agent", "random", "--steps", "300", "--record", str(log), "--json",
+        "--no-progress",
     )  # fmt: skip
-    assert r.returncode != 0 and "--one-zenoh-thread: not with recorder" in r.stderr
-    assert "ready on" not in r.stderr and not (tmp_path / "x.mcap").exists()
+    assert json.loads(r.stdout.strip().splitlines()[-1])["rewards_received"] == 300
+    stats = last_stats(log)
+    loop = ("world", "preprocess", "reward", "agent")
+    assert all(stats[n]["zenoh_threads"].keys() == {"app"} for n in loop), stats  # one pool
+    (cpu,) = {tuple(stats[n]["cpus"]) for n in loop}
+    assert len(cpu) == 1
+    assert "tx" in stats["recorder"]["zenoh_threads"]  # a reader's put may wait: tx drains it
+    if len(os.sched_getaffinity(0)) > 1:
+        assert cpu[0] not in stats["recorder"]["cpus"]  # and keeps off the loop's CPU
+    assert "the loop's processes run on CPU" in r.stderr
+
+
+def test_no_pin_leaves_the_placement_to_the_os_and_gives_the_same_run():
+    default = run_json("--steps", "400", "--seed", "3")
+    free = run_json("--steps", "400", "--seed", "3", "--no-pin")
+    assert free["reward_digest"] == default["reward_digest"]
+    assert free["rewards_received"] == 400
+
+
+def test_the_pools_of_zenoh_threads_run_the_same_steps_with_many_more_wakeups():
+    """A user's ZENOH_RUNTIME wins: here the layout every process had before the fast path."""
+    from launch.placement import ZENOH_RUNTIME
+
+    fast = run_json("--steps", "400", "--seed", "3")
+    pools = run_json("--steps", "400", "--seed", "3", env={"ZENOH_RUNTIME": ZENOH_RUNTIME})
+    assert pools["reward_digest"] == fast["reward_digest"]
+    assert wakeups_per_step(fast) < 0.5 * wakeups_per_step(pools)

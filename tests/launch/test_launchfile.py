@@ -245,18 +245,3 @@ def test_a_moved_process_module_is_named_in_the_error(tmp_path):
     with pytest.raises(LaunchError, match="it is 'world_procs.nodes.world' now"):
         load(path)
 
-
-def test_one_zenoh_thread_is_refused_for_a_task_with_large_messages():
-    from launch.launchfile import default_spec
-    from launch.run import ONE_THREAD_MAX_MESSAGE_BYTES, check_one_thread
-    from schemas.errors import BeccaError
-    from schemas.interface import Interface
-    from schemas.specs import ArraySpec
-    from world_procs.registry import interface
-
-    spec = default_spec("grid1d", "random", 10)
-    check_one_thread(spec, interface("handeye"))  # its 12 KiB camera frames fit
-    side = int((ONE_THREAD_MAX_MESSAGE_BYTES // 8) ** 0.5) + 1
-    big = Interface(n_sensors=1, n_actions=1, obs_spec={"frame": ArraySpec("frame", (side, side))})
-    with pytest.raises(BeccaError, match=r"observation is 3\d KiB, over the 32 KiB"):
-        check_one_thread(spec, big)

@@ -1,0 +1,179 @@
+"""Where a run's processes run: each one's Zenoh threads and CPU, and what each waits for.
+
+- **One Zenoh thread for each process of the loop.** The world, preprocessing, reward stage
+  and agent of a lockstep run hand every Zenoh pool to one thread (`ZENOH_RUNTIME_ONE_THREAD`):
+  a message is read, handled and answered, and the answer written, without waking another
+  thread (about 5 wake-ups a step instead of 18). That is safe because no put there can wait on
+  the thread that drains its queue: the send gate (`runtime.gate`) holds what may not go at
+  once for the main thread, a link's send queue holds 16 batches, every message of the run is
+  at most a quarter of that (`FAST_MAX_MESSAGE_BYTES`), and the world keeps within a window of
+  steps of the run's readers. Every other process (a recorder, a viewer, a monitor, anything a
+  launch file adds) keeps one thread per pool (`ZENOH_RUNTIME`), where a put may wait while
+  another thread drains; so does every process of a hardware run, which steps by the clock,
+  and of a run whose messages are larger. A `ZENOH_RUNTIME` in the environment wins.
+- **One CPU for the loop** (unless pinning is off, or a process names its own `cpus`): each
+  hand-off of a step is then a plain switch on a warm core instead of a wake-up of the other
+  one (`becca bench loop` measures both). The launcher leases the CPU for the run with a lock
+  file, so concurrent runs on one machine (the test suite's two workers) take different CPUs;
+  when every CPU is leased the OS places the run. The readers get the other CPUs.
+- **What the gate waits for:** every process is given the run's process list (`--expect`),
+  and the lockstep world the run's readers (`--readers`).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from schemas.interface import Interface
+
+from .launchfile import ProcessSpec, RunSpec
+
+__all__ = [
+    "CpuLease",
+    "Placement",
+    "place",
+    "LOOP_MODULES",
+    "READER_MODULES",
+    "ZENOH_RUNTIME",
+    "ZENOH_RUNTIME_ONE_THREAD",
+    "FAST_MAX_MESSAGE_BYTES",
+]
+
+ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worker_threads: 1), rx: (worker_threads: 1), net: (worker_threads: 1))"
+"""One Zenoh worker thread per pool: a put may wait for its queue while the tx thread drains it
+(fewer hand-offs than Zenoh's default of two receive threads)."""
+ZENOH_RUNTIME_ONE_THREAD = "(app: (worker_threads: 1), acc: (handover: app), tx: (handover: app), rx: (handover: app), net: (handover: app))"
+"""Every Zenoh pool of a process on one thread: no put there may ever wait (see above)."""
+LOOP_MODULES = frozenset(
+    {
+        "world_procs.nodes.world",
+        "world_procs.nodes.preprocess",
+        "world_procs.nodes.reward",
+        "world_procs.trainer.node",
+        "agent_proc.node",
+    }
+)
+"""The processes of a lockstep loop: each answers what it receives, in step."""
+LEAD_MODULE = "world_procs.nodes.world"
+"""The process that leads the lockstep loop: it sends each step's first message."""
+READER_MODULES = frozenset({"recorder.node", "recorder.rerun_node"})
+"""Processes that take every message of the run at their own pace and report how far they got."""
+FAST_MAX_MESSAGE_BYTES = 256 * 1024
+"""Largest per-step message of a run on one Zenoh thread: a quarter of a link's send queue
+(`runtime.zenoh_config.TX_QUEUE_BYTES`), so a handler's answers always fit."""
+LOCK_PREFIX = "becca-cpu-"
+"""Lock files of the CPU leases, in the system's temp folder: becca-cpu-N.lock."""
+
+
+def largest_message(iface: Interface) -> int:
+    """Bytes of the largest per-step array payload of a run with interface `iface`."""
+    return max(
+        sum(s.nbytes() for s in iface.obs_spec.values()),
+        sum(s.nbytes() for s in iface.command_spec.values()),
+        8 * (iface.n_sensors + iface.n_basic),
+        8 * iface.n_actions,
+    )
+
+
+def one_thread_fits(spec: RunSpec) -> bool:
+    """Whether `spec`'s loop may run on one Zenoh thread per process (see the module docstring)."""
+    from world_procs.registry import HARDWARE_TASKS, interface
+
+    if spec.task in HARDWARE_TASKS:
+        return False
+    return largest_message(interface(spec.task)) <= FAST_MAX_MESSAGE_BYTES
+
+
+class CpuLease:
+    """One CPU of this machine for one run's loop, held with a lock file until `release`.
+
+    The lock is an advisory `flock`: the OS drops it when the holder exits, however it exits,
+    so a crashed launcher never keeps a CPU.
+    """
+
+    def __init__(self, cpu: int, fd: int) -> None:
+        self.cpu = cpu
+        self._fd: int | None = fd
+
+    @classmethod
+    def take(cls, folder: Path | None = None) -> CpuLease | None:
+        """The lease of the first CPU this process may use that no other run holds; None if all are."""
+        if not hasattr(os, "sched_getaffinity"):
+            return None
+        folder = folder or Path(tempfile.gettempdir())
+        for cpu in sorted(os.sched_getaffinity(0)):
+            try:
+                fd = os.open(folder / f"{LOCK_PREFIX}{cpu}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError:  # another user's lock file: that CPU is theirs to lease
+                continue
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                continue
+            return cls(cpu, fd)
+        return None
+
+    def release(self) -> None:
+        """Gives the CPU back (idempotent)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+@dataclass
+class Placement:
+    """Each local process's Zenoh threads and extra flags, and the CPU lease they use."""
+
+    runtime: dict[str, str] = field(default_factory=dict)
+    """Process name → its ZENOH_RUNTIME (unless the environment sets one)."""
+    args: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Process name → flags added to its own (never replacing one it names)."""
+    lease: CpuLease | None = None
+    """The CPU the loop's processes are pinned to; None: the OS places them."""
+
+    def release(self) -> None:
+        """Gives the CPU lease back."""
+        if self.lease is not None:
+            self.lease.release()
+
+
+def place(
+    spec: RunSpec, local: list[ProcessSpec], pin: bool = True, locks: Path | None = None
+) -> Placement:
+    """Where each of `local` runs (see the module docstring); takes a CPU lease if it pins.
+
+    Args:
+        spec: The run.
+        local: The processes this launcher starts.
+        pin: Pin the loop's processes to a leased CPU.
+        locks: The folder of the CPU leases' lock files (default: the system's temp folder).
+    """
+    fast = one_thread_fits(spec)
+    loop = [p for p in local if p.module in LOOP_MODULES and "cpus" not in p.args]
+    out = Placement(lease=CpuLease.take(locks) if pin and fast and loop else None)
+    names = [p.name for p in spec.processes]
+    readers = [p.name for p in spec.processes if p.module in READER_MODULES]
+    others = (
+        sorted(os.sched_getaffinity(0) - {out.lease.cpu})
+        if out.lease is not None and hasattr(os, "sched_getaffinity")
+        else []
+    )
+    for p in local:
+        in_loop = p.module in LOOP_MODULES
+        out.runtime[p.name] = ZENOH_RUNTIME_ONE_THREAD if fast and in_loop else ZENOH_RUNTIME
+        extra: dict[str, Any] = {"expect": names}
+        if fast and p.module == LEAD_MODULE and readers:
+            extra["readers"] = readers
+        if "cpus" not in p.args and out.lease is not None:
+            if in_loop:
+                extra["cpus"] = [out.lease.cpu]
+            elif p.module in READER_MODULES and others:
+                extra["cpus"] = others
+        out.args[p.name] = extra
+    return out
