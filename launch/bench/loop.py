@@ -1,17 +1,17 @@
 """`becca bench loop`: what the transport costs per step.
 
 Measures, in one invocation, grid1d with the random agent (a) in one process with no
-transport, (b) as separate processes over Zenoh, and (c) a raw Zenoh ping-pong over the same
-four hops as the loop's critical path, and prints steps/s for each and the per-step transport
-overhead of (b) over (a) against the raw floor (c). Then where a step of (b) went, from its
-processes' own timers (`launch.bench.breakdown`), and, with targets on, the other runs the
-loop's targets name (BECCA on grid1d, arm1d), each printed beside its target.
+transport, (b) as separate processes over Zenoh, as `becca run` starts them, and (c) a raw
+Zenoh ping-pong over the same four hops as the loop's critical path, and prints steps/s for each
+and the per-step transport overhead of (b) over (a) against the raw floor (c). Then where a step
+of (b) went, from its processes' own timers (`launch.bench.breakdown`), the same for (b) with
+`--no-pin` (the OS places the processes), and, with targets on, the other runs the loop's
+targets name (BECCA on grid1d and arm1d), each beside its target.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import threading
@@ -73,19 +73,13 @@ def _inprocess(steps: int) -> float:
 
 
 def _distributed(
-    steps: int,
-    task: str = "grid1d",
-    agent: str = "random",
-    cpus: tuple[int, ...] = (),
-    one_thread: bool = False,
+    steps: int, task: str = "grid1d", agent: str = "random", pin: bool = True
 ) -> tuple[float, dict[str, Any]]:
     from ..launchfile import default_spec
     from ..supervisor import Supervisor, SupervisorConfig
 
     spec = default_spec(task, agent, steps, seed=0)
-    for p in spec.processes if cpus else ():
-        p.args["cpus"] = list(cpus)
-    cfg = SupervisorConfig(progress=False, echo_logs=False, one_zenoh_thread=one_thread)
+    cfg = SupervisorConfig(progress=False, echo_logs=False, pin=pin)
     summary = Supervisor(spec, cfg).run()
     return summary["steps_per_s"], summary
 
@@ -192,8 +186,7 @@ def medians(runs: list[Callable[[], Any]], rounds: int) -> list[Any]:
 TARGETS = (
     ("grid1d, random agent, over Zenoh", "grid1d", "random", 2_000),
     ("grid1d, BECCA agent (becca run)", "grid1d", "becca", 1_500),
-    ("arm1d, random agent, over the bus", "arm1d", "random", 800),
-    ("arm1d, BECCA agent, over the bus", "arm1d", "becca", 800),
+    ("arm1d, BECCA agent (becca run)", "arm1d", "becca", 1_000),
 )
 """(label, task, agent, steps/s the loop should reach on a 2-core machine)."""
 OVERHEAD_TARGET = 2.0
@@ -207,21 +200,19 @@ def bench_loop(
 
     Each figure is the median of `rounds` interleaved runs; a breakdown is its median run's.
     """
-    pinned = (min(os.sched_getaffinity(0)),) if hasattr(os, "sched_getaffinity") else ()
     ticks_at_start = _cpu_ticks()
-    (inproc, (dist, summary), (lean, lean_summary), raw) = medians(
+    (inproc, (dist, summary), (free, free_summary), raw) = medians(
         [
             lambda: _inprocess(steps),
             lambda: _distributed(steps),
-            lambda: _distributed(steps, cpus=pinned, one_thread=True),
+            lambda: _distributed(steps, pin=False),
             lambda: _pingpong(steps),
         ],
         rounds,
     )
     overhead_us = 1e6 / dist - 1e6 / inproc
     floor_us = 1e6 / raw
-    parts, lean_parts = breakdown(summary), breakdown(lean_summary)
-    where = f"one Zenoh thread, all on CPU {pinned[0]}" if pinned else "one Zenoh thread"
+    parts, free_parts = breakdown(summary), breakdown(free_summary)
     result: dict[str, Any] = {
         "steps": steps,
         "rounds": rounds,
@@ -233,9 +224,9 @@ def bench_loop(
         "overhead_over_floor": round(overhead_us / floor_us, 2),
         "first_step_s": summary["first_step_s"],
         "breakdown": parts,
-        "lean_steps_per_s": round(lean, 1),
-        "lean_overhead_over_floor": round((1e6 / lean - 1e6 / inproc) / floor_us, 2),
-        "lean_breakdown": lean_parts,
+        "unpinned_steps_per_s": round(free, 1),
+        "unpinned_overhead_over_floor": round((1e6 / free - 1e6 / inproc) / floor_us, 2),
+        "unpinned_breakdown": free_parts,
     }
     if verbose:
         print(
@@ -247,62 +238,48 @@ def bench_loop(
             f"  transport overhead {overhead_us:.1f} µs/step vs raw floor {floor_us:.1f} µs/step "
             f"({overhead_us / floor_us:.2f}× the floor)\n"
             f"where a step of (b) goes\n{format_breakdown(parts)}\n"
-            f"  (b') the same, {where}: {lean:.0f} steps/s, overhead "
-            f"{result['lean_overhead_over_floor']:.2f}× the floor\n{format_breakdown(lean_parts)}",
+            f"  (b') the same with --no-pin (the OS places the processes): {free:.0f} steps/s, "
+            f"overhead {result['unpinned_overhead_over_floor']:.2f}× the floor\n"
+            f"{format_breakdown(free_parts)}",
             flush=True,
         )
     if targets:
         result["targets"] = []
         for label, task, agent, want in TARGETS:
-            plain = (task, agent) == ("grid1d", "random")
-            runs: dict[str, Callable[[], float]] = {}  # grid1d random's default and lean ran above
-            if not plain:
-                runs["free"] = lambda t=task, a=agent: _distributed(steps, t, a)[0]
-                runs["both"] = lambda t=task, a=agent: _distributed(
-                    steps, t, a, pinned, one_thread=True
-                )[0]
-            if pinned:
-                runs["one"] = lambda t=task, a=agent: _distributed(steps, t, a, pinned)[0]
-            rates = dict(zip(runs, medians(list(runs.values()), rounds), strict=True))
-            free, both = (dist, lean) if plain else (rates["free"], rates["both"])
-            one = rates.get("one")
-            best = max(free, one or 0.0, both)
+            if (task, agent) == ("grid1d", "random"):  # both ran above
+                rate, unpinned = dist, free
+            else:
+                rate, unpinned = medians(
+                    [
+                        lambda t=task, a=agent: _distributed(steps, t, a)[0],
+                        lambda t=task, a=agent: _distributed(steps, t, a, pin=False)[0],
+                    ],
+                    rounds,
+                )
             result["targets"].append(
                 {
                     "run": label,
-                    "steps_per_s": round(free, 1),
-                    "pinned_steps_per_s": None if one is None else round(one, 1),
-                    "lean_steps_per_s": round(both, 1),
+                    "steps_per_s": round(rate, 1),
+                    "unpinned_steps_per_s": round(unpinned, 1),
                     "target": want,
-                    "met": free >= want,
-                    "met_with_options": best >= want,
+                    "met": rate >= want,
                 }
             )
             if verbose:
                 if len(result["targets"]) == 1:
-                    print(
-                        "targets (this machine)              default   --cpus 0  + one thread"
-                        "   target"
-                    )
+                    print("targets (this machine)              default   --no-pin   target")
                 print(
-                    f"  {label:<34}{free:>9.0f}{'-' if one is None else f'{one:.0f}':>11}"
-                    f"{both:>13.0f}   ≥ {want:,} steps/s  "
-                    f"{'met' if free >= want else 'met with options' if best >= want else 'NOT met'}",
+                    f"  {label:<34}{rate:>9.0f}{unpinned:>11.0f}   ≥ {want:,} steps/s  "
+                    f"{'met' if rate >= want else 'NOT met'}",
                     flush=True,
                 )
-        ratios = (overhead_us / floor_us, result["lean_overhead_over_floor"])
-        result["overhead_target_met"] = ratios[0] <= OVERHEAD_TARGET
+        ratio = overhead_us / floor_us
+        result["overhead_target_met"] = ratio <= OVERHEAD_TARGET
         if verbose:
-            mark = (
-                "met"
-                if ratios[0] <= OVERHEAD_TARGET
-                else "met with options"
-                if ratios[1] <= OVERHEAD_TARGET
-                else "NOT met"
-            )
             print(
-                f"  {'overhead over the raw floor':<34}{ratios[0]:>8.2f}×{'':>11}"
-                f"{ratios[1]:>12.2f}×   ≤ {OVERHEAD_TARGET:g}×  {mark}"
+                f"  {'overhead over the raw floor':<34}{ratio:>8.2f}×"
+                f"{result['unpinned_overhead_over_floor']:>10.2f}×   ≤ {OVERHEAD_TARGET:g}×  "
+                f"{'met' if ratio <= OVERHEAD_TARGET else 'NOT met'}"
             )
     ticks = _cpu_ticks()
     if ticks is not None and ticks_at_start is not None:
