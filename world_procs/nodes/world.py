@@ -49,8 +49,9 @@ class WorldConfig(NodeConfig):
     task: str = "grid1d"
     """Registered task whose world this process steps."""
     step_timeout_s: float = 10.0
-    """Longest wait for a command, while every process of the run is on the bus, before the run
-    is declared stalled (a process that is off the bus is its launcher's to bring back)."""
+    """Longest wait for a command, once the observation is out and while every process of the
+    run is on the bus, before the run is declared stalled (a process that is off the bus is
+    its launcher's to bring back)."""
     realtime: bool = False
     """Step at wall-clock rate: each observation goes out one control_timestep (simulated
     seconds per agent step) after the previous one (MuJoCo worlds); default: as fast as the
@@ -207,8 +208,10 @@ class WorldProcess:
             self._publish(obs)
             return
         now = time.monotonic()
-        if not self.node.gate.open:  # a process is off the bus: its launcher brings it back
-            self.last_progress = now
+        if not self.node.gate.open or self.node.gate.held:
+            # a process is off the bus (its launcher brings it back), or the observation waits
+            # for the readers' window: nothing is late, and nothing to send again yet
+            self.last_progress = self.last_sent = now
             return
         period = FIRST_STEP_RESEND_S if not self.applied else STALL_RESEND_S
         if now - self.last_progress > self.cfg.step_timeout_s:
