@@ -4,9 +4,10 @@ It subscribes to `becca/<run>/**` and to the run's liveliness tokens. Zenoh's re
 only stamps each sample with its receive time and appends the raw bytes to a queue; a writer
 thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up per period, not per
 message), so a slow disk never makes the recorder miss a sample (reliable publishers block
-instead of dropping). After each round it reports the newest lockstep step it has written
+instead of dropping). After each round it reports the newest observation it has written
 (`runtime.gate.ProgressReport`): the world keeps the loop within a window of steps of it, so
-neither a send queue nor this queue grows without bound when the recorder falls behind.
+neither a send queue nor this queue grows without bound when the recorder falls behind, and
+the recorder finishes its file promptly at the end.
 
 What is written: one channel per key (and message type), `message_encoding` msgpack, a JSON
 Schema per message type, `log_time` = receive time, `publish_time` = the sender's `stamp_ns`,
@@ -50,7 +51,6 @@ import zenoh
 from runtime.gate import ProgressReport
 from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
-from schemas.keys import LOCKSTEP
 
 from .envelope import Envelope, peek
 from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, SequenceTracker
@@ -157,7 +157,6 @@ class Recorder:
         self._subs: list[Any] = []
         self.progress = ProgressReport(node.session, node.keys, node.name)
         """How far the writer has got, for the loop's window (`runtime.gate`)."""
-        self._lockstep = frozenset(f"{node.keys.prefix}/{s}" for s in LOCKSTEP)
         meta = {
             "run": self.keys.run,
             "task": cfg.task,
@@ -277,7 +276,7 @@ class Recorder:
         if verdict == "repeat" and not self.cfg.keep_repeats:
             return
         self.writer.write(key, data, log_time, env)
-        if key in self._lockstep:
+        if key == self.keys.obs:
             self.progress.took(env.step)
         if key == self.keys.control:
             self._on_control(env)

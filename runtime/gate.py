@@ -50,8 +50,11 @@ MAX_WINDOW = 1000
 50 ms never hold a loop of 10,000 steps/s, small enough that a reader's backlog stays short."""
 MESSAGE_OVERHEAD = 256
 """Bytes of a message beyond its arrays (envelope, keys, dtypes, shapes), rounded up."""
-INTERNALS_BYTES = 4096
-"""What an agent's internals message (a map of counts) may take per step, rounded up."""
+INTERNALS_BYTES = 512
+"""What an agent's internals message (a map of counts) takes per step, rounded up (BECCA's: 300
+bytes on grid1d, arm1d and handeye)."""
+ARRAY_OVERHEAD = 64
+"""Bytes of each array's name, dtype and shape in a message."""
 PROGRESS_EVERY_S = 0.02
 """A reader reports how far it has got at least this often while messages come."""
 
@@ -63,8 +66,8 @@ def window_steps(iface: Interface) -> int:
     preprocessing the sensors and command, the agent its action and internals); the window
     lets through at most half a send queue of the largest of these, so a put never waits.
     """
-    obs = sum(s.nbytes() for s in iface.obs_spec.values())
-    command = sum(s.nbytes() for s in iface.command_spec.values())
+    obs = sum(s.nbytes() + ARRAY_OVERHEAD for s in iface.obs_spec.values())
+    command = sum(s.nbytes() + ARRAY_OVERHEAD for s in iface.command_spec.values())
     per_step = {
         "world": obs + MESSAGE_OVERHEAD,
         "preprocess": 8 * (iface.n_sensors + iface.n_basic) + command + 2 * MESSAGE_OVERHEAD,
@@ -245,9 +248,11 @@ class SendGate:
 class ProgressReport:
     """A reader's reports of how far it has got, for the process that leads the loop.
 
-    The reader calls `took` with the step of each lockstep message it has taken in; a report
-    goes out at most every PROGRESS_EVERY_S while steps advance, and `flush` sends the last one
-    (call it when idle: the loop may be waiting for exactly that report).
+    The reader calls `took` with the step of each observation it has handled (written, shown):
+    the window then bounds its own backlog as well as what is in flight, so it keeps up and
+    finishes promptly at the end. A report goes out at most every PROGRESS_EVERY_S while steps
+    advance, and `flush` sends the last one: call it when the reader is idle, since the loop
+    may be waiting for exactly that report.
     """
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, name: str) -> None:
@@ -262,7 +267,7 @@ class ProgressReport:
         self._at = 0.0
 
     def took(self, step: int) -> None:
-        """Notes a message of `step`; reports if the last report is old enough."""
+        """Notes an observation of `step`; reports if the last report is old enough."""
         if step > self.step:
             self.step = step
             now = time.monotonic()
