@@ -92,4 +92,3 @@ def test_killed_agent_and_world_come_back_across_namespaces(
         # twice at most, and only where a process came back: its answer to a step answered once
         again = {k for k, n in got.items() if n > 1}
         assert max(got.values()) <= 2 and again <= {joined, at}, (stream, again)
-

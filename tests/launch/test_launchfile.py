@@ -244,4 +244,3 @@ def test_a_moved_process_module_is_named_in_the_error(tmp_path):
     path.write_text(others + '\n[process.world]\nmodule = "world_procs.world_node"\n')
     with pytest.raises(LaunchError, match="it is 'world_procs.nodes.world' now"):
         load(path)
-
