@@ -26,8 +26,8 @@ A recorder restarted mid-run (`--restarted`, from its launcher) keeps what its p
 and writes FILE_r1.mcap (the first free FILE_rN.mcap) beside it. When another process comes back
 on the bus after it left (a restart), its sequence numbers start again from 0: its streams are
 then checked afresh, so the new process's messages are recorded, not dropped as re-sends; the
-last messages of the process it replaced, which it sends again first (`runtime.lastsent`), are
-recorded only if they were missed.
+last messages of the process it replaced, which it hands over first (`runtime.lastsent`), are
+recorded on their own keys, and only if they were missed.
 """
 
 from __future__ import annotations
@@ -192,7 +192,11 @@ class Recorder:
     # --- bus side: Zenoh's threads; keep these short ------------------------------------------
 
     def subscribe(self) -> None:
-        """Declares the subscribers: every key of the run, and its liveliness tokens."""
+        """Declares the subscribers: every key of the run, and its liveliness tokens.
+
+        Also the last messages restarted processes hand over from their predecessors, which
+        are recorded on the keys they were first sent on.
+        """
         session = self.node.session
         on_sample = self.queue.put
 
@@ -204,8 +208,15 @@ class Recorder:
             alive = sample.kind == zenoh.SampleKind.PUT
             on_sample((str(sample.key_expr), alive, time.time_ns()))
 
+        def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
+            keep_thread_state()
+            key = self.keys.of_last(str(sample.key_expr))
+            on_sample((key, sample.payload.to_bytes(), time.time_ns()))
+
         cb = zenoh.handlers.Callback(on_put, indirect=False)
         self._subs.append(session.declare_subscriber(f"{self.keys.prefix}/**", cb))
+        last = zenoh.handlers.Callback(on_last, indirect=False)
+        self._subs.append(session.declare_subscriber(self.keys.all_last, last))
         self._subs.append(
             session.liveliness().declare_subscriber(self.keys.all_alive, on_alive, history=True)
         )

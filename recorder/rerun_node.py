@@ -116,9 +116,16 @@ def main(argv: list[str] | None = None) -> int:
         def on_alive(sample: zenoh.Sample) -> None:
             q.put((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT, time.time_ns()))
 
+        def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
+            keep_thread_state()
+            key = node.keys.of_last(str(sample.key_expr))
+            q.put((key, sample.payload.to_bytes(), time.time_ns()))
+
         cb = zenoh.handlers.Callback(on_put, indirect=False)
+        last = zenoh.handlers.Callback(on_last, indirect=False)
         subs = [
             node.session.declare_subscriber(f"{node.keys.prefix}/**", cb),
+            node.session.declare_subscriber(node.keys.all_last, last),
             node.session.liveliness().declare_subscriber(
                 node.keys.all_alive, on_alive, history=True
             ),

@@ -4,9 +4,11 @@ A put goes out on each subscriber's link separately, so a process killed just af
 leave it with some subscribers and not others: preprocessing has the agent's action and the
 run goes on, while the recorder never gets it. A process with a state folder (its launcher
 gives one to every process with a restart policy) therefore writes each message there before
-it sends it, one file per stream, and the process that replaces it sends those bytes again
-before anything of its own. Every receiver takes them as what they are, a re-send: the same
-sender, sequence number and step.
+it sends it, one file per stream, and the process that replaces it hands those bytes to the
+run's readers (`RunKeys.last`) before it sends anything of its own. A reader records them
+unless it has them already (the same sender, sequence number and stamp); the loop's processes
+never see them, since a lost message is re-sent within the loop anyway, and an agent's
+successor must not have its predecessor's action applied in its place.
 
 A file holds one record: a header (key length, data length, CRC-32 of key and data), the key,
 the data. It is overwritten in place, without fsync: a SIGKILL leaves the page cache to the

@@ -10,7 +10,7 @@ Every message but the stats goes through the node's send gate (`runtime.gate`): 
 once when every process the run expects is on the bus and the readers keep up, else the main
 thread (`run_forever`) sends it when they do, so no handler ever waits on a put. A process with
 a state folder keeps its last message of each stream there (`runtime.lastsent`), and the one
-that replaces it sends them again before anything of its own.
+that replaces it hands them to the readers before it sends anything of its own.
 """
 
 from __future__ import annotations
@@ -246,7 +246,12 @@ class Node:
         return Publisher(self, key, reliable=reliable, gated=gated)
 
     def _resend_predecessors(self) -> None:
-        """Holds the last messages the process this one replaces kept, to go out before ours."""
+        """Holds the last messages the process this one replaces kept, for the readers.
+
+        They go to `@last/...`, where only the readers (a recorder, a viewer) listen: the loop
+        recovers a lost message by its own re-sends, and an agent's successor must not have its
+        predecessor's action applied for it.
+        """
         assert self.cfg.state_dir is not None
         self.last_sent = LastSent(self.cfg.state_dir / "last")
         if not self.cfg.restarted:
@@ -254,9 +259,10 @@ class Node:
         kept = self.last_sent.load()
         block = zenoh.CongestionControl.BLOCK
         for key, data in kept.items():
-            self.gate.hold(lambda d, k=key: self.session.put(k, d, congestion_control=block), data)
+            last = self.keys.last(key)
+            self.gate.hold(lambda d, k=last: self.session.put(k, d, congestion_control=block), data)
         if kept:
-            self.log.info("sending again the last message of %s", ", ".join(sorted(kept)))
+            self.log.info("handing the readers the last message of %s", ", ".join(sorted(kept)))
 
     def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
         """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""

@@ -106,6 +106,22 @@ class RunKeys:
         """Selector of every reader's progress reports (not under `**`: `@` chunks are verbatim)."""
         return f"{self.prefix}/@progress/*"
 
+    def last(self, key: str) -> str:
+        """`becca/<run>/@last/<process>/<stream>` of `key`: a predecessor's last message, for readers.
+
+        A restarted process hands it to the readers there; the loop's processes never see it.
+        """
+        return f"{self.prefix}/@last/{key.removeprefix(self.prefix + '/')}"
+
+    @property
+    def all_last(self) -> str:
+        """Selector of every predecessor's last message handed to the readers."""
+        return f"{self.prefix}/@last/**"
+
+    def of_last(self, key: str) -> str:
+        """The key a message handed over on `last(key)` was first sent on."""
+        return key.replace(f"{self.prefix}/@last/", f"{self.prefix}/", 1)
+
     @property
     def checkpoint(self) -> str:
         """Queryable: the agent's current checkpoint."""

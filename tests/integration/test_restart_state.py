@@ -4,8 +4,9 @@ A restarted world replays its journal of commands from the seed and a restarted 
 calculator rebuilds its ledger, so a run that loses both still has the rewards, digest and score
 of a clean run, and the recorder, which outlives them, holds one message of every step on every
 lockstep stream. A restarted agent goes on from its checkpoint and its new actions are recorded
-(its sequence numbers start again at 0). A restarted recorder keeps its first file and writes
-the rest of the run beside it.
+(its sequence numbers start again at 0), and so is its predecessor's last one, which it hands to
+the recorder. A restarted recorder keeps its first file and writes the rest of the run beside
+it.
 """
 
 from __future__ import annotations
@@ -104,12 +105,12 @@ def test_a_killed_agent_resumes_and_every_action_is_recorded(becca, tmp_path):
     assert run.summary()["restarts"] == {"agent": 1}
     actions = collections.Counter(steps_by_topic(log)["becca/back-agent/agent/action"])
     # the killed agent's last action may have reached preprocessing (so the run went on) but not
-    # the recorder, on its own link, before the SIGKILL: it was never sent to be recorded
-    missing = set(range(steps)) - set(actions)
-    assert missing <= {joined - 1}, sorted(missing)
-    assert set(actions) <= set(range(steps))
-    # the new agent's actions, numbered from 0 again, are not taken for re-sends
-    assert all(n == 1 for n in actions.values()), {k: n for k, n in actions.items() if n > 1}
+    # the recorder, on its own link, before the SIGKILL: the new agent hands it over
+    assert sorted(actions) == list(range(steps))
+    # the new agent's actions, numbered from 0 again, are not taken for re-sends; a step has two
+    # only where the killed agent's last action reached no one and the new one acted on it too
+    again = {k for k, n in actions.items() if n > 1}
+    assert again <= {joined} and max(actions.values()) <= 2, again
 
 
 def test_a_restarted_recorder_keeps_its_file_and_records_the_rest(becca, tmp_path):

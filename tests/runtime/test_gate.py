@@ -1,7 +1,7 @@
 """The send gate on real Zenoh sessions on loopback (`runtime.gate`): what a node sends while a
 process of its run is off the bus waits for it and then reaches it, in order; a process that
 leads the loop keeps within its readers' window; and a process that comes back first sends
-again what its predecessor kept (`runtime.lastsent`)."""
+the readers what its predecessor kept (`runtime.lastsent`)."""
 
 from __future__ import annotations
 
@@ -72,9 +72,10 @@ def peer(
     zs = ZenohSettings(listen=(where,)) if listen else ZenohSettings(connect=(where,))
     conf = build_config(ZenohSettings(**{**zs.__dict__, "multicast": False}))
     with zenoh.open(conf) as session:
-        session.declare_subscriber(
-            KEYS.action, lambda s: got.append(decode(s.payload.to_bytes(), Action, IFACE))
-        )
+        for key in (KEYS.action, KEYS.last(KEYS.action)):  # like a reader: both
+            session.declare_subscriber(
+                key, lambda s: got.append(decode(s.payload.to_bytes(), Action, IFACE))
+            )
         token = session.liveliness().declare_token(KEYS.alive(name))
         yield session, got
         token.undeclare()
@@ -153,7 +154,7 @@ def test_the_window_fits_half_a_send_queue_of_the_busiest_link():
     assert window_steps(big) == 1
 
 
-def test_a_process_that_comes_back_first_sends_what_its_predecessor_kept(tmp_path):
+def test_a_process_that_comes_back_first_hands_the_readers_what_its_predecessor_kept(tmp_path):
     state, port = tmp_path / "state", free_port()
     with peer(port, "late", listen=True) as (_, got):
         with running("first", connect=port, expect=("late",), state_dir=state) as (node, _):
@@ -170,6 +171,11 @@ def test_a_process_that_comes_back_first_sends_what_its_predecessor_kept(tmp_pat
             assert wait_until(lambda: len(got) == 3)
     # the predecessor's last message again (its own sequence number), then the new process's
     assert [(m.step, m.seq) for m in got] == [(2, 2), (3, 0), (4, 1)]
+
+
+def test_the_last_key_of_a_stream_is_out_of_the_loops_sight_and_maps_back():
+    last = KEYS.last(KEYS.action)
+    assert last == f"becca/{RUN}/@last/agent/action" and KEYS.of_last(last) == KEYS.action
 
 
 def test_a_torn_record_is_skipped_and_a_shorter_one_overwrites_a_longer_one(tmp_path):
