@@ -30,7 +30,7 @@ from typing import Any
 from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
-from .placement import place
+from .placement import Placement, place
 
 __all__ = ["Child", "Children", "exit_text"]
 
@@ -100,9 +100,9 @@ class Children:
         self.settings = settings
         self.echo_logs = echo_logs
         self.log = log
-        self.placement = place(spec, local, pin)
-        if self.placement.lease is not None:
-            log.info("the loop's processes run on CPU %d", self.placement.lease.cpu)
+        self.pin = pin
+        self.placement = Placement()
+        """Each process's Zenoh threads, flags and CPU (`spawn_all` takes the CPU's lease)."""
         self.all: list[Child] = []
         """The children, in the order of `local` (a restarted one replaces its predecessor)."""
         self.restarts: collections.Counter[str] = collections.Counter()
@@ -129,7 +129,10 @@ class Children:
     # --- spawning -----------------------------------------------------------------------------
 
     def spawn_all(self) -> None:
-        """Starts every local process."""
+        """Places every local process (`launch.placement`), then starts each."""
+        self.placement = place(self.spec, self.local, self.pin)
+        if self.placement.lease is not None:
+            self.log.info("the loop's processes run on CPU %d", self.placement.lease.cpu)
         for p in self.local:
             self.all.append(self.start(p))
 
