@@ -24,17 +24,19 @@ from schemas.errors import BeccaError
 from .children import exit_text
 from .launchfile import RunSpec
 
-__all__ = ["Launch", "Run", "format_summary"]
+__all__ = ["RENAMED_FLAGS", "Launch", "Run", "format_summary"]
 
 HARDWARE_READY_TIMEOUT_S = 180.0
 """Default wait for a hardware run's processes: the world announces itself once its vehicle
 is in the air (an autopilot's estimator alone may take a minute after boot)."""
 HARDWARE_STOP_TIMEOUT_S = 60.0
 """Grace for a hardware run's world process to land and disarm after `stop` before it is
-terminated (PX4 SIH takes about 10 s from the lowest layer to disarmed; the bridge's flight
+terminated (PX4 SIH takes about 10 s from the lowest layer to disarmed; the MAVLink link's flight
 timeout is 30 s)."""
 MACHINES_READY_TIMEOUT_S = 120.0
 """Default wait for every process across machines: people start the machines one by one."""
+RENAMED_FLAGS = {"--realtime": "--wall-clock"}
+"""Flags of `becca run` that were renamed (issue 26: "realtime" named four things)."""
 
 
 @dataclass
@@ -46,7 +48,13 @@ class Run:
     """
 
     task: tyro.conf.Positional[str] = "grid1d"
-    """Registered task to run (see `becca tasks`)."""
+    """Registered task to run (see `becca tasks`), or any Gymnasium environment:
+    gym:EnvId, gym:MODULE:EnvId (MODULE is imported first, e.g. gym:minigrid:MiniGrid-Empty-5x5-v0)
+    or with gymnasium.make's arguments, gym:FrozenLake-v1(map_name='8x8',is_slippery=False)."""
+    env_arg: tyro.conf.UseAppendAction[tuple[str, ...]] = ()
+    """A keyword argument of gymnasium.make for a gym: task, KEY=VALUE with VALUE a Python
+    literal (a string needs quotes); repeat it for more: --env-arg "map_name='8x8'" --env-arg
+    is_slippery=False. The run's task id then carries them, so its log says how to repeat it."""
     agent: str = "becca"
     """Agent: becca (the paper's agent), qlearn (tabular Q-learning, the textbook baseline) or
     random (the chance baseline)."""
@@ -91,7 +99,7 @@ class Run:
     """Port of the web viewer's page for --rerun-serve."""
     rerun_host: str = "127.0.0.1"
     """Interface of the --rerun-serve viewer; any other than loopback lets other machines watch."""
-    realtime: bool = False
+    wall_clock: bool = False
     """MuJoCo worlds: step at wall-clock rate, one agent step per control_timestep seconds
     (default: as fast as the processes allow)."""
     trainer: str | None = None
@@ -127,7 +135,13 @@ class Run:
         if self.checkpoint_from:
             agent_args["checkpoint_from"] = self.checkpoint_from
         spec = default_spec(
-            self.task, self.agent, self.steps, self.seed, self.run, agent_args, self._world_args()
+            self._task(),
+            self.agent,
+            self.steps,
+            self.seed,
+            self.run,
+            agent_args,
+            self._world_args(),
         )
         if self.record is not None:
             spec.processes.append(
@@ -138,8 +152,8 @@ class Run:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node", serve))
         elif self.rerun:
             spec.processes.append(ProcessSpec("rerun", "recorder.rerun_node"))
-        if self.realtime:
-            spec.process("world").args["realtime"] = True
+        if self.wall_clock:
+            spec.process("world").args["wall_clock"] = True
         use_trainer(
             spec,
             TrainerChoice(
@@ -163,6 +177,12 @@ class Run:
             save.parent.mkdir(parents=True, exist_ok=True)
             spec.process("agent").args |= {"save_to": str(save), "save_every": self.save_every}
         return spec
+
+    def _task(self) -> str:
+        """The task id with the `--env-arg`s in it."""
+        from world_procs.gym.task_id import with_env_args
+
+        return with_env_args(self.task, self.env_arg, "--env-arg")
 
     def _world_args(self) -> dict[str, Any] | None:
         """The world process's vehicle flags for a hardware task; refuses them for a sim task."""

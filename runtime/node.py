@@ -4,7 +4,8 @@ A `Node` opens the Zenoh session, declares reliable publishers (blocking congest
 a slow reader slows the writer instead of losing steps), decodes and validates every incoming
 message (a bad one is logged, counted by reason and dropped; the process keeps running),
 serialises handlers under one lock, announces the process with a liveliness token once it is
-ready, publishes its stats once a second and at exit, and stops cleanly on SIGINT/SIGTERM.
+ready, publishes its stats twice a second (`STATS_PERIOD_S`) and at exit, and stops cleanly on
+SIGINT/SIGTERM.
 
 Every message but the stats goes through the node's send gate (`runtime.gate`): it goes out at
 once when every process the run expects is on the bus and the readers keep up, else the main
@@ -264,8 +265,14 @@ class Node:
         if kept:
             self.log.info("handing the readers the last message of %s", ", ".join(sorted(kept)))
 
-    def subscribe(self, key: str, cls: type[M], handler: Callable[[M], None]) -> None:
-        """Calls `handler` with every valid `cls` message on `key`, under the node's lock."""
+    def subscribe(
+        self, key: str, cls: type[M], handler: Callable[..., None], *, with_bytes: bool = False
+    ) -> None:
+        """Calls `handler` with every valid `cls` message on `key`, under the node's lock.
+
+        With `with_bytes` it is called with the message and the bytes it came in (to keep them
+        as they are, e.g. in a journal, rather than encode the message again).
+        """
         stream = key.rsplit("/", 1)[-1]
         hop, decode_time, handler_time = (
             self.timings.ring(f"{what}:{stream}") for what in ("hop", "decode", "handler")
@@ -280,8 +287,9 @@ class Node:
             t0 = time.perf_counter_ns()
             if built[0] is not self.iface:
                 built[:] = [self.iface, build_decoder(cls, self.iface)]
+            data = sample.payload.to_bytes()
             try:
-                msg = built[1](sample.payload.to_bytes())
+                msg = built[1](data)
             except MessageRejected as e:
                 self._count_rejection(key, e)
                 return
@@ -295,7 +303,10 @@ class Node:
                 if self.stopping.is_set():
                     return
                 try:
-                    handler(msg)
+                    if with_bytes:
+                        handler(msg, data)
+                    else:
+                        handler(msg)
                 except Exception:
                     self.fail(f"handler for {key} raised:\n{traceback.format_exc()}")
                 hop.add(arrived - msg.stamp_ns)

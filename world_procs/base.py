@@ -22,6 +22,7 @@ import numpy as np
 
 from schemas.errors import BeccaError
 from schemas.interface import Interface, agent_inputs
+from schemas.scene import Scene
 from schemas.specs import ArraySpec
 
 __all__ = [
@@ -96,6 +97,15 @@ class World(abc.ABC):
         """Puts the world, just reset with its run's seed, in `state`, one of its `state()`s."""
         raise NotImplementedError(f"{type(self).__name__} has no state() to load")
 
+    def scene(self) -> Scene | None:
+        """What a viewer draws of the world (bodies, shapes, meshes, cameras), or None (the default).
+
+        The world process publishes it once when the run starts, so a log shows the robot
+        without anyone building the world again; the observation's `body_xyz` and `body_quat`
+        move its bodies (`schemas.scene`).
+        """
+        return None
+
     def close(self) -> None:  # noqa: B027 - most worlds hold nothing to release
         """Releases resources; safe to call more than once."""
 
@@ -112,9 +122,9 @@ class Preprocess(abc.ABC):
     sensor_names: ClassVar[tuple[str, ...]]
     action_names: ClassVar[tuple[str, ...]]
     basic_names: ClassVar[tuple[str, ...]] = ()
+    """Names of the engineered basic features `basic()` returns (none by default)."""
     idle_action: ClassVar[bool] = True
     """Whether `command` of all-zero actions leaves the world alone (see `Interface`)."""
-    """Names of the engineered basic features `basic()` returns (none by default)."""
 
     @property
     def n_sensors(self) -> int:
@@ -329,6 +339,20 @@ class TaskSpec:
             preprocess: The task's preprocessing, if one is made already.
         """
         return interface_of(self.world, preprocess or self.make_preprocess())
+
+    def observation_interface(self) -> Interface:
+        """What a process that reads only observations (the reward's) checks them against.
+
+        The world class's declared specs and family, no sensors or actions: nothing is made,
+        not even the preprocessing, which such a process never uses.
+        """
+        return Interface(
+            n_sensors=0,
+            n_actions=0,
+            obs_spec=dict(self.world.obs_spec),
+            command_spec=dict(self.world.command_spec),
+            family=self.world.family,
+        )
 
     def __call__(self, **world_kwargs: Any) -> Task:
         """A task of this spec whose parts are made on first use."""

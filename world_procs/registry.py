@@ -6,8 +6,8 @@ Each entry names a task module's `make_task`, a `TaskSpec`: `spec(name)` is the 
 `interface(name)` the run's interface (no world is made), `make(name)` a `Task` whose parts are
 made on first use.
 
-`gym:<EnvId>` names any Gymnasium environment through `world_procs.gym`; gymnasium is imported
-only when such an id is made or checked. The environments of `GYM_SUITE` are also registered
+`gym:[MODULE:]EnvId[(KEY=VALUE, ...)]` names any Gymnasium environment through
+`world_procs.gym` (`task_id`); gymnasium is imported only when such an id is made or checked. The environments of `GYM_SUITE` are also registered
 ids, so they are listed, conformance-tested and run by the suite.
 """
 
@@ -26,17 +26,18 @@ __all__ = [
     "GYM_PREFIX",
     "GYM_SUITE",
     "HARDWARE_TASKS",
-    "REALTIME_WORLD_MODULE",
     "LATTICE_TASKS",
     "TASKS",
     "TaskNotFound",
     "Tasks",
+    "canonical",
     "check",
     "interface",
     "make",
     "names",
     "oracle_for",
     "spec",
+    "VEHICLE_WORLD_MODULE",
 ]
 
 GYM_PREFIX = "gym:"
@@ -47,10 +48,27 @@ GYM_SUITE = (
     "gym:CliffWalking-v1",
     "gym:CartPole-v1",
     "gym:MountainCar-v0",
+    "gym:Acrobot-v1",
+    "gym:FrozenLake8x8-v1",
+    "gym:CliffWalkingSlippery-v1",
+    "gym:Blackjack-v1",
+    "gym:Pendulum-v1",
+    "gym:MountainCarContinuous-v0",
 )
-"""The Gymnasium environments of the suite (issue 4), as the installed gymnasium 1.4 names them."""
+"""The Gymnasium environments of the suite (issues 4 and 23), as the installed gymnasium 1.4
+names them: each has an oracle (`world_procs/gym/oracles.py`), so each has a normalised score."""
 
-LATTICE_TASKS = ("grid1d", "grid1d_ms", "grid1d_noise", "grid2d", "grid2d_dc", "image1d", "image2d")
+LATTICE_TASKS = (
+    "grid1d",
+    "grid1d_ms",
+    "grid1d_noise",
+    "grid1d_cont",
+    "grid2d",
+    "grid2d_dc",
+    "grid2d_cont",
+    "image1d",
+    "image2d",
+)
 """The paper's lattice worlds: task `NAME` is `world_procs/lattice/NAME.py`'s `make_task`."""
 
 TASKS: dict[str, str] = {
@@ -69,7 +87,7 @@ HARDWARE_TASKS: dict[str, str] = {
 }
 """Tasks whose world is a vehicle, stepped in real time: they need hardware (or `becca
 vehicle-sim`), so `names()`, the suite and the conformance tests leave them out."""
-REALTIME_WORLD_MODULE = "world_procs.nodes.realtime_world"
+VEHICLE_WORLD_MODULE = "world_procs.nodes.vehicle_world"
 """The world process of every hardware task (the lockstep one is `world_procs.nodes.world`)."""
 
 
@@ -84,6 +102,19 @@ def _not_found(name: str) -> TaskNotFound:
     return TaskNotFound(f"no task {name!r}{hint} (known: {', '.join(sorted(known))})")
 
 
+def canonical(name: str) -> str:
+    """The id as every summary spells it: a `gym:` id with its arguments sorted, else `name`.
+
+    Raises:
+        BadEnvArg: A `gym:` id whose arguments cannot be read.
+    """
+    if name.startswith(GYM_PREFIX):
+        from .gym import parse_task
+
+        return parse_task(name).task
+    return name
+
+
 def names() -> list[str]:
     """The registered task ids, sorted."""
     return sorted(TASKS)
@@ -92,22 +123,27 @@ def names() -> list[str]:
 def spec(name: str) -> TaskSpec:
     """The declaration of the task registered as `name`; nothing of the task is made.
 
-    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge.
+    A `gym:<EnvId>` id gives the Gymnasium environment `EnvId`'s declaration through the bridge,
+    and a `module:make_task` entry point the declaration it names (a task not registered yet,
+    as `becca check` takes it).
 
     Raises:
         TaskNotFound: No task is registered as `name` (the message suggests the closest id).
+        TypeError: The entry point names something that is not a `TaskSpec`.
+        ImportError: Its module cannot be imported.
     """
     if name.startswith(GYM_PREFIX):
         from .gym import gym_task_spec
 
-        return gym_task_spec(name[len(GYM_PREFIX) :])
-    entry = _entry(name)
+        return gym_task_spec(name)
+    entry = name if ":" in name else _entry(name)
     if entry is None:
         raise _not_found(name)
-    module, attr = entry.split(":")
+    module, _, attr = entry.partition(":")
     declared = getattr(importlib.import_module(module), attr)
     if not isinstance(declared, TaskSpec):
-        raise TypeError(f"task {name!r}: {entry} is a {type(declared).__name__}, not a TaskSpec")
+        named = entry if entry == name else f"task {name!r}: {entry}"
+        raise TypeError(f"{named} is a {type(declared).__name__}, not a TaskSpec")
     return declared
 
 
@@ -133,9 +169,9 @@ def check(name: str) -> None:
     For a `gym:` id this checks Gymnasium's registry only; it does not make the environment.
     """
     if name.startswith(GYM_PREFIX):
-        from .gym import check_env_id
+        from .gym import check_gym_task
 
-        check_env_id(name[len(GYM_PREFIX) :])
+        check_gym_task(name)
     elif _entry(name) is None:
         raise _not_found(name)
 

@@ -244,3 +244,13 @@ def test_a_moved_process_module_is_named_in_the_error(tmp_path):
     path.write_text(others + '\n[process.world]\nmodule = "world_procs.world_node"\n')
     with pytest.raises(LaunchError, match="it is 'world_procs.nodes.world' now"):
         load(path)
+
+
+def test_a_renamed_package_is_named_in_the_error(tmp_path):
+    path = tmp_path / "old.toml"
+    roles = "\n".join(f"[process.{r}]" for r in ROLE_MODULES)
+    path.write_text(roles + '\n[process.sim]\nmodule = "bridge.vehicle_sim"\n')
+    with pytest.raises(
+        LaunchError, match="'bridge.vehicle_sim' not found; it is 'mavlink.vehicle_sim'"
+    ):
+        load(path)

@@ -1,7 +1,9 @@
 """World process: steps a world in lockstep with the run.
 
-On `start` it resets the world from the seed and publishes obs(0); each command(k) steps it
-and publishes obs(k+1), until the run's step count is reached, when it announces `done`.
+On `start` it resets the world from the seed, publishes the world's scene if it has one (its
+bodies and cameras, for recorders and viewers; `runtime.latched` answers those that join later)
+and obs(0); each command(k) steps it and publishes obs(k+1), until the run's step count is
+reached, when it announces `done`.
 Until the first command arrives it re-sends obs(0) (every stage answers a repeated step with
 the same output), so a peer whose routes are still forming cannot lose the first step. After
 that a missing command is a timeout error naming the step, never a hang.
@@ -26,15 +28,19 @@ from typing import Any
 import tyro
 
 from runtime.journal import Journal
+from runtime.latched import LatchedPublisher
 from runtime.node import Node, NodeConfig, Publisher, configure_logging
+from runtime.renamed_flags import refuse_renamed_flags
 from runtime.snapshot import SNAPSHOT_EVERY, Snapshots
-from schemas.messages import Command, Control, Observation, encode
+from schemas.messages import Command, Control, Observation, WorldScene
 
 from ..base import Arrays, World
 from ..registry import make
 from .comeback import come_back, snapshot_record
 from .pacer import Pacer, control_period
 
+RENAMED_FLAGS = {"--realtime": "--wall-clock"}
+"""Flags of this process that were renamed (issue 26: "realtime" named four things)."""
 FIRST_STEP_RESEND_S = 0.2
 """Re-send period of obs(0) while no command(0) has come back."""
 STALL_RESEND_S = 1.0
@@ -52,7 +58,7 @@ class WorldConfig(NodeConfig):
     """Longest wait for a command, once the observation is out and while every process of the
     run is on the bus, before the run is declared stalled (a process that is off the bus is
     its launcher's to bring back)."""
-    realtime: bool = False
+    wall_clock: bool = False
     """Step at wall-clock rate: each observation goes out one control_timestep (simulated
     seconds per agent step) after the previous one (MuJoCo worlds); default: as fast as the
     run allows."""
@@ -83,10 +89,12 @@ class WorldProcess:
         self.cfg = cfg
         self.world = world
         self.pacer = (
-            Pacer(control_period(self.world, cfg.task), node.lock) if cfg.realtime else None
+            Pacer(control_period(self.world, cfg.task), node.lock) if cfg.wall_clock else None
         )
         self.obs_out: Publisher = node.publisher(node.keys.obs)
         self.control_out: Publisher = node.publisher(node.keys.control)
+        self.scene = world.scene()
+        self.scene_out = None if self.scene is None else LatchedPublisher(node, node.keys.scene)
         self.step: int | None = None
         self.steps = 0
         self.last_obs = b""
@@ -114,7 +122,7 @@ class WorldProcess:
             self.journal = Journal(path)
             self._come_back(path)
         node.follow_control(self.on_control)
-        node.subscribe(node.keys.command, Command, self.on_command)
+        node.subscribe(node.keys.command, Command, self.on_command, with_bytes=True)
 
     def _come_back(self, journal: Path) -> None:
         """Rebuilds (or resets) the world from its previous self's journal, at the run's step."""
@@ -150,6 +158,12 @@ class WorldProcess:
         except OSError as exc:  # a full disk costs the fast restart, never the run
             self.node.log.warning("snapshot at step %d not written: %s", self.step, exc)
 
+    def _publish_scene(self) -> None:
+        """Publishes the world's scene, once, before its first observation (or its comeback's)."""
+        if self.scene_out is not None and not self.scene_out.sent:
+            assert self.step is not None
+            self.scene_out.send(WorldScene, self.step, scene=self.scene)
+
     def _publish(self, obs: dict) -> None:
         assert self.step is not None
         self.last_obs = self.obs_out.send(Observation, self.step, arrays=obs)
@@ -162,16 +176,18 @@ class WorldProcess:
             self.step = msg.step
             self.node.log.info("start: seed %s, %d steps", msg.seed, self.steps)
             self.journal_start(msg.seed)
-            self._publish(self.world.reset(seed=msg.seed))
+            obs = self.world.reset(seed=msg.seed)
+            self._publish_scene()
+            self._publish(obs)
             if self.pacer is not None:
                 self.pacer.mark()
 
-    def on_command(self, msg: Command) -> None:
-        """Applies command(k) for the current step; older steps are re-sends and ignored."""
+    def on_command(self, msg: Command, data: bytes) -> None:
+        """Applies command(k) (`data`: its bytes) for the current step; older ones are re-sends."""
         if self.step is None or self.done or msg.step != self.step:
             return
         if self.journal is not None:  # before applying: a restart replays every applied command
-            self.journal.append({"command": encode(msg)})
+            self.journal.append({"command": data})
         obs = self.world.step(msg.arrays)
         self.applied += 1
         self.rejoin_obs = None  # the step it was for is answered (its predecessor's copy went out)
@@ -205,6 +221,7 @@ class WorldProcess:
             return
         if self.rejoin_obs is not None:
             obs, self.rejoin_obs = self.rejoin_obs, None
+            self._publish_scene()
             self._publish(obs)
             return
         now = time.monotonic()
@@ -233,6 +250,7 @@ class WorldProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of `python -m world_procs.nodes.world`."""
+    refuse_renamed_flags("world_procs.nodes.world", RENAMED_FLAGS, argv)
     cfg = tyro.cli(WorldConfig, args=argv)
     configure_logging("world", cfg.log_level)
     with make(cfg.task) as task:
