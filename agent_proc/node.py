@@ -199,8 +199,8 @@ class AgentProcess:
         """Replies with the current checkpoint bytes, taken between two steps.
 
         The reply (megabytes) goes out from a thread of its own: on a process whose Zenoh runs on
-        one thread (`--one-zenoh-thread`) a put that large from this handler would wait for the
-        very thread it holds.
+        one thread (the loop's, `launch.placement`) a put that large from this handler would wait
+        for the very thread it holds.
         """
         with self.node.lock:
             data, step = self.agent.to_bytes(), self.next_step
