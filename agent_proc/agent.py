@@ -191,7 +191,7 @@ class Agent:
         q_react = self.reaction.predict(sensed) if react else q
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
-        acting = self.arbiter.step(r, self.exploration.dissatisfaction, self._new_situation)
+        acting = self.arbiter.step(r, self._new_situation)
         if acting is Controller.REACTION:
             self.exploration.watch(r)
             mode, cause = Mode.DELIBERATE, self.reaction.choose(q_react, self.rng)

@@ -4,23 +4,17 @@ The paper runs reactive and deliberative action selection side by side and adds 
 Both choose whole causes at full strength here, so adding them would execute two; they take turns
 instead, in blocks of `arbiter_block` steps. Deliberation (the planner over the situations) acts
 first: on a task whose situations repeat it is the one that learns. A contest opens at the end
-of a block, once `CONTEST_AFTER` blocks have passed, in which the exploration's dissatisfaction
-(`exploration.py`: the running reward at the worst seen) is at least `CONTEST_DISSATISFACTION`
-and at least `CONTEST_NOVELTY` of the steps made a new situation: deliberation has found no way
-out, and the table it plans over keeps growing. Reaction (the feature values, `reaction.py`)
-then acts one block, whichever has the better record acts after it, and the other is checked
-again 1, 2, 4, 8, 16, ... blocks after reaction's first: ever more rarely, so a settled run
-spends few steps on the worse one. A record is a running mean of the controller's blocks' mean
-rewards, halving the weight of older blocks. Both go on learning from every step, whoever acts:
-the model counts every transition, the feature values learn off-policy (Q(lambda)).
+of the first block, once `CONTEST_AFTER` blocks have passed, in which at least
+`CONTEST_NOVELTY` of the steps made a new situation: the table deliberation plans over keeps
+growing, so its optimism about each new row's causes never ends. Reaction (the feature values,
+`reaction.py`), which values a state never met by the features it shares with others, then acts
+one block, whichever has the better record acts after it, and the other is checked again 1, 2,
+4, 8, 16, ... blocks after reaction's first: ever more rarely, so a settled run spends few steps
+on the worse one. A record is a running mean of the controller's blocks' mean rewards, halving
+the weight of older blocks. Both go on learning from every step, whoever acts: the model counts
+every transition, the feature values learn off-policy (Q(lambda)).
 
-Acrobot is the task this is for: its six readings make a new situation on most steps (3,500 in
-30,000), deliberation's optimism about every new situation's causes never ends and its reward
-stays near the worst (-0.0088 over seeds 0-4, random -0.0099). With the contest, seeds 0-3
-score -0.0044, -0.0028, -0.0036 and -0.0093 (reaction lost seed 3's contest). Gated on
-dissatisfaction alone, MountainCar opened contests too and lost (seed 0: -0.0078 against
--0.0046); its situations stop growing after 4 blocks, so with the novelty gate it opens none.
-On seed 0 of the 17 tasks of the issue-14 suite no contest opens.
+Measured (30,000 steps, last quarter, seeds 0-4; RESULTS_PLACEHOLDER
 """
 
 from __future__ import annotations
@@ -31,17 +25,15 @@ from .params import AgentParams
 
 __all__ = ["Arbiter", "Controller"]
 
-CONTEST_DISSATISFACTION = 0.9
-"""Dissatisfaction at a block's end from which reaction is given its turns: the model has found
-no way out (the running reward sits at the worst seen)."""
 CONTEST_NOVELTY = 0.01
 """Share of a block's steps that found a new situation from which reaction is given its turns:
-deliberation over situations cannot settle where they do not repeat. Acrobot finds 11-450 a
-block of 1,000 (seed 0, 15,000 steps); MountainCar, once 4 blocks in, 0-2; the lattice worlds
-and the suite's discrete tasks none."""
+deliberation over situations cannot settle where they do not repeat. After block 5 (seed 0,
+most new situations in one block): Acrobot 256, grid1d_noise 135, CartPole 49, Taxi 47,
+Blackjack 13-18; MountainCar 4, FrozenLake8x8 1-4, CliffWalking, grid1d, grid2d and the arms
+none."""
 CONTEST_AFTER = 5
-"""Blocks deliberation has to itself first: MountainCar's restless swings find the flag in
-them, and its dissatisfaction falls before any contest."""
+"""Blocks deliberation has to itself first: every task makes new situations while it is young
+(MountainCar 25, 9, 10 and 6 in its first four blocks, none to 2 a block after)."""
 RECENT_WEIGHT = 0.5
 """Weight of a controller's newest block in its record (older blocks fade by half each)."""
 
@@ -56,7 +48,7 @@ class Controller(enum.IntEnum):
 
 
 class Arbiter:
-    """Deliberation acts; once dissatisfied, it and reaction take turns in blocks by records."""
+    """Deliberation acts; where situations keep coming, it and reaction take turns by records."""
 
     def __init__(self, params: AgentParams) -> None:
         """Both controllers on (the default): deliberation first; one alone always acts."""
@@ -87,12 +79,11 @@ class Arbiter:
         self.blocks = [0, 0]
         """Blocks each controller has acted in."""
 
-    def step(self, reward: float, dissatisfaction: float, new_situation: bool) -> Controller:
+    def step(self, reward: float, new_situation: bool) -> Controller:
         """Counts the reward of the step that ended; returns who acts now.
 
         Args:
             reward: The reward of the step that ended.
-            dissatisfaction: The exploration's dissatisfaction (`exploration.py`), 0 to 1.
             new_situation: Whether this step's sensed state made a new situation.
         """
         if self.fixed is not None:
@@ -115,12 +106,7 @@ class Arbiter:
         novelty = self.novel / self.block_steps
         self.total = 0.0
         self.novel = 0
-        if (
-            self.contest < 0
-            and self.block >= CONTEST_AFTER
-            and dissatisfaction >= CONTEST_DISSATISFACTION
-            and novelty >= CONTEST_NOVELTY
-        ):
+        if self.contest < 0 and self.block >= CONTEST_AFTER and novelty >= CONTEST_NOVELTY:
             self.contest = self.block
         self.acting = self._next()
         return self.acting

@@ -32,8 +32,8 @@ from .params import AgentParams
 
 __all__ = ["Discretiser"]
 
-SPREAD_SAMPLES = 100
-"""Steps of a graded channel compared with the prototypes before it may be binned."""
+SPREAD_SAMPLES = 1000
+"""Steps over which a graded channel's spread is measured before it may be binned."""
 
 
 class Discretiser:

@@ -30,11 +30,11 @@ def test_a_state_never_met_is_valued_by_the_features_it_shares():
         assert int(q.argmax()) == x, q
 
 
-def test_deliberation_acts_until_it_is_dissatisfied_where_situations_keep_coming():
-    for dissatisfaction, novel in ((0.5, True), (1.0, False)):
-        arbiter = Arbiter(AgentParams(arbiter_block=10))
-        acting = [arbiter.step(0.0, dissatisfaction, novel) for _ in range(100)]
-        assert set(acting) == {Controller.DELIBERATION} and arbiter.contest == -1
+def test_deliberation_acts_alone_while_its_situations_repeat():
+    arbiter = Arbiter(AgentParams(arbiter_block=500))
+    # 1 new situation in 200 steps: below the contest's 1 % of a block
+    acting = [arbiter.step(0.0, k % 200 == 0) for k in range(5000)]
+    assert set(acting) == {Controller.DELIBERATION} and arbiter.contest == -1
 
 
 def test_the_better_controller_acts_and_the_other_is_checked_ever_more_rarely():
@@ -42,7 +42,7 @@ def test_the_better_controller_acts_and_the_other_is_checked_ever_more_rarely():
     per_block = []
     for k in range(10 * 44):
         acting = arbiter.step(
-            -0.01 if arbiter.acting is Controller.DELIBERATION else 0.0, 1.0, True
+            -0.01 if arbiter.acting is Controller.DELIBERATION else 0.0, True
         )
         if k % 10 == 9:
             per_block.append(acting)
@@ -54,6 +54,6 @@ def test_the_better_controller_acts_and_the_other_is_checked_ever_more_rarely():
 
 
 def test_one_controller_alone_always_acts():
-    assert Arbiter(AgentParams(deliberation=False)).step(0.0, 1.0, True) is Controller.REACTION
+    assert Arbiter(AgentParams(deliberation=False)).step(0.0, True) is Controller.REACTION
     alone = Arbiter(AgentParams(reaction=False))
-    assert {alone.step(-1.0, 1.0, True) for _ in range(3000)} == {Controller.DELIBERATION}
+    assert {alone.step(-1.0, True) for _ in range(3000)} == {Controller.DELIBERATION}
