@@ -60,7 +60,7 @@ def test_arm_reaches_every_position_in_one_agent_step():
 
 
 def test_quad_reaches_every_cell_in_one_agent_step():
-    world = quad3d.Quad3DWorld()
+    world = quad3d.Quad3DWorld(relocate_probability=0.0)
     obs = world.reset(seed=1)
     cells = [(i, j, k) for k in range(2) for j in range(3) for i in range(3)]
     moves = [np.array([1, 1, 1]), np.array([-1, -1, -1])]  # all three axes at once, both ways
@@ -79,13 +79,52 @@ def test_quad_reaches_every_cell_in_one_agent_step():
 
 
 def test_quad_stays_in_its_cell_under_random_moves_and_gusts():
-    world = quad3d.Quad3DWorld(gust_force_std=3 * quad3d.GUST_FORCE_STD)
+    world = quad3d.Quad3DWorld(gust_force_std=3 * quad3d.GUST_FORCE_STD, relocate_probability=0)
     obs = world.reset(seed=7)
     rng = np.random.default_rng(7)
     for _ in range(60):
         obs = world.step(command(rng.integers(-1, 2, 3)))
         np.testing.assert_array_equal(obs["position"], obs["target"])
         assert np.isfinite(obs["xyz"]).all() and np.abs(obs["attitude"][0]) > 0.8  # < 37 degrees
+
+
+def _relocations(world: quad3d.Quad3DWorld, steps: int) -> tuple[int, set[tuple[int, ...]]]:
+    """Holds the quad still for `steps`; counts the steps that put it elsewhere, and its cells."""
+    obs = world.reset(seed=3)
+    visited, relocations = {tuple(obs["position"].tolist())}, 0
+    for _ in range(steps):
+        before = obs["target"]
+        obs = world.step(command([0, 0, 0]))  # no move: only a relocation changes the cell
+        if not np.array_equal(obs["target"], before):
+            relocations += 1  # put at rest at the centre of its new commanded cell
+            np.testing.assert_array_equal(obs["position"], obs["target"])
+            np.testing.assert_allclose(obs["xyz"], quad_grid.cell_to_position(obs["target"]))
+            assert not obs["velocity"].any() and world.controller.integral == [0.0, 0.0, 0.0]
+        visited.add(tuple(obs["position"].tolist()))
+    return relocations, visited
+
+
+def test_quad_is_relocated_now_and_then_to_any_cell():
+    def world(p: float) -> quad3d.Quad3DWorld:  # one physics step an agent step: quick
+        return quad3d.Quad3DWorld(control_timestep=0.01, relocate_probability=p)
+
+    steps = 1000
+    relocations, _ = _relocations(world(quad3d.RELOCATE_PROBABILITY), steps)
+    expected = steps * quad3d.RELOCATE_PROBABILITY * 17 / 18  # 1 in 18 lands where it was
+    assert expected / 2 < relocations < expected * 2
+    _, visited = _relocations(world(1.0), 200)
+    assert len(visited) == 18
+    assert _relocations(world(0.0), 50) == (0, {(2, 0, 0)})
+    with pytest.raises(ValueError, match="relocate_probability must lie in"):
+        world(1.5)
+
+
+def test_quad3d_oracle_plans_for_the_relocations():
+    oracle = make("quad3d").oracle
+    calm = quad_grid.grid_oracle()
+    for cell in oracle.cells:  # the same way to the rewarded cell, valued lower
+        np.testing.assert_array_equal(oracle.action_for(cell), calm.action_for(cell))
+    assert (oracle.value < calm.value).all()
 
 
 @pytest.mark.parametrize(
@@ -131,7 +170,7 @@ def _score(task, policy, steps: int, seed: int) -> float:
 
 ORACLE_BARS = {
     "arm1d": (0.95, 0.5),
-    "quad3d": (0.95, 0.5),
+    "quad3d": (0.8, 0.5),  # a relocation (1 step in 20) costs it a step or two
     "arm3d": (0.8, 0.3),
     "handeye": (0.8, 0.3),
     "visual_search": (0.8, 0.3),

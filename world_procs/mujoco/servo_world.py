@@ -3,7 +3,9 @@
 Each agent step the world moves its commanded cell (`target`) by the commanded `step` with its
 rules' `move`, then a world-side controller drives the robot towards that cell for
 `control_timestep` seconds of simulated time. `reset` puts the robot at rest in a cell drawn
-from the seed; the RNG is the world's, for anything else it draws (quad3d's gusts). A world
+from the seed, and with `relocate_probability` per step a world puts it at rest in another
+drawn cell (quad3d, so that training covers every cell its hardware twin may start from); the
+RNG is the world's, for anything else it draws (quad3d's gusts). A world
 module keeps what is its own: its physics and rules, how the robot is put in a cell and driven
 to one (`_place`, `_follow`), and what it observes besides the cells and the effort
 (`_sense`). The arms, whose controller is a position servo per joint, share `JointServoWorld`.
@@ -59,14 +61,26 @@ class ServoCellWorld(World, Generic[P]):
         physics: The world's model and data.
         rules: The lattice whose `move` moves the commanded cell (and the oracle plans on).
         control_timestep: Simulated seconds per agent step, a multiple of the physics step.
+        relocate_probability: Chance per step, after the move, that the robot is put at rest
+            in a cell drawn uniformly (its commanded cell too); 0 draws nothing.
 
     Raises:
-        ValueError: `control_timestep` is not a multiple of the physics step.
+        ValueError: `control_timestep` is not a multiple of the physics step, or
+            `relocate_probability` is not a probability.
     """
 
     obs_spec: ClassVar[dict[str, ArraySpec]]
 
-    def __init__(self, physics: P, rules: LatticeWorld, control_timestep: float) -> None:
+    def __init__(
+        self,
+        physics: P,
+        rules: LatticeWorld,
+        control_timestep: float,
+        relocate_probability: float = 0.0,
+    ) -> None:
+        if not 0.0 <= relocate_probability <= 1.0:
+            raise ValueError(f"relocate_probability must lie in [0, 1], got {relocate_probability}")
+        self.relocate_probability = relocate_probability
         self.physics: P | None = physics
         self.n_physics_steps = physics_steps(control_timestep, physics.timestep)
         self.control_timestep = control_timestep
@@ -104,16 +118,22 @@ class ServoCellWorld(World, Generic[P]):
     def reset(self, *, seed: int | None = None) -> Arrays:
         """Puts the robot at rest in a cell drawn from the seed (`_place`)."""
         self._rng = np.random.default_rng(seed)
-        self._target = self._rng.integers(self.rules.SHAPE).astype(np.int64)
-        self._place(self._live(), self._target)
+        self._relocate(self._live())
         return self._obs(0.0)
 
     def step(self, command: Arrays) -> Arrays:
-        """Moves the commanded cell by the step and drives the robot towards it (`_follow`)."""
+        """Moves the commanded cell, drives the robot towards it (`_follow`), maybe relocates it."""
         p = self._live()
         self._target = self.rules.move(self._target, command["step"])
         self._follow(p, self._target)
+        if self.relocate_probability and self._rng.random() < self.relocate_probability:
+            self._relocate(p)
         return self._obs(float(command["effort"][0]))
+
+    def _relocate(self, physics: P) -> None:
+        """Commands a cell drawn uniformly and puts the robot at rest in it."""
+        self._target = self._rng.integers(self.rules.SHAPE).astype(np.int64)
+        self._place(physics, self._target)
 
     def state(self) -> State:
         """The commanded cell, the generator's state and MuJoCo's integration state."""

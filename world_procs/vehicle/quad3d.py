@@ -8,8 +8,11 @@ step the world-side cascaded controller (position P -> velocity PI -> attitude a
 thrust -> body rates, then a mixer to the four rotor thrusts) flies the quad towards the
 commanded cell's centre for `control_timestep` seconds (default 1 s, 100 physics steps of
 10 ms; a one-cell move in every axis at once ends within about 0.1 m of the cell's centre). Deterministic
-from the seed: the quad starts hovering at the centre of a cell drawn from it, and a small
-horizontal gust force, drawn from it each agent step, pushes it about. No camera.
+from the seed: the quad starts hovering at the centre of a cell drawn from it, a small
+horizontal gust force, drawn from it each agent step, pushes it about, and with
+`RELOCATE_PROBABILITY` (0.05) per step, after the move, it is put hovering at the centre of
+another drawn cell, its commanded cell too, so that a training run covers every cell, (0, 0, 0),
+where a real vehicle takes off into, among them. No camera.
 
 Frames: z-up ENU (MuJoCo's); the MAVLink world converts its NED positions with
 `quad_grid.ned_to_enu` at its boundary, so both worlds' observations mean the same.
@@ -27,11 +30,14 @@ Frames: z-up ENU (MuJoCo's); the MAVLink world converts its NED positions with
 
 Sensors, actions and reward: see `world_procs.vehicle.quad_grid` (8 sensors, 6 actions).
 
-Episodes never end. Oracle: value iteration over the grid's rules (`quad_grid.grid_oracle`).
+Episodes never end. Oracle: value iteration over the grid's rules, the relocations planned
+as the lattice worlds' jumps (`quad_grid.grid_oracle`).
 Events (`becca bench suite`): `rewarded_cell` (a step in cell (2, 2, 1)).
 
 Version history: v1, first version (mujoco 4.0.1); v2, the bodies' poses (`body_xyz`,
-`body_quat`) in the observation, for the recorder and Rerun.
+`body_quat`) in the observation, for the recorder and Rerun; v3, random relocations
+(`RELOCATE_PROBABILITY`): an agent trained on v2 learned the way to the rewarded cell only from
+its seed's start cell, and held a real vehicle where it took off.
 """
 
 from __future__ import annotations
@@ -43,8 +49,8 @@ import numpy as np
 
 from schemas.specs import ArraySpec
 
-from ..base import Arrays, State, TaskSpec
-from ..lattice.base import step_command_spec
+from ..base import Arrays, State, Task, TaskSpec
+from ..lattice.base import TabularOracle, step_command_spec
 from ..mujoco.physics import MujocoPhysics
 from ..mujoco.servo_world import ServoCellWorld, observation_spec
 from .quad_grid import (
@@ -70,6 +76,14 @@ ROTORS = ("rotor_fl", "rotor_fr", "rotor_rl", "rotor_rr")
 CONTROL_TIMESTEP = 1.0
 """Simulated seconds per agent step: a 1 m move at up to 7 m/s^2 ends within about 0.1 m of
 the cell's centre by then (0.75 s leaves moves short of their cell and tempts harder gains)."""
+RELOCATE_PROBABILITY = 0.05
+"""Chance per agent step that the quad is put hovering at the centre of a cell drawn from the
+seed (its commanded cell too): about 150 relocations in a 3,000-step training, some 8 into each
+cell, so an agent learns the way to the rewarded cell from every cell, not only from where its
+seed started it. Trained 3,000 steps (seeds 0-4), then flown 30 steps from (0, 0, 0) with no
+relocations: with none, seeds 0 and 3 never reached the rewarded cell (mean reward -0.008) and
+seed 4 reached it late (+0.228); with 0.02, 0.05 or 0.1 every seed flew a shortest way there
+(+0.80 to +0.83; a fresh agent -0.009). 0.05 leaves a margin over 0.02's 60 relocations."""
 GUST_FORCE_STD = 0.1
 """Standard deviation of the horizontal gust force drawn each agent step, N (1% of the weight):
 enough that the controller must correct, far too little to push the quad out of a cell."""
@@ -287,18 +301,22 @@ class Quad3DWorld(ServoCellWorld[Quad3DPhysics]):
     command_spec: ClassVar[dict[str, ArraySpec]] = step_command_spec(3)
 
     def __init__(
-        self, control_timestep: float = CONTROL_TIMESTEP, gust_force_std: float = GUST_FORCE_STD
+        self,
+        control_timestep: float = CONTROL_TIMESTEP,
+        gust_force_std: float = GUST_FORCE_STD,
+        relocate_probability: float = RELOCATE_PROBABILITY,
     ) -> None:
         """Loads the model and checks the step ratio.
 
         Args:
             control_timestep: Simulated seconds per agent step, a multiple of the physics step.
             gust_force_std: Standard deviation of the per-step horizontal gust, N (0: calm).
+            relocate_probability: Chance per step of a relocation to a drawn cell (0: none).
         """
         if gust_force_std < 0:
             raise ValueError(f"gust_force_std must be >= 0, got {gust_force_std}")
         physics = Quad3DPhysics()
-        super().__init__(physics, QuadGridRules(), control_timestep)
+        super().__init__(physics, QuadGridRules(), control_timestep, relocate_probability)
         self.controller = CascadedPid(physics)
         self.gust_force_std = gust_force_std
 
@@ -336,7 +354,12 @@ class Quad3DWorld(ServoCellWorld[Quad3DPhysics]):
         }
 
 
-make_task = TaskSpec(
-    "quad3d", Quad3DWorld, QuadGridPreprocess, QuadGridReward, lambda task: grid_oracle()
-)
+def _oracle(task: Task) -> TabularOracle:
+    """The grid's oracle, planning for the world's relocations."""
+    world = task.world
+    assert isinstance(world, Quad3DWorld)
+    return grid_oracle(world.relocate_probability)
+
+
+make_task = TaskSpec("quad3d", Quad3DWorld, QuadGridPreprocess, QuadGridReward, _oracle)
 """The quad3d task: the MuJoCo quad, the shared grid sensors and reward, and the oracle."""

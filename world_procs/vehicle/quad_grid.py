@@ -157,6 +157,12 @@ class QuadGridReward(LatticeReward):
         super().__init__(values, energy_cost)
 
 
-def grid_oracle() -> TabularOracle:
-    """Value iteration over the grid's rules: the best move from every cell."""
-    return lattice_oracle(QuadGridRules(), QuadGridPreprocess(), QuadGridReward())
+def grid_oracle(relocate_probability: float = 0.0) -> TabularOracle:
+    """Value iteration over the grid's rules: the best move from every cell.
+
+    Args:
+        relocate_probability: The world's chance per step of putting the vehicle in a cell
+            drawn uniformly (quad3d's relocations; 0 for a real vehicle), planned as a jump.
+    """
+    rules = QuadGridRules(jump_probability=relocate_probability)
+    return lattice_oracle(rules, QuadGridPreprocess(), QuadGridReward())
