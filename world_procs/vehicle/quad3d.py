@@ -81,9 +81,10 @@ RELOCATE_PROBABILITY = 0.05
 seed (its commanded cell too): about 150 relocations in a 3,000-step training, some 8 into each
 cell, so an agent learns the way to the rewarded cell from every cell, not only from where its
 seed started it. Trained 3,000 steps (seeds 0-4), then flown 30 steps from (0, 0, 0) with no
-relocations: with none, seeds 0 and 3 never reached the rewarded cell (mean reward -0.008) and
-seed 4 reached it late (+0.228); with 0.02, 0.05 or 0.1 every seed flew a shortest way there
-(+0.80 to +0.83; a fresh agent -0.009). 0.05 leaves a margin over 0.02's 60 relocations."""
+relocations: with none, seeds 0 and 3 never reached the rewarded cell (mean reward -0.008),
+seeds 1, 2 and 4 reached it after wandering (+0.664, +0.631, +0.228); with 0.02, 0.05 or 0.1
+every seed flew a shortest way there (+0.80 to +0.83; a fresh agent -0.009). 0.05 leaves a
+margin over 0.02's 60 relocations."""
 GUST_FORCE_STD = 0.1
 """Standard deviation of the horizontal gust force drawn each agent step, N (1% of the weight):
 enough that the controller must correct, far too little to push the quad out of a cell."""
