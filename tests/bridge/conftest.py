@@ -3,6 +3,7 @@ and the real autopilots (ArduCopter and PX4 SITL), each in its own directory and
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterator
 
 import pytest
@@ -27,12 +28,16 @@ def vehicle_sim() -> Iterator[type[SimProcess]]:
 
 @pytest.fixture
 def arducopter(tmp_path) -> Iterator[Callable[..., ArduCopter]]:
-    """Starts ArduCopter SITL (`arducopter(("FS_GCS_ENABLE", 5))`), stopped by pid after."""
+    """Starts ArduCopter SITL (`arducopter(("FS_GCS_ENABLE", 5))`), stopped by pid after.
+
+    Safe to call from several threads at once (flights side by side): each gets its own directory.
+    """
     binary = sitl_binary(ARDUCOPTER_ENV, "arducopter")
     started: list[ArduCopter] = []
+    numbers = itertools.count()
 
     def start(*params: tuple[str, float]) -> ArduCopter:
-        workdir = tmp_path / f"arducopter{len(started)}"
+        workdir = tmp_path / f"arducopter{next(numbers)}"
         workdir.mkdir()
         started.append(ArduCopter(binary, workdir, *params))
         return started[-1]
@@ -44,12 +49,13 @@ def arducopter(tmp_path) -> Iterator[Callable[..., ArduCopter]]:
 
 @pytest.fixture
 def px4(tmp_path) -> Iterator[Callable[[], Px4Sih]]:
-    """Starts PX4 SIH (`px4()`), each in a fresh directory, stopped by pid after."""
+    """Starts PX4 SIH (`px4()`), each in a fresh directory, stopped by pid after (thread-safe)."""
     folder = sitl_binary(PX4_ENV, "px4-sitl-sih")
     started: list[Px4Sih] = []
+    numbers = itertools.count()
 
     def start() -> Px4Sih:
-        workdir = tmp_path / f"px4-{len(started)}"
+        workdir = tmp_path / f"px4-{next(numbers)}"
         workdir.mkdir()
         started.append(Px4Sih(folder, workdir))
         return started[-1]

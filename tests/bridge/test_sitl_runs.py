@@ -1,12 +1,14 @@
 """mavlink3d runs on real autopilots (ArduCopter and PX4 SITL) as a user starts them.
 
-A BECCA agent trained on quad3d in lockstep flies each autopilot, started from the file
-(`--checkpoint`) and, on ArduCopter, pulled over the bus from the sim side's agent
-(`--checkpoint-from`); a fresh agent flies a fresh vehicle for comparison, and every run ends
-landed and disarmed. The sim-trained agent must beat the fresh one on ArduCopter; on PX4,
-whose vehicle lags its commanded cell, the scores are only printed (pytest -s). The world
-process lands on SIGTERM and SIGINT in flight, and PX4 holds, then lands, when its agent
-falls silent.
+Transfer from any start: a BECCA agent trained on quad3d in lockstep (`becca run quad3d
+--save`) with each of `SEEDS`, whose quads start in different cells and are relocated now and
+then, flies each autopilot from the vehicle's own start, by file (`--checkpoint`) and, once,
+pulled over the bus from the sim side's agent (`--checkpoint-from`); a fresh agent of the same
+seed flies a fresh vehicle for comparison. Every flight starts its own autopilot (so it takes
+off into cell (0, 0, 0)) and ends landed and disarmed, and the sim-trained agent must beat the
+fresh one on every seed on both autopilots. The flights run `LANES` at a time while the agents
+train. The world process lands on SIGTERM and SIGINT in flight, and PX4 holds, then lands,
+when its agent falls silent.
 """
 
 from __future__ import annotations
@@ -16,11 +18,13 @@ import secrets
 import signal
 import sys
 import time
+from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 from sim_procs import Proc, checkpoint_server
-from sitl_procs import Observer, config, wait_disarmed, wait_mode
+from sitl_procs import Observer, SitlProcess, config, wait_disarmed, wait_mode
 
 from bridge.failsafe import FailsafeState
 from bridge.mav import mavlink
@@ -29,22 +33,32 @@ from bridge.vehicle import Vehicle
 pytestmark = pytest.mark.slow
 
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
+SEEDS = range(5)
+"""quad3d seeds the transfer must hold for: their quads start in different cells."""
 SIM_STEPS = 3000
-"""Lockstep quad3d steps of the sim-trained agent (it scores 1.0 on quad3d by then)."""
-SIM_SEED = "34"
-"""A quad3d seed whose quad starts in cell (0, 0, 0), where the vehicle starts: an agent
-trained from seed 0's start, (2, 1, 1), next to the rewarded cell, never learns the way from
-(0, 0, 0) and scores no better than a fresh agent on the vehicle."""
-ARDUCOPTER_STEPS, ARDUCOPTER_PERIOD = "30", "0.5"
-"""A run on ArduCopter (10x): 30 steps of 0.5 s, time to fly a cell each."""
-PX4_STEPS, PX4_PERIOD = "20", "1"
-"""A run on PX4 (real time only): 20 steps of 1 s."""
+"""Lockstep quad3d steps of each sim-trained agent."""
+FLIGHT_STEPS = 30
+"""Steps of every flight, trained or fresh."""
+PERIODS = {"ArduCopter": "0.5", "PX4": "1"}
+"""Seconds per step: ArduCopter (10x) flies a cell in 0.5 s; PX4 (real time only) ends a sixth
+to a fifth of its steps short of the commanded cell at 1 s, and more below."""
+BUS_SEED = 0
+"""The seed whose ArduCopter flight pulls its checkpoint over the bus instead of the file."""
+LANES = 4
+"""Flights at once, each on its own autopilot. One after another, the 20 flights would take
+about 15 minutes (PX4's a minute each alone, start-up and landing included; ArduCopter's half
+that); side by side each is slower (PX4 70-90 s, ArduCopter 30-45 s), and the whole test took
+391 s three at a time, 312 s four at a time, on this 2-core machine at a load of 4 to 9. The
+last trained agent is ready about 200 s in, so more lanes would mostly wait."""
 SLACK_S = 1.5
 """Allowance on a loaded machine for a failsafe's time on top of its setting."""
 ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 TAKEOFF_M = 1.0
 """The grid's lowest layer."""
-RUN_TIMEOUT_S = 150.0
+RUN_TIMEOUT_S = 240.0
+"""Longest `becca run`: a PX4 flight took up to 90 s with three others beside it under load."""
+TRANSFER_TIMEOUT_S = 1200
+"""The whole transfer test (about 5 minutes): generous, as the flights share 2 loaded cores."""
 
 
 def becca_run(*args: str) -> tuple[dict, str]:
@@ -64,22 +78,13 @@ def landed(log: str) -> bool:
     )
 
 
-def show(autopilot: str, agent: str, summary: dict) -> None:
-    print(
-        f"{autopilot}: {agent}: score {summary['score']:+.3f}, mean reward"
-        f" {summary['mean_reward']:+.3f} over {summary['steps']} steps"
-    )
-
-
-@pytest.fixture(scope="module")
-def sim_checkpoint(tmp_path_factory) -> Path:
-    """A BECCA agent trained on quad3d in lockstep."""
-    out = tmp_path_factory.mktemp("transfer") / "sim.ckpt"
+def train(seed: int, out: Path) -> Path:
+    """A BECCA agent trained on quad3d in lockstep with `seed`, saved to `out`."""
     summary, _ = becca_run(
-        "quad3d", "--steps", str(SIM_STEPS), "--seed", SIM_SEED, "--save", str(out), "--quiet"
+        "quad3d", "--steps", str(SIM_STEPS), "--seed", str(seed), "--save", str(out), "--quiet"
     )
     assert summary["steps"] == SIM_STEPS and out.is_file()
-    print(f"quad3d (lockstep sim): score {summary['score']:+.3f} after {SIM_STEPS} steps")
+    print(f"quad3d (lockstep sim), seed {seed}: score {summary['score']:+.3f}")
     return out
 
 
@@ -99,37 +104,92 @@ def hardware_config(tmp_path: Path, endpoint: str) -> Path:
     return path
 
 
-def test_sim_trained_agent_flies_arducopter_by_file_and_over_the_bus(
-    arducopter, sim_checkpoint, tmp_path
-):
-    def run(*args: str) -> tuple[dict, str]:  # each on a fresh autopilot: the same start
-        sitl = arducopter()
-        return becca_run("mavlink3d", "--vehicle", sitl.serial0, "--steps", ARDUCOPTER_STEPS,
-                         "--period", ARDUCOPTER_PERIOD, *args)  # fmt: skip
+@dataclass(frozen=True)
+class Flight:
+    """One mavlink3d run on a fresh autopilot: which autopilot, seed and agent."""
 
-    by_file, log = run("--checkpoint", str(sim_checkpoint))
-    assert f"resumed from {sim_checkpoint}" in log and landed(log), log
-    show("ArduCopter", "sim-trained (file)", by_file)
+    autopilot: str
+    """A key of `PERIODS`."""
+    seed: int
+    trained: bool
+    """From the sim-trained checkpoint of `seed`, else a fresh agent."""
 
-    # the sim run is over: its agent, started from the file, serves the checkpoint alone
-    server, key, endpoint = checkpoint_server(sim_checkpoint)
-    try:
-        server.wait_for(f"serving the checkpoint on {key}")
-        config = hardware_config(tmp_path, endpoint)
-        by_bus, log = run("--checkpoint-from", key, "--zenoh-config", str(config))
-    finally:
-        server.proc.send_signal(signal.SIGINT)
-        server.finish(10)
-    assert f"pulled checkpoint from {key}" in log and landed(log), log
-    show("ArduCopter", "sim-trained (bus)", by_bus)
 
-    fresh, log = run()
-    assert landed(log), log
-    show("ArduCopter", "fresh", fresh)
-    for summary in (by_file, by_bus, fresh):
-        assert summary["rewards_received"] == int(ARDUCOPTER_STEPS)
-    assert by_file["mean_reward"] > fresh["mean_reward"]
-    assert by_bus["mean_reward"] > fresh["mean_reward"]
+@pytest.mark.timeout(TRANSFER_TIMEOUT_S)
+def test_agents_trained_from_any_seed_beat_fresh_ones_on_both_autopilots(arducopter, px4, tmp_path):
+    def autopilot(name: str) -> tuple[SitlProcess, str]:
+        """A fresh autopilot, and the address mavlink3d flies it by."""
+        if name == "ArduCopter":
+            sitl = arducopter()
+            return sitl, sitl.serial0
+        sitl = px4()
+        return sitl, sitl.address
+
+    def fly(flight: Flight, checkpoint: Future[Path] | None) -> tuple[dict, str]:
+        args = ["--seed", str(flight.seed)]
+        server = None
+        if checkpoint is not None and flight.autopilot == "ArduCopter" and flight.seed == BUS_SEED:
+            # the sim run is over: its agent, started from the file, serves the checkpoint alone
+            server, key, endpoint = checkpoint_server(checkpoint.result())
+            server.wait_for(f"serving the checkpoint on {key}")
+            config = hardware_config(tmp_path, endpoint)
+            args += ["--checkpoint-from", key, "--zenoh-config", str(config)]
+        elif checkpoint is not None:
+            args += ["--checkpoint", str(checkpoint.result())]
+        sitl, address = autopilot(flight.autopilot)
+        try:
+            summary, log = becca_run(
+                "mavlink3d", "--vehicle", address, "--steps", str(FLIGHT_STEPS),
+                "--period", PERIODS[flight.autopilot], *args,
+            )  # fmt: skip
+        finally:  # a SITL left running (PX4 in real time) slows the flights beside it
+            sitl.stop()
+            if server is not None:
+                server.proc.send_signal(signal.SIGINT)
+                server.finish(10)
+        assert landed(log), log
+        assert summary["rewards_received"] == FLIGHT_STEPS, summary
+        assert "not streamed" not in log, "an interval the autopilot does not stream was asked for"
+        if server is not None:
+            assert f"pulled checkpoint from {key}" in log, log
+        elif checkpoint is not None:
+            assert f"resumed from {checkpoint.result()}" in log, log
+        return summary, log
+
+    t0 = time.monotonic()
+    with ThreadPoolExecutor(1) as trainer, ThreadPoolExecutor(LANES) as lanes:
+        checkpoints = {s: trainer.submit(train, s, tmp_path / f"sim{s}.ckpt") for s in SEEDS}
+        # fresh agents first, while the trained ones train; PX4's longer flights first
+        flights = [
+            Flight(autopilot, seed, trained)
+            for trained in (False, True)
+            for autopilot in ("PX4", "ArduCopter")
+            for seed in SEEDS
+        ]
+        runs = {
+            f: lanes.submit(fly, f, checkpoints[f.seed] if f.trained else None) for f in flights
+        }
+        wait([*checkpoints.values(), *runs.values()], return_when=FIRST_EXCEPTION)
+        for job in [*checkpoints.values(), *runs.values()]:  # the first failure ends the test
+            if job.done() and job.exception() is not None:
+                lanes.shutdown(cancel_futures=True)
+                raise job.exception()
+        results = {f: run.result()[0]["mean_reward"] for f, run in runs.items()}
+    table = "\n".join(
+        f"{autopilot}, seed {seed}: sim-trained {results[Flight(autopilot, seed, True)]:+.3f}, "
+        f"fresh {results[Flight(autopilot, seed, False)]:+.3f}"
+        for autopilot in PERIODS
+        for seed in SEEDS
+    )
+    print(f"mean reward over {FLIGHT_STEPS} steps:\n{table}\n"
+          f"{len(flights)} flights in {time.monotonic() - t0:.0f} s")  # fmt: skip
+    beaten = [
+        (a, s)
+        for a in PERIODS
+        for s in SEEDS
+        if not results[Flight(a, s, True)] > results[Flight(a, s, False)]
+    ]
+    assert not beaten, f"the sim-trained agent did not beat the fresh one on {beaten}:\n{table}"
 
 
 def world_process(address: str, *args: str) -> Proc:
@@ -162,25 +222,7 @@ def test_a_signal_in_flight_lands_and_disarms_arducopter(arducopter, sig):
         obs.close()
 
 
-def test_sim_trained_agent_flies_px4_and_px4_lands_when_its_agent_falls_silent(px4, sim_checkpoint):
-    def run(*args: str) -> tuple[dict, str]:  # each on a fresh autopilot: the same start
-        sitl = px4()
-        try:
-            return becca_run("mavlink3d", "--vehicle", sitl.address, "--steps", PX4_STEPS,
-                             "--period", PX4_PERIOD, *args)  # fmt: skip
-        finally:  # PX4 runs in real time: one left running on the ground slows the next
-            sitl.stop()
-
-    by_file, log = run("--checkpoint", str(sim_checkpoint))
-    assert f"resumed from {sim_checkpoint}" in log and landed(log), log
-    assert "not streamed" not in log, "an interval PX4 does not stream was asked for"
-    show("PX4", "sim-trained (file)", by_file)
-    fresh, log = run()
-    assert landed(log), log
-    show("PX4", "fresh", fresh)
-    # not compared: PX4 often ends a step short of its commanded cell (about a third of the
-    # moves at 1 to 1.5 s a step), and the sim-trained agent then wins some runs, not all
-
+def test_px4_holds_then_lands_when_its_agent_falls_silent(px4):
     # the agent goes silent: hold after agent_timeout_s, land land_after_s later. PX4 reports
     # its own smoothed trajectory as its target, so the hold is the bridge's; LAND is PX4's word
     # on an autopilot of its own, alone: beside two others that had landed, one once failed to
