@@ -18,6 +18,7 @@ from typing import ClassVar, Generic, TypeVar
 
 import numpy as np
 
+from schemas.scene import Scene
 from schemas.specs import ArraySpec
 
 from ..base import Arrays, State, World
@@ -134,6 +135,10 @@ class ServoCellWorld(World, Generic[P]):
         """Commands a cell drawn uniformly and puts the robot at rest in it."""
         self._target = self._rng.integers(self.rules.SHAPE).astype(np.int64)
         self._place(physics, self._target)
+
+    def scene(self) -> Scene:
+        """The robot's bodies, shapes, meshes and cameras, read from its model."""
+        return self._live().scene()
 
     def state(self) -> State:
         """The commanded cell, the generator's state and MuJoCo's integration state."""

@@ -26,9 +26,9 @@ import pytest
 from sim_procs import Proc, checkpoint_server
 from sitl_procs import Observer, SitlProcess, config, wait_disarmed, wait_mode
 
-from bridge.failsafe import FailsafeState
-from bridge.mav import mavlink
-from bridge.vehicle import Vehicle
+from mavlink.failsafe import FailsafeState
+from mavlink.mav import mavlink
+from mavlink.vehicle import Vehicle
 
 pytestmark = pytest.mark.slow
 
@@ -195,7 +195,7 @@ def test_agents_trained_from_any_seed_beat_fresh_ones_on_both_autopilots(arducop
 def world_process(address: str, *args: str) -> Proc:
     """mavlink3d's world process alone: it starts the vehicle, then waits for a run."""
     return Proc(
-        [sys.executable, "-m", "world_procs.nodes.realtime_world", "--run",
+        [sys.executable, "-m", "world_procs.nodes.vehicle_world", "--run",
          f"t-{secrets.token_hex(3)}", "--vehicle", address, *args]
     )  # fmt: skip
 
@@ -224,7 +224,7 @@ def test_a_signal_in_flight_lands_and_disarms_arducopter(arducopter, sig):
 
 def test_px4_holds_then_lands_when_its_agent_falls_silent(px4):
     # the agent goes silent: hold after agent_timeout_s, land land_after_s later. PX4 reports
-    # its own smoothed trajectory as its target, so the hold is the bridge's; LAND is PX4's word
+    # its own smoothed trajectory as its target, so the hold is the link's; LAND is PX4's word
     # on an autopilot of its own, alone: beside two others that had landed, one once failed to
     # reach its first target within the start-up's 30 s
     vehicle = Vehicle(config(px4().address, link_timeout_s=3.0))  # PX4 beats at 1 Hz
