@@ -48,7 +48,8 @@ LANES = 4
 """Flights at once, each on its own autopilot. One after another, the 20 flights would take
 about 15 minutes (PX4's a minute each alone, start-up and landing included; ArduCopter's half
 that); side by side each is slower (PX4 70-90 s, ArduCopter 30-45 s), and the whole test took
-391 s three at a time, 312 s four at a time, on this 2-core machine at a load of 4 to 9. The
+391 s three at a time, 312 s four at a time, on this 2-core machine at a load of 4 to 9 (after
+the merge of the agent's arbiter, 362 s and 386 s four at a time at a load of 9 to 13). The
 last trained agent is ready about 200 s in, so more lanes would mostly wait."""
 SLACK_S = 1.5
 """Allowance on a loaded machine for a failsafe's time on top of its setting."""
@@ -58,7 +59,7 @@ TAKEOFF_M = 1.0
 RUN_TIMEOUT_S = 240.0
 """Longest `becca run`: a PX4 flight took up to 90 s with three others beside it under load."""
 TRANSFER_TIMEOUT_S = 1200
-"""The whole transfer test (about 5 minutes): generous, as the flights share 2 loaded cores."""
+"""The whole transfer test (5 to 7 minutes): generous, as the flights share 2 loaded cores."""
 
 
 def becca_run(*args: str) -> tuple[dict, str]:

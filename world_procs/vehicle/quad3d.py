@@ -84,7 +84,10 @@ seed started it. Trained 3,000 steps (seeds 0-4), then flown 30 steps from (0, 0
 relocations: with none, seeds 0 and 3 never reached the rewarded cell (mean reward -0.008),
 seeds 1, 2 and 4 reached it after wandering (+0.664, +0.631, +0.228); with 0.02, 0.05 or 0.1
 every seed flew a shortest way there (+0.80 to +0.83; a fresh agent -0.009). 0.05 leaves a
-margin over 0.02's 60 relocations."""
+margin over 0.02's 60 relocations. Measured again with 0 and 0.05 after the agent's discretiser,
+Q(lambda) reaction and arbiter: the same numbers (deliberation acts alone through these 3,000
+steps); on ArduCopter and PX4 SITL (`tests/mavlink/test_sitl_runs.py`) +0.72 to +0.83 against a
+fresh agent's -0.009 to +0.158 (see the README)."""
 GUST_FORCE_STD = 0.1
 """Standard deviation of the horizontal gust force drawn each agent step, N (1% of the weight):
 enough that the controller must correct, far too little to push the quad out of a cell."""
