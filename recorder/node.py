@@ -4,7 +4,10 @@ It subscribes to `becca/<run>/**` and to the run's liveliness tokens. Zenoh's re
 only stamps each sample with its receive time and appends the raw bytes to a queue; a writer
 thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up per period, not per
 message), so a slow disk never makes the recorder miss a sample (reliable publishers block
-instead of dropping).
+instead of dropping). After each round it reports the newest observation it has written
+(`runtime.gate.ProgressReport`): the world keeps the loop within a window of steps of it, so
+neither a send queue nor this queue grows without bound when the recorder falls behind, and
+the recorder finishes its file promptly at the end.
 
 What is written: one channel per key (and message type), `message_encoding` msgpack, a JSON
 Schema per message type, `log_time` = receive time, `publish_time` = the sender's `stamp_ns`,
@@ -26,7 +29,9 @@ attaches it, and finishes the file with its summary; SIGINT/SIGTERM finish the f
 A recorder restarted mid-run (`--restarted`, from its launcher) keeps what its previous self wrote
 and writes FILE_r1.mcap (the first free FILE_rN.mcap) beside it. When another process comes back
 on the bus after it left (a restart), its sequence numbers start again from 0: its streams are
-then checked afresh, so the new process's messages are recorded, not dropped as re-sends.
+then checked afresh, so the new process's messages are recorded, not dropped as re-sends; the
+last messages of the process it replaced, which it hands over first (`runtime.lastsent`), are
+recorded on their own keys, and only if they were missed.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.gate import ProgressReport
 from runtime.latched import fetch_latched
 from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
@@ -155,6 +161,8 @@ class Recorder:
         self._gaps_written = 0
         self._ckpt_thread: threading.Thread | None = None
         self._subs: list[Any] = []
+        self.progress = ProgressReport(node.session, node.keys, node.name)
+        """How far the writer has got, for the loop's window (`runtime.gate`)."""
         meta = {
             "run": self.keys.run,
             "task": cfg.task,
@@ -192,7 +200,9 @@ class Recorder:
     def subscribe(self) -> None:
         """Declares the subscribers: every key of the run, and its liveliness tokens.
 
-        Then it asks for the world's scene, in case it went out before this recorder listened.
+        Also the last messages restarted processes hand over from their predecessors, which
+        are recorded on the keys they were first sent on. Then it asks for the world's scene,
+        in case it went out before this recorder listened.
         """
         session = self.node.session
         on_sample = self.queue.put
@@ -205,8 +215,15 @@ class Recorder:
             alive = sample.kind == zenoh.SampleKind.PUT
             on_sample((str(sample.key_expr), alive, time.time_ns()))
 
+        def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
+            keep_thread_state()
+            key = self.keys.of_last(str(sample.key_expr))
+            on_sample((key, sample.payload.to_bytes(), time.time_ns()))
+
         cb = zenoh.handlers.Callback(on_put, indirect=False)
         self._subs.append(session.declare_subscriber(f"{self.keys.prefix}/**", cb))
+        last = zenoh.handlers.Callback(on_last, indirect=False)
+        self._subs.append(session.declare_subscriber(self.keys.all_last, last))
         self._subs.append(
             session.liveliness().declare_subscriber(self.keys.all_alive, on_alive, history=True)
         )
@@ -241,6 +258,7 @@ class Recorder:
                     self._handle(*item)
                 except Exception as e:  # a bad sample must not stop the recording
                     self.node.fail(f"recorder could not write a sample on {item[0]}: {e!r}")
+            self.progress.flush()
             n_files = len(writer.files)
             writer.tick()
             if len(writer.files) != n_files:
@@ -279,6 +297,8 @@ class Recorder:
         if verdict == "repeat" and not self.cfg.keep_repeats:
             return
         self.writer.write(key, data, log_time, env, carry=env.schema == WorldScene.SCHEMA)
+        if key == self.keys.obs:
+            self.progress.took(env.step)
         if key == self.keys.control:
             self._on_control(env)
         self.node.last_step = max(self.node.last_step, env.step)
