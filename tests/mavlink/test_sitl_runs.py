@@ -49,7 +49,7 @@ LANES = 4
 about 15 minutes (PX4's a minute each alone, start-up and landing included; ArduCopter's half
 that); side by side each is slower (PX4 70-90 s, ArduCopter 30-45 s), and the whole test took
 391 s three at a time, 312 s four at a time, on this 2-core machine at a load of 4 to 9 (after
-the merge of the agent's arbiter, 362 s and 386 s four at a time at a load of 9 to 13). The
+the merge of the agent's arbiter, 362 s, 386 s and 320 s four at a time at a load of 3 to 13). The
 last trained agent is ready about 200 s in, so more lanes would mostly wait."""
 SLACK_S = 1.5
 """Allowance on a loaded machine for a failsafe's time on top of its setting."""
