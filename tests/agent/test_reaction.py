@@ -41,9 +41,7 @@ def test_the_better_controller_acts_and_the_other_is_checked_ever_more_rarely():
     arbiter = Arbiter(AgentParams(arbiter_block=10))
     per_block = []
     for k in range(10 * 44):
-        acting = arbiter.step(
-            -0.01 if arbiter.acting is Controller.DELIBERATION else 0.0, True
-        )
+        acting = arbiter.step(-0.01 if arbiter.acting is Controller.DELIBERATION else 0.0, True)
         if k % 10 == 9:
             per_block.append(acting)
     assert arbiter.contest == 5
