@@ -14,9 +14,9 @@ from is the action executed at full strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
 a planner links its transitions instead of a one-step choice with a 10-step reward trace, equally
-good choices persist for a while, a dissatisfied agent holds random actions and gives reaction
-turns, and deliberation and reaction take turns rather than adding their actions; each module's
-docstring gives the measurements behind it.
+good choices persist for a while, a dissatisfied agent holds random actions, and deliberation
+and reaction take turns (reaction's only where new situations keep coming) rather than adding
+their actions; each module's docstring gives the measurements behind it.
 
 Example:
     >>> import numpy as np

@@ -14,7 +14,14 @@ on the worse one. A record is a running mean of the controller's blocks' mean re
 the weight of older blocks. Both go on learning from every step, whoever acts: the model counts
 every transition, the feature values learn off-policy (Q(lambda)).
 
-Measured (30,000 steps, last quarter, seeds 0-4; RESULTS_PLACEHOLDER
+Measured (`becca bench suite --in-process --seeds 5`: 30,000 steps, last quarter, seeds 0-4;
+reaction off in brackets, `reaction=False`): Acrobot -0.0039 (-0.0088; seed 3's contest went to
+deliberation), Blackjack -0.0469 (-0.0559), grid1d_noise +0.795 (+0.588). Contests also open on
+CartPole (-0.0043, the issue-14 table -0.003), Taxi (+0.0152, table +0.017), visual_search
+(+0.969, table +0.984), and on two seeds each of Pendulum (seeds 0-1: -0.164 and -0.244,
+against -0.204 and -0.276 without) and MountainCarContinuous (seeds 0 and 4: +0.0001 and
++0.0001, against -0.0001 and +0.0018). A first gate on the exploration's dissatisfaction instead
+of novelty opened contests on MountainCar and lost (seed 0: -0.0078 against -0.0046).
 """
 
 from __future__ import annotations
