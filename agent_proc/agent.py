@@ -129,7 +129,7 @@ class Agent:
         self.discretiser = Discretiser(ns, p)
 
         self.deliberation = Deliberation(na, ns, cap, p.tie_tolerance, p.tie_persistence)
-        self.reaction = Reaction(ns, n_causes, p)
+        self.reaction = Reaction(ns, n_causes, p, n_sensors=ns)
         self.arbiter = Arbiter(p)
         self.exploration = Exploration(na, p)
         self.step_count = 0
@@ -187,11 +187,14 @@ class Agent:
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
         q = self.planner.plan(self.model, self.situations.size, situation)
-        react = self.params.reaction
-        q_react = self.reaction.predict(sensed) if react else q
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
         acting = self.arbiter.step(r, self._new_situation)
+        learning = self.params.reaction and self.arbiter.contested
+        if learning:
+            if self.reaction.remembered:
+                self.reaction.replay(self.discretiser.code)
+            q_react = self.reaction.predict(sensed)
         if acting is Controller.REACTION:
             self.exploration.watch(r)
             mode, cause = Mode.DELIBERATE, self.reaction.choose(q_react, self.rng)
@@ -208,8 +211,10 @@ class Agent:
         if cause < self.no_action:
             action[cause] = 1.0
             self.memory.feed_back(ns + cause)
-        if react:
+        if learning:
             self.reaction.learn(r, q_react, cause)
+        elif self.params.reaction:
+            self.reaction.remember(s, r, cause)
         self._situation = situation
         self._cause = cause
         self._value = float(self.planner.value[situation])

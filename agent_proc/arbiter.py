@@ -119,6 +119,11 @@ class Arbiter:
         return self.acting
 
     @property
+    def contested(self) -> bool:
+        """Whether reaction acts now or may act later, so must learn from every step."""
+        return self.fixed is Controller.REACTION or self.contest >= 0
+
+    @property
     def better(self) -> Controller:
         """The controller with the higher record (deliberation on a tie or untried reaction)."""
         if self.blocks[1] == 0:

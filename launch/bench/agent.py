@@ -38,6 +38,9 @@ LEARNING_STEPS = 30_000
 """Steps per learning run (the issue's protocol)."""
 MEMORY_STEPS = (100_000, 1_000_000)
 """Points of the long run at which the agent's memory is compared."""
+MEMORY_CHUNK = 50_000
+"""Steps per call of the long run: a call returns its rewards, 8 bytes a step, and all 900,000
+at once added 6 MiB to the peak RSS that the agent did not hold."""
 
 
 @dataclass
@@ -158,8 +161,10 @@ def _memory(steps: Sequence[int], params: dict[str, Any]) -> dict[str, Any]:
     points, done = {}, 0
     start = time.perf_counter()
     for target in sorted(steps):
-        run_inprocess(task, agent, target - done, seed=target)
-        done = target
+        while done < target:  # in chunks, so the rewards returned do not raise the peak RSS
+            chunk = min(MEMORY_CHUNK, target - done)
+            run_inprocess(task, agent, chunk, seed=done)
+            done += chunk
         points[target] = {
             "array_bytes": agent_memory_bytes(agent),
             "max_rss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
@@ -170,6 +175,7 @@ def _memory(steps: Sequence[int], params: dict[str, Any]) -> dict[str, Any]:
     return {
         "points": points,
         "growth": last["array_bytes"] / first["array_bytes"] - 1.0,
+        "rss_growth": last["max_rss_kib"] / first["max_rss_kib"] - 1.0,
         "steps_per_s": done / (time.perf_counter() - start),
     }
 
@@ -247,7 +253,8 @@ def format_bench(results: dict[str, Any]) -> str:
                 f"{point['model_entries']:,} entries, {point['features']} features"
             )
         lines.append(
-            f"array memory growth: {100 * mem['growth']:+.1f}% "
+            f"array memory growth: {100 * mem['growth']:+.1f}%, peak RSS growth: "
+            f"{100 * mem['rss_growth']:+.1f}% "
             f"({mem['steps_per_s']:,.0f} steps/s on the long run)"
         )
     return "\n".join(lines)

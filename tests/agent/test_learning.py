@@ -113,6 +113,7 @@ def test_acrobot_reaction_takes_over_where_situations_never_repeat():
         rewards = rollout(task, 30_000, 1, agent=agent)
     arbiter = agent.arbiter
     assert arbiter.contest >= 0 and arbiter.acting is Controller.REACTION
+    assert agent.reaction.capacity == 0  # what it remembered before the contest was replayed
     # deliberation's own blocks in the same run, the latest weighing most, against reaction's
     deliberate, react = arbiter.record
     assert react > deliberate + 0.003
