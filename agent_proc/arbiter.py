@@ -12,7 +12,8 @@ one block, whichever has the better record acts after it, and the other is check
 4, 8, 16, ... blocks after reaction's first: ever more rarely, so a settled run spends few steps
 on the worse one. A record is a running mean of the controller's blocks' mean rewards, halving
 the weight of older blocks. Both go on learning from every step, whoever acts: the model counts
-every transition, the feature values learn off-policy (Q(lambda)).
+every transition, and the feature values learn off-policy (Q(lambda)), from the steps remembered
+before the contest (`reaction.py`) and from every step after it opens.
 
 Measured (`becca bench suite --in-process --seeds 5`: 30,000 steps, last quarter, seeds 0-4;
 reaction off in brackets, `reaction=False`): Acrobot -0.0039 (-0.0088; seed 3's contest went to

@@ -37,6 +37,7 @@ from .bench.suite import BenchSuite
 from .bench.world import BenchWorld
 from .certs import Certs
 from .router import Router
+from .run import REMOVED_FLAGS as RUN_REMOVED_FLAGS
 from .run import RENAMED_FLAGS as RUN_RENAMED_FLAGS
 from .run import Launch, Run
 from .status import Status
@@ -80,6 +81,8 @@ Command = (
 """Every `becca` command."""
 RENAMED_FLAGS: dict[str, dict[str, str]] = {"run": RUN_RENAMED_FLAGS}
 """Command → its flags that were renamed (old → new), so an old command line is told the new name."""
+REMOVED_FLAGS: dict[str, dict[str, str]] = {"run": RUN_REMOVED_FLAGS}
+"""Command → its flags that are gone (flag → why), so an old command line is told why."""
 DESCRIPTION = (
     "BECCA, a general reinforcement-learning agent, as a distributed system: run a task's"
     " processes (run, launch), across machines (router, status, certs), check and list tasks,"
@@ -96,7 +99,9 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = sys.argv[1:] if argv is None else argv
     if args and args[0] in RENAMED_FLAGS:
-        refuse_renamed_flags(f"becca {args[0]}", RENAMED_FLAGS[args[0]], args[1:])
+        refuse_renamed_flags(
+            f"becca {args[0]}", RENAMED_FLAGS[args[0]], args[1:], REMOVED_FLAGS.get(args[0])
+        )
     cmd: Any = tyro.cli(Command, args=args, prog="becca", description=DESCRIPTION)
     try:
         code = cmd.main()

@@ -24,7 +24,7 @@ from schemas.errors import BeccaError
 from .children import exit_text
 from .launchfile import RunSpec
 
-__all__ = ["RENAMED_FLAGS", "Launch", "Run", "format_summary"]
+__all__ = ["REMOVED_FLAGS", "RENAMED_FLAGS", "Launch", "Run", "format_summary"]
 
 HARDWARE_READY_TIMEOUT_S = 180.0
 """Default wait for a hardware run's processes: the world announces itself once its vehicle
@@ -37,6 +37,10 @@ MACHINES_READY_TIMEOUT_S = 120.0
 """Default wait for every process across machines: people start the machines one by one."""
 RENAMED_FLAGS = {"--realtime": "--wall-clock"}
 """Flags of `becca run` that were renamed (issue 26: "realtime" named four things)."""
+REMOVED_FLAGS = {
+    "--one-zenoh-thread": "each loop process has one Zenoh thread by default now (issue 24)"
+}
+"""Flags of `becca run` that are gone, and why."""
 
 
 @dataclass

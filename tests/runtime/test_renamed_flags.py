@@ -1,4 +1,4 @@
-"""A command line naming a renamed flag is told the new name, and nothing starts."""
+"""A command line naming a renamed flag is told the new name, a removed one why; nothing starts."""
 
 from __future__ import annotations
 
@@ -28,6 +28,14 @@ def test_an_old_flag_is_named_with_its_new_name(command, old, new):
     done = subprocess.run([sys.executable, *command], capture_output=True, text=True, timeout=60)
     assert done.returncode == USAGE_ERROR, done.stderr
     assert f"{old} was renamed: it is {new} now" in done.stderr
+
+
+@pytest.mark.parametrize("flag", ["--one-zenoh-thread", "--no-one-zenoh-thread"])
+def test_a_removed_flag_is_told_what_is_the_default_now(flag):
+    command = [sys.executable, "-m", "launch.cli", "run", "grid1d", flag]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=60)
+    assert done.returncode == USAGE_ERROR, done.stderr
+    assert f"{flag} was removed: each loop process has one Zenoh thread by default" in done.stderr
 
 
 def test_the_new_flags_are_the_processes_own():
