@@ -5,8 +5,9 @@ the input as feature activity (`feature_creator.py`); code the sensed state, bin
 sensor that the situations would blur (`discretiser.py`); find the situation the sensed state is
 in (`situations.py`) and train the model on the transition that just ended (`model.py`); plan
 over the model within a bounded budget (`planner.py`); value every cause from the sensed features
-(`reaction.py`); attend to the most salient feature and update working memory (`attention.py`,
-`working_memory.py`); let the arbiter say who acts (`arbiter.py`): deliberation, the cause of
+(`reaction.py`, which before the arbiter's first contest only remembers the step); attend to
+the most salient feature and update working memory (`attention.py`, `working_memory.py`); let
+the arbiter say who acts (`arbiter.py`): deliberation, the cause of
 highest planned value (or explore, `exploration.py`: a random action held for a while when the
 running reward sits near the worst seen), or reaction, the cause of highest feature value; feed
 the executed action back to working memory. The cause the model and the feature values learn
