@@ -7,10 +7,10 @@ in (`situations.py`) and train the model on the transition that just ended (`mod
 over the model within a bounded budget (`planner.py`); value every cause from the sensed features
 (`reaction.py`, which before the arbiter's first contest only remembers the step); attend to
 the most salient feature and update working memory (`attention.py`, `working_memory.py`); let
-the arbiter say who acts (`arbiter.py`): deliberation, the cause of
-highest planned value (or explore, `exploration.py`: a random action held for a while when the
-running reward sits near the worst seen), or reaction, the cause of highest feature value; feed
-the executed action back to working memory. The cause the model and the feature values learn
+the arbiter say who acts (`arbiter.py`): deliberation, the cause of highest planned value (or
+explore, `exploration.py`: a random action held for a while when the running reward sits near
+the worst seen), or reaction, the cause of highest feature value; feed the executed action back
+to working memory. The cause the model and the feature values learn
 from is the action executed at full strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
