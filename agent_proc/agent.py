@@ -5,11 +5,12 @@ the input as feature activity (`feature_creator.py`); code the sensed state, bin
 sensor that the situations would blur (`discretiser.py`); find the situation the sensed state is
 in (`situations.py`) and train the model on the transition that just ended (`model.py`); plan
 over the model within a bounded budget (`planner.py`); value every cause from the sensed features
-(`reaction.py`); attend to the most salient feature and update working memory (`attention.py`,
-`working_memory.py`); let the arbiter say who acts (`arbiter.py`): deliberation, the cause of
-highest planned value (or explore, `exploration.py`: a random action held for a while when the
-running reward sits near the worst seen), or reaction, the cause of highest feature value; feed
-the executed action back to working memory. The cause the model and the feature values learn
+(`reaction.py`, which before the arbiter's first contest only remembers the step); attend to
+the most salient feature and update working memory (`attention.py`, `working_memory.py`); let
+the arbiter say who acts (`arbiter.py`): deliberation, the cause of highest planned value (or
+explore, `exploration.py`: a random action held for a while when the running reward sits near
+the worst seen), or reaction, the cause of highest feature value; feed the executed action back
+to working memory. The cause the model and the feature values learn
 from is the action executed at full strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
@@ -129,7 +130,7 @@ class Agent:
         self.discretiser = Discretiser(ns, p)
 
         self.deliberation = Deliberation(na, ns, cap, p.tie_tolerance, p.tie_persistence)
-        self.reaction = Reaction(ns, n_causes, p)
+        self.reaction = Reaction(ns, n_causes, p, n_sensors=ns)
         self.arbiter = Arbiter(p)
         self.exploration = Exploration(na, p)
         self.step_count = 0
@@ -187,11 +188,14 @@ class Agent:
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
         q = self.planner.plan(self.model, self.situations.size, situation)
-        react = self.params.reaction
-        q_react = self.reaction.predict(sensed) if react else q
         attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
         self.memory.update(attended, n)
         acting = self.arbiter.step(r, self._new_situation)
+        learning = self.params.reaction and self.arbiter.contested
+        if learning:
+            if self.reaction.remembered:
+                self.reaction.replay(self.discretiser.code)
+            q_react = self.reaction.predict(sensed)
         if acting is Controller.REACTION:
             self.exploration.watch(r)
             mode, cause = Mode.DELIBERATE, self.reaction.choose(q_react, self.rng)
@@ -208,8 +212,10 @@ class Agent:
         if cause < self.no_action:
             action[cause] = 1.0
             self.memory.feed_back(ns + cause)
-        if react:
+        if learning:
             self.reaction.learn(r, q_react, cause)
+        elif self.params.reaction:
+            self.reaction.remember(s, r, cause)
         self._situation = situation
         self._cause = cause
         self._value = float(self.planner.value[situation])
