@@ -24,7 +24,7 @@ from them in order when the contest opens: where it opens by step 30,000 that is
 far, coded with the bins known by then. Measured over seeds 0-4 (30,000 steps): the same score
 as learning every step on Acrobot, Blackjack, grid1d_noise, CartPole, Pendulum,
 MountainCarContinuous and visual_search, Taxi +0.0157 against +0.0152; a memory of the last
-5,000 steps only lost on Pendulum, whose contests open after block 20 (seeds 0-1: -0.216 and
+5,000 steps lost on Pendulum, whose contests open at blocks 6 and 7 (seeds 0-1: -0.216 and
 -0.324 against -0.164 and -0.244). grid1d in-process, CPU time, best of 3 runs of 10,000 steps,
 4 rounds interleaved with the code that learned every step: 5,669-7,180 steps/s against
 4,744-6,049.
@@ -42,8 +42,9 @@ from .params import AgentParams
 __all__ = ["Reaction"]
 
 REPLAY_STEPS = 30_000
-"""Most steps remembered for learning when reaction is first needed (a contest opens after
-block 5 at the earliest, and on Pendulum and CartPole after block 20)."""
+"""Most steps remembered for learning when reaction is first needed: a contest opens at block 5
+at the earliest, and where it opens later every step before it counts (Pendulum's open at
+blocks 6 and 7 on seeds 0-1, and a memory of 5,000 steps lost there)."""
 REPLAY_BYTES = 2 << 20
 """Most bytes the remembered sensors take, one byte per sensor (fewer steps for wide inputs:
 visual_search's 60 sensors keep 30,000, a 1,000-channel camera 2,097)."""
