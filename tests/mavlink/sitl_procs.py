@@ -159,7 +159,11 @@ class Px4Sih(SitlProcess):
         )
         self.address = f"udpin:0.0.0.0:{PX4_OFFBOARD_PORT + self.n}"
         tree = _px4_tree(folder, workdir / "px4")
-        super().__init__([str(tree / "run.sh"), str(workdir / "state"), str(self.n)], cwd=workdir)
+        # Given to sh rather than exec'd: the script was just written, and a process another
+        # thread forks meanwhile holds it open for writing until its own exec, so exec'ing it
+        # can fail with "Text file busy" (it did once, with flights in parallel lanes).
+        argv = ["/bin/sh", str(tree / "run.sh"), str(workdir / "state"), str(self.n)]
+        super().__init__(argv, cwd=workdir)
         self.wait_for("Ready for takeoff")
 
 
