@@ -30,7 +30,9 @@ Example:
 
 from __future__ import annotations
 
+import logging
 import os
+import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -52,6 +54,9 @@ from .situations import Situations
 from .working_memory import WorkingMemory
 
 __all__ = ["Agent"]
+
+LOG = logging.getLogger(__name__)
+"""One line when reaction first gets a turn: its replay is a pause inside that step."""
 
 NO_SITUATION = -1
 """Marks that no transition is pending (before the first step)."""
@@ -194,7 +199,15 @@ class Agent:
         learning = self.params.reaction and self.arbiter.contested
         if learning:
             if self.reaction.remembered:
-                self.reaction.replay(self.discretiser.code)
+                start = time.perf_counter()
+                replayed = self.reaction.replay(self.discretiser.code)
+                LOG.info(
+                    "step %d: new situations keep coming, so reaction gets turns; it learned "
+                    "from the %d steps it remembered in %.0f ms",
+                    self.step_count,
+                    replayed,
+                    1e3 * (time.perf_counter() - start),
+                )
             q_react = self.reaction.predict(sensed)
         if acting is Controller.REACTION:
             self.exploration.watch(r)

@@ -92,16 +92,21 @@ class Reaction:
         self._causes[i] = cause
         self.remembered += 1
 
-    def replay(self, code: Callable[[np.ndarray], np.ndarray]) -> None:
+    def replay(self, code: Callable[[np.ndarray], np.ndarray]) -> int:
         """Learns from the remembered steps, oldest first, then forgets them.
 
         Args:
             code: The sensed code of raw sensors (the discretiser's, as it is now).
+
+        Returns:
+            How many steps it learned from.
         """
-        for i in self._held():
+        held = self._held()
+        for i in held:
             q = self.predict(code(self._sensors[i] / LEVELS))
             self.learn(float(self._rewards[i]), q, int(self._causes[i]))
         self._forget()
+        return int(held.size)
 
     def _memory(self) -> dict[str, np.ndarray]:
         """The remembered steps' arrays, by their checkpoint names."""

@@ -107,13 +107,16 @@ def test_a_raw_continuous_position_is_binned_and_learned():
     assert blind < floor + 0.1  # the raw number is one situation: nothing to plan over
 
 
-def test_acrobot_reaction_takes_over_where_situations_never_repeat():
+def test_acrobot_reaction_takes_over_where_situations_never_repeat(caplog):
+    caplog.set_level("INFO", logger="agent_proc.agent")
     with make("gym:Acrobot-v1") as task:
         agent = make_agent("becca", task.interface(), seed=1)
         rewards = rollout(task, 30_000, 1, agent=agent)
     arbiter = agent.arbiter
     assert arbiter.contest >= 0 and arbiter.acting is Controller.REACTION
     assert agent.reaction.capacity == 0  # what it remembered before the contest was replayed
+    opened = [r.getMessage() for r in caplog.records if "reaction gets turns" in r.getMessage()]
+    assert len(opened) == 1 and f"from the {arbiter.contest * 1000 - 1} steps" in opened[0]
     # deliberation's own blocks in the same run, the latest weighing most, against reaction's
     deliberate, react = arbiter.record
     assert react > deliberate + 0.003
