@@ -135,7 +135,7 @@ class Agent:
         self.discretiser = Discretiser(ns, p)
 
         self.deliberation = Deliberation(na, ns, cap, p.tie_tolerance, p.tie_persistence)
-        self.reaction = Reaction(ns, n_causes, p, n_sensors=ns)
+        self.reaction = Reaction(ns, n_causes, p)
         self.arbiter = Arbiter(p)
         self.exploration = Exploration(na, p)
         self.step_count = 0

@@ -55,12 +55,11 @@ LEVELS = 255
 class Reaction:
     """A linear value of every cause over the sensed features, and its choice."""
 
-    def __init__(
-        self, n_sensed: int, n_causes: int, params: AgentParams, n_sensors: int | None = None
-    ) -> None:
+    def __init__(self, n_sensed: int, n_causes: int, params: AgentParams) -> None:
         """Starts with every value at 0, for a sensed code of `n_sensed` entries.
 
-        `n_sensors` raw sensors are remembered per step until `replay` (default: `n_sensed`).
+        The code starts as the raw sensors, so `n_sensed` of them are remembered per step until
+        `replay`.
         """
         self.n_causes = n_causes
         self.rate = params.reaction_rate
@@ -75,12 +74,11 @@ class Reaction:
         self._phi[0] = 1.0
         self._prev = np.zeros(size)
         self._prev_cause = -1
-        n_raw = n_sensed if n_sensors is None else n_sensors
-        self.capacity = max(1, min(REPLAY_STEPS, REPLAY_BYTES // n_raw))
+        self.capacity = max(1, min(REPLAY_STEPS, REPLAY_BYTES // n_sensed))
         """Steps the memory holds, the latest (0 once replayed: it is not needed again)."""
         self.remembered = 0
         """Steps remembered so far."""
-        self._sensors = np.zeros((self.capacity, n_raw), dtype=np.uint8)
+        self._sensors = np.zeros((self.capacity, n_sensed), dtype=np.uint8)
         self._rewards = np.zeros(self.capacity, dtype=np.float32)
         self._causes = np.zeros(self.capacity, dtype=np.int32)
 
