@@ -13,6 +13,8 @@ argmax do every group's winner-take-all.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .mathops import HALF_PI, TINY, grow
@@ -50,6 +52,8 @@ class FeatureMap:
         """0..n_groups-1, for picking each group's winning slot."""
         self._norm_floor = max(params.min_input_size, TINY)
         """Smallest group-input norm divided by (smaller inputs never make features)."""
+        self._cos_margin = math.cos(params.new_feature_margin * HALF_PI)
+        """The cosine at the margin's angle: a group input's nearest feature below it is far."""
 
     @property
     def budget_left(self) -> int:
@@ -92,27 +96,29 @@ class FeatureMap:
         F = self.n_features
         np.matmul(self.weights[:F, :n_inputs], xs, out=projection[:F])
         slots = self.slots[:G]
+        votes = projection[slots]
         created = []
         if F < p.max_features:
             norms = np.sqrt(self.membership[:G, :n_inputs] @ (xs * xs))
-            # Cosine to the nearest feature (-inf: none yet). Groups at or below the minimum
-            # input size never make a feature, so their norm is floored to avoid dividing by 0.
-            nearest = projection[slots].max(axis=1)
+            # A group is farther than the margin from its nearest feature (-inf: none yet) when
+            # their cosine is below cos(margin): one comparison in place of an arccos per group.
+            # Groups at or below the minimum input size never make a feature, so their norm is
+            # floored to avoid dividing by 0.
+            nearest = votes.max(axis=1)
             nearest /= np.maximum(norms, self._norm_floor)
-            np.maximum(np.minimum(nearest, 1.0, out=nearest), -1.0, out=nearest)
-            margin = np.arccos(nearest, out=nearest)
-            margin /= HALF_PI
-            candidates = ((margin > p.new_feature_margin) & (norms > p.min_input_size)).nonzero()[0]
+            far = nearest < self._cos_margin
+            candidates = (far & (norms > p.min_input_size)).nonzero()[0]
             for g in candidates[: self.budget_left]:
                 created.append((self._add_feature(int(g), xs, float(norms[g])), int(g)))
             if created:
                 F = self.n_features
                 slots = self.slots[:G]
                 np.matmul(self.weights[:F, :n_inputs], xs, out=projection[:F])
+                votes = projection[slots]
         out[:F] = 0.0
         if F == 0:
             return created
-        winners = slots[self._group_index[:G], projection[slots].argmax(axis=1)]
+        winners = slots[self._group_index[:G], votes.argmax(axis=1)]
         winners = winners[winners != NO_FEATURE]
         out[winners] = np.sqrt(self.weights_sq[winners, :n_inputs] @ xs)
         return created
