@@ -97,9 +97,10 @@ class AgentParams:
     reaction: bool = True
     """Whether reactive action selection runs (the paper runs both; `arbiter.py` says which acts)."""
     reaction_rate: float = 0.02
-    """Step of the feature values' Sarsa(lambda), normalised by the active features."""
-    reaction_trace: float = 0.9
-    """Trace decay (lambda) of the feature values: how far back a reward's credit reaches."""
+    """Step of the feature values' Q(lambda), normalised by the active features."""
+    reaction_trace: float = 0.4
+    """Trace decay (lambda) of the feature values: how far back a reward's credit reaches; see
+    `reaction.py` for why it is short."""
     arbiter_block: int = 1000
     """Steps of each turn of deliberation or reaction (`arbiter.py`)."""
     # --- exploration ---------------------------------------------------------------------------

@@ -10,7 +10,22 @@ and the value of a cause in the present is the sum over the active features,
 learned by Watkins's Q(lambda): off-policy, so it learns the greedy values from every step
 whoever acts, with replacing traces cut where the step left the greedy path, and steps
 normalised by |phi|^2. (Sarsa(lambda) learned less inside the arbiter's contest: Acrobot seed 0
--0.0067 against -0.0027.) A state never met
+-0.0067 against -0.0027.)
+
+The trace is short, lambda 0.4 (`reaction_trace`). Over 30,000 steps, seeds 0-4, with seeds 5-9
+in brackets, lambda 0.9 against 0.4 gave:
+- Acrobot -0.0039 and -0.0026 (-0.0058 and -0.0047);
+- Blackjack -0.0469 and -0.0316 (-0.0490 and -0.0370);
+- Pendulum -0.1976 and -0.1827 (-0.1929 and -0.1987).
+Lambda 0.5 and 0.6 gave Blackjack about the same (-0.0298 and -0.0325) but Acrobot -0.0025 and
+-0.0053, and Pendulum -0.217 and -0.212. On the tasks lambda was not chosen on it gave, seeds 0-4
+(5-9): grid1d_noise +0.809 against +0.795 (+0.801 against +0.788), CartPole -0.0043 against
+-0.0043 (-0.0053 against -0.0047), Taxi +0.0161 against +0.0157 (+0.0155 and +0.0155);
+visual_search and MountainCarContinuous scored the same. A reading, not measured: where reaction
+is needed the states do not repeat and each feature's value averages many of them, so a long
+trace hands every one of them the luck of a whole episode.
+
+A state never met
 before is valued by what its features earned elsewhere: this is where experience carries over
 between similar states, which the situations (`situations.py`), one table row per sensed state,
 cannot do. Acrobot is the case in point: its tip rises when the torque follows one joint's turn,

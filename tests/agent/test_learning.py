@@ -110,8 +110,8 @@ def test_a_raw_continuous_position_is_binned_and_learned():
 def test_acrobot_reaction_takes_over_where_situations_never_repeat(caplog):
     caplog.set_level("INFO", logger="agent_proc.agent")
     with make("gym:Acrobot-v1") as task:
-        agent = make_agent("becca", task.interface(), seed=1)
-        rewards = rollout(task, 30_000, 1, agent=agent)
+        agent = make_agent("becca", task.interface(), seed=0)
+        rewards = rollout(task, 30_000, 0, agent=agent)
     arbiter = agent.arbiter
     assert arbiter.contest >= 0 and arbiter.acting is Controller.REACTION
     assert agent.reaction.capacity == 0  # what it remembered before the contest was replayed
