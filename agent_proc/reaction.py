@@ -17,8 +17,8 @@ in brackets, lambda 0.9 against 0.4 gave:
 - Acrobot -0.0039 and -0.0026 (-0.0058 and -0.0047);
 - Blackjack -0.0469 and -0.0316 (-0.0490 and -0.0370);
 - Pendulum -0.1976 and -0.1827 (-0.1929 and -0.1987).
-Lambda 0.5 and 0.6 gave Blackjack about the same (-0.0298 and -0.0325) but Acrobot -0.0025 and
--0.0053, and Pendulum -0.217 and -0.212. On the tasks lambda was not chosen on it gave, seeds 0-4
+Lambda 0.5 did as well on Acrobot and Blackjack (-0.0025 and -0.0298) but gave Pendulum -0.217;
+0.6 gave Acrobot -0.0053, Blackjack -0.0325 and Pendulum -0.212. On the tasks lambda was not chosen on it gave, seeds 0-4
 (5-9): grid1d_noise +0.809 against +0.795 (+0.801 against +0.788), CartPole -0.0043 against
 -0.0043 (-0.0053 against -0.0047), Taxi +0.0161 against +0.0157 (+0.0155 and +0.0155);
 visual_search and MountainCarContinuous scored the same. A reading, not measured: where reaction
