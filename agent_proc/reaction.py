@@ -18,12 +18,12 @@ in brackets, lambda 0.9 against 0.4 gave:
 - Blackjack -0.0469 and -0.0316 (-0.0490 and -0.0370);
 - Pendulum -0.1976 and -0.1827 (-0.1929 and -0.1987).
 Lambda 0.5 did as well on Acrobot and Blackjack (-0.0025 and -0.0298) but gave Pendulum -0.217;
-0.6 gave Acrobot -0.0053, Blackjack -0.0325 and Pendulum -0.212. On the tasks lambda was not chosen on it gave, seeds 0-4
-(5-9): grid1d_noise +0.809 against +0.795 (+0.801 against +0.788), CartPole -0.0043 against
--0.0043 (-0.0053 against -0.0047), Taxi +0.0161 against +0.0157 (+0.0155 and +0.0155);
-visual_search and MountainCarContinuous scored the same. A reading, not measured: where reaction
-is needed the states do not repeat and each feature's value averages many of them, so a long
-trace hands every one of them the luck of a whole episode.
+0.6 gave Acrobot -0.0053, Blackjack -0.0325 and Pendulum -0.212. On the tasks lambda was not
+chosen on it gave, seeds 0-4 (5-9): grid1d_noise +0.809 against +0.795 (+0.801 against +0.788),
+CartPole -0.0043 against -0.0043 (-0.0053 against -0.0047), Taxi +0.0161 against +0.0157
+(+0.0155 and +0.0155); visual_search and MountainCarContinuous scored the same. A reading, not
+measured: where reaction is needed the states do not repeat and each feature's value averages
+many of them, so a long trace hands every one of them the luck of a whole episode.
 
 A state never met
 before is valued by what its features earned elsewhere: this is where experience carries over
