@@ -216,7 +216,7 @@ class Agent:
             mode, channel = self.exploration.draw(self.rng, r)
             cause = self.no_action if channel < 0 else channel
             if mode is Mode.DELIBERATE and self.params.deliberation:
-                tried = self.model.count[situation] >= self.params.known_count
+                tried = self.planner.tried(self.model, situation)
                 cause = self.deliberation.choose(q, self.rng, tried)
                 self.deliberation.set_goals(
                     self.model, situation, cause, self.situations.prototypes[:, :ns]

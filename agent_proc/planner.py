@@ -20,6 +20,29 @@ is what lets CartPole balance (-0.005 against -0.008 to -0.015: an agent promise
 every rare state drives the pole into them) and loses nothing elsewhere (CliffWalking +0.062,
 the oracle's score; Taxi +0.017; FrozenLake +0.013; grid2d 0.85; arm1d 1.00; image1d 0.85).
 `novelty_bonus` adds a count-based bonus for causes tried few times.
+
+Retries (`retry_scale`, off by default): in a situation visited N times where some cause has
+had several effects (`Model.branches`), a cause stays valued by optimism until it has been
+tried retry_scale * sqrt(N) times. With one try, one unlucky outcome condemns a move for good:
+on FrozenLake8x8 (seed 1) a slippery move that once slid into a hole was never taken again,
+and the agent walked the one move it kept into the holes beside it. A situation seen seldom
+(half of Acrobot's, twice or less) or where nothing has branched (a deterministic world)
+still settles a cause with one try. Over seeds 0-4 at 30,000 steps, retry_scale 0.1 against
+0: FrozenLake8x8 +0.0042 against -0.0004 (normalised 0.47 against -0.04),
+MountainCarContinuous +0.0061 against +0.0021 (0.54 against 0.19), CliffWalkingSlippery
++0.0032 against +0.0013, FrozenLake +0.0115 (the results table: +0.009), grid1d_cont +0.861
+against +0.789; Acrobot, CartPole and CliffWalking unchanged; but visual_search +0.937 against
++0.969 (seeds 0 and 1 fell from 0.98 to 0.90 and 0.87), MountainCar -0.0073 against -0.0063,
+Blackjack -0.035 against -0.032, Pendulum -0.193 against -0.183, Taxi +0.0142 against
++0.0161. It is off by default because of those losses, though on seeds 5-9 retries did
+better on visual_search (+0.944 against +0.936) and MountainCar (-0.0078 against -0.0090) as
+on FrozenLake8x8 (+0.0064 against +0.0038) and MountainCarContinuous (+0.0090 against
++0.0038), and worse on Blackjack (-0.039 against -0.037). A stochastic world with rewards far
+apart (FrozenLake's holes) is where to turn it on. Tried without the branching condition: 0.1, Taxi +0.0036 (illegal
+pickups retried); 0.2, Acrobot -0.0062; 0.05, FrozenLake8x8 +0.0013; a share of the visits
+(0.005 N), FrozenLake8x8 +0.0020; a retry valued at the situation's best known value rather
+than by optimism (taken only when the agent is there), FrozenLake8x8 +0.0066 but Pendulum
+-0.253 against -0.183.
 """
 
 from __future__ import annotations
@@ -44,6 +67,7 @@ class Planner:
         self.n_causes = n_causes
         self.discount = params.discount
         self.known_count = params.known_count
+        self.retry_scale = params.retry_scale
         self.bonus = params.novelty_bonus
         self.budget = params.planning_budget
         self.span = params.optimism_span
@@ -104,15 +128,40 @@ class Planner:
             return
         self._update_optimism()
 
+    def unknown(self, count: np.ndarray, branches: np.ndarray | None) -> np.ndarray:
+        """Which pairs of `count` (one row of causes per situation) optimism still values.
+
+        A cause is known once tried `known_count` times, and, in a situation visited N times
+        where some cause has had several effects (`branches`), not before retry_scale *
+        sqrt(N) times: the more often the agent is somewhere that chance rules, the less one
+        unlucky outcome may condemn a cause there for good.
+        """
+        if not self.retry_scale or branches is None:
+            return count < self.known_count
+        visits = count.sum(axis=-1, keepdims=True)
+        need = self.retry_scale * np.sqrt(visits) * branches[..., None]
+        return count < np.maximum(self.known_count, need)
+
+    def tried(self, model: Model, s: int) -> np.ndarray:
+        """Per cause, whether it is tried enough in situation `s` to be valued by its estimate."""
+        return ~self.unknown(model.count[s], self._branches(model, s))
+
+    def _branches(self, model: Model, rows: slice | int) -> np.ndarray | None:
+        """`Model.branches` of situation(s) `rows`, where retries need it (else None)."""
+        if not self.retry_scale:
+            return None
+        return model.branches(rows) if isinstance(rows, int) else model.branches()[rows]
+
     def _q(self, model: Model, rows: slice | int, expected: np.ndarray) -> np.ndarray:
         """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair."""
         count = model.count[rows]
+        branches = self._branches(model, rows)
         n = np.maximum(count, 1.0)
         q = model.reward_sum[rows] / n
         q += self.discount * expected / n
         if self.bonus:
             q += self.bonus / np.sqrt(n)
-        q[count < self.known_count] = self.optimism
+        q[self.unknown(count, branches)] = self.optimism
         return q
 
     def plan(self, model: Model, n_situations: int, current: int) -> np.ndarray:
@@ -160,7 +209,9 @@ class Planner:
             )
             q = self._q(model, slice(0, n_situations), expected)
             # a pair whose entries all came after the cursor passed keeps its last backup
-            missed = (weight == 0.0) & (count >= self.known_count)
+            missed = (weight == 0.0) & ~self.unknown(
+                count, self._branches(model, slice(0, n_situations))
+            )
             q[missed] = self.q[:n_situations][missed]
             self.q[:n_situations] = q
             self.value[:n_situations] = q.max(axis=1)

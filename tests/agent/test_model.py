@@ -84,3 +84,28 @@ def test_state_round_trip_is_exact():
     for s in range(4):
         for a, b in zip(copy.predict(s), model.predict(s), strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def test_a_situation_branches_once_some_cause_there_has_had_two_effects():
+    rng = np.random.default_rng(0)
+    model = Model(3, AgentParams(max_entries=64))
+    for _ in range(12):
+        model.add_situation()
+    for _ in range(400):  # causes 0 and 1 always lead to one place; cause 2 of even rows slips
+        # (64 entries at most: the table fills and forgets its rarest entries as it goes)
+        s, c = int(rng.integers(12)), int(rng.integers(3))
+        effect = (s + 1 + (c == 2 and s % 2 == 0) * int(rng.integers(3))) % 12
+        model.record(s, c, 0.0, effect)
+
+    def from_scratch():
+        pairs = model.source[: model.size]
+        effects_per_pair = np.bincount(pairs, minlength=12 * 3).reshape(12, 3)
+        return (effects_per_pair > 1).any(axis=1).tolist()
+
+    assert model.branches().tolist() == from_scratch()
+    assert model.branches().tolist() == [s % 2 == 0 for s in range(12)]
+    assert [bool(model.branches(s)) for s in range(12)] == from_scratch()
+    remap = np.arange(12) - (np.arange(12) > 4)
+    remap[4] = -1
+    model.keep_situations(remap)  # situation 4 forgotten
+    assert model.branches().tolist() == from_scratch()[:11]

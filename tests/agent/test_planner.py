@@ -75,6 +75,35 @@ def test_an_untried_cause_is_promised_the_hoped_for_reward_forever():
     assert planner.optimism == pytest.approx(1.0 / (1 - 0.9))
 
 
+def test_a_cause_one_unlucky_try_condemned_is_hoped_for_again_where_chance_rules():
+    def slippery(retry_scale, visits, slips=True):
+        """Situation 0: FORWARD, tried once, slid into the hole (1); BACK is a sure +0.1 that
+        sometimes slips back to 0 (`slips`)."""
+        model, planner = _setup(3, retry_scale=retry_scale)
+        model.record(0, FORWARD, -1.0, 1)
+        for k in range(visits - 3):
+            model.record(0, BACK, 0.1, 0 if slips and k % 10 == 0 else 2)
+        for _ in range(2):
+            model.record(0, NONE, 0.0, 0)
+        for s in (1, 2):
+            for cause in (FORWARD, BACK, NONE):
+                model.record(s, cause, 0.0, 0)
+        planner.observe(1.0)
+        return model, planner, _converge(model, planner, 3)
+
+    _, planner, q = slippery(0.0, 400)  # one try is enough: FORWARD is condemned for good
+    assert q.argmax() == BACK and q[FORWARD] < q[BACK]
+    model, planner, q = slippery(0.1, 400)  # 400 visits: 0.1 * sqrt(400) = 2 tries each
+    assert model.branches().tolist() == [True, False, False]
+    assert q.argmax() == FORWARD and q[FORWARD] == pytest.approx(planner.optimism)
+    unknown = planner.unknown(np.array([[1.0, 397.0, 2.0]]), np.array([True]))
+    assert unknown.tolist() == [[True, False, False]]  # NONE's 2 tries are enough
+    _, planner, q = slippery(0.1, 50)  # a situation seldom seen: one try still settles it
+    assert q.argmax() == BACK and q[FORWARD] < q[BACK]
+    _, planner, q = slippery(0.1, 400, slips=False)  # where nothing slips, one try tells all
+    assert q.argmax() == BACK and q[FORWARD] < q[BACK]
+
+
 def test_planning_work_per_step_stays_within_its_budget_and_reaches_the_same_values():
     budget, n = 64, 100
     rng = np.random.default_rng(0)
