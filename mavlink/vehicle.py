@@ -370,6 +370,12 @@ class Vehicle:
         self._wake.set()
         return goal
 
+    @property
+    def last_target_at(self) -> float:
+        """When (time.monotonic) the agent last gave a target: the agent-silence clock runs from it."""
+        with self._lock:
+            return self._last_target
+
     def expect_agent(self) -> None:
         """The run starts: from now on a target must come every `agent_timeout_s`."""
         with self._lock:

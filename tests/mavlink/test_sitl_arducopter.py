@@ -134,7 +134,7 @@ def test_start_up_setpoints_fence_and_agent_silence(arducopter, caplog):
         # the agent goes silent mid-move: hold within agent_timeout_s, land land_after_s later
         vehicle.expect_agent()
         vehicle.go_to(np.array([-0.5, 2.5, 1.0]))  # 3.6 m away: still walking at the timeout
-        silent = time.monotonic()
+        silent = vehicle.last_target_at  # not the return of go_to: a loaded machine delays it
         to_hold, to_land = hold_and_land(obs, silent, vehicle)
         report("agent silence to hold", to_hold)
         report("hold to land", to_land)
