@@ -38,11 +38,11 @@ Blackjack -0.035 against -0.032, Pendulum -0.193 against -0.183, Taxi +0.0142 ag
 better on visual_search (+0.944 against +0.936) and MountainCar (-0.0078 against -0.0090) as
 on FrozenLake8x8 (+0.0064 against +0.0038) and MountainCarContinuous (+0.0090 against
 +0.0038), and worse on Blackjack (-0.039 against -0.037). A stochastic world with rewards far
-apart (FrozenLake's holes) is where to turn it on. Tried without the branching condition: 0.1, Taxi +0.0036 (illegal
-pickups retried); 0.2, Acrobot -0.0062; 0.05, FrozenLake8x8 +0.0013; a share of the visits
-(0.005 N), FrozenLake8x8 +0.0020; a retry valued at the situation's best known value rather
-than by optimism (taken only when the agent is there), FrozenLake8x8 +0.0066 but Pendulum
--0.253 against -0.183.
+apart (FrozenLake's holes) is where to turn it on. Tried without the branching condition:
+0.1, Taxi +0.0036 (illegal pickups retried); 0.2, Acrobot -0.0062; 0.05, FrozenLake8x8
++0.0013; a share of the visits (0.005 N), FrozenLake8x8 +0.0020; a retry valued at the
+situation's best known value rather than by optimism (taken only when the agent is there),
+FrozenLake8x8 +0.0066 but Pendulum -0.253 against -0.183.
 """
 
 from __future__ import annotations

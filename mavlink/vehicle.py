@@ -372,7 +372,7 @@ class Vehicle:
 
     @property
     def last_target_at(self) -> float:
-        """When (time.monotonic) the agent last gave a target: the agent-silence clock runs from it."""
+        """When (time.monotonic) the agent last gave a target: its silence is timed from here."""
         with self._lock:
             return self._last_target
 
