@@ -49,8 +49,6 @@ class Model:
         """How often each cause was taken in each situation (the sum of its entries' weights)."""
         self.reward_sum = np.zeros((INITIAL_SITUATIONS, n_causes))
         """Sum of the rewards that came with each pair's effects."""
-        self.entries = np.zeros(INITIAL_SITUATIONS, dtype=np.int64)
-        """How many entries (distinct effects over all causes) each situation has."""
         self._index: dict[tuple[int, int], int] = {}
         self._of_situation: list[list[int]] = []
 
@@ -65,7 +63,6 @@ class Model:
         if s >= self.count.shape[0]:
             self.count = grow(self.count, s + 1)
             self.reward_sum = grow(self.reward_sum, s + 1)
-            self.entries = grow(self.entries, s + 1)
         self._of_situation.append([])
 
     def record(self, context: int, cause: int, reward: float, effect: int) -> int:
@@ -90,7 +87,6 @@ class Model:
             self.size = entry + 1
             self._index[(pair, effect)] = entry
             self._of_situation[context].append(entry)
-            self.entries[context] += 1
         self.weight[entry] += 1.0
         self.count[context, cause] += 1.0
         self.reward_sum[context, cause] += reward
@@ -106,9 +102,11 @@ class Model:
         Such a situation is stochastic or aliased, so one try of a cause there tells little.
         """
         if context is not None:
-            return np.asarray(self.entries[context] > np.count_nonzero(self.count[context]))
+            entries = len(self._of_situation[context])
+            return np.asarray(entries > np.count_nonzero(self.count[context]))
         ns = self.n_situations
-        return self.entries[:ns] > np.count_nonzero(self.count[:ns], axis=1)
+        entries = np.bincount(self.source[: self.size] // self.n_causes, minlength=ns)
+        return entries[:ns] > np.count_nonzero(self.count[:ns], axis=1)
 
     def predict(self, context: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What each cause in `context` leads to: (causes, effects, probabilities).
@@ -184,8 +182,6 @@ class Model:
         for i, p in enumerate(source):
             lists[p // self.n_causes].append(i)
         self._of_situation = lists
-        self.entries[:] = 0
-        self.entries[: len(lists)] = [len(entries) for entries in lists]
 
     def state(self) -> dict[str, object]:
         """Arrays that restore this table exactly."""
@@ -215,6 +211,5 @@ class Model:
             full[:s] = np.asarray(state[name], dtype=np.float64).reshape(s, self.n_causes)
             setattr(self, name, full)
         self.size = n
-        self.entries = np.zeros(rows, dtype=np.int64)
         self._of_situation = [[] for _ in range(s)]
         self._rebuild()

@@ -131,12 +131,14 @@ class Planner:
     def unknown(self, count: np.ndarray, branches: np.ndarray | None) -> np.ndarray:
         """Which pairs of `count` (one row of causes per situation) optimism still values.
 
+        `branches` is None where retries are off (`_branches`).
+
         A cause is known once tried `known_count` times, and, in a situation visited N times
         where some cause has had several effects (`branches`), not before retry_scale *
         sqrt(N) times: the more often the agent is somewhere that chance rules, the less one
         unlucky outcome may condemn a cause there for good.
         """
-        if not self.retry_scale or branches is None:
+        if branches is None:
             return count < self.known_count
         visits = count.sum(axis=-1, keepdims=True)
         need = self.retry_scale * np.sqrt(visits) * branches[..., None]
