@@ -78,14 +78,14 @@ class Discretiser:
         Returns:
             Whether channels were binned (the code is longer from the next step on).
         """
-        if self.n_bins == 0:
-            return False
         graded = (sensors > 0.0) & (sensors < 1.0)
         if graded.any():
             new = graded & ~self.graded
             if new.any():
                 self.graded |= new
                 self._candidates = self.graded & ~self.binned
+        if self.n_bins == 0:
+            return False
         candidates = self._candidates
         if not candidates.any():
             return False

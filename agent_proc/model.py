@@ -51,6 +51,8 @@ class Model:
         """Sum of the rewards that came with each pair's effects."""
         self._index: dict[tuple[int, int], int] = {}
         self._of_situation: list[list[int]] = []
+        self._branches = np.zeros(INITIAL_SITUATIONS, dtype=bool)
+        """Per situation, whether some cause there has had several effects (`branches`)."""
 
     @property
     def n_situations(self) -> int:
@@ -63,6 +65,7 @@ class Model:
         if s >= self.count.shape[0]:
             self.count = grow(self.count, s + 1)
             self.reward_sum = grow(self.reward_sum, s + 1)
+            self._branches = grow(self._branches, s + 1)
         self._of_situation.append([])
 
     def record(self, context: int, cause: int, reward: float, effect: int) -> int:
@@ -87,6 +90,8 @@ class Model:
             self.size = entry + 1
             self._index[(pair, effect)] = entry
             self._of_situation[context].append(entry)
+            if self.count[context, cause] > 0.0:  # tried before, with another effect
+                self._branches[context] = True
         self.weight[entry] += 1.0
         self.count[context, cause] += 1.0
         self.reward_sum[context, cause] += reward
@@ -100,13 +105,12 @@ class Model:
         """Whether some cause in `context` (None: in each situation) has had several effects.
 
         Such a situation is stochastic or aliased, so one try of a cause there tells little.
+        Kept as entries are made (a new effect of a pair already tried), and derived afresh
+        from the entries whenever they are renumbered.
         """
         if context is not None:
-            entries = len(self._of_situation[context])
-            return np.asarray(entries > np.count_nonzero(self.count[context]))
-        ns = self.n_situations
-        entries = np.bincount(self.source[: self.size] // self.n_causes, minlength=ns)
-        return entries[:ns] > np.count_nonzero(self.count[:ns], axis=1)
+            return self._branches[context]
+        return self._branches[: self.n_situations]
 
     def predict(self, context: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What each cause in `context` leads to: (causes, effects, probabilities).
@@ -182,6 +186,10 @@ class Model:
         for i, p in enumerate(source):
             lists[p // self.n_causes].append(i)
         self._of_situation = lists
+        ns = len(lists)
+        entries = np.bincount(self.source[:k] // self.n_causes, minlength=ns)[:ns]
+        self._branches[:] = False
+        self._branches[:ns] = entries > np.count_nonzero(self.count[:ns], axis=1)
 
     def state(self) -> dict[str, object]:
         """Arrays that restore this table exactly."""
@@ -210,6 +218,7 @@ class Model:
             full = np.zeros((rows, self.n_causes))
             full[:s] = np.asarray(state[name], dtype=np.float64).reshape(s, self.n_causes)
             setattr(self, name, full)
+        self._branches = np.zeros(rows, dtype=bool)
         self.size = n
         self._of_situation = [[] for _ in range(s)]
         self._rebuild()

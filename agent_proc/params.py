@@ -67,12 +67,11 @@ class AgentParams:
     over the model reaches the 12-20-step plans Taxi and CliffWalking need)."""
     known_count: int = 1
     """Times a cause must be tried in a situation before its estimate replaces optimism."""
-    retry_scale: float = 0.0
+    retry_scale: float = 0.1
     """In a situation visited N times where some cause has had several effects, a cause needs
-    retry_scale * sqrt(N) tries (at least `known_count`) before its estimate replaces
-    optimism. Off (0) by default: 0.1 lifts FrozenLake8x8 from -0.04 to 0.47 normalised and
-    MountainCarContinuous from 0.19 to 0.54, but costs visual_search and MountainCar (see
-    `planner.py`)."""
+    retry_scale * sqrt(N) tries (at least `known_count`) before its estimate replaces optimism
+    (see `planner.py`); 0 turns retries off. They stop for good once a sensor is graded
+    (`Planner.retries`): situations matched by angle then lump world states."""
     optimism_span: float = 100.0
     """Causes tried without a better reward turning up over which the hope for an unseen
     better reward fades (by exp(-tried / span)); see `planner.py`."""

@@ -21,28 +21,37 @@ every rare state drives the pole into them) and loses nothing elsewhere (CliffWa
 the oracle's score; Taxi +0.017; FrozenLake +0.013; grid2d 0.85; arm1d 1.00; image1d 0.85).
 `novelty_bonus` adds a count-based bonus for causes tried few times.
 
-Retries (`retry_scale`, off by default): in a situation visited N times where some cause has
-had several effects (`Model.branches`), a cause stays valued by optimism until it has been
-tried retry_scale * sqrt(N) times. With one try, one unlucky outcome condemns a move for good:
-on FrozenLake8x8 (seed 1) a slippery move that once slid into a hole was never taken again,
-and the agent walked the one move it kept into the holes beside it. A situation seen seldom
-(half of Acrobot's, twice or less) or where nothing has branched (a deterministic world)
-still settles a cause with one try. Over seeds 0-4 at 30,000 steps, retry_scale 0.1 against
-0: FrozenLake8x8 +0.0042 against -0.0004 (normalised 0.47 against -0.04),
-MountainCarContinuous +0.0061 against +0.0021 (0.54 against 0.19), CliffWalkingSlippery
-+0.0032 against +0.0013, FrozenLake +0.0115 (the results table: +0.009), grid1d_cont +0.861
-against +0.789; Acrobot, CartPole and CliffWalking unchanged; but visual_search +0.937 against
-+0.969 (seeds 0 and 1 fell from 0.98 to 0.90 and 0.87), MountainCar -0.0073 against -0.0063,
-Blackjack -0.035 against -0.032, Pendulum -0.193 against -0.183, Taxi +0.0142 against
-+0.0161. It is off by default because of those losses, though on seeds 5-9 retries did
-better on visual_search (+0.944 against +0.936) and MountainCar (-0.0078 against -0.0090) as
-on FrozenLake8x8 (+0.0064 against +0.0038) and MountainCarContinuous (+0.0090 against
-+0.0038), and worse on Blackjack (-0.039 against -0.037). A stochastic world with rewards far
-apart (FrozenLake's holes) is where to turn it on. Tried without the branching condition:
-0.1, Taxi +0.0036 (illegal pickups retried); 0.2, Acrobot -0.0062; 0.05, FrozenLake8x8
-+0.0013; a share of the visits (0.005 N), FrozenLake8x8 +0.0020; a retry valued at the
-situation's best known value rather than by optimism (taken only when the agent is there),
-FrozenLake8x8 +0.0066 but Pendulum -0.253 against -0.183.
+Retries (`retry_scale`): in a situation visited N times where some cause has had several effects
+(`Model.branches`), a cause stays valued by optimism until it has been tried retry_scale *
+sqrt(N) times. With one try, one unlucky outcome condemns a move for good: on FrozenLake8x8
+(seed 1) a slippery move that once slid into a hole was never taken again, and the agent
+walked the one move it kept into the holes beside it. A situation seen seldom (0.1 * sqrt(N)
+< 1: N < 100, half of Acrobot's twice or less) or where nothing has branched (a deterministic
+world) still settles a cause with one try. The agent turns retries off for good once a sensor
+is graded (`retries`): situations matched by angle then lump world states (a camera's views, a
+raw position), several effects say little about chance there, and retries only cost
+(visual_search +0.937 against +0.969 over seeds 0-4). Binary sensors keep them, the Gym
+bridge's bins of a continuous observation included.
+
+Over seeds 0-4 and 5-9 (the mean of each five, 30,000 steps, in-process), retries against
+none: FrozenLake8x8 +0.0042 and +0.0064 against -0.0004 and +0.0038 (normalised 0.47 and 0.73
+against -0.04 and 0.43), MountainCarContinuous +0.0061 and +0.0090 against +0.0021 and
++0.0038 (0.54 and 0.79 against 0.19 and 0.33), CliffWalkingSlippery +0.0032 and +0.0031
+against +0.0013 and +0.0014, FrozenLake +0.0115 and +0.0118 against +0.009 and +0.0089,
+Acrobot -0.0027 and -0.0031 against -0.0026 and -0.0047, MountainCar -0.0073 and -0.0078
+against -0.0063 and -0.0090; they cost Pendulum (-0.193 and -0.228 against -0.183 and
+-0.199), Blackjack (-0.035 and -0.039 against -0.032 and -0.037) and Taxi (+0.0142 and +0.0138
+against +0.0161 and +0.0155). Five of issue 23's six classic tasks are adequate on each five
+seeds with them, four and three without. Tried and dropped: a retry valued at the best settled
+cause of its situation, so that it ties with it and no plan travels to it, capped at 3 tries
+(FrozenLake8x8 +0.0070 on seeds 0-4 but +0.0028 on 5-9, Pendulum -0.216, Acrobot -0.0035;
+a cap of 2: FrozenLake8x8 +0.0033); optimism capped at 3 tries (visual_search +0.965 before
+the graded sensors' rule, MountainCar -0.0076, Pendulum -0.209); a fixed 3 tries wherever a
+cause branched (FrozenLake8x8 +0.0052); branching counted only where half of a situation's
+causes tried twice had several effects (MountainCar -0.0082), or only where no effect was the
+situation itself (FrozenLake8x8 seed 1 -0.0033: its slides into walls stay put); no
+branching condition at all (0.1: Taxi +0.0036, illegal pickups retried; 0.2: Acrobot
+-0.0062); 0.05 (FrozenLake8x8 +0.0013); a share of the visits (0.005 N: +0.0020).
 """
 
 from __future__ import annotations
@@ -68,6 +77,9 @@ class Planner:
         self.discount = params.discount
         self.known_count = params.known_count
         self.retry_scale = params.retry_scale
+        self.retries = params.retry_scale > 0.0
+        """Whether several effects of a cause may mean chance; the agent turns this off for good
+        once a sensor is graded (its situations then lump world states)."""
         self.bonus = params.novelty_bonus
         self.budget = params.planning_budget
         self.span = params.optimism_span
@@ -150,7 +162,7 @@ class Planner:
 
     def _branches(self, model: Model, rows: slice | int) -> np.ndarray | None:
         """`Model.branches` of situation(s) `rows`, where retries need it (else None)."""
-        if not self.retry_scale:
+        if not self.retries:
             return None
         return model.branches(rows) if isinstance(rows, int) else model.branches()[rows]
 

@@ -74,9 +74,9 @@ def test_mountaincar_the_restless_agent_reaches_the_flag_and_learns_to_swing():
 def test_frozenlake8x8_retries_take_again_a_slippery_move_one_slide_condemned():
     # seed 1 with one try per cause: a move that once slid into a hole is never taken again,
     # and the agent walks the one it kept, into the holes beside it
-    score, events = _run("gym:FrozenLake8x8-v1", "becca", 30_000, 1, retry_scale=0.1)
+    score, events = _run("gym:FrozenLake8x8-v1", "becca", 30_000, 1)
     assert score > 0.004 and events["goals"] > 50, events  # holding any move scores 0 at best
-    once, once_events = _run("gym:FrozenLake8x8-v1", "becca", 30_000, seed=1)
+    once, once_events = _run("gym:FrozenLake8x8-v1", "becca", 30_000, 1, retry_scale=0.0)
     assert score > once + 0.01 and events["holes"] < once_events["holes"], (events, once_events)
 
 

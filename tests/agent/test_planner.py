@@ -44,7 +44,8 @@ def test_a_stochastic_cause_is_valued_by_its_mean_not_its_best_case():
     for k in range(100):  # a gamble: +1 or -1, half the time each
         model.record(0, FORWARD, 1.0 if k % 2 else -1.0, 1 if k % 2 else 2)
         model.record(0, BACK, 0.3, 3)  # a sure +0.3
-    model.record(0, NONE, 0.0, 0)
+    for _ in range(2):  # twice: where chance rules, 0.1 * sqrt(202) tries settle a cause
+        model.record(0, NONE, 0.0, 0)
     for s in (1, 2, 3):
         for cause in (FORWARD, BACK, NONE):
             model.record(s, cause, 0.0, 0)
@@ -102,6 +103,20 @@ def test_a_cause_one_unlucky_try_condemned_is_hoped_for_again_where_chance_rules
     assert q.argmax() == BACK and q[FORWARD] < q[BACK]
     _, planner, q = slippery(0.1, 400, slips=False)  # where nothing slips, one try tells all
     assert q.argmax() == BACK and q[FORWARD] < q[BACK]
+
+
+def test_retries_stop_for_good_once_a_sensor_is_graded():
+    binary, graded = Agent(2, 2, seed=0), Agent(2, 2, seed=0)
+    for k in range(20):
+        binary.step(np.array([k % 2, 1 - k % 2], dtype=float), 0.0)
+        graded.step(np.array([1.0, 0.0]) if k < 10 else np.array([0.5, 0.0]), 0.0)
+    assert binary.planner.retries and not graded.planner.retries
+    assert not Agent.from_bytes(graded.to_bytes()).planner.retries  # kept through a checkpoint
+    assert Agent.from_bytes(binary.to_bytes()).planner.retries
+    assert not Agent(2, 2, seed=0, retry_scale=0.0).planner.retries
+    blind = Agent(2, 2, seed=0, scalar_bins=0)  # no bins, but a graded sensor all the same
+    blind.step(np.array([0.5, 0.0]), 0.0)
+    assert not blind.planner.retries
 
 
 def test_planning_work_per_step_stays_within_its_budget_and_reaches_the_same_values():
