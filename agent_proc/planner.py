@@ -33,25 +33,25 @@ raw position), several effects say little about chance there, and retries only c
 (visual_search +0.937 against +0.969 over seeds 0-4). Binary sensors keep them, the Gym
 bridge's bins of a continuous observation included.
 
-Over seeds 0-4 and 5-9 (the mean of each five, 30,000 steps, in-process), retries against
-none: FrozenLake8x8 +0.0042 and +0.0064 against -0.0004 and +0.0038 (normalised 0.47 and 0.73
-against -0.04 and 0.43), MountainCarContinuous +0.0061 and +0.0090 against +0.0021 and
-+0.0038 (0.54 and 0.79 against 0.19 and 0.33), CliffWalkingSlippery +0.0032 and +0.0031
-against +0.0013 and +0.0014, FrozenLake +0.0115 and +0.0118 against +0.009 and +0.0089,
-Acrobot -0.0027 and -0.0031 against -0.0026 and -0.0047, MountainCar -0.0073 and -0.0078
-against -0.0063 and -0.0090; they cost Pendulum (-0.193 and -0.228 against -0.183 and
--0.199), Blackjack (-0.035 and -0.039 against -0.032 and -0.037) and Taxi (+0.0142 and +0.0138
-against +0.0161 and +0.0155). Five of issue 23's six classic tasks are adequate on each five
-seeds with them, four and three without. Tried and dropped: a retry valued at the best settled
-cause of its situation, so that it ties with it and no plan travels to it, capped at 3 tries
-(FrozenLake8x8 +0.0070 on seeds 0-4 but +0.0028 on 5-9, Pendulum -0.216, Acrobot -0.0035;
-a cap of 2: FrozenLake8x8 +0.0033); optimism capped at 3 tries (visual_search +0.965 before
-the graded sensors' rule, MountainCar -0.0076, Pendulum -0.209); a fixed 3 tries wherever a
-cause branched (FrozenLake8x8 +0.0052); branching counted only where half of a situation's
-causes tried twice had several effects (MountainCar -0.0082), or only where no effect was the
-situation itself (FrozenLake8x8 seed 1 -0.0033: its slides into walls stay put); no
-branching condition at all (0.1: Taxi +0.0036, illegal pickups retried; 0.2: Acrobot
--0.0062); 0.05 (FrozenLake8x8 +0.0013); a share of the visits (0.005 N: +0.0020).
+Over seeds 0-4 and 5-9 (the mean of each five, 30,000 steps, in-process), retries against none:
+FrozenLake8x8 +0.0042 and +0.0064 against -0.0004 and +0.0038 (normalised 0.47 and 0.73 against
+-0.04 and 0.43), MountainCarContinuous +0.0053 and +0.0079 against +0.0027 and +0.0036 (0.46 and
+0.69 against 0.24 and 0.31), CliffWalkingSlippery +0.0032 and +0.0031 against +0.0013 and +0.0014,
+FrozenLake +0.0115 and +0.0118 against +0.009 and +0.0089, Acrobot -0.0027 and -0.0031 against
+-0.0026 and -0.0047, MountainCar -0.0073 and -0.0078 against -0.0063 and -0.0090; they cost Pendulum
+(-0.193 and -0.228 against -0.183 and -0.199), Blackjack (-0.035 and -0.039 against -0.032 and
+-0.037) and Taxi (+0.0142 and +0.0138 against +0.0161 and +0.0155). Issue 23's six classic tasks
+average 0.62 and 0.67 normalised with them, 0.49 and 0.54 without; five are adequate on seeds 5-9
+with them, three without. Tried and dropped: a retry valued at the best settled cause of its
+situation, so that it ties with it and no plan travels to it, capped at 3 tries (FrozenLake8x8
++0.0070 on seeds 0-4 but +0.0028 on 5-9, Pendulum -0.216, Acrobot -0.0035; a cap of 2: FrozenLake8x8
++0.0033); optimism capped at 3 tries (visual_search +0.965 before the graded sensors' rule,
+MountainCar -0.0076, Pendulum -0.209); a fixed 3 tries wherever a cause branched (FrozenLake8x8
++0.0052); branching counted only where half of a situation's causes tried twice had several effects
+(MountainCar -0.0082), or only where no effect was the situation itself (FrozenLake8x8 seed 1
+-0.0033: its slides into walls stay put); no branching condition at all (0.1: Taxi +0.0036, illegal
+pickups retried; 0.2: Acrobot -0.0062); 0.05 (FrozenLake8x8 +0.0013); a share of the visits (0.005
+N: +0.0020).
 """
 
 from __future__ import annotations
