@@ -218,8 +218,7 @@ class Agent:
             mode, channel = self.exploration.draw(self.rng, r)
             cause = self.no_action if channel < 0 else channel
             if mode is Mode.DELIBERATE and self.params.deliberation:
-                tried = self.planner.tried(self.model, situation)
-                cause = self.deliberation.choose(q, self.rng, tried)
+                cause = self.deliberation.choose(q, self.rng, self.planner.settled)
                 self.deliberation.set_goals(
                     self.model, situation, cause, self.situations.prototypes[:, :ns]
                 )

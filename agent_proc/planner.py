@@ -102,6 +102,10 @@ class Planner:
         """Per pair, the weight of the entries swept so far."""
         self.backups = 0
         """Entries backed up at the last `plan` (for stats and the budget test)."""
+        self.settled = np.zeros(n_causes, dtype=bool)
+        """Per cause of the situation of the last `plan` (or `backup`), whether it is tried
+        enough there to be valued by its estimate (deliberation lets only such a choice
+        persist)."""
 
     def _update_optimism(self) -> None:
         """The value of a cause not yet known: the hoped-for reward, and the bonus, forever.
@@ -156,18 +160,20 @@ class Planner:
         need = self.retry_scale * np.sqrt(visits) * branches[..., None]
         return count < np.maximum(self.known_count, need)
 
-    def tried(self, model: Model, s: int) -> np.ndarray:
-        """Per cause, whether it is tried enough in situation `s` to be valued by its estimate."""
-        return ~self.unknown(model.count[s], self._branches(model, s))
-
     def _branches(self, model: Model, rows: slice | int) -> np.ndarray | None:
         """`Model.branches` of situation(s) `rows`, where retries need it (else None)."""
         if not self.retries:
             return None
         return model.branches(rows) if isinstance(rows, int) else model.branches()[rows]
 
-    def _q(self, model: Model, rows: slice | int, expected: np.ndarray) -> np.ndarray:
-        """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair."""
+    def _q(
+        self, model: Model, rows: slice | int, expected: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair.
+
+        Returns:
+            Q, and which pairs optimism values (`unknown`).
+        """
         count = model.count[rows]
         branches = self._branches(model, rows)
         n = np.maximum(count, 1.0)
@@ -175,8 +181,9 @@ class Planner:
         q += self.discount * expected / n
         if self.bonus:
             q += self.bonus / np.sqrt(n)
-        q[self.unknown(count, branches)] = self.optimism
-        return q
+        unknown = self.unknown(count, branches)
+        q[unknown] = self.optimism
+        return q, unknown
 
     def plan(self, model: Model, n_situations: int, current: int) -> np.ndarray:
         """Backs up at most `planning_budget` entries and the current situation.
@@ -193,9 +200,10 @@ class Planner:
                 weights=model.weight[:total] * self.value[model.effect[:total]],
                 minlength=pairs,
             )
-            q = self._q(model, slice(0, n_situations), expected.reshape(n_situations, C))
+            q, unknown = self._q(model, slice(0, n_situations), expected.reshape(n_situations, C))
             self.q[:n_situations] = q
             self.value[:n_situations] = q.max(axis=1)
+            self.settled = ~unknown[current]
             self.cursor = 0
             self.backups = total
             return q[current]
@@ -221,11 +229,9 @@ class Planner:
             expected = self._swept[:pairs].reshape(n_situations, C) * np.divide(
                 count, weight, out=np.zeros_like(count), where=weight > 0
             )
-            q = self._q(model, slice(0, n_situations), expected)
+            q, unknown = self._q(model, slice(0, n_situations), expected)
             # a pair whose entries all came after the cursor passed keeps its last backup
-            missed = (weight == 0.0) & ~self.unknown(
-                count, self._branches(model, slice(0, n_situations))
-            )
+            missed = (weight == 0.0) & ~unknown
             q[missed] = self.q[:n_situations][missed]
             self.q[:n_situations] = q
             self.value[:n_situations] = q.max(axis=1)
@@ -241,9 +247,10 @@ class Planner:
             weights=model.weight[entries] * self.value[model.effect[entries]],
             minlength=self.n_causes,
         )
-        q = self._q(model, s, expected)
+        q, unknown = self._q(model, s, expected)
         self.q[s] = q
         self.value[s] = q.max()
+        self.settled = ~unknown
         self.backups += entries.size
         return q
 
