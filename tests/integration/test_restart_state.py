@@ -74,7 +74,8 @@ def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becc
     run.wait_for_line(rf"world INFO ready on .*\(pid {pid}\)", 10)
     time.sleep(0.5)  # one fault at a time: the new world settles on the bus first
     kill(run, "reward")
-    run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to step \d+", 30)
+    rebuilt = run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to step \d+", 30)
+    booked = int(re.search(r"up to step (\d+)", rebuilt)[1])
     assert run.wait(90) == 0, run.stderr
     s = run.summary()
     assert s["restarts"] == {"world": 1, "reward": 1}
@@ -89,9 +90,11 @@ def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becc
     for stream in LOCKSTEP:
         got = collections.Counter(recorded[f"becca/back-world/{stream}"])
         assert sorted(got) == list(range(steps)), (stream, len(got))
-        # twice only where the world died: the new world's obs(at), and the answers to it
+        # twice only where the world died (the new world's obs(at), and the answers to it) and
+        # the reward its calculator had booked when killed: sent maybe to the recorder alone,
+        # it is sent again when the loop re-sends that step's obs
         again = {k for k, n in got.items() if n > 1}
-        assert again <= {at}, (stream, again)
+        assert again <= ({at, booked} if stream == "reward/reward" else {at}), (stream, again)
 
 
 def test_a_killed_agent_resumes_and_every_action_is_recorded(becca, tmp_path):
