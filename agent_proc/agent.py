@@ -187,7 +187,7 @@ class Agent:
         if self.discretiser.observe(s, self.situations.prototypes[situation]):
             self.situations.widen(self.discretiser.size)
             self.reaction.widen(self.discretiser.size)
-        if self.planner.retries and self.discretiser.graded.any():
+        if self.planner.retries and self.discretiser.any_graded:
             self.planner.retries = False  # graded sensors: situations lump states, not chance
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
@@ -479,7 +479,7 @@ class Agent:
                 f"table holds {self.situations.size}"
             )
         self.planner.load_state(state["planner"], self.situations.size)
-        self.planner.retries = self.params.retry_scale > 0.0 and not self.discretiser.graded.any()
+        self.planner.retries = self.params.retry_scale > 0.0 and not self.discretiser.any_graded
         cap = self.features.capacity
         for name, target in (
             ("memory", self.memory.vector),

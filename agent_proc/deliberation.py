@@ -66,9 +66,10 @@ class Deliberation:
             tried: Per cause, whether it has been tried here (None: all have); only a tried
                 last choice persists.
         """
-        best = np.flatnonzero(q >= q.max() - self.tolerance)
+        floor = q.max() - self.tolerance
+        best = np.flatnonzero(q >= floor)
         last = self.chosen
-        keep = last in best and (tried is None or bool(tried[last]))
+        keep = last >= 0 and q[last] >= floor and (tried is None or bool(tried[last]))
         if best.size == 1:
             cause = int(best[0])
         elif keep and rng.random() >= self.switch:
@@ -81,8 +82,8 @@ class Deliberation:
     def set_goals(self, model: Model, context: int, cause: int, prototypes: np.ndarray) -> None:
         """Goals: the sensed features `cause` in `context` is expected to lead to."""
         goals = self.goals[: self.n_sensed]
-        goals[:] = 0.0
-        causes, effects, probability = model.predict(context)
-        mine = causes == cause
-        if mine.any():
-            goals += probability[mine] @ prototypes[effects[mine]]
+        effects, probability = model.predict(context, cause)
+        if effects.size:
+            np.matmul(probability, prototypes[effects], out=goals)
+        else:
+            goals[:] = 0.0

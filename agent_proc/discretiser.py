@@ -46,6 +46,8 @@ class Discretiser:
         self.limit = params.scalar_spread**2
         self.graded = np.zeros(n_sensors, dtype=bool)
         """Channels that have taken a value strictly between 0 and 1."""
+        self.any_graded = False
+        """Whether any channel has (`graded.any()`, kept for the step)."""
         self.binned = np.zeros(n_sensors, dtype=bool)
         self.order = np.zeros(0, dtype=np.int64)
         """The binned channels, in the order their bins follow the sensors in the code."""
@@ -54,6 +56,9 @@ class Discretiser:
         self._squares = np.zeros(n_sensors)
         self._samples = 0
         self._candidates = np.zeros(n_sensors, dtype=bool)
+        """Graded channels not binned yet, whose spread is measured."""
+        self._measuring = False
+        """Whether there are any (`_candidates.any()`, kept for the step)."""
 
     def code(self, sensors: np.ndarray) -> np.ndarray:
         """The sensed state: the sensors, with each binned channel's value moved to its bins."""
@@ -78,17 +83,17 @@ class Discretiser:
         Returns:
             Whether channels were binned (the code is longer from the next step on).
         """
-        graded = (sensors > 0.0) & (sensors < 1.0)
-        if graded.any():
-            new = graded & ~self.graded
+        # sum s(1 - s) > 0 exactly when some value lies strictly between 0 and 1: one product
+        # where binary sensors, the common case, need no mask
+        if np.dot(sensors, 1.0 - sensors) > 0.0:
+            new = (sensors > 0.0) & (sensors < 1.0) & ~self.graded
             if new.any():
                 self.graded |= new
-                self._candidates = self.graded & ~self.binned
-        if self.n_bins == 0:
+                self.any_graded = True
+                self._update_candidates()
+        if self.n_bins == 0 or not self._measuring:
             return False
         candidates = self._candidates
-        if not candidates.any():
-            return False
         difference = sensors[candidates] - prototype[: self.n_sensors][candidates]
         self._squares[candidates] += difference * difference
         self._samples += 1
@@ -103,8 +108,13 @@ class Discretiser:
         self.binned[channels] = True
         self.order = np.concatenate([self.order, channels])
         self.size = self.n_sensors + self.n_bins * self.order.size
-        self._candidates = self.graded & ~self.binned
+        self._update_candidates()
         return True
+
+    def _update_candidates(self) -> None:
+        """The graded channels not binned yet: those whose spread is still measured."""
+        self._candidates = self.graded & ~self.binned
+        self._measuring = bool(self._candidates.any())
 
     def state(self) -> dict[str, object]:
         """What restores this discretiser exactly."""
@@ -124,4 +134,5 @@ class Discretiser:
         self.size = self.n_sensors + self.n_bins * self.order.size
         self._squares = np.asarray(state["squares"], dtype=np.float64).copy()
         self._samples = int(state["samples"])  # type: ignore[call-overload]
-        self._candidates = self.graded & ~self.binned
+        self.any_graded = bool(self.graded.any())
+        self._update_candidates()

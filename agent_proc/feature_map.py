@@ -46,6 +46,8 @@ class FeatureMap:
         """slots[g, k]: the k-th feature of group g, or NO_FEATURE."""
         self.group_size = np.zeros(0, dtype=np.int64)
         """Number of features in each group."""
+        self._featureless = 0
+        """Groups with no feature yet (their winner-take-all slot is empty)."""
         self._buffer = np.full(budget + 1, -np.inf)
         """Per-feature scratch values; its last element stays -inf for empty slots."""
         self._group_index = np.zeros(0, dtype=np.int64)
@@ -69,6 +71,7 @@ class FeatureMap:
         self._group_index = np.arange(self.slots.shape[0])
         self.membership[g, members] = 1.0
         self.n_groups = g + 1
+        self._featureless += 1
 
     def step(self, x: np.ndarray, n_inputs: int, out: np.ndarray) -> list[tuple[int, int]]:
         """Creates features where needed, then writes every feature's activity into `out`.
@@ -119,7 +122,8 @@ class FeatureMap:
         if F == 0:
             return created
         winners = slots[self._group_index[:G], votes.argmax(axis=1)]
-        winners = winners[winners != NO_FEATURE]
+        if self._featureless:
+            winners = winners[winners != NO_FEATURE]
         out[winners] = np.sqrt(self.weights_sq[winners, :n_inputs] @ xs)
         return created
 
@@ -131,6 +135,8 @@ class FeatureMap:
         self.weights_sq[f, : xs.size] = vector * vector
         self.feature_group[f] = g
         k = int(self.group_size[g])
+        if k == 0:
+            self._featureless -= 1
         self.slots = grow(self.slots + 1, k + 1, axis=1) - 1
         self.slots[g, k] = f
         self.group_size[g] = k + 1
@@ -158,3 +164,4 @@ class FeatureMap:
         for name in ("feature_group", "membership", "slots", "group_size"):
             setattr(self, name, np.array(state[name]))
         self._group_index = np.arange(self.slots.shape[0])
+        self._featureless = self.n_groups - int(np.count_nonzero(self.group_size[: self.n_groups]))

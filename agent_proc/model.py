@@ -112,15 +112,14 @@ class Model:
             return self._branches[context]
         return self._branches[: self.n_situations]
 
-    def predict(self, context: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """What each cause in `context` leads to: (causes, effects, probabilities).
+    def predict(self, context: int, cause: int) -> tuple[np.ndarray, np.ndarray]:
+        """What `cause` in `context` leads to: (effects, probabilities summing to 1).
 
-        One row per entry; the probabilities of each cause's effects sum to 1.
+        Empty for a pair never tried.
         """
         entries = self.entries_of(context)
-        causes = self.source[entries] - context * self.n_causes
-        probability = self.weight[entries] / self.count[context, causes]
-        return causes, self.effect[entries], probability
+        mine = entries[self.source[entries] == context * self.n_causes + cause]
+        return self.effect[mine], self.weight[mine] / self.count[context, cause]
 
     def clean(self) -> None:
         """Forgets the rarest entries of a full table, down to `clean_fraction` of its bound.

@@ -167,17 +167,17 @@ class Planner:
         return model.branches(rows) if isinstance(rows, int) else model.branches()[rows]
 
     def _q(
-        self, model: Model, rows: slice | int, expected: np.ndarray
+        self, model: Model, rows: slice | int, expected: np.ndarray, out: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair.
 
         Returns:
-            Q, and which pairs optimism values (`unknown`).
+            Q (in `out` if given), and which pairs optimism values (`unknown`).
         """
         count = model.count[rows]
         branches = self._branches(model, rows)
         n = np.maximum(count, 1.0)
-        q = model.reward_sum[rows] / n
+        q = np.divide(model.reward_sum[rows], n, out=out)
         q += self.discount * expected / n
         if self.bonus:
             q += self.bonus / np.sqrt(n)
@@ -189,7 +189,7 @@ class Planner:
         """Backs up at most `planning_budget` entries and the current situation.
 
         Returns:
-            Q of every cause in situation `current`.
+            Q of every cause in situation `current` (a row of `q`: read it before the next plan).
         """
         C = self.n_causes
         total = model.size
@@ -200,9 +200,9 @@ class Planner:
                 weights=model.weight[:total] * self.value[model.effect[:total]],
                 minlength=pairs,
             )
-            q, unknown = self._q(model, slice(0, n_situations), expected.reshape(n_situations, C))
-            self.q[:n_situations] = q
-            self.value[:n_situations] = q.max(axis=1)
+            rows = slice(0, n_situations)
+            q, unknown = self._q(model, rows, expected.reshape(n_situations, C), out=self.q[rows])
+            q.max(axis=1, out=self.value[rows])
             self.settled = ~unknown[current]
             self.cursor = 0
             self.backups = total

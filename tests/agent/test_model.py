@@ -29,11 +29,11 @@ def test_a_cause_with_several_effects_is_predicted_by_their_frequencies():
     for effect in [1] * 6 + [2] * 3 + [3]:
         model.record(0, 0, 0.0, effect)
     model.record(0, 1, 0.0, 3)
-    causes, effects, probability = model.predict(0)
-    mine = causes == 0
-    got = dict(zip(effects[mine].tolist(), probability[mine].tolist(), strict=True))
+    effects, probability = model.predict(0, 0)
+    got = dict(zip(effects.tolist(), probability.tolist(), strict=True))
     assert got == pytest.approx({1: 0.6, 2: 0.3, 3: 0.1})
-    assert probability[causes == 1].tolist() == [1.0]
+    assert model.predict(0, 1)[1].tolist() == [1.0]
+    assert model.predict(0, 2)[0].size == 0  # never tried
 
 
 def test_a_full_table_forgets_its_rarest_entries_and_keeps_mean_rewards():
@@ -59,9 +59,10 @@ def test_forgetting_situations_renumbers_entries_and_drops_those_touching_them()
     remap = np.array([-1, 0, -1, 1])  # forget 0 and 2
     model.keep_situations(remap)
     assert model.n_situations == 2 and model.size == 2
-    assert model.predict(0)[1].tolist() == [1]  # 1 -> 3 became 0 -> 1
+    assert model.predict(0, 1)[0].tolist() == [1]  # 1 -> 3 became 0 -> 1
     assert model.count[0, 1] == 1 and model.reward_sum[1, 0] == 0.25
-    assert model.record(0, 1, 0.5, 1) == model.predict(0)[0].size - 1  # the entry is found
+    assert model.record(0, 1, 0.5, 1) == 0  # the entry is found
+    assert model.size == 2 and model.predict(0, 1)[1].tolist() == [1.0]
 
 
 def test_state_round_trip_is_exact():
@@ -82,8 +83,9 @@ def test_state_round_trip_is_exact():
         )
     np.testing.assert_array_equal(copy.count[:4], model.count[:4])
     for s in range(4):
-        for a, b in zip(copy.predict(s), model.predict(s), strict=True):
-            np.testing.assert_array_equal(a, b)
+        for c in range(CAUSES):
+            for a, b in zip(copy.predict(s, c), model.predict(s, c), strict=True):
+                np.testing.assert_array_equal(a, b)
 
 
 def test_a_situation_branches_once_some_cause_there_has_had_two_effects():
