@@ -32,8 +32,7 @@ from test_restart_state import steps_by_topic
 from recorder.reader import info
 from schemas.keys import LOCKSTEP
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(900), pytest.mark.xdist_group("heavy")]
-"""`heavy`: tests that fly real autopilots or load every CPU run one at a time (`pytest -n 2`)."""
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900), pytest.mark.heavy]
 
 KILLS = 10
 """Times each process of the loop is killed."""

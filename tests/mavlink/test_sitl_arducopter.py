@@ -33,8 +33,7 @@ from mavlink.link import CommandFailed, MavLink
 from mavlink.mav import mavlink
 from mavlink.vehicle import Vehicle
 
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("heavy")]
-"""`heavy`: tests that fly real autopilots or load every CPU run one at a time (`pytest -n 2`)."""
+pytestmark = [pytest.mark.slow, pytest.mark.heavy]
 
 TAKEOFF_M = 1.0
 """The grid's lowest layer."""

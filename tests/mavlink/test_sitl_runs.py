@@ -30,8 +30,7 @@ from mavlink.failsafe import FailsafeState
 from mavlink.mav import mavlink
 from mavlink.vehicle import Vehicle
 
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("heavy")]
-"""`heavy`: tests that fly real autopilots or load every CPU run one at a time (`pytest -n 2`)."""
+pytestmark = [pytest.mark.slow, pytest.mark.heavy]
 
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 SEEDS = range(5)
