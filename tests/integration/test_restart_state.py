@@ -74,7 +74,9 @@ def test_a_killed_world_and_reward_come_back_and_the_run_equals_a_clean_one(becc
     run.wait_for_line(rf"world INFO ready on .*\(pid {pid}\)", 10)
     time.sleep(0.5)  # one fault at a time: the new world settles on the bus first
     kill(run, "reward")
-    rebuilt = run.wait_for_line(r"reward INFO rebuilt the ledger from .*: \d+ rewards up to step \d+", 30)
+    rebuilt = run.wait_for_line(
+        r"reward INFO rebuilt the ledger from .*: \d+ rewards up to step \d+", 30
+    )
     booked = int(re.search(r"up to step (\d+)", rebuilt)[1])
     assert run.wait(90) == 0, run.stderr
     s = run.summary()
