@@ -10,11 +10,6 @@ import pytest
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "slow: starts real processes on loopback (seconds each)")
-    config.addinivalue_line(
-        "markers",
-        "heavy: flies a vehicle against the clock or loads every CPU, so it runs with no other "
-        "test beside it (the README's command runs the rest two at a time, then these)",
-    )
 
 
 def _view_names(rrd: Path) -> set[str]:

@@ -32,7 +32,7 @@ from test_restart_state import steps_by_topic
 from recorder.reader import info
 from schemas.keys import LOCKSTEP
 
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(900), pytest.mark.heavy]
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 KILLS = 10
 """Times each process of the loop is killed."""

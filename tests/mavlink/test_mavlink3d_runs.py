@@ -16,7 +16,7 @@ from sim_procs import Proc, checkpoint_server
 from agent_proc.agent import Agent
 from world_procs.registry import make
 
-pytestmark = [pytest.mark.slow, pytest.mark.heavy]
+pytestmark = pytest.mark.slow
 
 FAST = ("--kp", "10", "--max-speed", "10", "--max-accel", "80", "--land-speed", "3")
 """Dynamics quick enough to fly one cell within a 0.2 s period."""

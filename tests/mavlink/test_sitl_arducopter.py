@@ -33,7 +33,7 @@ from mavlink.link import CommandFailed, MavLink
 from mavlink.mav import mavlink
 from mavlink.vehicle import Vehicle
 
-pytestmark = [pytest.mark.slow, pytest.mark.heavy]
+pytestmark = pytest.mark.slow
 
 TAKEOFF_M = 1.0
 """The grid's lowest layer."""

@@ -30,7 +30,7 @@ from mavlink.failsafe import FailsafeState
 from mavlink.mav import mavlink
 from mavlink.vehicle import Vehicle
 
-pytestmark = [pytest.mark.slow, pytest.mark.heavy]
+pytestmark = pytest.mark.slow
 
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 SEEDS = range(5)

@@ -17,7 +17,7 @@ from mavlink.autopilot import RetryPolicy
 from mavlink.failsafe import FailsafeState
 from mavlink.vehicle import Vehicle, VehicleConfig
 
-pytestmark = [pytest.mark.slow, pytest.mark.heavy]
+pytestmark = pytest.mark.slow
 
 FAST = ("--kp", "6", "--max-speed", "8", "--max-accel", "40", "--land-speed", "3")
 """Brisk simulated dynamics, so flights in tests take fractions of a second."""
