@@ -2,10 +2,16 @@
 
 Each test runs the agent the way the suite does (the one factory, the one loop) and checks it
 beats the best trivial policy of the task (never acting, or any one action held, or chance)
-by a margin, and does what the task's events say the task is.
+by a margin, and does what the task's events say the task is. The runs a test compares are
+independent, so they go two at a time in worker processes (`_side_by_side`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from functools import partial
+from typing import TypeVar
 
 import numpy as np
 
@@ -38,45 +44,72 @@ def _run(task_name: str, policy, steps: int, seed: int = 0, **params):
         return float(rewards[first:].mean()), events
 
 
-def _best_trivial(task_name: str, steps: int) -> float:
+T = TypeVar("T")
+
+
+def _side_by_side(*runs: Callable[[], T]) -> list[T]:
+    """What each run returns, two runs at a time in worker processes (they are independent)."""
+    with ProcessPoolExecutor(2) as pool:
+        return [job.result() for job in [pool.submit(run) for run in runs]]
+
+
+def _trivial(task_name: str, steps: int) -> list[Callable[[], tuple[float, dict]]]:
+    """Runs of the trivial policies: never acting, each action held, and chance."""
     n_actions = make(task_name).interface().n_actions
-    held = [_run(task_name, c, steps)[0] for c in range(-1, n_actions)]
-    return max(*held, _run(task_name, "random", steps)[0])
+    return [partial(_run, task_name, c, steps) for c in [*range(-1, n_actions), "random"]]
+
+
+def _best(runs: list[tuple[float, dict]]) -> float:
+    """The best score among `runs`."""
+    return max(score for score, _ in runs)
 
 
 def test_cliffwalking_the_agent_walks_to_the_goal_and_never_falls():
-    score, events = _run("gym:CliffWalking-v1", "becca", 20_000)
+    (score, events), *trivial = _side_by_side(
+        partial(_run, "gym:CliffWalking-v1", "becca", 20_000),
+        *_trivial("gym:CliffWalking-v1", 20_000),
+    )
     assert events["goals"] >= 300 and events["falls"] == 0, events  # 13 steps a goal at best
-    assert score > _best_trivial("gym:CliffWalking-v1", 20_000) + 0.04
+    assert score > _best(trivial) + 0.04
 
 
 def test_taxi_the_agent_delivers_where_qlearning_has_barely_started():
-    score, events = _run("gym:Taxi-v4", "becca", 30_000)
-    q_score, q_events = _run("gym:Taxi-v4", "qlearn", 30_000)
+    (score, events), (q_score, q_events) = _side_by_side(
+        partial(_run, "gym:Taxi-v4", "becca", 30_000),
+        partial(_run, "gym:Taxi-v4", "qlearn", 30_000),
+    )
     assert events["deliveries"] >= 200 and events["deliveries"] > 4 * q_events["deliveries"]
     assert score > q_score + 0.05
 
 
 def test_grid2d_dc_the_agent_combines_a_row_and_a_column():
-    score, events = _run("grid2d_dc", "becca", 10_000)
-    assert score > _best_trivial("grid2d_dc", 10_000) + 0.5
+    (score, events), *trivial = _side_by_side(
+        partial(_run, "grid2d_dc", "becca", 10_000), *_trivial("grid2d_dc", 10_000)
+    )
+    assert score > _best(trivial) + 0.5
     assert events["rewarded_cell"] > 20 * max(1, events["punished_cell"])
 
 
 def test_mountaincar_the_restless_agent_reaches_the_flag_and_learns_to_swing():
-    score, events = _run("gym:MountainCar-v0", "becca", 30_000, seed=1)
+    task = "gym:MountainCar-v0"
+    (score, events), (calm, calm_events), *trivial = _side_by_side(
+        partial(_run, task, "becca", 30_000, 1),
+        partial(_run, task, "becca", 30_000, 1, restless_probability=0.0),
+        *_trivial(task, 30_000),
+    )
     assert events["flags"] >= 10, events  # holding no action, or any one, never gets there
-    assert score > _best_trivial("gym:MountainCar-v0", 30_000) + 0.002
-    calm, calm_events = _run("gym:MountainCar-v0", "becca", 30_000, 1, restless_probability=0.0)
+    assert score > _best(trivial) + 0.002
     assert calm_events["flags"] == 0 and score > calm + 0.002  # without restlessness: no flag
 
 
 def test_frozenlake8x8_retries_take_again_a_slippery_move_one_slide_condemned():
     # seed 1 with one try per cause: a move that once slid into a hole is never taken again,
     # and the agent walks the one it kept, into the holes beside it
-    score, events = _run("gym:FrozenLake8x8-v1", "becca", 30_000, 1)
+    (score, events), (once, once_events) = _side_by_side(
+        partial(_run, "gym:FrozenLake8x8-v1", "becca", 30_000, 1),
+        partial(_run, "gym:FrozenLake8x8-v1", "becca", 30_000, 1, retry_scale=0.0),
+    )
     assert score > 0.004 and events["goals"] > 50, events  # holding any move scores 0 at best
-    once, once_events = _run("gym:FrozenLake8x8-v1", "becca", 30_000, 1, retry_scale=0.0)
     assert score > once + 0.01 and events["holes"] < once_events["holes"], (events, once_events)
 
 
@@ -109,18 +142,23 @@ def test_only_a_created_feature_tells_apart_two_states_that_need_different_actio
 
 
 def test_a_raw_continuous_position_is_binned_and_learned():
-    floor = _best_trivial("grid1d_cont", 10_000)
-    score, events = _run("grid1d_cont", "becca", 10_000)
+    (score, events), (blind, _), *trivial = _side_by_side(
+        partial(_run, "grid1d_cont", "becca", 10_000),
+        partial(_run, "grid1d_cont", "becca", 10_000, scalar_bins=0),
+        *_trivial("grid1d_cont", 10_000),
+    )
+    floor = _best(trivial)
     assert score > floor + 0.5 and events["rewarded_cell"] > 10 * events["punished_cell"]
-    blind, _ = _run("grid1d_cont", "becca", 10_000, scalar_bins=0)
     assert blind < floor + 0.1  # the raw number is one situation: nothing to plan over
 
 
 def test_acrobot_reaction_takes_over_where_situations_never_repeat(caplog):
     caplog.set_level("INFO", logger="agent_proc.agent")
-    with make("gym:Acrobot-v1") as task:
+    with ProcessPoolExecutor(1) as pool, make("gym:Acrobot-v1") as task:
+        chance = pool.submit(_run, "gym:Acrobot-v1", "random", 30_000)  # beside the agent's run
         agent = make_agent("becca", task.interface(), seed=0)
         rewards = rollout(task, 30_000, 0, agent=agent)
+        chance_score = chance.result()[0]
     arbiter = agent.arbiter
     assert arbiter.contest >= 0 and arbiter.acting is Controller.REACTION
     assert agent.reaction.capacity == 0  # what it remembered before the contest was replayed
@@ -130,4 +168,4 @@ def test_acrobot_reaction_takes_over_where_situations_never_repeat(caplog):
     deliberate, react = arbiter.record
     assert react > deliberate + 0.003
     score = float(rewards[-7500:].mean())
-    assert score > _run("gym:Acrobot-v1", "random", 30_000)[0] + 0.003
+    assert score > chance_score + 0.003
