@@ -47,7 +47,7 @@ class Discretiser:
         self.graded = np.zeros(n_sensors, dtype=bool)
         """Channels that have taken a value strictly between 0 and 1."""
         self.any_graded = False
-        """Whether any channel has (`graded.any()`, kept for the step)."""
+        """Whether some channel is graded: `graded.any()`, kept as a flag for the step's check."""
         self.binned = np.zeros(n_sensors, dtype=bool)
         self.order = np.zeros(0, dtype=np.int64)
         """The binned channels, in the order their bins follow the sensors in the code."""
@@ -58,7 +58,7 @@ class Discretiser:
         self._candidates = np.zeros(n_sensors, dtype=bool)
         """Graded channels not binned yet, whose spread is measured."""
         self._measuring = False
-        """Whether there are any (`_candidates.any()`, kept for the step)."""
+        """Whether some channel's spread is being measured: `_candidates.any()`, kept as a flag."""
 
     def code(self, sensors: np.ndarray) -> np.ndarray:
         """The sensed state: the sensors, with each binned channel's value moved to its bins."""
