@@ -30,7 +30,7 @@ from typing import Any
 from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
-from .placement import Placement, place
+from .placement import PinPolicy, Placement, place
 
 __all__ = ["Child", "Children", "exit_text"]
 
@@ -83,7 +83,7 @@ class Children:
         settings: The bus settings of each process.
         echo_logs: Forward the children's log lines to stderr.
         log: The launcher's logger (restarts are logged there).
-        pin: Pin the loop's processes to one CPU leased for the run (`launch.placement`).
+        pin: Whether the loop's processes share one CPU leased for the run (`launch.placement`).
     """
 
     def __init__(
@@ -93,7 +93,7 @@ class Children:
         settings: Callable[[ProcessSpec], ZenohSettings],
         echo_logs: bool = True,
         log: logging.Logger = log,
-        pin: bool = True,
+        pin: PinPolicy = "measured",
     ) -> None:
         self.spec = spec
         self.local = local
@@ -131,8 +131,14 @@ class Children:
     def spawn_all(self) -> None:
         """Places every local process (`launch.placement`), then starts each."""
         self.placement = place(self.spec, self.local, self.pin)
-        if self.placement.lease is not None:
-            self.log.info("the loop's processes run on CPU %d", self.placement.lease.cpu)
+        placed = self.placement
+        if placed.probe_error is not None:
+            self.log.warning("%s: the loop's processes are pinned all the same", placed.probe_error)
+        measured = f"{placed.handoffs.describe()}: " if placed.handoffs is not None else ""
+        if placed.lease is not None:
+            self.log.info("%sthe loop's processes run on CPU %d", measured, placed.lease.cpu)
+        elif placed.handoffs is not None:
+            self.log.info("%sthe OS places the loop's processes", measured)
         for p in self.local:
             self.all.append(self.start(p))
 

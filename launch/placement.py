@@ -11,11 +11,14 @@
   launch file adds) keeps one thread per pool (`ZENOH_RUNTIME`), where a put may wait while
   another thread drains; so does every process of a hardware run, which steps by the clock,
   and of a run whose messages are larger. A `ZENOH_RUNTIME` in the environment wins.
-- **One CPU for the loop** (unless pinning is off, or a process names its own `cpus`): each
-  hand-off of a step is then a plain switch on a warm core instead of a wake-up of the other
-  one (`becca bench loop` measures both). The launcher leases the CPU for the run with a lock
-  file, so concurrent runs on one machine (the test suite's two workers) take different CPUs;
-  when every CPU is leased the OS places the run. The readers get the other CPUs.
+- **One CPU for the loop, where that is faster** (unless pinning is off, or a process names its
+  own `cpus`): each hand-off of a step is then a plain switch on a warm core instead of a
+  wake-up of another one, but the loop's work all waits for that core. Which is faster
+  depends on the host's state at the hour, so the launcher measures before each run
+  (`launch.handoff_probe`, about 0.15 s) and pins only where it finds that pinning helps
+  (`becca bench loop` measures both placements). It leases the CPU for the run with a lock
+  file, so concurrent runs on one machine take different CPUs; when every CPU is leased the OS
+  places the run. The readers get the other CPUs.
 - **What the gate waits for:** every process is given the run's process list (`--expect`),
   and the lockstep world the run's readers (`--readers`).
 """
@@ -27,14 +30,16 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from schemas.interface import Interface
 
+from .handoff_probe import Handoffs, measure_handoffs
 from .launchfile import ProcessSpec, RunSpec
 
 __all__ = [
     "CpuLease",
+    "PinPolicy",
     "Placement",
     "place",
     "LOOP_MODULES",
@@ -66,6 +71,9 @@ READER_MODULES = frozenset({"recorder.node", "recorder.rerun_node"})
 FAST_MAX_MESSAGE_BYTES = 256 * 1024
 """Largest per-step message of a run on one Zenoh thread: a quarter of a link's send queue
 (`runtime.zenoh_config.TX_QUEUE_BYTES`), so a handler's answers always fit."""
+PinPolicy = Literal["measured", "always", "never"]
+"""Whether the loop's processes share one leased CPU: where the hand-off probe finds it faster
+(the default), always (`becca bench loop`'s pinned column), or never (`--no-pin`)."""
 LOCK_PREFIX = "becca-cpu-"
 """Lock files of the CPU leases, in the system's temp folder: becca-cpu-N.lock."""
 
@@ -136,27 +144,52 @@ class Placement:
     """Process name → flags added to its own (never replacing one it names)."""
     lease: CpuLease | None = None
     """The CPU the loop's processes are pinned to; None: the OS places them."""
+    handoffs: Handoffs | None = None
+    """What the probe measured, where the pin was decided by measuring."""
+    probe_error: str | None = None
+    """Why the probe gave no answer (the loop is then pinned, as before it measured)."""
 
     def release(self) -> None:
         """Gives the CPU lease back."""
         if self.lease is not None:
             self.lease.release()
 
+    def summary(self) -> dict[str, Any]:
+        """For a run's summary: the loop's CPU (None: the OS placed it) and what was measured."""
+        h = self.handoffs
+        return {
+            "loop_cpu": self.lease.cpu if self.lease is not None else None,
+            "measured": None
+            if h is None
+            else {"busy": h.busy, "shared_us": h.shared_us, "free_us": h.free_us},
+        }
+
 
 def place(
-    spec: RunSpec, local: list[ProcessSpec], pin: bool = True, locks: Path | None = None
+    spec: RunSpec,
+    local: list[ProcessSpec],
+    pin: PinPolicy = "measured",
+    locks: Path | None = None,
 ) -> Placement:
     """Where each of `local` runs (see the module docstring); takes a CPU lease if it pins.
 
     Args:
         spec: The run.
         local: The processes this launcher starts.
-        pin: Pin the loop's processes to a leased CPU.
+        pin: Whether the loop's processes share a leased CPU (see `PinPolicy`).
         locks: The folder of the CPU leases' lock files (default: the system's temp folder).
     """
     fast = one_thread_fits(spec)
     loop = [p for p in local if p.module in LOOP_MODULES and "cpus" not in p.args]
-    out = Placement(lease=CpuLease.take(locks) if pin and fast and loop else None)
+    out = Placement(lease=CpuLease.take(locks) if pin != "never" and fast and loop else None)
+    if out.lease is not None and pin == "measured":
+        try:
+            out.handoffs = measure_handoffs(out.lease.cpu)
+        except RuntimeError as e:
+            out.probe_error = str(e)
+        if out.handoffs is not None and not out.handoffs.pin_helps:
+            out.release()
+            out.lease = None
     names = [p.name for p in spec.processes]
     readers = [p.name for p in spec.processes if p.module in READER_MODULES]
     others = (

@@ -122,8 +122,10 @@ class Run:
     """With --trainer: add the world's own reward to the clicks (--no-world-reward: clicks only)."""
     pin: bool = True
     """Pin the lockstep loop's processes to one free CPU, leased for the run (concurrent runs take
-    different ones): a step's hand-offs are then switches on a warm core instead of wake-ups
-    of another (`becca bench loop` measures both ways); --no-pin lets the OS place them."""
+    different ones), where that is faster: the launcher first measures how busy the CPUs are
+    and what a hand-off between processes costs on one CPU and across them (0.15 s; its log says
+    what it found and chose; `becca bench loop` measures both placements). --no-pin: the OS
+    always places them."""
     cpus: tuple[int, ...] = ()
     """Pin every process of the run, the recorder and viewer too, to these CPUs instead, e.g.
     `--cpus 0`."""
@@ -239,8 +241,9 @@ class Launch:
     ready_timeout_s: float | None = None
     """Longest wait for every process to be alive (default: 30 s, or 120 s with --machine)."""
     pin: bool = True
-    """Pin this machine's lockstep processes to one free CPU, leased for the run (see `becca run
-    --help`); --no-pin lets the OS place them. A process's own `cpus` in the file wins."""
+    """Pin this machine's lockstep processes to one free CPU, leased for the run, where a
+    measurement before the run finds that faster (see `becca run --help`); --no-pin lets the OS
+    place them. A process's own `cpus` in the file wins."""
 
     def spec(self) -> RunSpec:
         """The file's run, with the command line's overrides and recorder."""
@@ -318,7 +321,7 @@ def supervise(
         progress=progress,
         echo_logs=not quiet,
         machine=machine,
-        pin=pin,
+        pin="measured" if pin else "never",
     )
     if ready_timeout_s is not None:
         cfg.ready_timeout_s = ready_timeout_s

@@ -45,6 +45,7 @@ from .auth import as_user
 from .children import Children
 from .launchfile import ProcessSpec, RunSpec
 from .machines import all_machines_key, launcher_settings, machine_key
+from .placement import PinPolicy
 from .watch import RunWatch
 
 __all__ = ["Supervisor", "RunFailed", "SupervisorConfig"]
@@ -84,9 +85,10 @@ class SupervisorConfig:
     machine: str | None = None
     """Start only this machine's processes, on its endpoints from the launch file, and wait for
     the other machines' too; None: every process here, on the embedded loopback default."""
-    pin: bool = True
-    """Pin the lockstep loop's processes to one CPU of this machine, leased for the run so that
-    concurrent runs take different ones (`launch.placement`); False: the OS places them."""
+    pin: PinPolicy = "measured"
+    """Whether the lockstep loop's processes share one CPU of this machine, leased for the run so
+    that concurrent runs take different ones: where a measurement before the run finds that
+    faster, always, or never (`launch.placement`)."""
 
 
 def process_settings(
@@ -388,6 +390,7 @@ class Supervisor:
             "first_step_s": round(t_first - t_launch, 3),
             "wall_s": round(t_done - t_launch, 3),
             "processes": process_summary(self.spec, self.children, self.watch, self.cfg.machine),
+            "placement": self.children.placement.summary(),
             "restarts": dict(self.children.restarts),
             "rejected": {
                 name: st.get("rejected", {}) for name, st in sorted(self.final_stats.items())

@@ -3,10 +3,12 @@
 Measures, in one invocation, grid1d with the random agent (a) in one process with no
 transport, (b) as separate processes over Zenoh, as `becca run` starts them, and (c) a raw
 Zenoh ping-pong over the same four hops as the loop's critical path, and prints steps/s for each
-and the per-step transport overhead of (b) over (a) against the raw floor (c). Then where a step
-of (b) went, from its processes' own timers (`launch.bench.breakdown`), the same for (b) with
-`--no-pin` (the OS places the processes), and, with targets on, the other runs the loop's
-targets name (BECCA on grid1d and arm1d), each beside its target.
+and the per-step transport overhead of (b) over (a) against the raw floor (c). (b) runs as `becca
+run` does by default, which measures first whether the loop is faster on one CPU
+(`launch.handoff_probe`), and with each placement forced: the loop pinned to one CPU, and left
+to the OS (`--no-pin`); for each, where a step went, from its processes' own timers
+(`launch.bench.breakdown`). With targets on, the other runs the loop's targets name (BECCA on
+grid1d and arm1d) the same three ways, each beside its target.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from ..placement import PinPolicy
 from .breakdown import breakdown, format_breakdown
 
 __all__ = ["BenchLoop", "bench_loop", "medians"]
@@ -73,7 +76,7 @@ def _inprocess(steps: int) -> float:
 
 
 def _distributed(
-    steps: int, task: str = "grid1d", agent: str = "random", pin: bool = True
+    steps: int, task: str = "grid1d", agent: str = "random", pin: PinPolicy = "measured"
 ) -> tuple[float, dict[str, Any]]:
     from ..launchfile import default_spec
     from ..supervisor import Supervisor, SupervisorConfig
@@ -156,6 +159,19 @@ def _pingpong(steps: int) -> float:
                 p.wait()
 
 
+def _placed(summary: dict[str, Any]) -> str:
+    """Where the default put the loop, and what it measured to decide, for the report."""
+    placement = summary.get("placement") or {}
+    cpu, m = placement.get("loop_cpu"), placement.get("measured")
+    where = f"pinned to CPU {cpu}" if cpu is not None else "left to the OS"
+    if m is None:
+        return where
+    return (
+        f"{where} (CPUs {100 * m['busy']:.0f} % busy, hand-off round trip"
+        f" {m['shared_us']:.1f} µs on one CPU, {m['free_us']:.1f} µs OS-placed)"
+    )
+
+
 def _cpu_ticks() -> tuple[int, int] | None:
     """(stolen, all) CPU ticks of the whole host so far, from /proc/stat; None elsewhere.
 
@@ -201,18 +217,22 @@ def bench_loop(
     Each figure is the median of `rounds` interleaved runs; a breakdown is its median run's.
     """
     ticks_at_start = _cpu_ticks()
-    (inproc, (dist, summary), (free, free_summary), raw) = medians(
+    (inproc, (dist, summary), (pinned, pinned_summary), (free, free_summary), raw) = medians(
         [
             lambda: _inprocess(steps),
             lambda: _distributed(steps),
-            lambda: _distributed(steps, pin=False),
+            lambda: _distributed(steps, pin="always"),
+            lambda: _distributed(steps, pin="never"),
             lambda: _pingpong(steps),
         ],
         rounds,
     )
-    overhead_us = 1e6 / dist - 1e6 / inproc
     floor_us = 1e6 / raw
-    parts, free_parts = breakdown(summary), breakdown(free_summary)
+
+    def over_floor(rate: float) -> float:
+        return round((1e6 / rate - 1e6 / inproc) / floor_us, 2)
+
+    overhead_us = 1e6 / dist - 1e6 / inproc
     result: dict[str, Any] = {
         "steps": steps,
         "rounds": rounds,
@@ -221,12 +241,16 @@ def bench_loop(
         "raw_pingpong_steps_per_s": round(raw, 1),
         "overhead_us_per_step": round(overhead_us, 1),
         "raw_floor_us_per_step": round(floor_us, 1),
-        "overhead_over_floor": round(overhead_us / floor_us, 2),
+        "overhead_over_floor": over_floor(dist),
         "first_step_s": summary["first_step_s"],
-        "breakdown": parts,
+        "placement": summary.get("placement"),
+        "breakdown": breakdown(summary),
+        "pinned_steps_per_s": round(pinned, 1),
+        "pinned_overhead_over_floor": over_floor(pinned),
+        "pinned_breakdown": breakdown(pinned_summary),
         "unpinned_steps_per_s": round(free, 1),
-        "unpinned_overhead_over_floor": round((1e6 / free - 1e6 / inproc) / floor_us, 2),
-        "unpinned_breakdown": free_parts,
+        "unpinned_overhead_over_floor": over_floor(free),
+        "unpinned_breakdown": breakdown(free_summary),
     }
     if verbose:
         print(
@@ -234,50 +258,59 @@ def bench_loop(
             f"{f', median of {rounds} interleaved runs' if rounds > 1 else ''}\n"
             f"  (a) one process, no transport   {inproc:10.0f} steps/s\n"
             f"  (b) processes over Zenoh        {dist:10.0f} steps/s   first step {summary['first_step_s']:.2f} s after launch\n"
+            f"      placed as by default: {_placed(summary)}\n"
             f"  (c) raw Zenoh ping-pong, 4 hops {raw:10.0f} round trips/s\n"
             f"  transport overhead {overhead_us:.1f} µs/step vs raw floor {floor_us:.1f} µs/step "
-            f"({overhead_us / floor_us:.2f}× the floor)\n"
-            f"where a step of (b) goes\n{format_breakdown(parts)}\n"
-            f"  (b') the same with --no-pin (the OS places the processes): {free:.0f} steps/s, "
+            f"({result['overhead_over_floor']:.2f}× the floor)\n"
+            f"where a step of (b) goes\n{format_breakdown(result['breakdown'])}\n"
+            f"  (b') the loop pinned to one CPU: {pinned:.0f} steps/s, "
+            f"overhead {result['pinned_overhead_over_floor']:.2f}× the floor\n"
+            f"{format_breakdown(result['pinned_breakdown'])}\n"
+            f"  (b'') with --no-pin (the OS places the processes): {free:.0f} steps/s, "
             f"overhead {result['unpinned_overhead_over_floor']:.2f}× the floor\n"
-            f"{format_breakdown(free_parts)}",
+            f"{format_breakdown(result['unpinned_breakdown'])}",
             flush=True,
         )
     if targets:
         result["targets"] = []
         for label, task, agent, want in TARGETS:
-            if (task, agent) == ("grid1d", "random"):  # both ran above
-                rate, unpinned = dist, free
+            if (task, agent) == ("grid1d", "random"):  # it ran above
+                rates = (dist, pinned, free)
             else:
-                rate, unpinned = medians(
+                rates = medians(
                     [
-                        lambda t=task, a=agent: _distributed(steps, t, a)[0],
-                        lambda t=task, a=agent: _distributed(steps, t, a, pin=False)[0],
+                        lambda t=task, a=agent, p=p: _distributed(steps, t, a, p)[0]
+                        for p in ("measured", "always", "never")
                     ],
                     rounds,
                 )
+            rate = rates[0]
             result["targets"].append(
                 {
                     "run": label,
                     "steps_per_s": round(rate, 1),
-                    "unpinned_steps_per_s": round(unpinned, 1),
+                    "pinned_steps_per_s": round(rates[1], 1),
+                    "unpinned_steps_per_s": round(rates[2], 1),
                     "target": want,
                     "met": rate >= want,
                 }
             )
             if verbose:
                 if len(result["targets"]) == 1:
-                    print("targets (this machine)              default   --no-pin   target")
+                    print(
+                        "targets (this machine)              default   pinned   --no-pin   target"
+                    )
                 print(
-                    f"  {label:<34}{rate:>9.0f}{unpinned:>11.0f}   ≥ {want:,} steps/s  "
-                    f"{'met' if rate >= want else 'NOT met'}",
+                    f"  {label:<34}{rate:>9.0f}{rates[1]:>9.0f}{rates[2]:>11.0f}   ≥ {want:,} "
+                    f"steps/s  {'met' if rate >= want else 'NOT met'}",
                     flush=True,
                 )
-        ratio = overhead_us / floor_us
+        ratio = result["overhead_over_floor"]
         result["overhead_target_met"] = ratio <= OVERHEAD_TARGET
         if verbose:
             print(
                 f"  {'overhead over the raw floor':<34}{ratio:>8.2f}×"
+                f"{result['pinned_overhead_over_floor']:>8.2f}×"
                 f"{result['unpinned_overhead_over_floor']:>10.2f}×   ≤ {OVERHEAD_TARGET:g}×  "
                 f"{'met' if ratio <= OVERHEAD_TARGET else 'NOT met'}"
             )

@@ -1,6 +1,6 @@
 """The loop's scheduling: by default every process of the loop runs Zenoh on one thread and the
-loop shares one CPU; `--no-pin` leaves the placement to the OS; `--cpus` pins every process, and
-the recorder runs at a lower priority than the loop.
+loop shares one CPU where the launcher measures that faster; `--no-pin` leaves the placement to
+the OS; `--cpus` pins every process, and the recorder runs at a lower priority than the loop.
 
 Each is read back from the run itself: every process's stats say which CPUs it may run on, at
 what nice value, and how many Zenoh threads it runs.
@@ -71,22 +71,32 @@ def wakeups_per_step(summary: dict) -> float:
     return sum(t["wakeups"] for t in summary["timing"].values()) / summary["steps"]
 
 
-def test_the_default_is_the_fast_path_one_zenoh_thread_each_and_one_cpu(tmp_path):
+def test_the_default_is_the_fast_path_one_zenoh_thread_each_on_the_placement_it_measured(
+    tmp_path,
+):
     log = tmp_path / "run.mcap"
     r = becca_ok(
         "run", "grid1d", "--agent", "random", "--steps", "300", "--record", str(log), "--json",
         "--no-progress",
     )  # fmt: skip
-    assert json.loads(r.stdout.strip().splitlines()[-1])["rewards_received"] == 300
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["rewards_received"] == 300
     stats = last_stats(log)
     loop = ("world", "preprocess", "reward", "agent")
     assert all(stats[n]["zenoh_threads"].keys() == {"app"} for n in loop), stats  # one pool
-    (cpu,) = {tuple(stats[n]["cpus"]) for n in loop}
-    assert len(cpu) == 1
     assert "tx" in stats["recorder"]["zenoh_threads"]  # a reader's put may wait: tx drains it
-    if len(os.sched_getaffinity(0)) > 1:
-        assert cpu[0] not in stats["recorder"]["cpus"]  # and keeps off the loop's CPU
-    assert "the loop's processes run on CPU" in r.stderr
+    placement = summary["placement"]
+    measured = placement["measured"]
+    assert measured is not None and f"{measured['free_us']:.1f} µs where the OS" in r.stderr
+    cpus = {tuple(stats[n]["cpus"]) for n in loop}
+    if placement["loop_cpu"] is not None:  # pinning measured faster: the loop shares one CPU
+        assert cpus == {(placement["loop_cpu"],)}
+        assert "the loop's processes run on CPU" in r.stderr
+        if len(os.sched_getaffinity(0)) > 1:
+            assert placement["loop_cpu"] not in stats["recorder"]["cpus"]  # off the loop's CPU
+    else:  # the OS's placement measured faster: every process may run anywhere
+        assert cpus == {tuple(sorted(os.sched_getaffinity(0)))}
+        assert "the OS places the loop's processes" in r.stderr
 
 
 def test_no_pin_leaves_the_placement_to_the_os_and_gives_the_same_run():
