@@ -153,11 +153,16 @@ class Agent:
         self._action = np.zeros(na)
         self._attended = -1
         self._mode = Mode.OBSERVE
+        self._perceived: tuple[np.ndarray, np.ndarray, int] | None = None
+        """This step's checked sensors, their code and situation, from `perceive`."""
+        self._decided: tuple[float, int, Mode, np.ndarray | None, bool] | None = None
+        """This step's reward, cause, mode, reaction's values and whether deliberation chose,
+        from `decide`."""
 
     # --- the step -----------------------------------------------------------------------------
 
     def step(self, sensors: np.ndarray | Sequence[float], reward: float) -> np.ndarray:
-        """Advances one time step.
+        """Advances one time step: `perceive`, `decide` and `reflect`, in that order.
 
         Args:
             sensors: `n_sensors` floats in [0, 1].
@@ -170,8 +175,22 @@ class Agent:
             ValueError: For a wrong length, NaN/inf or out-of-range values; the agent's state
                 is then unchanged.
         """
-        s = self._check_sensors(sensors)
         r = self._check_reward(reward)
+        self.perceive(sensors)
+        action = self.decide(r)
+        self.reflect()
+        return action
+
+    def perceive(self, sensors: np.ndarray | Sequence[float]) -> None:
+        """The first part of a step, on the sensors alone: features, situation and attention.
+
+        None of it needs the step's reward, so the agent process runs it as soon as the
+        sensors come, while the reward may still be on its way. Call `decide` next.
+
+        Raises:
+            ValueError: For bad sensors; the agent's state is then unchanged.
+        """
+        s = self._check_sensors(sensors)
         ns, nb = self.n_sensors, self.n_base
         x, f = self._inputs, self._activity
         x[:ns] = s
@@ -189,16 +208,32 @@ class Agent:
             self.reaction.widen(self.discretiser.size)
         if self.planner.retries and self.discretiser.any_graded:
             self.planner.retries = False  # graded sensors: situations lump states, not chance
+        # attention's draws come before the choice's, as in a step taken whole
+        self._attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
+        self.memory.update(self._attended, n)
+        self._perceived = (s, sensed, situation)
+
+    def decide(self, reward: float) -> np.ndarray:
+        """The second part: learns from the reward and chooses the action; returns it.
+
+        Call `reflect` after it (the agent process does once the action is on its way).
+
+        Raises:
+            ValueError: For a bad reward, or without a `perceive` first; the state is unchanged.
+        """
+        r = self._check_reward(reward)
+        if self._perceived is None:
+            raise ValueError("Agent.decide: perceive the step's sensors first")
+        _, sensed, situation = self._perceived
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
         q = self.planner.plan(self.model, self.situations.size, situation)
-        attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
-        self.memory.update(attended, n)
         acting = self.arbiter.step(r, self._new_situation)
         learning = self.params.reaction and self.arbiter.contested
+        q_react = None
         if learning:
             if self.reaction.remembered:
                 start = time.perf_counter()
@@ -211,6 +246,7 @@ class Agent:
                     1e3 * (time.perf_counter() - start),
                 )
             q_react = self.reaction.predict(sensed)
+        deliberated = False
         if acting is Controller.REACTION:
             self.exploration.watch(r)
             mode, cause = Mode.DELIBERATE, self.reaction.choose(q_react, self.rng)
@@ -219,25 +255,40 @@ class Agent:
             cause = self.no_action if channel < 0 else channel
             if mode is Mode.DELIBERATE and self.params.deliberation:
                 cause = self.deliberation.choose(q, self.rng, self.planner.settled)
-                self.deliberation.set_goals(
-                    self.model, situation, cause, self.situations.prototypes[:, :ns]
-                )
+                deliberated = True
         action = np.zeros(self.n_actions)
         if cause < self.no_action:
             action[cause] = 1.0
-            self.memory.feed_back(ns + cause)
-        if learning:
+        self._decided = (r, cause, mode, q_react, deliberated)
+        self._action = action
+        return action.copy()
+
+    def reflect(self) -> None:
+        """The last part, once the action is chosen: goals, reaction's lesson, the step's end.
+
+        Nothing here changes the action just chosen, so the agent process runs it after
+        sending it. Raises ValueError without a `decide` first.
+        """
+        if self._perceived is None or self._decided is None:
+            raise ValueError("Agent.reflect: decide the step's action first")
+        s, sensed, situation = self._perceived
+        r, cause, mode, q_react, deliberated = self._decided
+        if deliberated:
+            self.deliberation.set_goals(
+                self.model, situation, cause, self.situations.prototypes[:, : self.n_sensors]
+            )
+        if cause < self.no_action:
+            self.memory.feed_back(self.n_sensors + cause)
+        if q_react is not None:
             self.reaction.learn(r, q_react, cause)
         elif self.params.reaction:
             self.reaction.remember(s, r, cause)
         self._situation = situation
         self._cause = cause
         self._value = float(self.planner.value[situation])
-        self._action = action
-        self._attended = attended
         self._mode = mode
         self.step_count += 1
-        return action.copy()
+        self._perceived = self._decided = None
 
     def _situation_of(self, sensors: np.ndarray) -> int:
         """The situation of the sensed state, making room in a full table first."""

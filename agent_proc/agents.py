@@ -14,7 +14,7 @@ from typing import Any
 from schemas.errors import BeccaError
 from schemas.interface import Interface
 
-__all__ = ["AGENTS", "AgentNotFound", "agent_class", "inputs_of", "make_agent"]
+__all__ = ["AGENTS", "AgentNotFound", "Stepwise", "agent_class", "inputs_of", "make_agent"]
 
 AGENTS: dict[str, str] = {
     "becca": "agent_proc:Agent",
@@ -24,7 +24,9 @@ AGENTS: dict[str, str] = {
 """Every agent `--agent` takes, name → `module:Class`. A class is built as
 `Class(n_inputs, n_actions, seed=..., sensor_names=..., action_names=..., family=...,
 idle_action=..., **params)`
-and steps as `.step(inputs, reward) -> actions`."""
+and steps as `.step(inputs, reward) -> actions`; one that can also take the step in three parts
+(BECCA's `perceive`, `decide`, `reflect`) lets the agent process start on the sensors before
+the reward comes and finish after the action is sent (`Stepwise`)."""
 
 
 class AgentNotFound(BeccaError, KeyError):
@@ -81,3 +83,33 @@ def make_agent(name: str, iface: Interface, seed: int | None = None, **params: A
         idle_action=iface.idle_action,
         **params,
     )
+
+
+class Stepwise:
+    """Any agent's step in three parts: on the sensors, on the reward, and after the action.
+
+    An agent with `perceive`, `decide` and `reflect` (BECCA's `Agent`) does the work of each;
+    for one with `step` alone, `perceive` keeps the inputs and `decide` takes the whole step.
+    Either way the three in order are exactly one `step`.
+    """
+
+    def __init__(self, agent: Any) -> None:
+        self.agent = agent
+        self._parts = all(hasattr(agent, m) for m in ("perceive", "decide", "reflect"))
+        self._inputs: Any = None
+
+    def perceive(self, inputs: Any) -> None:
+        """The step's inputs (sensors, then basic features), before its reward is known."""
+        if self._parts:
+            self.agent.perceive(inputs)
+        else:
+            self._inputs = inputs
+
+    def decide(self, reward: float) -> Any:
+        """The step's action, given its reward."""
+        return self.agent.decide(reward) if self._parts else self.agent.step(self._inputs, reward)
+
+    def reflect(self) -> None:
+        """What the step learns once its action is chosen (nothing, for an agent of one part)."""
+        if self._parts:
+            self.agent.reflect()

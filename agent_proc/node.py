@@ -1,5 +1,10 @@
 """Agent process: pairs sensors(k) with reward(k), steps the agent once, publishes action(k).
 
+The step goes in three parts (`agents.Stepwise`): the agent perceives sensors(k) as soon as they
+come, decides once reward(k) is there too, and reflects after action(k) is sent, so the loop
+waits only for the part that needs the reward. A checkpoint is taken between two steps: a query
+that comes in the middle of one is answered when it ends.
+
 The agent knows no world: it asks the run's preprocessing for the run's interface
 (`becca/<run>/preprocess/interface`) and builds the agent for it, or checks that the checkpoint
 it starts from was trained on it. A workstation that runs only the agent needs neither MuJoCo
@@ -30,7 +35,7 @@ from runtime.renamed_flags import refuse_renamed_flags
 from schemas.interface import agent_inputs
 from schemas.messages import Action, Reward, Sensors, Stats
 
-from .agents import agent_class, inputs_of, make_agent
+from .agents import Stepwise, agent_class, inputs_of, make_agent
 from .checkpoint import CheckpointError
 
 RENAMED_FLAGS = {"--realtime": "--skip-missed-steps"}
@@ -79,6 +84,10 @@ class AgentProcess:
         self.next_step = 0
         self.skipped = 0
         """Steps a clocked world moved past before this agent had both inputs."""
+        self.perceived = -1
+        """The step whose sensors the agent has perceived, until it has acted on it (else -1)."""
+        self.waiting: list[zenoh.Query] = []
+        """Checkpoint queries that came in the middle of a step, answered at its end."""
         if cfg.checkpoint is not None or cfg.checkpoint_from is not None:
             if not hasattr(self.cls, "load"):
                 raise SystemExit(f"agent {cfg.agent!r} has no checkpoints; drop --checkpoint")
@@ -118,6 +127,7 @@ class AgentProcess:
         self.sensors: Sensors | None = None
         self.reward: Reward | None = None
         self.acted: tuple[int, bytes] | None = None
+        self.stepwise = Stepwise(self.agent)
         node.subscribe(node.keys.sensors, Sensors, self.on_sensors)
         node.subscribe(node.keys.reward, Reward, self.on_reward)
 
@@ -152,9 +162,10 @@ class AgentProcess:
         )
 
     def on_sensors(self, msg: Sensors) -> None:
-        """Holds sensors(k) until reward(k) is here too."""
+        """Perceives sensors(k) at once; acts once reward(k) is here too."""
         if self._fresh(msg.step):
             self.sensors = msg
+            self._perceive(msg)
             self._maybe_act()
 
     def on_reward(self, msg: Reward) -> None:
@@ -176,15 +187,27 @@ class AgentProcess:
             self.action_out.put_raw(self.acted[1])  # the sender re-sent: answer again
         return step == self.next_step
 
+    def _perceive(self, msg: Sensors) -> None:
+        """Starts step k on its sensors, once (a re-sent copy of them changes nothing)."""
+        if self.perceived != msg.step:
+            self.stepwise.perceive(agent_inputs(msg.values, msg.basic))
+            self.perceived = msg.step
+
     def _maybe_act(self) -> None:
         s, r = self.sensors, self.reward
         if s is None or r is None or s.step != self.next_step or r.step != self.next_step:
             return
         k = self.next_step
-        action = self.agent.step(agent_inputs(s.values, s.basic), r.value)
+        self._perceive(s)
+        action = self.stepwise.decide(r.value)
         self.acted = (k, self.action_out.send(Action, k, values=action))
+        self.stepwise.reflect()
+        self.perceived = -1
         self.node.last_step = k
         self.next_step = k + 1
+        for query in self.waiting:  # asked for in the middle of this step
+            self._reply_checkpoint(query)
+        self.waiting.clear()
         if (
             self.internals_out is not None
             and self.cfg.internals_every
@@ -203,7 +226,14 @@ class AgentProcess:
         for the very thread it holds.
         """
         with self.node.lock:
-            data, step = self.agent.to_bytes(), self.next_step
+            if self.perceived >= 0:
+                self.waiting.append(query)
+            else:
+                self._reply_checkpoint(query)
+
+    def _reply_checkpoint(self, query: zenoh.Query) -> None:
+        """Takes the checkpoint now (under the node's lock) and replies from a thread of its own."""
+        data, step = self.agent.to_bytes(), self.next_step
 
         def reply() -> None:
             try:
@@ -215,8 +245,14 @@ class AgentProcess:
         threading.Thread(target=reply, name="checkpoint-reply", daemon=True).start()
 
     def save(self) -> None:
-        """Writes the checkpoint atomically to `save_to`."""
+        """Writes the checkpoint atomically to `save_to`.
+
+        Stopped in the middle of a step (its sensors came, its reward never did), the agent keeps
+        what it learned from those sensors: the step is lost as a clocked world's missed step is.
+        """
         assert self.cfg.save_to is not None
+        if self.perceived >= 0:
+            self.node.log.info("stopping in step %d: its reward never came", self.perceived)
         t0 = time.perf_counter()
         self.agent.save(self.cfg.save_to)
         self.node.log.info(

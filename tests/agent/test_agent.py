@@ -59,6 +59,49 @@ def test_same_seed_same_actions_and_other_seed_differs():
     assert not np.array_equal(a, c)
 
 
+def test_a_step_in_three_parts_is_the_whole_step():
+    """The agent process perceives, decides and reflects apart; it must be `step` exactly."""
+    from agent_proc.agents import Stepwise
+    from agent_proc.random_agent import RandomAgent
+
+    task = world_procs.make("grid1d")
+    whole = Agent(9, 8, seed=4, **GRID_INTERFACE)
+    wanted = run_inprocess(task, whole, 3000, seed=4)
+    parts = Agent(9, 8, seed=4, **GRID_INTERFACE)
+    stepwise = Stepwise(parts)
+
+    class InParts:  # the agent process's order: sensors, then reward, then after the action
+        def step(self, sensors, reward):
+            stepwise.perceive(sensors)
+            action = stepwise.decide(reward)
+            stepwise.reflect()
+            return action
+
+    np.testing.assert_array_equal(run_inprocess(task, InParts(), 3000, seed=4), wanted)
+    assert parts.to_bytes() == whole.to_bytes()
+    one_part, chance = Stepwise(RandomAgent(9, 8, seed=1)), RandomAgent(9, 8, seed=1)
+    for _ in range(20):
+        one_part.perceive(np.zeros(9))
+        assert np.array_equal(one_part.decide(0.0), chance.step(np.zeros(9), 0.0))
+        one_part.reflect()
+
+
+def test_decide_needs_the_sensors_and_reflect_the_decision():
+    agent = _trained_agent(steps=300)
+    before = agent.to_bytes()
+    with pytest.raises(ValueError, match="perceive the step's sensors first"):
+        agent.decide(0.0)
+    with pytest.raises(ValueError, match="decide the step's action first"):
+        agent.reflect()
+    assert agent.to_bytes() == before
+    agent.perceive(np.eye(9)[2])
+    with pytest.raises(ValueError, match="reward must be finite"):
+        agent.decide(2.0)
+    assert agent.decide(0.5).shape == (8,)
+    agent.reflect()
+    assert agent.step_count == 301
+
+
 @pytest.mark.parametrize(
     ("sensors", "reward", "match"),
     [
