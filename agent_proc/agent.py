@@ -273,6 +273,7 @@ class Agent:
             raise ValueError("Agent.reflect: decide the step's action first")
         s, sensed, situation = self._perceived
         r, cause, mode, q_react, deliberated = self._decided
+        self.planner.sweep(self.model)
         if deliberated:
             self.deliberation.set_goals(
                 self.model, situation, cause, self.situations.prototypes[:, : self.n_sensors]

@@ -1,9 +1,10 @@
 """Agent process: pairs sensors(k) with reward(k), steps the agent once, publishes action(k).
 
 The step goes in three parts (`agents.Stepwise`): the agent perceives sensors(k) as soon as they
-come, decides once reward(k) is there too, and reflects after action(k) is sent, so the loop
-waits only for the part that needs the reward. A checkpoint is taken between two steps: a query
-that comes in the middle of one is answered when it ends.
+come, decides once reward(k) is there too, and reflects once action(k) is on its way (on the
+main thread, `Node.after`), so the loop waits only for the part that needs the reward. A
+checkpoint is taken between two steps: a query that comes in the middle of one is answered
+when it ends.
 
 The agent knows no world: it asks the run's preprocessing for the run's interface
 (`becca/<run>/preprocess/interface`) and builds the agent for it, or checks that the checkpoint
@@ -201,10 +202,14 @@ class AgentProcess:
         self._perceive(s)
         action = self.stepwise.decide(r.value)
         self.acted = (k, self.action_out.send(Action, k, values=action))
-        self.stepwise.reflect()
-        self.perceived = -1
         self.node.last_step = k
         self.next_step = k + 1
+        self.node.after(self._end_step)  # once the action is on its way
+
+    def _end_step(self) -> None:
+        """What the step learns after its action, then what waited for the step to end."""
+        self.stepwise.reflect()
+        k, self.perceived = self.perceived, -1
         for query in self.waiting:  # asked for in the middle of this step
             self._reply_checkpoint(query)
         self.waiting.clear()
@@ -226,6 +231,7 @@ class AgentProcess:
         for the very thread it holds.
         """
         with self.node.lock:
+            self.node.settle()
             if self.perceived >= 0:
                 self.waiting.append(query)
             else:

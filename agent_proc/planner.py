@@ -102,6 +102,8 @@ class Planner:
         """Per pair, the weight of the entries swept so far."""
         self.backups = 0
         """Entries backed up at the last `plan` (for stats and the budget test)."""
+        self._owed = 0
+        """Situations of the whole sweep `plan` left for `sweep` (0: none owed)."""
         self.settled = np.zeros(n_causes, dtype=bool)
         """Per cause of the situation of the last `plan` (or `backup`), whether it is tried
         enough there to be valued by its estimate (deliberation lets only such a choice
@@ -186,27 +188,22 @@ class Planner:
         return q, unknown
 
     def plan(self, model: Model, n_situations: int, current: int) -> np.ndarray:
-        """Backs up at most `planning_budget` entries and the current situation.
+        """Q of every cause in situation `current`, for the choice made now.
 
-        Returns:
-            Q of every cause in situation `current` (a row of `q`: read it before the next plan).
+        A model within `planning_budget` is swept whole, every situation backed up from the
+        values the sweep before left (a Jacobi sweep), so the current situation's row needs
+        only its own entries: this computes that row, and `sweep` does the rest after the
+        action is chosen, with the same result as sweeping first. A larger model is swept a
+        budget at a time, and then the current situation backed up exactly from the newest
+        values.
         """
+        if model.size <= self.budget:
+            self._owed = n_situations
+            q, unknown, _ = self._row(model, current)
+            self.settled = ~unknown
+            return q
         C = self.n_causes
         total = model.size
-        if total <= self.budget:
-            pairs = n_situations * C
-            expected = np.bincount(
-                model.source[:total],
-                weights=model.weight[:total] * self.value[model.effect[:total]],
-                minlength=pairs,
-            )
-            rows = slice(0, n_situations)
-            q, unknown = self._q(model, rows, expected.reshape(n_situations, C), out=self.q[rows])
-            q.max(axis=1, out=self.value[rows])
-            self.settled = ~unknown[current]
-            self.cursor = 0
-            self.backups = total
-            return q[current]
         start = min(self.cursor, total)
         stop = min(start + self.budget, total)
         source = model.source[start:stop]
@@ -238,8 +235,25 @@ class Planner:
             self.reset_sweep()
         return self.backup(model, current)
 
-    def backup(self, model: Model, s: int) -> np.ndarray:
-        """Backs up situation `s` exactly from its own entries; returns its Q."""
+    def sweep(self, model: Model) -> None:
+        """The whole sweep a small model's `plan` left for after the choice (else nothing)."""
+        n_situations, self._owed = self._owed, 0
+        if not n_situations:
+            return
+        total = model.size
+        expected = np.bincount(
+            model.source[:total],
+            weights=model.weight[:total] * self.value[model.effect[:total]],
+            minlength=n_situations * self.n_causes,
+        )
+        rows = slice(0, n_situations)
+        q, _ = self._q(model, rows, expected.reshape(n_situations, -1), out=self.q[rows])
+        q.max(axis=1, out=self.value[rows])
+        self.cursor = 0
+        self.backups = total
+
+    def _row(self, model: Model, s: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Q of situation `s` from its own entries, which pairs optimism values, and how many."""
         entries = model.entries_of(s)
         causes = model.source[entries] - s * self.n_causes
         expected = np.bincount(
@@ -248,10 +262,15 @@ class Planner:
             minlength=self.n_causes,
         )
         q, unknown = self._q(model, s, expected)
+        return q, unknown, entries.size
+
+    def backup(self, model: Model, s: int) -> np.ndarray:
+        """Backs up situation `s` exactly from its own entries; returns its Q."""
+        q, unknown, n_entries = self._row(model, s)
         self.q[s] = q
         self.value[s] = q.max()
         self.settled = ~unknown
-        self.backups += entries.size
+        self.backups += n_entries
         return q
 
     def reset_sweep(self) -> None:

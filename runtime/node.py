@@ -12,6 +12,10 @@ once when every process the run expects is on the bus and the readers keep up, e
 thread (`run_forever`) sends it when they do, so no handler ever waits on a put. A process with
 a state folder keeps its last message of each stream there (`runtime.lastsent`), and the one
 that replaces it hands them to the readers before it sends anything of its own.
+
+On the fast loop's single Zenoh thread (`launch.placement`) a handler's puts go on the wire
+once it returns, so work that need not delay them (the agent's learning after its action) is
+handed to `after`: the main thread runs it while Zenoh sends, or the next handler runs it first.
 """
 
 from __future__ import annotations
@@ -213,6 +217,9 @@ class Node:
         self.last_sent: LastSent | None = None
         """Each stream's last message, in the state folder (a process with one)."""
         self._stats_out: Publisher | None = None
+        self._after: collections.deque[Callable[[], None]] = collections.deque()
+        """Work handed over by handlers (`after`), run in order under the lock."""
+        self._after_time = self.timings.ring("after")
 
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -238,6 +245,27 @@ class Node:
     def _on_signal(self, signum: int, _frame: Any) -> None:
         self.log.info("received %s, stopping", signal.Signals(signum).name)
         self.stopping.set()
+
+    def after(self, work: Callable[[], None]) -> None:
+        """Runs `work` under the node's lock once the calling handler has returned (call it from one).
+
+        The main thread runs it as soon as it wakes, while Zenoh's thread sends what the handler
+        put; the next handler (or anything else that calls `settle` first) runs it if the main
+        thread has not yet: so it always runs before whatever comes next.
+        """
+        self._after.append(work)
+        self.gate.wake.set()  # the main thread's one wake-up call
+
+    def settle(self) -> None:
+        """Runs the work handed to `after` that has not run yet (call it holding the lock)."""
+        while self._after:
+            work = self._after.popleft()
+            t0 = time.perf_counter_ns()
+            try:
+                work()
+            except Exception:
+                self.fail(f"work after a handler raised:\n{traceback.format_exc()}")
+            self._after_time.add(time.perf_counter_ns() - t0)
 
     def publisher(self, key: str, *, reliable: bool = True, gated: bool = True) -> Publisher:
         """A `Publisher` on `key`; a reliable one blocks rather than drops under load.
@@ -302,6 +330,8 @@ class Node:
             with self.lock:
                 if self.stopping.is_set():
                     return
+                if self._after:
+                    self.settle()
                 try:
                     if with_bytes:
                         handler(msg, data)
@@ -450,6 +480,9 @@ class Node:
         while not self.stopping.is_set():
             self.gate.wake.wait(max(0.0, next_tick - time.monotonic()))
             self.gate.wake.clear()
+            if self._after:
+                with self.lock:
+                    self.settle()
             if self.gate.held:
                 self.gate.flush()
             now = time.monotonic()
@@ -465,6 +498,8 @@ class Node:
             if now >= self._next_stats:
                 self._next_stats = now + STATS_PERIOD_S
                 self.publish_stats()
+        with self.lock:  # what the last handler handed over, before the process saves or exits
+            self.settle()
         return 1 if self.failure else 0
 
     def close(self) -> None:

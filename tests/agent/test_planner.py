@@ -21,6 +21,7 @@ def _setup(n_situations, **params):
 def _converge(model, planner, n, current=0, sweeps=500):
     for _ in range(sweeps):
         q = planner.plan(model, n, current)
+        planner.sweep(model)
     return q
 
 
