@@ -1,17 +1,19 @@
 """The BECCA agent: the feature creator and the reinforcement learner composed, one step at a time.
 
-One step (the paper's figure 1): read sensors and reward; update groups and features; express
-the input as feature activity (`feature_creator.py`); code the sensed state, binning every graded
-sensor that the situations would blur (`discretiser.py`); find the situation the sensed state is
-in (`situations.py`) and train the model on the transition that just ended (`model.py`); plan
-over the model within a bounded budget (`planner.py`); value every cause from the sensed features
-(`reaction.py`, which before the arbiter's first contest only remembers the step); attend to
-the most salient feature and update working memory (`attention.py`, `working_memory.py`); let
-the arbiter say who acts (`arbiter.py`): deliberation, the cause of highest planned value (or
-explore, `exploration.py`: a random action held for a while when the running reward sits near
-the worst seen), or reaction, the cause of highest feature value; feed the executed action back
-to working memory. The cause the model and the feature values learn
-from is the action executed at full strength, or no action.
+One step (the paper's figure 1), in three parts. `perceive`, on the sensors: code the sensed
+state, binning every graded sensor that the situations would blur (`discretiser.py`), and find
+the situation it is in (`situations.py`). `decide`, on the reward: train the model on the
+transition that just ended (`model.py`); plan over the model within a bounded budget
+(`planner.py`); value every cause from the sensed features (`reaction.py`, which before the
+arbiter's first contest only remembers the step); let the arbiter say who acts (`arbiter.py`):
+deliberation, the cause of highest planned value (or explore, `exploration.py`: a random action
+held for a while when the running reward sits near the worst seen), or reaction, the cause of
+highest feature value. `reflect`, once the action is chosen: update groups and features and
+express the input as feature activity (`feature_creator.py`); attend to the most salient
+feature and update working memory (`attention.py`, `working_memory.py`); finish the planner's
+sweep; set deliberation's goals; feed the executed action back to working memory; let reaction
+learn. The cause the model and the feature values learn from is the action executed at full
+strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
 a planner links its transitions instead of a one-step choice with a 10-step reward trace, equally
@@ -112,6 +114,9 @@ class Agent:
             params.setdefault("idle_cause", False)
         self.params = AgentParams.from_dict(params)
         self.rng = np.random.default_rng(seed)
+        """The choice's draws: exploration, deliberation's and reaction's ties."""
+        self.attention_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+        """Attention's noise, a stream of its own (see `reflect`)."""
         self._build()
 
     def _build(self) -> None:
@@ -182,7 +187,7 @@ class Agent:
         return action
 
     def perceive(self, sensors: np.ndarray | Sequence[float]) -> None:
-        """The first part of a step, on the sensors alone: features, situation and attention.
+        """The first part of a step, on the sensors alone: the sensed code and the situation.
 
         None of it needs the step's reward, so the agent process runs it as soon as the
         sensors come, while the reward may still be on its way. Call `decide` next.
@@ -196,11 +201,7 @@ class Agent:
         x[:ns] = s
         x[ns:nb] = self._action
         n = self.features.n_inputs
-        x[nb:n] = f[nb:n]
-        if self.features.step(x, f):
-            for q in range(n, self.features.n_inputs):
-                self.attention.set_level(q, int(self.features.grouper.level[q]))
-        n = self.features.n_inputs
+        x[nb:n] = f[nb:n]  # the features learn from these in `reflect`
         sensed = self.discretiser.code(s)
         situation = self._situation_of(sensed)
         if self.discretiser.observe(s, self.situations.prototypes[situation]):
@@ -208,9 +209,6 @@ class Agent:
             self.reaction.widen(self.discretiser.size)
         if self.planner.retries and self.discretiser.any_graded:
             self.planner.retries = False  # graded sensors: situations lump states, not chance
-        # attention's draws come before the choice's, as in a step taken whole
-        self._attended = self.attention.attend(f, self.deliberation.goals, n, self.rng)
-        self.memory.update(self._attended, n)
         self._perceived = (s, sensed, situation)
 
     def decide(self, reward: float) -> np.ndarray:
@@ -264,15 +262,28 @@ class Agent:
         return action.copy()
 
     def reflect(self) -> None:
-        """The last part, once the action is chosen: goals, reaction's lesson, the step's end.
+        """The last part, once the action is chosen: what the step teaches, and its end.
 
-        Nothing here changes the action just chosen, so the agent process runs it after
-        sending it. Raises ValueError without a `decide` first.
+        The feature creator learns from the step's inputs, attention and working memory
+        follow the features, the planner sweeps, deliberation sets the next goals and reaction
+        learns. None of it feeds the action just chosen (the choice reads the situation and
+        the sensed code, never the created features), so the agent process runs it while the
+        action travels, and attention draws its tie-breaking noise from a generator of its own
+        (`attention_rng`), which leaves the choice's draws the same whenever this runs.
+        Raises ValueError without a `decide` first.
         """
         if self._perceived is None or self._decided is None:
             raise ValueError("Agent.reflect: decide the step's action first")
         s, sensed, situation = self._perceived
         r, cause, mode, q_react, deliberated = self._decided
+        f = self._activity
+        n = self.features.n_inputs
+        if self.features.step(self._inputs, f):
+            for q in range(n, self.features.n_inputs):
+                self.attention.set_level(q, int(self.features.grouper.level[q]))
+        n = self.features.n_inputs
+        self._attended = self.attention.attend(f, self.deliberation.goals, n, self.attention_rng)
+        self.memory.update(self._attended, n)
         self.planner.sweep(self.model)
         if deliberated:
             self.deliberation.set_goals(
@@ -419,6 +430,7 @@ class Agent:
                 "model_entries": self.model.size,
             },
             "rng": self.rng.bit_generator.state,
+            "attention_rng": self.attention_rng.bit_generator.state,
             "state": {
                 "grouper": self.features.grouper.state(),
                 "feature_map": self.features.feature_map.state(),
@@ -486,6 +498,9 @@ class Agent:
             agent.params = AgentParams.from_dict(payload["params"])
             agent.rng = np.random.default_rng()
             agent.rng.bit_generator.state = payload["rng"]
+            agent.attention_rng = np.random.default_rng()  # fresh in checkpoints from before it
+            if "attention_rng" in payload:
+                agent.attention_rng.bit_generator.state = payload["attention_rng"]
             agent._build()
             agent._load_state(payload["state"])
             agent.step_count = int(payload["step"])

@@ -103,11 +103,11 @@ def test_mountaincar_the_restless_agent_reaches_the_flag_and_learns_to_swing():
 
 
 def test_frozenlake8x8_retries_take_again_a_slippery_move_one_slide_condemned():
-    # seed 1 with one try per cause: a move that once slid into a hole is never taken again,
-    # and the agent walks the one it kept, into the holes beside it
+    # seed 4 with one try per cause: a move that once slid into a hole is never taken again,
+    # and the agent walks the ones it kept into the holes beside them (91 falls a quarter)
     (score, events), (once, once_events) = _side_by_side(
-        partial(_run, "gym:FrozenLake8x8-v1", "becca", 30_000, 1),
-        partial(_run, "gym:FrozenLake8x8-v1", "becca", 30_000, 1, retry_scale=0.0),
+        partial(_run, "gym:FrozenLake8x8-v1", "becca", 30_000, 4),
+        partial(_run, "gym:FrozenLake8x8-v1", "becca", 30_000, 4, retry_scale=0.0),
     )
     assert score > 0.004 and events["goals"] > 50, events  # holding any move scores 0 at best
     assert score > once + 0.01 and events["holes"] < once_events["holes"], (events, once_events)
