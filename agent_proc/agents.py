@@ -98,6 +98,11 @@ class Stepwise:
         self._parts = all(hasattr(agent, m) for m in ("perceive", "decide", "reflect"))
         self._inputs: Any = None
 
+    @property
+    def reflects(self) -> bool:
+        """Whether `reflect` has work to do (an agent of one part learns inside `decide`)."""
+        return self._parts
+
     def perceive(self, inputs: Any) -> None:
         """The step's inputs (sensors, then basic features), before its reward is known."""
         if self._parts:

@@ -204,7 +204,10 @@ class AgentProcess:
         self.acted = (k, self.action_out.send(Action, k, values=action))
         self.node.last_step = k
         self.next_step = k + 1
-        self.node.after(self._end_step)  # once the action is on its way
+        if self.stepwise.reflects:
+            self.node.after(self._end_step)  # once the action is on its way
+        else:
+            self._end_step()
 
     def _end_step(self) -> None:
         """What the step learns after its action, then what waited for the step to end."""

@@ -47,6 +47,7 @@ __all__ = [
     "ZENOH_RUNTIME",
     "ZENOH_RUNTIME_ONE_THREAD",
     "FAST_MAX_MESSAGE_BYTES",
+    "describe_placement",
 ]
 
 ZENOH_RUNTIME = "(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (worker_threads: 1), rx: (worker_threads: 1), net: (worker_threads: 1))"
@@ -210,3 +211,15 @@ def place(
                 extra["cpus"] = others
         out.args[p.name] = extra
     return out
+
+
+def describe_placement(placement: dict[str, Any]) -> str:
+    """A run summary's `placement`, for people: where the loop ran, and what was measured."""
+    cpu, m = placement.get("loop_cpu"), placement.get("measured")
+    where = f"pinned to CPU {cpu}" if cpu is not None else "left to the OS"
+    if m is None:
+        return where
+    return (
+        f"{where} (CPUs {100 * m['busy']:.0f} % busy; a hand-off round trip"
+        f" {m['shared_us']:.1f} µs on one CPU, {m['free_us']:.1f} µs OS-placed)"
+    )

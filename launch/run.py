@@ -23,6 +23,7 @@ from schemas.errors import BeccaError
 
 from .children import exit_text
 from .launchfile import RunSpec
+from .placement import describe_placement
 
 __all__ = ["REMOVED_FLAGS", "RENAMED_FLAGS", "Launch", "Run", "format_summary"]
 
@@ -376,7 +377,8 @@ def format_summary(s: dict[str, Any]) -> str:
         f"  score (mean reward, last quarter) {score}   mean reward {mean}\n"
         f"  {s['steps_per_s']:.0f} steps/s, first step {s['first_step_s']:.2f} s after launch, {s['wall_s']:.1f} s in all\n"
         f"  processes: {procs}\n"
-        f"  rejected messages: {rejected or 'none'}"
+        + (f"  the loop: {describe_placement(s['placement'])}\n" if s.get("placement") else "")
+        + f"  rejected messages: {rejected or 'none'}"
         + (f"\n  trainer: clicks {t['clicks']}, refused {t['rejected_clicks']}" if t else "")
         + (f"\n  agent checkpoint: {s['checkpoint']}" if s.get("checkpoint") else "")
         + "".join(

@@ -22,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from ..placement import PinPolicy
+from ..placement import PinPolicy, describe_placement
 from .breakdown import breakdown, format_breakdown
 
 __all__ = ["BenchLoop", "bench_loop", "medians"]
@@ -159,19 +159,6 @@ def _pingpong(steps: int) -> float:
                 p.wait()
 
 
-def _placed(summary: dict[str, Any]) -> str:
-    """Where the default put the loop, and what it measured to decide, for the report."""
-    placement = summary.get("placement") or {}
-    cpu, m = placement.get("loop_cpu"), placement.get("measured")
-    where = f"pinned to CPU {cpu}" if cpu is not None else "left to the OS"
-    if m is None:
-        return where
-    return (
-        f"{where} (CPUs {100 * m['busy']:.0f} % busy, hand-off round trip"
-        f" {m['shared_us']:.1f} µs on one CPU, {m['free_us']:.1f} µs OS-placed)"
-    )
-
-
 def _cpu_ticks() -> tuple[int, int] | None:
     """(stolen, all) CPU ticks of the whole host so far, from /proc/stat; None elsewhere.
 
@@ -258,7 +245,7 @@ def bench_loop(
             f"{f', median of {rounds} interleaved runs' if rounds > 1 else ''}\n"
             f"  (a) one process, no transport   {inproc:10.0f} steps/s\n"
             f"  (b) processes over Zenoh        {dist:10.0f} steps/s   first step {summary['first_step_s']:.2f} s after launch\n"
-            f"      placed as by default: {_placed(summary)}\n"
+            f"      placed as by default: {describe_placement(summary.get('placement') or {})}\n"
             f"  (c) raw Zenoh ping-pong, 4 hops {raw:10.0f} round trips/s\n"
             f"  transport overhead {overhead_us:.1f} µs/step vs raw floor {floor_us:.1f} µs/step "
             f"({result['overhead_over_floor']:.2f}× the floor)\n"

@@ -142,3 +142,33 @@ def test_stats_and_a_final_stats_on_close(bus):
     node.close()
     assert wait_until(lambda: any(s.values.get("final") for s in stats)), "no final stats at close"
     node.close()  # idempotent
+
+
+def test_work_after_a_handler_runs_on_the_main_thread_and_always_before_the_next_handler(bus):
+    node, other = bus
+    events: list[tuple[str, int, str]] = []
+
+    def handle(msg: Action) -> None:
+        events.append(("handled", msg.step, threading.current_thread().name))
+        node.after(lambda: events.append(("after", msg.step, threading.current_thread().name)))
+
+    node.subscribe(node.keys.action, Action, handle)
+    pub = other.declare_publisher(node.keys.action)
+    assert wait_until(lambda: bool(events), tick=lambda: pub.put(action(0)))
+    # no main thread yet: the next handler runs what the last one handed over, first
+    pub.put(action(1))
+    assert wait_until(lambda: ("handled", 1) in {e[:2] for e in events})
+    handled_1 = [e[:2] for e in events].index(("handled", 1))
+    assert events[handled_1 - 1][:2] == ("after", 0) and events[handled_1 - 1][2] != "loop"
+    main = threading.Thread(target=node.run_forever, name="loop")
+    main.start()
+    try:  # the main thread runs it as soon as it is handed over
+        assert wait_until(lambda: ("after", 1, "loop") in events)
+        for k in range(2, 40):
+            pub.put(action(k))
+        assert wait_until(lambda: ("after", 39) in {e[:2] for e in events})
+    finally:
+        node.stopping.set()
+        main.join()
+    steps = [(kind, k) for kind, k, _ in events if k > 0]
+    assert steps == [(kind, k) for k in range(1, 40) for kind in ("handled", "after")]
