@@ -86,10 +86,10 @@ def measure_handoffs(cpu: int) -> Handoffs:
         out = subprocess.run(
             cmd, capture_output=True, text=True, timeout=PROBE_TIMEOUT_S, check=True
         )
-    except (subprocess.SubprocessError, OSError) as e:
+        got = json.loads(out.stdout)
+        return Handoffs(float(got["busy"]), float(got["shared_us"]), float(got["free_us"]))
+    except (subprocess.SubprocessError, OSError, ValueError, KeyError, TypeError) as e:
         raise RuntimeError(f"the hand-off probe failed: {e}") from None
-    got = json.loads(out.stdout)
-    return Handoffs(got["busy"], got["shared_us"], got["free_us"])
 
 
 def _cpu_times(cpus: set[int]) -> tuple[int, int]:

@@ -138,3 +138,10 @@ def test_a_measured_placement_pins_exactly_when_its_measurement_says_so(tmp_path
         assert placed.summary()["measured"]["free_us"] == placed.handoffs.free_us
     finally:
         placed.release()
+
+
+@pinning
+def test_a_probe_that_cannot_run_says_why():
+    beyond = max(os.sched_getaffinity(0)) + 1  # a CPU this process may not use
+    with pytest.raises(RuntimeError, match="the hand-off probe failed"):
+        measure_handoffs(beyond)
