@@ -33,6 +33,9 @@ raw position), several effects say little about chance there, and retries only c
 (visual_search +0.937 against +0.969 over seeds 0-4). Binary sensors keep them, the Gym
 bridge's bins of a continuous observation included.
 
+The figures here were measured at a71c46b, before the choice drew from a random stream of its
+own (README, issue 23's section, has the seeds since); with it, FrozenLake8x8's seed 4 shows the
+same failure: without retries it falls in 91 times a quarter (-0.0097), with them +0.0075.
 Over seeds 0-4 and 5-9 (the mean of each five, 30,000 steps, in-process), retries against none:
 FrozenLake8x8 +0.0042 and +0.0064 against -0.0004 and +0.0038 (normalised 0.47 and 0.73 against
 -0.04 and 0.43), MountainCarContinuous +0.0053 and +0.0079 against +0.0027 and +0.0036 (0.46 and

@@ -16,7 +16,8 @@
   wake-up of another one, but the loop's work all waits for that core. Which is faster
   depends on the host's state at the hour, so the launcher measures before each run
   (`launch.handoff_probe`, about 0.15 s) and pins only where it finds that pinning helps
-  (`becca bench loop` measures both placements). It leases the CPU for the run with a lock
+  (`becca bench loop` measures both placements). A run of fewer than `MEASURE_FROM_STEPS`
+  steps is over in about a second either way: the OS places it, unmeasured. It leases the CPU for the run with a lock
   file, so concurrent runs on one machine take different CPUs; when every CPU is leased the OS
   places the run. The readers get the other CPUs.
 - **What the gate waits for:** every process is given the run's process list (`--expect`),
@@ -47,6 +48,7 @@ __all__ = [
     "ZENOH_RUNTIME",
     "ZENOH_RUNTIME_ONE_THREAD",
     "FAST_MAX_MESSAGE_BYTES",
+    "MEASURE_FROM_STEPS",
     "describe_placement",
 ]
 
@@ -75,6 +77,9 @@ FAST_MAX_MESSAGE_BYTES = 256 * 1024
 PinPolicy = Literal["measured", "always", "never"]
 """Whether the loop's processes share one leased CPU: where the hand-off probe finds it faster
 (the default), always (`becca bench loop`'s pinned column), or never (`--no-pin`)."""
+MEASURE_FROM_STEPS = 2_000
+"""Shortest run whose placement is measured: below it the probe's 0.15 s would cost more than
+either placement could save (grid1d: about 1.3 s of steps at 1,500 steps/s)."""
 LOCK_PREFIX = "becca-cpu-"
 """Lock files of the CPU leases, in the system's temp folder: becca-cpu-N.lock."""
 
@@ -182,7 +187,10 @@ def place(
     """
     fast = one_thread_fits(spec)
     loop = [p for p in local if p.module in LOOP_MODULES and "cpus" not in p.args]
-    out = Placement(lease=CpuLease.take(locks) if pin != "never" and fast and loop else None)
+    short = pin == "measured" and spec.steps < MEASURE_FROM_STEPS
+    out = Placement(
+        lease=CpuLease.take(locks) if pin != "never" and not short and fast and loop else None
+    )
     if out.lease is not None and pin == "measured":
         try:
             out.handoffs = measure_handoffs(out.lease.cpu)

@@ -125,8 +125,8 @@ class Run:
     """Pin the lockstep loop's processes to one free CPU, leased for the run (concurrent runs take
     different ones), where that is faster: the launcher first measures how busy the CPUs are
     and what a hand-off between processes costs on one CPU and across them (0.15 s; its log says
-    what it found and chose; `becca bench loop` measures both placements). --no-pin: the OS
-    always places them."""
+    what it found and chose; `becca bench loop` measures both placements; a run of fewer than
+    2,000 steps is left to the OS unmeasured). --no-pin: the OS always places them."""
     cpus: tuple[int, ...] = ()
     """Pin every process of the run, the recorder and viewer too, to these CPUs instead, e.g.
     `--cpus 0`."""

@@ -76,11 +76,11 @@ def test_the_default_is_the_fast_path_one_zenoh_thread_each_on_the_placement_it_
 ):
     log = tmp_path / "run.mcap"
     r = becca_ok(
-        "run", "grid1d", "--agent", "random", "--steps", "300", "--record", str(log), "--json",
+        "run", "grid1d", "--agent", "random", "--steps", "2000", "--record", str(log), "--json",
         "--no-progress",
     )  # fmt: skip
     summary = json.loads(r.stdout.strip().splitlines()[-1])
-    assert summary["rewards_received"] == 300
+    assert summary["rewards_received"] == 2000
     stats = last_stats(log)
     loop = ("world", "preprocess", "reward", "agent")
     assert all(stats[n]["zenoh_threads"].keys() == {"app"} for n in loop), stats  # one pool

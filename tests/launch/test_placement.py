@@ -14,6 +14,7 @@ from launch.handoff_probe import Handoffs, measure_handoffs
 from launch.launchfile import ProcessSpec, default_spec
 from launch.placement import (
     FAST_MAX_MESSAGE_BYTES,
+    MEASURE_FROM_STEPS,
     ZENOH_RUNTIME,
     ZENOH_RUNTIME_ONE_THREAD,
     CpuLease,
@@ -111,7 +112,7 @@ def test_the_probe_measures_real_handoffs_and_sees_every_cpu_busy_under_a_hog(tm
     ]
     try:
         busy = measure_handoffs(cpu)
-        spec = default_spec("grid1d", "random", 10)
+        spec = default_spec("grid1d", "random", 10_000)
         placed = place(spec, spec.processes, locks=tmp_path)
     finally:
         for h in hogs:
@@ -128,7 +129,10 @@ def test_the_probe_measures_real_handoffs_and_sees_every_cpu_busy_under_a_hog(tm
 
 @pinning
 def test_a_measured_placement_pins_exactly_when_its_measurement_says_so(tmp_path):
-    spec = default_spec("grid1d", "random", 10)
+    short = default_spec("grid1d", "random", MEASURE_FROM_STEPS - 1)
+    unmeasured = place(short, short.processes, locks=tmp_path)  # over in a second either way
+    assert unmeasured.handoffs is None and unmeasured.lease is None
+    spec = default_spec("grid1d", "random", MEASURE_FROM_STEPS)
     placed = place(spec, spec.processes, locks=tmp_path)
     try:
         assert placed.handoffs is not None and placed.probe_error is None
