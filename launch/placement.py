@@ -225,9 +225,4 @@ def describe_placement(placement: dict[str, Any]) -> str:
     """A run summary's `placement`, for people: where the loop ran, and what was measured."""
     cpu, m = placement.get("loop_cpu"), placement.get("measured")
     where = f"pinned to CPU {cpu}" if cpu is not None else "left to the OS"
-    if m is None:
-        return where
-    return (
-        f"{where} (CPUs {100 * m['busy']:.0f} % busy; a hand-off round trip"
-        f" {m['shared_us']:.1f} µs on one CPU, {m['free_us']:.1f} µs OS-placed)"
-    )
+    return where if m is None else f"{where} ({Handoffs(**m).describe()})"
