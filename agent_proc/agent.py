@@ -182,7 +182,7 @@ class Agent:
         """
         r = self._check_reward(reward)
         self.perceive(sensors)
-        action = self.decide(r)
+        action = self.decide(r, sweep_first=True)
         self.reflect()
         return action
 
@@ -211,10 +211,13 @@ class Agent:
             self.planner.retries = False  # graded sensors: situations lump states, not chance
         self._perceived = (s, sensed, situation)
 
-    def decide(self, reward: float) -> np.ndarray:
+    def decide(self, reward: float, sweep_first: bool = False) -> np.ndarray:
         """The second part: learns from the reward and chooses the action; returns it.
 
         Call `reflect` after it (the agent process does once the action is on its way).
+        `sweep_first` (what `step` asks for) has the planner sweep before the choice instead
+        of after it: the same values at less cost where nothing waits for the action
+        (`Planner.plan`).
 
         Raises:
             ValueError: For a bad reward, or without a `perceive` first; the state is unchanged.
@@ -228,7 +231,7 @@ class Agent:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
-        q = self.planner.plan(self.model, self.situations.size, situation)
+        q = self.planner.plan(self.model, self.situations.size, situation, sweep_first)
         acting = self.arbiter.step(r, self._new_situation)
         learning = self.params.reaction and self.arbiter.contested
         q_react = None

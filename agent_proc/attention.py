@@ -29,6 +29,7 @@ class Attention:
         self.scale = np.ones(capacity)
         """Salience scale of each feature: level_salience ** level."""
         self._salience = np.zeros(capacity)
+        self._noise = np.zeros(capacity)
 
     def set_level(self, index: int, level: int) -> None:
         """Records the level of a newly created feature."""
@@ -48,6 +49,8 @@ class Attention:
         salience = np.add(goals[:n], 1.0, out=self._salience[:n])
         salience *= features[:n]
         salience *= self.scale[:n]
-        salience += rng.uniform(0.0, self.noise, n)
+        noise = rng.random(out=self._noise[:n])  # the draws of rng.uniform(0, noise, n)
+        noise *= self.noise
+        salience += noise
         salience[self.action_slice] = -np.inf
         return int(salience.argmax())

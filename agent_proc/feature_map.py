@@ -107,13 +107,13 @@ class FeatureMap:
             # their cosine is below cos(margin): one comparison in place of an arccos per group.
             # Groups at or below the minimum input size never make a feature, so their norm is
             # floored to avoid dividing by 0.
-            nearest = votes.max(axis=1)
+            nearest = np.maximum.reduce(votes, axis=1)
             nearest /= np.maximum(norms, self._norm_floor)
             far = nearest < self._cos_margin
             candidates = (far & (norms > p.min_input_size)).nonzero()[0]
-            for g in candidates[: self.budget_left]:
-                created.append((self._add_feature(int(g), xs, float(norms[g])), int(g)))
-            if created:
+            if candidates.size:
+                for g in candidates[: self.budget_left].tolist():
+                    created.append((self._add_feature(g, xs, float(norms[g])), g))
                 F = self.n_features
                 slots = self.slots[:G]
                 np.matmul(self.weights[:F, :n_inputs], xs, out=projection[:F])

@@ -66,9 +66,10 @@ class Grouper:
         if active.size == 0:
             return None
         weights = self.discount[:n] * xs
-        # Rows of the active inputs only (gathered copies, written back at the end).
-        coactivity = self.coactivity[active, :n]
-        plasticity = self.plasticity[active, :n]
+        # Rows of the active inputs only (gathered copies, written back at the end; `take` of
+        # whole rows costs half of indexing `[active, :n]`).
+        coactivity = self.coactivity.take(active, axis=0)[:, :n]
+        plasticity = self.plasticity.take(active, axis=0)[:, :n]
         # plasticity = max - (max - plasticity) * (1 - rate) ** elapsed, in place.
         recovery = (1.0 - p.plasticity_rate) ** (self.step_count - self.last_update[active])
         np.subtract(p.max_plasticity, plasticity, out=plasticity)
@@ -80,7 +81,7 @@ class Grouper:
         delta -= coactivity
         delta *= w_active
         coactivity += plasticity * delta
-        coactivity[self.blocked[active, :n]] = 0.0
+        np.putmask(coactivity, self.blocked.take(active, axis=0)[:, :n], 0.0)
         np.abs(delta, out=delta)
         plasticity -= delta
         np.maximum(plasticity, 0.0, out=plasticity)

@@ -11,7 +11,8 @@ links the transitions into multi-step plans, which credits reward to the steps t
 Storage: per-pair arrays (situations x causes) for counts and rewards, and one flat array per
 entry field, so the planner backs up every entry with one `bincount`. A dict finds the entry an
 experience updates in O(1); a list per situation holds its entries, so one situation's
-predictions gather only its own. The table is bounded by `max_entries`: a full table forgets
+predictions gather only its own (as arrays kept until the situation gains an entry, since
+building one from its list costs more than the rest of a prediction). The table is bounded by `max_entries`: a full table forgets
 its rarest entries (`clean`), as the 2012 model forgot rarely used ones.
 """
 
@@ -51,6 +52,8 @@ class Model:
         """Sum of the rewards that came with each pair's effects."""
         self._index: dict[tuple[int, int], int] = {}
         self._of_situation: list[list[int]] = []
+        self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = []
+        """Per situation, `row`'s arrays, or None until asked for since its last new entry."""
         self._branches = np.zeros(INITIAL_SITUATIONS, dtype=bool)
         """Per situation, whether some cause there has had several effects (`branches`)."""
 
@@ -67,6 +70,7 @@ class Model:
             self.reward_sum = grow(self.reward_sum, s + 1)
             self._branches = grow(self._branches, s + 1)
         self._of_situation.append([])
+        self._rows.append(None)
 
     def record(self, context: int, cause: int, reward: float, effect: int) -> int:
         """Counts one experience: `cause` in `context` was followed by `effect` and `reward`.
@@ -90,6 +94,7 @@ class Model:
             self.size = entry + 1
             self._index[(pair, effect)] = entry
             self._of_situation[context].append(entry)
+            self._rows[context] = None
             if self.count[context, cause] > 0.0:  # tried before, with another effect
                 self._branches[context] = True
         self.weight[entry] += 1.0
@@ -98,8 +103,20 @@ class Model:
         return entry
 
     def entries_of(self, context: int) -> np.ndarray:
-        """The entries whose context is `context`."""
-        return np.array(self._of_situation[context], dtype=np.int64)
+        """The entries whose context is `context` (shared: not to be written)."""
+        return self.row(context)[0]
+
+    def row(self, context: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The entries whose context is `context`, each one's cause and its effect.
+
+        The arrays are shared until the situation gains an entry: they are not to be written.
+        """
+        arrays = self._rows[context]
+        if arrays is None:
+            entries = np.array(self._of_situation[context], dtype=np.int64)
+            causes = self.source[entries] - context * self.n_causes
+            arrays = self._rows[context] = (entries, causes, self.effect[entries])
+        return arrays
 
     def branches(self, context: int | None = None) -> np.ndarray:
         """Whether some cause in `context` (None: in each situation) has had several effects.
@@ -117,9 +134,9 @@ class Model:
 
         Empty for a pair never tried.
         """
-        entries = self.entries_of(context)
-        mine = entries[self.source[entries] == context * self.n_causes + cause]
-        return self.effect[mine], self.weight[mine] / self.count[context, cause]
+        entries, causes, effects = self.row(context)
+        mine = causes == cause
+        return effects[mine], self.weight[entries[mine]] / self.count[context, cause]
 
     def clean(self) -> None:
         """Forgets the rarest entries of a full table, down to `clean_fraction` of its bound.
@@ -185,6 +202,7 @@ class Model:
         for i, p in enumerate(source):
             lists[p // self.n_causes].append(i)
         self._of_situation = lists
+        self._rows = [None] * len(lists)
         ns = len(lists)
         entries = np.bincount(self.source[:k] // self.n_causes, minlength=ns)[:ns]
         self._branches[:] = False

@@ -152,7 +152,7 @@ class Planner:
     def unknown(self, count: np.ndarray, branches: np.ndarray | None) -> np.ndarray:
         """Which pairs of `count` (one row of causes per situation) optimism still values.
 
-        `branches` is None where retries are off (`_branches`).
+        `branches` is `Model.branches` of the rows, or None where retries are off.
 
         A cause is known once tried `known_count` times, and, in a situation visited N times
         where some cause has had several effects (`branches`), not before retry_scale *
@@ -161,47 +161,58 @@ class Planner:
         """
         if branches is None:
             return count < self.known_count
-        visits = count.sum(axis=-1, keepdims=True)
-        need = self.retry_scale * np.sqrt(visits) * branches[..., None]
-        return count < np.maximum(self.known_count, need)
-
-    def _branches(self, model: Model, rows: slice | int) -> np.ndarray | None:
-        """`Model.branches` of situation(s) `rows`, where retries need it (else None)."""
-        if not self.retries:
-            return None
-        return model.branches(rows) if isinstance(rows, int) else model.branches()[rows]
+        need = np.sqrt(np.add.reduce(count, axis=-1, keepdims=True))
+        need *= self.retry_scale
+        need *= branches[..., None]
+        np.maximum(need, self.known_count, out=need)
+        return count < need
 
     def _q(
-        self, model: Model, rows: slice | int, expected: np.ndarray, out: np.ndarray | None = None
+        self,
+        model: Model,
+        rows: slice | int,
+        expected: np.ndarray,
+        branches: np.ndarray | None,
+        out: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair.
+
+        `branches` is what `unknown` takes for the rows.
 
         Returns:
             Q (in `out` if given), and which pairs optimism values (`unknown`).
         """
         count = model.count[rows]
-        branches = self._branches(model, rows)
         n = np.maximum(count, 1.0)
         q = np.divide(model.reward_sum[rows], n, out=out)
-        q += self.discount * expected / n
+        expected = self.discount * expected
+        expected /= n
+        q += expected
         if self.bonus:
             q += self.bonus / np.sqrt(n)
         unknown = self.unknown(count, branches)
-        q[unknown] = self.optimism
+        np.putmask(q, unknown, self.optimism)
         return q, unknown
 
-    def plan(self, model: Model, n_situations: int, current: int) -> np.ndarray:
-        """Q of every cause in situation `current`, for the choice made now.
+    def plan(
+        self, model: Model, n_situations: int, current: int, sweep_first: bool = False
+    ) -> np.ndarray:
+        """Q of every cause in situation `current`, for the choice made now (not to be written).
 
         A model within `planning_budget` is swept whole, every situation backed up from the
         values the sweep before left (a Jacobi sweep), so the current situation's row needs
-        only its own entries: this computes that row, and `sweep` does the rest after the
-        action is chosen, with the same result as sweeping first. A larger model is swept a
-        budget at a time, and then the current situation backed up exactly from the newest
+        only its own entries. Split (the default), this computes that row, and `sweep` does
+        the rest after the action is chosen: the choice goes out a sweep sooner. With
+        `sweep_first` the whole sweep comes now and the row is read from it: the same values
+        for one pass instead of two, where nothing waits on the choice. A larger model is swept
+        a budget at a time, and then the current situation backed up exactly from the newest
         values.
         """
         if model.size <= self.budget:
             self._owed = n_situations
+            if sweep_first:
+                self.settled = ~self.sweep(model)[current]
+                return self.q[current]
             q, unknown, _ = self._row(model, current)
             self.settled = ~unknown
             return q
@@ -209,15 +220,10 @@ class Planner:
         total = model.size
         start = min(self.cursor, total)
         stop = min(start + self.budget, total)
-        source = model.source[start:stop]
         pairs = n_situations * C
-        self._swept[:pairs] += np.bincount(
-            source,
-            weights=model.weight[start:stop] * self.value[model.effect[start:stop]],
-            minlength=pairs,
-        )
+        self._swept[:pairs] += self._expected(model, start, stop, pairs)
         self._swept_weight[:pairs] += np.bincount(
-            source, weights=model.weight[start:stop], minlength=pairs
+            model.source[start:stop], weights=model.weight[start:stop], minlength=pairs
         )
         self.cursor = stop
         self.backups = stop - start
@@ -229,7 +235,8 @@ class Planner:
             expected = self._swept[:pairs].reshape(n_situations, C) * np.divide(
                 count, weight, out=np.zeros_like(count), where=weight > 0
             )
-            q, unknown = self._q(model, slice(0, n_situations), expected)
+            rows = slice(0, n_situations)
+            q, unknown = self._q(model, rows, expected, self._branches(model, rows))
             # a pair whose entries all came after the cursor passed keeps its last backup
             missed = (weight == 0.0) & ~unknown
             q[missed] = self.q[:n_situations][missed]
@@ -238,40 +245,53 @@ class Planner:
             self.reset_sweep()
         return self.backup(model, current)
 
-    def sweep(self, model: Model) -> None:
-        """The whole sweep a small model's `plan` left for after the choice (else nothing)."""
+    def sweep(self, model: Model) -> np.ndarray | None:
+        """The whole sweep a small model's `plan` owes; returns which pairs optimism values.
+
+        None when nothing is owed (a larger model's rolling sweep, or already swept).
+        """
         n_situations, self._owed = self._owed, 0
         if not n_situations:
-            return
+            return None
         total = model.size
-        expected = np.bincount(
-            model.source[:total],
-            weights=model.weight[:total] * self.value[model.effect[:total]],
-            minlength=n_situations * self.n_causes,
-        )
+        expected = self._expected(model, 0, total, n_situations * self.n_causes)
         rows = slice(0, n_situations)
-        q, _ = self._q(model, rows, expected.reshape(n_situations, -1), out=self.q[rows])
-        q.max(axis=1, out=self.value[rows])
+        q, unknown = self._q(
+            model, rows, expected.reshape(n_situations, -1), self._branches(model, rows), self.q[rows]
+        )
+        np.maximum.reduce(q, axis=1, out=self.value[rows])
         self.cursor = 0
         self.backups = total
+        return unknown
+
+    def _expected(self, model: Model, start: int, stop: int, pairs: int) -> np.ndarray:
+        """Per pair, the sum of weight * V(effect) over entries `start:stop`."""
+        return np.bincount(
+            model.source[start:stop],
+            weights=model.weight[start:stop] * self.value[model.effect[start:stop]],
+            minlength=pairs,
+        )
+
+    def _branches(self, model: Model, rows: slice | int) -> np.ndarray | None:
+        """`Model.branches` of situation(s) `rows` where retries need it, else None."""
+        if not self.retries:
+            return None
+        return model.branches()[rows]
 
     def _row(self, model: Model, s: int) -> tuple[np.ndarray, np.ndarray, int]:
         """Q of situation `s` from its own entries, which pairs optimism values, and how many."""
-        entries = model.entries_of(s)
-        causes = model.source[entries] - s * self.n_causes
+        entries, causes, effects = model.row(s)
         expected = np.bincount(
-            causes,
-            weights=model.weight[entries] * self.value[model.effect[entries]],
-            minlength=self.n_causes,
+            causes, weights=model.weight[entries] * self.value[effects], minlength=self.n_causes
         )
-        q, unknown = self._q(model, s, expected)
+        q, unknown = self._q(model, s, expected, self._branches(model, s))
         return q, unknown, entries.size
 
     def backup(self, model: Model, s: int) -> np.ndarray:
         """Backs up situation `s` exactly from its own entries; returns its Q."""
         q, unknown, n_entries = self._row(model, s)
         self.q[s] = q
-        self.value[s] = q.max()
+        self.value[s] = q[q.argmax()]
         self.settled = ~unknown
         self.backups += n_entries
         return q
