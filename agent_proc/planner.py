@@ -209,10 +209,10 @@ class Planner:
         values.
         """
         if model.size <= self.budget:
-            self._owed = n_situations
             if sweep_first:
-                self.settled = ~self.sweep(model)[current]
+                self.settled = ~self._sweep(model, n_situations)[current]
                 return self.q[current]
+            self._owed = n_situations
             q, unknown, _ = self._row(model, current)
             self.settled = ~unknown
             return q
@@ -245,20 +245,19 @@ class Planner:
             self.reset_sweep()
         return self.backup(model, current)
 
-    def sweep(self, model: Model) -> np.ndarray | None:
-        """The whole sweep a small model's `plan` owes; returns which pairs optimism values.
-
-        None when nothing is owed (a larger model's rolling sweep, or already swept).
-        """
+    def sweep(self, model: Model) -> None:
+        """The whole sweep a small model's `plan` left for after the choice (else nothing)."""
         n_situations, self._owed = self._owed, 0
-        if not n_situations:
-            return None
+        if n_situations:
+            self._sweep(model, n_situations)
+
+    def _sweep(self, model: Model, n_situations: int) -> np.ndarray:
+        """Backs every situation up from the values before; returns which pairs optimism values."""
         total = model.size
         expected = self._expected(model, 0, total, n_situations * self.n_causes)
         rows = slice(0, n_situations)
-        q, unknown = self._q(
-            model, rows, expected.reshape(n_situations, -1), self._branches(model, rows), self.q[rows]
-        )
+        expected = expected.reshape(n_situations, -1)
+        q, unknown = self._q(model, rows, expected, self._branches(model, rows), self.q[rows])
         np.maximum.reduce(q, axis=1, out=self.value[rows])
         self.cursor = 0
         self.backups = total
