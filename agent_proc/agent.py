@@ -11,7 +11,8 @@ held for a while when the running reward sits near the worst seen), or reaction,
 highest feature value. `reflect`, once the action is chosen: update groups and features and
 express the input as feature activity (`feature_creator.py`); attend to the most salient
 feature and update working memory (`attention.py`, `working_memory.py`); finish the planner's
-sweep; set deliberation's goals; feed the executed action back to working memory; let reaction
+sweep (a whole `step`, where nothing waits for the action, sweeps before choosing instead: the
+same values in one pass); set deliberation's goals; feed the executed action back to working memory; let reaction
 learn. The cause the model and the feature values learn from is the action executed at full
 strength, or no action.
 
@@ -168,6 +169,10 @@ class Agent:
 
     def step(self, sensors: np.ndarray | Sequence[float], reward: float) -> np.ndarray:
         """Advances one time step: `perceive`, `decide` and `reflect`, in that order.
+
+        Its planner sweeps before the choice (`decide`'s `sweep_first`): in one call nothing is
+        gained by sending the action a sweep sooner, and one pass costs less than a row and a
+        sweep. The values, the choice and the state are the same either way.
 
         Args:
             sensors: `n_sensors` floats in [0, 1].
