@@ -132,10 +132,13 @@ def _pingpong(steps: int) -> float:
             count = [0]
             done = threading.Event()
             started = threading.Event()
+            measuring = threading.Event()
             payload = bytes(PING_BYTES)
 
             def on_back(_sample: zenoh.Sample) -> None:
-                started.set()
+                if not measuring.is_set():  # a warm-up ping ends here: one ping circulates
+                    started.set()
+                    return
                 count[0] += 1
                 if count[0] >= steps:
                     done.set()
@@ -146,7 +149,8 @@ def _pingpong(steps: int) -> float:
             while not started.is_set():  # routes may still be forming: ping until one returns
                 pub.put(payload)
                 started.wait(0.2)
-            count[0] = 0
+            time.sleep(0.2)  # the other warm-up pings, if several went out, come back first
+            measuring.set()
             t0 = time.perf_counter()
             pub.put(payload)
             if not done.wait(120):
