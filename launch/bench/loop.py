@@ -155,7 +155,11 @@ def _pingpong(steps: int) -> float:
             pub.put(payload)
             if not done.wait(120):
                 raise RuntimeError("ping-pong stalled")
-            return steps / (time.perf_counter() - t0)
+            rate = steps / (time.perf_counter() - t0)
+            time.sleep(0.05)  # a second ping in flight would come back by now
+            if count[0] != steps:
+                raise RuntimeError(f"{count[0] - steps} more pings circulated than the one timed")
+            return rate
         finally:
             for p in procs:
                 p.terminate()
