@@ -101,8 +101,9 @@ class AgentParams:
     at random; see `deliberation.py`."""
     reaction: bool = True
     """Whether reactive action selection runs (the paper runs both; `arbiter.py` says which acts)."""
-    reaction_rate: float = 0.02
-    """Step of the feature values' Q(lambda), normalised by the active features."""
+    reaction_rate: float = 0.03
+    """Step of the feature values' Q(lambda), normalised by the active features (see
+    `reaction.py` for 0.02, 0.03 and 0.05)."""
     reaction_trace: float = 0.4
     """Trace decay (lambda) of the feature values: how far back a reward's credit reaches; see
     `reaction.py` for why it is short."""

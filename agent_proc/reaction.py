@@ -25,6 +25,18 @@ CartPole -0.0043 against -0.0043 (-0.0053 against -0.0047), Taxi +0.0161 against
 measured: where reaction is needed the states do not repeat and each feature's value averages
 many of them, so a long trace hands every one of them the luck of a whole episode.
 
+The step is 0.03 (`reaction_rate`), chosen on Acrobot's seeds 0-4, where whether a seed learns
+to swing is a draw that the step weighs on: over 30,000 steps, 0.02 learned on none of those
+seeds (-0.0081), 0.03 on all five (-0.0016), 0.05 on three (-0.0046), 0.1 on two (-0.0050). On
+seeds 5-9, not used to choose it, 0.03 gave -0.0058 against 0.02's -0.0035 (two seeds learned
+against three), so over the ten seeds seven learn against three (mean -0.0037 against -0.0058).
+On the other tasks where reaction learns, 0.03 against 0.02, seeds 0-4 (5-9): Pendulum -0.211
+against -0.220 (-0.172 against -0.184), Blackjack -0.0300 against -0.0271 (-0.0350 against
+-0.0341), Taxi +0.0146 against +0.0133, visual_search +0.977 against +0.962, CartPole -0.0044
+against -0.0045, MountainCarContinuous +0.0048 either way, grid1d_noise +0.778 against +0.809
+(+0.771 on seeds 5-9). 0.05 took grid1d_noise to +0.437, where noise channels' values follow
+their luck, and Pendulum to -0.235: a larger step is dropped for them.
+
 A state never met
 before is valued by what its features earned elsewhere: this is where experience carries over
 between similar states, which the situations (`situations.py`), one table row per sensed state,
