@@ -12,8 +12,9 @@ Storage: per-pair arrays (situations x causes) for counts and rewards, and one f
 entry field, so the planner backs up every entry with one `bincount`. A dict finds the entry an
 experience updates in O(1); a list per situation holds its entries, so one situation's
 predictions gather only its own (as arrays kept until the situation gains an entry, since
-building one from its list costs more than the rest of a prediction). The table is bounded by `max_entries`: a full table forgets
-its rarest entries (`clean`), as the 2012 model forgot rarely used ones.
+building one from its list costs more than the rest of a prediction). The table is bounded by
+`max_entries`: a full table forgets its rarest entries (`clean`), as the 2012 model forgot
+rarely used ones.
 """
 
 from __future__ import annotations
