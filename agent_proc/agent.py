@@ -12,9 +12,9 @@ highest feature value. `reflect`, once the action is chosen: update groups and f
 express the input as feature activity (`feature_creator.py`); attend to the most salient
 feature and update working memory (`attention.py`, `working_memory.py`); finish the planner's
 sweep (a whole `step`, where nothing waits for the action, sweeps before choosing instead: the
-same values in one pass); set deliberation's goals; feed the executed action back to working memory; let reaction
-learn. The cause the model and the feature values learn from is the action executed at full
-strength, or no action.
+same values in one pass); set deliberation's goals; feed the executed action back to working
+memory; let reaction learn. The cause the model and the feature values learn from is the action
+executed at full strength, or no action.
 
 Where the 2012 design departs: the model's context is the situation rather than working memory,
 a planner links its transitions instead of a one-step choice with a 10-step reward trace, equally
