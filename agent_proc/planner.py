@@ -172,12 +172,9 @@ class Planner:
         model: Model,
         rows: slice | int,
         expected: np.ndarray,
-        branches: np.ndarray | None,
         out: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair.
-
-        `branches` is what `unknown` takes for the rows.
 
         Returns:
             Q (in `out` if given), and which pairs optimism values (`unknown`).
@@ -190,7 +187,7 @@ class Planner:
         q += expected
         if self.bonus:
             q += self.bonus / np.sqrt(n)
-        unknown = self.unknown(count, branches)
+        unknown = self.unknown(count, self._branches(model, rows))
         np.putmask(q, unknown, self.optimism)
         return q, unknown
 
@@ -236,7 +233,7 @@ class Planner:
                 count, weight, out=np.zeros_like(count), where=weight > 0
             )
             rows = slice(0, n_situations)
-            q, unknown = self._q(model, rows, expected, self._branches(model, rows))
+            q, unknown = self._q(model, rows, expected)
             # a pair whose entries all came after the cursor passed keeps its last backup
             missed = (weight == 0.0) & ~unknown
             q[missed] = self.q[:n_situations][missed]
@@ -257,7 +254,7 @@ class Planner:
         expected = self._expected(model, 0, total, n_situations * self.n_causes)
         rows = slice(0, n_situations)
         expected = expected.reshape(n_situations, -1)
-        q, unknown = self._q(model, rows, expected, self._branches(model, rows), self.q[rows])
+        q, unknown = self._q(model, rows, expected, self.q[rows])
         np.maximum.reduce(q, axis=1, out=self.value[rows])
         self.cursor = 0
         self.backups = total
@@ -283,7 +280,7 @@ class Planner:
         expected = np.bincount(
             causes, weights=model.weight[entries] * self.value[effects], minlength=self.n_causes
         )
-        q, unknown = self._q(model, s, expected, self._branches(model, s))
+        q, unknown = self._q(model, s, expected)
         return q, unknown, entries.size
 
     def backup(self, model: Model, s: int) -> np.ndarray:
