@@ -15,6 +15,12 @@ predictions gather only its own (as arrays kept until the situation gains an ent
 building one from its list costs more than the rest of a prediction). The table is bounded by
 `max_entries`: a full table forgets its rarest entries (`clean`), as the 2012 model forgot
 rarely used ones.
+
+What the planner divides by and compares with every sweep (each pair's max(count, 1) and mean
+reward, each situation's visits) is kept as `record` goes, and derived afresh only when the
+table is renumbered or restored: one step changes one pair, and deriving them for every pair
+at every sweep cost 6 % of the agent's step on grid1d, 35,000 of its 543,000 instructions
+(`Planner._sync` keeps its own per-pair terms the same way, from `touched`).
 """
 
 from __future__ import annotations
@@ -51,6 +57,16 @@ class Model:
         """How often each cause was taken in each situation (the sum of its entries' weights)."""
         self.reward_sum = np.zeros((INITIAL_SITUATIONS, n_causes))
         """Sum of the rewards that came with each pair's effects."""
+        self.tries = np.ones((INITIAL_SITUATIONS, n_causes))
+        """max(count, 1): what a pair's sums are divided by."""
+        self.mean_reward = np.zeros((INITIAL_SITUATIONS, n_causes))
+        """reward_sum / tries: each pair's immediate reward value."""
+        self.visits = np.zeros(INITIAL_SITUATIONS)
+        """How often each situation was left (the sum of its counts)."""
+        self.touched: list[int] = []
+        """Situations added or recorded since the planner last read this list (it clears it)."""
+        self.generation = 0
+        """Counts renumbered or restored: a reader's per-pair terms must be derived afresh."""
         self._index: dict[tuple[int, int], int] = {}
         self._of_situation: list[list[int]] = []
         self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = []
@@ -69,7 +85,12 @@ class Model:
         if s >= self.count.shape[0]:
             self.count = grow(self.count, s + 1)
             self.reward_sum = grow(self.reward_sum, s + 1)
+            self.tries = grow(self.tries, s + 1)
+            self.mean_reward = grow(self.mean_reward, s + 1)
+            self.visits = grow(self.visits, s + 1)
             self._branches = grow(self._branches, s + 1)
+        self.tries[s] = 1.0
+        self.touched.append(s)
         self._of_situation.append([])
         self._rows.append(None)
 
@@ -99,8 +120,13 @@ class Model:
             if self.count[context, cause] > 0.0:  # tried before, with another effect
                 self._branches[context] = True
         self.weight[entry] += 1.0
-        self.count[context, cause] += 1.0
-        self.reward_sum[context, cause] += reward
+        count = self.count[context, cause] + 1.0
+        reward_sum = self.reward_sum[context, cause] + reward
+        self.count[context, cause] = self.tries[context, cause] = count
+        self.reward_sum[context, cause] = reward_sum
+        self.mean_reward[context, cause] = reward_sum / count
+        self.visits[context] += 1.0
+        self.touched.append(context)
         return entry
 
     def entries_of(self, context: int) -> np.ndarray:
@@ -193,6 +219,13 @@ class Model:
         self.reward_sum *= ratio
         self._rebuild()
 
+    def _derive(self) -> None:
+        """`tries`, `mean_reward` and `visits` from the counts and sums (kept as `record` goes)."""
+        np.maximum(self.count, 1.0, out=self.tries)
+        np.divide(self.reward_sum, self.tries, out=self.mean_reward)
+        np.add.reduce(self.count, axis=1, out=self.visits)
+        self.generation += 1
+
     def _rebuild(self) -> None:
         """The entry lookup and the per-situation lists, from the entry arrays."""
         k = self.size
@@ -208,6 +241,7 @@ class Model:
         entries = np.bincount(self.source[:k] // self.n_causes, minlength=ns)[:ns]
         self._branches[:] = False
         self._branches[:ns] = entries > np.count_nonzero(self.count[:ns], axis=1)
+        self._derive()
 
     def state(self) -> dict[str, object]:
         """Arrays that restore this table exactly."""
@@ -236,6 +270,9 @@ class Model:
             full = np.zeros((rows, self.n_causes))
             full[:s] = np.asarray(state[name], dtype=np.float64).reshape(s, self.n_causes)
             setattr(self, name, full)
+        self.tries = np.ones((rows, self.n_causes))
+        self.mean_reward = np.zeros((rows, self.n_causes))
+        self.visits = np.zeros(rows)
         self._branches = np.zeros(rows, dtype=bool)
         self.size = n
         self._of_situation = [[] for _ in range(s)]

@@ -107,6 +107,10 @@ class Planner:
         """Entries backed up at the last `plan` (for stats and the budget test)."""
         self._owed = 0
         """Situations of the whole sweep `plan` left for `sweep` (0: none owed)."""
+        self._unknown = np.zeros((INITIAL_SITUATIONS, n_causes), dtype=bool)
+        """`unknown` of every pair, as of the model's records `_sync` last read."""
+        self._synced: tuple[int, bool] | None = None
+        """The model's generation and `retries` that `_unknown` was derived under."""
         self.settled = np.zeros(n_causes, dtype=bool)
         """Per cause of the situation of the last `plan` (or `backup`), whether it is tried
         enough there to be valued by its estimate (deliberation lets only such a choice
@@ -130,6 +134,7 @@ class Planner:
             self.q = grow(self.q, s + 1)
             self._swept = grow(self._swept, (s + 1) * self.n_causes)
             self._swept_weight = grow(self._swept_weight, (s + 1) * self.n_causes)
+            self._unknown = grow(self._unknown, s + 1)
         self.value[s] = self.optimism
         self.q[s] = self.optimism
 
@@ -149,23 +154,41 @@ class Planner:
             return
         self._update_optimism()
 
-    def unknown(self, count: np.ndarray, branches: np.ndarray | None) -> np.ndarray:
-        """Which pairs of `count` (one row of causes per situation) optimism still values.
+    def unknown(
+        self, count: np.ndarray, visits: np.ndarray | float, branched: np.ndarray | bool
+    ) -> np.ndarray:
+        """Which pairs of `count` (a row of causes per situation) optimism still values.
 
-        `branches` is `Model.branches` of the rows, or None where retries are off.
+        `visits` and `branched` are each situation's visits and `Model.branches` (arrays for
+        rows of `count`, scalars for one row).
 
-        A cause is known once tried `known_count` times, and, in a situation visited N times
-        where some cause has had several effects (`branches`), not before retry_scale *
-        sqrt(N) times: the more often the agent is somewhere that chance rules, the less one
-        unlucky outcome may condemn a cause there for good.
+        A cause is known once tried `known_count` times, and, where retries are on, in a
+        situation visited N times where some cause has had several effects (`branches`), not
+        before retry_scale * sqrt(N) times: the more often the agent is somewhere that chance
+        rules, the less one unlucky outcome may condemn a cause there for good.
         """
-        if branches is None:
+        if not self.retries:
             return count < self.known_count
-        need = np.sqrt(np.add.reduce(count, axis=-1, keepdims=True))
-        need *= self.retry_scale
-        need *= branches[..., None]
-        np.maximum(need, self.known_count, out=need)
-        return count < need
+        need = np.maximum(np.sqrt(visits) * self.retry_scale * branched, self.known_count)
+        return count < (need[..., None] if count.ndim > 1 else need)
+
+    def _sync(self, model: Model) -> None:
+        """Brings `unknown`'s cached pairs up to date with the model's new records.
+
+        Only the situations recorded since the last call change (`Model.touched`, one a step),
+        so their rows are derived again; a renumbered or restored model, or retries turned
+        off, derives every row.
+        """
+        key = (model.generation, self.retries)
+        n = model.n_situations
+        if key != self._synced:
+            self._unknown = grow(self._unknown, n)
+            self._unknown[:n] = self.unknown(model.count[:n], model.visits[:n], model.branches())
+            self._synced = key
+        else:
+            for s in model.touched:
+                self._unknown[s] = self.unknown(model.count[s], model.visits[s], model.branches(s))
+        model.touched.clear()
 
     def _q(
         self,
@@ -177,17 +200,17 @@ class Planner:
         """Q of the pairs of situation(s) `rows`, given sum(weight * V(effect)) per pair.
 
         Returns:
-            Q (in `out` if given), and which pairs optimism values (`unknown`).
+            Q (in `out` if given), and which pairs optimism values (`unknown`; shared, not to
+            be written).
         """
-        count = model.count[rows]
-        n = np.maximum(count, 1.0)
-        q = np.divide(model.reward_sum[rows], n, out=out)
+        self._sync(model)
+        n = model.tries[rows]
         expected = self.discount * expected
         expected /= n
-        q += expected
+        q = np.add(model.mean_reward[rows], expected, out=out)
         if self.bonus:
             q += self.bonus / np.sqrt(n)
-        unknown = self.unknown(count, self._branches(model, rows))
+        unknown = self._unknown[rows]
         np.putmask(q, unknown, self.optimism)
         return q, unknown
 
@@ -268,12 +291,6 @@ class Planner:
             minlength=pairs,
         )
 
-    def _branches(self, model: Model, rows: slice | int) -> np.ndarray | None:
-        """`Model.branches` of situation(s) `rows` where retries need it, else None."""
-        if not self.retries:
-            return None
-        return model.branches()[rows]
-
     def _row(self, model: Model, s: int) -> tuple[np.ndarray, np.ndarray, int]:
         """Q of situation `s` from its own entries, which pairs optimism values, and how many."""
         entries, causes, effects = model.row(s)
@@ -336,3 +353,5 @@ class Planner:
         self._swept[: n_situations * C] = np.asarray(state["swept"], dtype=np.float64)
         self._swept_weight = np.zeros(rows * C)
         self._swept_weight[: n_situations * C] = np.asarray(state["swept_weight"], dtype=np.float64)
+        self._unknown = np.zeros((rows, C), dtype=bool)
+        self._synced = None

@@ -98,7 +98,7 @@ def test_a_cause_one_unlucky_try_condemned_is_hoped_for_again_where_chance_rules
     model, planner, q = slippery(0.1, 400)  # 400 visits: 0.1 * sqrt(400) = 2 tries each
     assert model.branches().tolist() == [True, False, False]
     assert q.argmax() == FORWARD and q[FORWARD] == pytest.approx(planner.optimism)
-    unknown = planner.unknown(np.array([[1.0, 397.0, 2.0]]), np.array([True]))
+    unknown = planner.unknown(np.array([[1.0, 397.0, 2.0]]), np.array([400.0]), np.array([True]))
     assert unknown.tolist() == [[True, False, False]]  # NONE's 2 tries are enough
     _, planner, q = slippery(0.1, 50)  # a situation seldom seen: one try still settles it
     assert q.argmax() == BACK and q[FORWARD] < q[BACK]
@@ -164,3 +164,26 @@ def test_the_agent_takes_the_first_step_right_once_it_has_seen_the_chain():
     starts, first_moves = _chain_run(agent, 10, 3000)
     assert starts > 100  # it walks the chain over and over
     assert first_moves[-50:] == [FORWARD] * 50
+
+
+def test_the_kept_pair_terms_equal_a_fresh_derivation_through_forgetting_and_restoring():
+    """`Model.tries`, `mean_reward` and `visits` and the planner's `unknown` are kept as records
+    come; they must equal what the counts give afresh, also after the table forgot entries and
+    situations and after a checkpoint."""
+    agent = Agent(4, 3, seed=3, max_entries=60, max_situations=16)
+    rng = np.random.default_rng(0)
+    for _ in range(600):
+        agent.step((rng.random(4) < 0.5).astype(float), float(rng.uniform(-1.0, 1.0)))
+    for copy in (agent, Agent.from_bytes(agent.to_bytes())):
+        model, planner, n = copy.model, copy.planner, copy.situations.size
+        assert copy.model.generation > 0  # the table was cleaned or renumbered
+        planner.plan(model, n, 0)
+        count = model.count[:n]
+        np.testing.assert_array_equal(model.tries[:n], np.maximum(count, 1.0))
+        np.testing.assert_array_equal(
+            model.mean_reward[:n], model.reward_sum[:n] / np.maximum(count, 1.0)
+        )
+        np.testing.assert_array_equal(model.visits[:n], count.sum(axis=1))
+        fresh = planner.unknown(count, count.sum(axis=1), model.branches())
+        np.testing.assert_array_equal(planner._unknown[:n], fresh)
+        assert model.touched == []
