@@ -209,7 +209,8 @@ class Agent:
         x[nb:n] = f[nb:n]  # the features learn from these in `reflect`
         sensed = self.discretiser.code(s)
         situation = self._situation_of(sensed)
-        if self.discretiser.observe(s, self.situations.prototypes[situation]):
+        table = self.situations
+        if self.discretiser.observe(s, table.prototypes[situation], table.recalled):
             self.situations.widen(self.discretiser.size)
             self.reaction.widen(self.discretiser.size)
         if self.planner.retries and self.discretiser.any_graded:

@@ -73,19 +73,22 @@ class Discretiser:
         out[index] = 1.0
         return out
 
-    def observe(self, sensors: np.ndarray, prototype: np.ndarray) -> bool:
+    def observe(self, sensors: np.ndarray, prototype: np.ndarray, recalled: bool = False) -> bool:
         """Compares the graded channels with the situation's prototype; bins those that spread.
 
         Args:
             sensors: The raw sensors of this step.
             prototype: The sensed code of the situation they were matched to.
+            recalled: Whether their code was met before (`Situations.recalled`). No channel
+                can then turn graded: the code's unbinned channels are the raw values met
+                then, and its binned ones are graded already.
 
         Returns:
             Whether channels were binned (the code is longer from the next step on).
         """
         # sum s(1 - s) > 0 exactly when some value lies strictly between 0 and 1: one product
         # where binary sensors, the common case, need no mask
-        if np.dot(sensors, 1.0 - sensors) > 0.0:
+        if not recalled and np.dot(sensors, 1.0 - sensors) > 0.0:
             new = (sensors > 0.0) & (sensors < 1.0) & ~self.graded
             if new.any():
                 self.graded |= new

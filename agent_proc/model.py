@@ -36,6 +36,8 @@ INITIAL_CAPACITY = 256
 """Entries allocated at first; the table doubles from here up to `max_entries`."""
 INITIAL_SITUATIONS = 64
 """Situation rows allocated at first (they grow with the situation table)."""
+NOT_ONE = -1
+"""`sole_effect` of a pair never tried, or tried with several effects."""
 
 
 class Model:
@@ -72,6 +74,7 @@ class Model:
         self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = []
         """Per situation, `row`'s arrays, or None until asked for since its last new entry."""
         self._branches = np.zeros(INITIAL_SITUATIONS, dtype=bool)
+        self._sole = np.full((INITIAL_SITUATIONS, n_causes), NOT_ONE)
         """Per situation, whether some cause there has had several effects (`branches`)."""
 
     @property
@@ -89,6 +92,7 @@ class Model:
             self.mean_reward = grow(self.mean_reward, s + 1)
             self.visits = grow(self.visits, s + 1)
             self._branches = grow(self._branches, s + 1)
+            self._sole = grow(self._sole - NOT_ONE, s + 1) + NOT_ONE  # new rows: NOT_ONE
         self.tries[s] = 1.0
         self.touched.append(s)
         self._of_situation.append([])
@@ -119,6 +123,9 @@ class Model:
             self._rows[context] = None
             if self.count[context, cause] > 0.0:  # tried before, with another effect
                 self._branches[context] = True
+                self._sole[context, cause] = NOT_ONE
+            else:
+                self._sole[context, cause] = effect
         self.weight[entry] += 1.0
         count = self.count[context, cause] + 1.0
         reward_sum = self.reward_sum[context, cause] + reward
@@ -155,6 +162,14 @@ class Model:
         if context is not None:
             return self._branches[context]
         return self._branches[: self.n_situations]
+
+    def sole_effect(self, context: int, cause: int) -> int:
+        """The effect of a pair that has had exactly one (its probability is 1), else `NOT_ONE`.
+
+        Most pairs of a deterministic world have one, and reading it costs a twentieth of
+        `predict`.
+        """
+        return int(self._sole[context, cause])
 
     def predict(self, context: int, cause: int) -> tuple[np.ndarray, np.ndarray]:
         """What `cause` in `context` leads to: (effects, probabilities summing to 1).
@@ -241,6 +256,10 @@ class Model:
         entries = np.bincount(self.source[:k] // self.n_causes, minlength=ns)[:ns]
         self._branches[:] = False
         self._branches[:ns] = entries > np.count_nonzero(self.count[:ns], axis=1)
+        pairs = self.source[:k]
+        single = (np.bincount(pairs, minlength=self._sole.size) == 1)[pairs]
+        self._sole.fill(NOT_ONE)
+        self._sole.reshape(-1)[pairs[single]] = self.effect[:k][single]
         self._derive()
 
     def state(self) -> dict[str, object]:
@@ -274,6 +293,7 @@ class Model:
         self.mean_reward = np.zeros((rows, self.n_causes))
         self.visits = np.zeros(rows)
         self._branches = np.zeros(rows, dtype=bool)
+        self._sole = np.full((rows, self.n_causes), NOT_ONE)
         self.size = n
         self._of_situation = [[] for _ in range(s)]
         self._rebuild()

@@ -59,6 +59,8 @@ N: +0.0020).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .mathops import grow
@@ -169,8 +171,11 @@ class Planner:
         """
         if not self.retries:
             return count < self.known_count
+        if count.ndim == 1:  # one situation (`_sync`, every step): plain floats cost less
+            need = math.sqrt(float(visits)) * self.retry_scale if branched else 0.0
+            return np.less(count, max(need, float(self.known_count)))
         need = np.maximum(np.sqrt(visits) * self.retry_scale * branched, self.known_count)
-        return count < (need[..., None] if count.ndim > 1 else need)
+        return count < need[:, None]
 
     def _sync(self, model: Model) -> None:
         """Brings `unknown`'s cached pairs up to date with the model's new records.

@@ -56,6 +56,8 @@ class Situations:
         self.visits = np.zeros(cap)
         """Steps spent in each situation."""
         self._cache: dict[bytes, int] = {}
+        self.recalled = False
+        """Whether the last `match` met its state before: found it in the exact-state cache."""
 
     def match(self, state: np.ndarray) -> tuple[int, bool]:
         """The situation of `state` (`n_inputs` values in [0, 1]), and whether it is new.
@@ -65,6 +67,7 @@ class Situations:
         """
         key = state.tobytes()
         found = self._cache.get(key)
+        self.recalled = found is not None
         if found is None:
             found = self._nearest(state)
             if found < 0:
