@@ -73,6 +73,8 @@ class Model:
         self._of_situation: list[list[int]] = []
         self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = []
         """Per situation, `row`'s arrays, or None until asked for since its last new entry."""
+        self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        """Per pair asked for by `predict` since its last new entry, its effects and entries."""
         self._branches = np.zeros(INITIAL_SITUATIONS, dtype=bool)
         self._sole = np.full((INITIAL_SITUATIONS, n_causes), NOT_ONE)
         """Per situation, whether some cause there has had several effects (`branches`)."""
@@ -121,6 +123,7 @@ class Model:
             self._index[(pair, effect)] = entry
             self._of_situation[context].append(entry)
             self._rows[context] = None
+            self._pairs.pop(pair, None)
             if self.count[context, cause] > 0.0:  # tried before, with another effect
                 self._branches[context] = True
                 self._sole[context, cause] = NOT_ONE
@@ -176,9 +179,14 @@ class Model:
 
         Empty for a pair never tried.
         """
-        entries, causes, effects = self.row(context)
-        mine = causes == cause
-        return effects[mine], self.weight[entries[mine]] / self.count[context, cause]
+        pair = context * self.n_causes + cause
+        arrays = self._pairs.get(pair)
+        if arrays is None:
+            entries, causes, effects = self.row(context)
+            mine = causes == cause
+            arrays = self._pairs[pair] = (effects[mine], entries[mine])
+        effects, entries = arrays
+        return effects, self.weight[entries] / self.count[context, cause]
 
     def clean(self) -> None:
         """Forgets the rarest entries of a full table, down to `clean_fraction` of its bound.
@@ -252,6 +260,7 @@ class Model:
             lists[p // self.n_causes].append(i)
         self._of_situation = lists
         self._rows = [None] * len(lists)
+        self._pairs = {}
         ns = len(lists)
         entries = np.bincount(self.source[:k] // self.n_causes, minlength=ns)[:ns]
         self._branches[:] = False
