@@ -187,7 +187,7 @@ class Agent:
         """
         r = self._check_reward(reward)
         self.perceive(sensors)
-        action = self.decide(r, sweep_first=True)
+        action = self._decide(r, sweep_first=True)
         self.reflect()
         return action
 
@@ -231,6 +231,11 @@ class Agent:
         r = self._check_reward(reward)
         if self._perceived is None:
             raise ValueError("Agent.decide: perceive the step's sensors first")
+        return self._decide(r, sweep_first)
+
+    def _decide(self, r: float, sweep_first: bool) -> np.ndarray:
+        """`decide` on a checked reward, after `perceive`."""
+        assert self._perceived is not None
         _, sensed, situation = self._perceived
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
