@@ -81,3 +81,25 @@ def test_feature_budget_is_respected():
     _step(fmap, _at_angle(0.0))
     _step(fmap, _at_angle(1.0))
     assert fmap.n_features == 1
+
+
+def test_an_input_met_before_gets_the_activity_a_fresh_mapping_gives():
+    """Inputs repeat (a lattice's cells): their remembered activity must stay what mapping them
+    afresh gives, while features and groups are made between the repeats."""
+    rng = np.random.default_rng(0)
+    fmap = FeatureMap(6, AgentParams(max_features=12))
+    fmap.add_group(np.array([0, 1, 2]))
+    inputs = [rng.integers(0, 2, 6).astype(float) * rng.choice([0.5, 1.0]) for _ in range(8)]
+    hits = 0
+    for k in range(200):
+        if k == 60:
+            fmap.add_group(np.array([3, 4, 5]))
+        x = inputs[rng.integers(len(inputs))]
+        hits += x.tobytes() in fmap._remembered
+        fresh = FeatureMap(6, fmap.params)
+        fresh.load_state(fmap.state())
+        created, out = _step(fmap, x, n=6)
+        fresh_created, fresh_out = _step(fresh, x, n=6)
+        assert created == fresh_created
+        np.testing.assert_array_equal(out, fresh_out)
+    assert hits > 150 and fmap.n_groups == 2 and fmap.n_features > 2
