@@ -24,8 +24,10 @@ __all__ = ["FeatureMap"]
 
 NO_FEATURE = -1
 """Slot value for an empty slot; it indexes the sentinel at the end of the vote buffer."""
-MAX_REMEMBERED = 1024
-"""Input vectors whose activity is remembered; past it the memory starts afresh."""
+MAX_REMEMBERED = 256
+"""Input vectors whose activity is remembered; past it the memory starts afresh. Over 30,000
+grid1d steps, 256 maps 3,282 inputs afresh and holds 1.71 MiB of agent arrays in all; 1,024
+maps 2,712 and holds 2.66 MiB; 128 maps 3,808."""
 
 
 class FeatureMap:
