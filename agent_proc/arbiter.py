@@ -15,13 +15,13 @@ the weight of older blocks. Both go on learning from every step, whoever acts: t
 every transition, and the feature values learn off-policy (Q(lambda)), from the steps remembered
 before the contest (`reaction.py`) and from every step after it opens.
 
-Measured (`becca bench suite --in-process --seeds 5`: 30,000 steps, last quarter, seeds 0-4;
-reaction off in brackets, `reaction=False`): Acrobot -0.0026 (-0.0088; reaction wins on every
-seed), Blackjack -0.0316 (-0.0559), grid1d_noise +0.809 (+0.588). Contests also open on CartPole
-(-0.0043, the issue-14 table -0.003), Taxi (+0.0161, table +0.017), visual_search (+0.969, table
-+0.984), and on two seeds each of Pendulum (seeds 0-1: -0.131 and -0.203, against -0.204 and
--0.276 without) and MountainCarContinuous (seeds 0 and 4: +0.0001 and +0.0001, against -0.0001
-and +0.0018). A first gate on the exploration's dissatisfaction instead
+Measured (`becca bench suite --in-process --seeds 5`: 30,000 steps, last quarter, seeds 0-4,
+with reaction's step at 0.03; reaction off in brackets, `reaction=False`): Acrobot -0.0016
+(-0.0088), Blackjack -0.0300 (-0.0559), grid1d_noise +0.778 (+0.588). Contests also open on
+CartPole (-0.0044, the issue-14 table -0.003), Taxi (+0.0146, table +0.017), visual_search
+(+0.977, table +0.984), and, with the step at 0.02, on two seeds each of Pendulum (seeds 0-1:
+-0.131 and -0.203, against -0.204 and -0.276 without) and MountainCarContinuous (seeds 0 and 4:
++0.0001 and +0.0001, against -0.0001 and +0.0018). A first gate on the exploration's dissatisfaction instead
 of novelty opened contests on MountainCar and lost (seed 0: -0.0078 against -0.0046).
 """
 

@@ -17,9 +17,9 @@
   depends on the host's state at the hour, so the launcher measures before each run
   (`launch.handoff_probe`, about 0.15 s) and pins only where it finds that pinning helps
   (`becca bench loop` measures both placements). A run of fewer than `MEASURE_FROM_STEPS`
-  steps is over in about a second either way: the OS places it, unmeasured. It leases the CPU for the run with a lock
-  file, so concurrent runs on one machine take different CPUs; when every CPU is leased the OS
-  places the run. The readers get the other CPUs.
+  steps is over in about a second either way: the OS places it, unmeasured. It leases the CPU
+  for the run with a lock file, so concurrent runs on one machine take different CPUs; when
+  every CPU is leased the OS places the run. The readers get the other CPUs.
 - **What the gate waits for:** every process is given the run's process list (`--expect`),
   and the lockstep world the run's readers (`--readers`).
 """

@@ -106,3 +106,11 @@ def test_becca_check_runs_the_conformance_checks():
     assert r.stdout.splitlines()[0].startswith("grid1d: ok (")
     bad = _run([*BECCA, "check", "grid1dd"])
     assert bad.returncode == 2 and "did you mean 'grid1d'" in bad.stderr
+
+
+def test_run_help_gives_the_pinning_threshold_the_launcher_uses():
+    from launch.placement import MEASURE_FROM_STEPS
+
+    out = _run([*BECCA, "run", "--help"]).stdout
+    words = " ".join(out.replace("│", " ").split())
+    assert f"a run of fewer than {MEASURE_FROM_STEPS:,} steps is left to the OS" in words, words
