@@ -21,8 +21,9 @@ with reaction's step at 0.03; reaction off in brackets, `reaction=False`): Acrob
 CartPole (-0.0044, the issue-14 table -0.003), Taxi (+0.0146, table +0.017), visual_search
 (+0.977, table +0.984), and, with the step at 0.02, on two seeds each of Pendulum (seeds 0-1:
 -0.131 and -0.203, against -0.204 and -0.276 without) and MountainCarContinuous (seeds 0 and 4:
-+0.0001 and +0.0001, against -0.0001 and +0.0018). A first gate on the exploration's dissatisfaction instead
-of novelty opened contests on MountainCar and lost (seed 0: -0.0078 against -0.0046).
++0.0001 and +0.0001, against -0.0001 and +0.0018). A first gate on the exploration's
+dissatisfaction instead of novelty opened contests on MountainCar and lost (seed 0: -0.0078
+against -0.0046).
 """
 
 from __future__ import annotations

@@ -76,8 +76,9 @@ class Model:
         self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         """Per pair asked for by `predict` since its last new entry, its effects and entries."""
         self._branches = np.zeros(INITIAL_SITUATIONS, dtype=bool)
-        self._sole = np.full((INITIAL_SITUATIONS, n_causes), NOT_ONE)
         """Per situation, whether some cause there has had several effects (`branches`)."""
+        self._sole = np.full((INITIAL_SITUATIONS, n_causes), NOT_ONE)
+        """Per pair, its one effect, or NOT_ONE (`sole_effect`)."""
 
     @property
     def n_situations(self) -> int:
@@ -169,8 +170,8 @@ class Model:
     def sole_effect(self, context: int, cause: int) -> int:
         """The effect of a pair that has had exactly one (its probability is 1), else `NOT_ONE`.
 
-        Most pairs of a deterministic world have one, and reading it costs a twentieth of
-        `predict`.
+        Most pairs of a deterministic world have one, and it spares deliberation's goals the
+        prediction and its product.
         """
         return int(self._sole[context, cause])
 
