@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import NOT_ONE, Model
+from .model import Model
 
 __all__ = ["Deliberation"]
 
@@ -82,12 +82,10 @@ class Deliberation:
     def set_goals(self, model: Model, context: int, cause: int, prototypes: np.ndarray) -> None:
         """Goals: the sensed features `cause` in `context` is expected to lead to."""
         goals = self.goals[: self.n_sensed]
-        sole = model.sole_effect(context, cause)
-        if sole != NOT_ONE:  # the expectation of one sure effect is its prototype
-            goals[:] = prototypes[sole]
-            return
         effects, probability = model.predict(context, cause)
-        if effects.size:
+        if effects.size == 1:  # one sure effect (most pairs of a deterministic world): itself
+            goals[:] = prototypes[effects[0]]
+        elif effects.size:
             np.matmul(probability, prototypes[effects], out=goals)
         else:
             goals[:] = 0.0

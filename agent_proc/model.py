@@ -17,9 +17,9 @@ building one from its list costs more than the rest of a prediction). The table 
 rarely used ones.
 
 What the planner divides by and compares with every sweep (each pair's max(count, 1) and mean
-reward, each situation's visits) is kept as `record` goes, and derived afresh only when the
-table is renumbered or restored: one step changes one pair, and deriving them for every pair
-at every sweep cost 6 % of the agent's step on grid1d, 35,000 of its 543,000 instructions
+reward, each situation's departures) is kept as `record` goes, and derived afresh only when
+the table is renumbered or restored: one step changes one pair, and deriving them for every
+pair at every sweep cost 6 % of the agent's step on grid1d, 35,000 of its 543,000 instructions
 (`Planner._sync` keeps its own per-pair terms the same way, from `touched`).
 """
 
@@ -36,8 +36,6 @@ INITIAL_CAPACITY = 256
 """Entries allocated at first; the table doubles from here up to `max_entries`."""
 INITIAL_SITUATIONS = 64
 """Situation rows allocated at first (they grow with the situation table)."""
-NOT_ONE = -1
-"""`sole_effect` of a pair never tried, or tried with several effects."""
 
 
 class Model:
@@ -63,8 +61,9 @@ class Model:
         """max(count, 1): what a pair's sums are divided by."""
         self.mean_reward = np.zeros((INITIAL_SITUATIONS, n_causes))
         """reward_sum / tries: each pair's immediate reward value."""
-        self.visits = np.zeros(INITIAL_SITUATIONS)
-        """How often each situation was left (the sum of its counts)."""
+        self.departures = np.zeros(INITIAL_SITUATIONS)
+        """How often each situation was left by a counted cause (the sum of its counts; not
+        `Situations.visits`, which counts every step spent there)."""
         self.touched: list[int] = []
         """Situations added or recorded since the planner last read this list (it clears it)."""
         self.generation = 0
@@ -77,8 +76,6 @@ class Model:
         """Per pair asked for by `predict` since its last new entry, its effects and entries."""
         self._branches = np.zeros(INITIAL_SITUATIONS, dtype=bool)
         """Per situation, whether some cause there has had several effects (`branches`)."""
-        self._sole = np.full((INITIAL_SITUATIONS, n_causes), NOT_ONE)
-        """Per pair, its one effect, or NOT_ONE (`sole_effect`)."""
 
     @property
     def n_situations(self) -> int:
@@ -93,9 +90,8 @@ class Model:
             self.reward_sum = grow(self.reward_sum, s + 1)
             self.tries = grow(self.tries, s + 1)
             self.mean_reward = grow(self.mean_reward, s + 1)
-            self.visits = grow(self.visits, s + 1)
+            self.departures = grow(self.departures, s + 1)
             self._branches = grow(self._branches, s + 1)
-            self._sole = grow(self._sole - NOT_ONE, s + 1) + NOT_ONE  # new rows: NOT_ONE
         self.tries[s] = 1.0
         self.touched.append(s)
         self._of_situation.append([])
@@ -127,16 +123,13 @@ class Model:
             self._pairs.pop(pair, None)
             if self.count[context, cause] > 0.0:  # tried before, with another effect
                 self._branches[context] = True
-                self._sole[context, cause] = NOT_ONE
-            else:
-                self._sole[context, cause] = effect
         self.weight[entry] += 1.0
         count = self.count[context, cause] + 1.0
         reward_sum = self.reward_sum[context, cause] + reward
         self.count[context, cause] = self.tries[context, cause] = count
         self.reward_sum[context, cause] = reward_sum
         self.mean_reward[context, cause] = reward_sum / count
-        self.visits[context] += 1.0
+        self.departures[context] += 1.0
         self.touched.append(context)
         return entry
 
@@ -166,14 +159,6 @@ class Model:
         if context is not None:
             return self._branches[context]
         return self._branches[: self.n_situations]
-
-    def sole_effect(self, context: int, cause: int) -> int:
-        """The effect of a pair that has had exactly one (its probability is 1), else `NOT_ONE`.
-
-        Most pairs of a deterministic world have one, and it spares deliberation's goals the
-        prediction and its product.
-        """
-        return int(self._sole[context, cause])
 
     def predict(self, context: int, cause: int) -> tuple[np.ndarray, np.ndarray]:
         """What `cause` in `context` leads to: (effects, probabilities summing to 1).
@@ -244,10 +229,10 @@ class Model:
         self._rebuild()
 
     def _derive(self) -> None:
-        """`tries`, `mean_reward` and `visits` from the counts and sums (kept as `record` goes)."""
+        """`tries`, `mean_reward` and `departures` from the counts and sums (kept as `record` goes)."""
         np.maximum(self.count, 1.0, out=self.tries)
         np.divide(self.reward_sum, self.tries, out=self.mean_reward)
-        np.add.reduce(self.count, axis=1, out=self.visits)
+        np.add.reduce(self.count, axis=1, out=self.departures)
         self.generation += 1
 
     def _rebuild(self) -> None:
@@ -266,10 +251,6 @@ class Model:
         entries = np.bincount(self.source[:k] // self.n_causes, minlength=ns)[:ns]
         self._branches[:] = False
         self._branches[:ns] = entries > np.count_nonzero(self.count[:ns], axis=1)
-        pairs = self.source[:k]
-        single = (np.bincount(pairs, minlength=self._sole.size) == 1)[pairs]
-        self._sole.fill(NOT_ONE)
-        self._sole.reshape(-1)[pairs[single]] = self.effect[:k][single]
         self._derive()
 
     def state(self) -> dict[str, object]:
@@ -301,9 +282,8 @@ class Model:
             setattr(self, name, full)
         self.tries = np.ones((rows, self.n_causes))
         self.mean_reward = np.zeros((rows, self.n_causes))
-        self.visits = np.zeros(rows)
+        self.departures = np.zeros(rows)
         self._branches = np.zeros(rows, dtype=bool)
-        self._sole = np.full((rows, self.n_causes), NOT_ONE)
         self.size = n
         self._of_situation = [[] for _ in range(s)]
         self._rebuild()

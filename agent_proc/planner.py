@@ -161,8 +161,8 @@ class Planner:
     ) -> np.ndarray:
         """Which pairs of `count` (a row of causes per situation) optimism still values.
 
-        `visits` and `branched` are each situation's visits and `Model.branches` (arrays for
-        rows of `count`, scalars for one row).
+        `visits` and `branched` are each situation's `Model.departures` and `Model.branches`
+        (arrays for rows of `count`, scalars for one row).
 
         A cause is known once tried `known_count` times, and, where retries are on, in a
         situation visited N times where some cause has had several effects (`branches`), not
@@ -171,7 +171,9 @@ class Planner:
         """
         if not self.retries:
             return count < self.known_count
-        if count.ndim == 1:  # one situation (`_sync`, every step): plain floats cost less
+        # one situation (`_sync`, every step) in plain floats: the array form on a one-row
+        # slice cost 30,000 more instructions a grid1d step (555,533 against 525,161)
+        if count.ndim == 1:
             need = math.sqrt(float(visits)) * self.retry_scale if branched else 0.0
             return np.less(count, max(need, float(self.known_count)))
         need = np.maximum(np.sqrt(visits) * self.retry_scale * branched, self.known_count)
@@ -188,11 +190,15 @@ class Planner:
         n = model.n_situations
         if key != self._synced:
             self._unknown = grow(self._unknown, n)
-            self._unknown[:n] = self.unknown(model.count[:n], model.visits[:n], model.branches())
+            self._unknown[:n] = self.unknown(
+                model.count[:n], model.departures[:n], model.branches()
+            )
             self._synced = key
         else:
             for s in model.touched:
-                self._unknown[s] = self.unknown(model.count[s], model.visits[s], model.branches(s))
+                self._unknown[s] = self.unknown(
+                    model.count[s], model.departures[s], model.branches(s)
+                )
         model.touched.clear()
 
     def _q(

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from agent_proc.model import NOT_ONE, Model
+from agent_proc.model import Model
 from agent_proc.params import AgentParams
 
 CAUSES = 3  # two actions and no action
@@ -113,19 +113,19 @@ def test_a_situation_branches_once_some_cause_there_has_had_two_effects():
     assert model.branches().tolist() == from_scratch()[:11]
 
 
-def test_a_pair_with_one_effect_names_it_and_one_with_several_does_not():
+def test_a_pairs_prediction_follows_a_second_effect_and_a_cleaning_that_forgets_it():
     model = _model(situations=70, max_entries=16, clean_fraction=0.5)  # rows grow past 64
-    assert model.sole_effect(69, 0) == NOT_ONE  # never tried
+    assert model.predict(69, 0)[0].size == 0  # never tried
     for _ in range(3):
         model.record(69, 0, 0.0, 2)
-    assert model.sole_effect(69, 0) == 2
+    assert model.predict(69, 0)[0].tolist() == [2]
     model.record(69, 0, 0.0, 3)
-    assert model.sole_effect(69, 0) == NOT_ONE
+    assert model.predict(69, 0)[0].size == 2
     effects, probability = model.predict(69, 0)
     assert effects.tolist() == [2, 3] and probability.tolist() == [0.75, 0.25]
     for s in range(14):  # fill the table: cleaning keeps the 8 heaviest entries
         for _ in range(2):
             model.record(s, 1, 0.0, s + 1)
     model.record(20, 1, 0.0, 5)
-    assert model.size <= 16 and model.sole_effect(69, 0) == 2  # its rare effect was forgotten
+    assert model.size <= 16 and model.predict(69, 0)[0].tolist() == [2]  # its rare one forgotten
     assert model.predict(69, 0)[1].tolist() == [1.0]

@@ -167,7 +167,7 @@ def test_the_agent_takes_the_first_step_right_once_it_has_seen_the_chain():
 
 
 def test_the_kept_pair_terms_equal_a_fresh_derivation_through_forgetting_and_restoring():
-    """`Model.tries`, `mean_reward` and `visits` and the planner's `unknown` are kept as records
+    """`Model.tries`, `mean_reward` and `departures` and the planner's `unknown` are kept as records
     come; they must equal what the counts give afresh, also after the table forgot entries and
     situations and after a checkpoint."""
     agent = Agent(4, 3, seed=3, max_entries=60, max_situations=16)
@@ -183,7 +183,7 @@ def test_the_kept_pair_terms_equal_a_fresh_derivation_through_forgetting_and_res
         np.testing.assert_array_equal(
             model.mean_reward[:n], model.reward_sum[:n] / np.maximum(count, 1.0)
         )
-        np.testing.assert_array_equal(model.visits[:n], count.sum(axis=1))
+        np.testing.assert_array_equal(model.departures[:n], count.sum(axis=1))
         fresh = planner.unknown(count, count.sum(axis=1), model.branches())
         np.testing.assert_array_equal(planner._unknown[:n], fresh)
         assert model.touched == []
