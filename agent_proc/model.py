@@ -229,7 +229,7 @@ class Model:
         self._rebuild()
 
     def _derive(self) -> None:
-        """`tries`, `mean_reward` and `departures` from the counts and sums (kept as `record` goes)."""
+        """`tries`, `mean_reward` and `departures` from the counts (kept as `record` goes)."""
         np.maximum(self.count, 1.0, out=self.tries)
         np.divide(self.reward_sum, self.tries, out=self.mean_reward)
         np.add.reduce(self.count, axis=1, out=self.departures)
