@@ -71,11 +71,15 @@ def peer(
     where = f"tcp/127.0.0.1:{port}"
     zs = ZenohSettings(listen=(where,)) if listen else ZenohSettings(connect=(where,))
     conf = build_config(ZenohSettings(**{**zs.__dict__, "multicast": False}))
+    def on_sample(s: zenoh.Sample) -> None:
+        got.append(decode(s.payload.to_bytes(), Action, IFACE))
+
     with zenoh.open(conf) as session:
         for key in (KEYS.action, KEYS.last(KEYS.action)):  # like a reader: both
-            session.declare_subscriber(
-                key, lambda s: got.append(decode(s.payload.to_bytes(), Action, IFACE))
-            )
+            # On Zenoh's own thread, as the recorder's are: a callback left to its default
+            # (`indirect`) gets a thread of its own per subscriber, and the two keys' samples
+            # could then be appended out of the order they came in.
+            session.declare_subscriber(key, zenoh.handlers.Callback(on_sample, indirect=False))
         token = session.liveliness().declare_token(KEYS.alive(name))
         yield session, got
         token.undeclare()
