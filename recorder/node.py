@@ -212,6 +212,7 @@ class Recorder:
             on_sample((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
 
         def on_alive(sample: zenoh.Sample) -> None:
+            keep_thread_state()
             alive = sample.kind == zenoh.SampleKind.PUT
             on_sample((str(sample.key_expr), alive, time.time_ns()))
 
@@ -224,8 +225,11 @@ class Recorder:
         self._subs.append(session.declare_subscriber(f"{self.keys.prefix}/**", cb))
         last = zenoh.handlers.Callback(on_last, indirect=False)
         self._subs.append(session.declare_subscriber(self.keys.all_last, last))
+        # Every callback on Zenoh's thread, so liveliness changes join the queue in the order
+        # they came in among the samples (a default callback has a Python thread of its own).
+        alive = zenoh.handlers.Callback(on_alive, indirect=False)
         self._subs.append(
-            session.liveliness().declare_subscriber(self.keys.all_alive, on_alive, history=True)
+            session.liveliness().declare_subscriber(self.keys.all_alive, alive, history=True)
         )
         fetch_latched(
             session, self.keys.scene, lambda key, data: on_sample((key, data, time.time_ns()))

@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             q.put((str(sample.key_expr), sample.payload.to_bytes(), time.time_ns()))
 
         def on_alive(sample: zenoh.Sample) -> None:
+            keep_thread_state()
             q.put((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT, time.time_ns()))
 
         def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
@@ -124,14 +125,14 @@ def main(argv: list[str] | None = None) -> int:
             key = node.keys.of_last(str(sample.key_expr))
             q.put((key, sample.payload.to_bytes(), time.time_ns()))
 
+        # All on Zenoh's thread: liveliness changes stay in order among the samples.
         cb = zenoh.handlers.Callback(on_put, indirect=False)
         last = zenoh.handlers.Callback(on_last, indirect=False)
+        alive = zenoh.handlers.Callback(on_alive, indirect=False)
         subs = [
             node.session.declare_subscriber(f"{node.keys.prefix}/**", cb),
             node.session.declare_subscriber(node.keys.all_last, last),
-            node.session.liveliness().declare_subscriber(
-                node.keys.all_alive, on_alive, history=True
-            ),
+            node.session.liveliness().declare_subscriber(node.keys.all_alive, alive, history=True),
         ]
         fetch_latched(
             node.session, node.keys.scene, lambda key, data: q.put((key, data, time.time_ns()))
