@@ -165,7 +165,8 @@ def access_control(spec: RunSpec) -> dict:
     With [tls], so are all of a user's messages in the run that come with another certificate of
     the run than its machine's: a password that leaks to another machine is of no use there.
     """
-    prefix = RunKeys(spec.run).prefix
+    keys = RunKeys(spec.run)
+    prefix = keys.prefix
     allowed = _allowed(spec)
     chunks = sorted({c for cs in allowed.values() for c in cs})
     tokens = {p.name: f"{prefix}/@alive/{p.name}" for p in spec.processes}
@@ -173,7 +174,7 @@ def access_control(spec: RunSpec) -> dict:
     homes = _homes(spec)
     rules, subjects, policies = [], [], []
     for user in users(spec):
-        denied = [f"{prefix}/{c}/**" for c in chunks if c not in allowed.get(user, set())]
+        denied = [k for c in chunks if c not in allowed.get(user, set()) for k in keys.sent_by(c)]
         denied += [key for owner, key in sorted(tokens.items()) if owner != user]
         rules.append(
             {
@@ -199,7 +200,7 @@ def access_control(spec: RunSpec) -> dict:
                 "messages": GUARDED,
                 "flows": ["ingress"],
                 "permission": "deny",
-                "key_exprs": [f"{prefix}/**"],
+                "key_exprs": keys.everything,
             }
         )
         subjects.append(

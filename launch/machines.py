@@ -165,7 +165,7 @@ def access_control(spec: RunSpec) -> dict:
     allowed = publishers(spec)
     rules, subjects, policies = [], [], []
     for m in spec.machines:
-        denied = sorted(f"{keys.prefix}/{chunk}/**" for chunk, ms in allowed.items() if m not in ms)
+        denied = sorted(k for c, ms in allowed.items() if m not in ms for k in keys.sent_by(c))
         if not denied:
             continue
         rules.append(

@@ -215,7 +215,9 @@ class Supervisor:
                     all_machines_key(self.keys), self._on_machine, history=True
                 )
             self.watch.follow(session)
-            reward_sub = session.declare_subscriber(self.keys.reward, self._on_reward)
+            reward_sub = session.declare_subscriber(
+                self.keys.wire(self.keys.reward), self._on_reward
+            )
             session.declare_subscriber(self.keys.control, self._on_control)
             control = session.declare_publisher(
                 self.keys.control, congestion_control=zenoh.CongestionControl.BLOCK

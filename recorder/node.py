@@ -1,6 +1,7 @@
 """Recorder process: everything under `becca/<run>/` to MCAP, losslessly and crash-safely.
 
-It subscribes to `becca/<run>/**` and to the run's liveliness tokens. Zenoh's receiving thread
+It subscribes to `becca/<run>/**`, to the loop's batches of lockstep messages
+(`runtime.batch`) and to the run's liveliness tokens. Zenoh's receiving thread
 only stamps each sample with its receive time and appends the raw bytes to a queue; a writer
 thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up per period, not per
 message), so a slow disk never makes the recorder miss a sample (reliable publishers block
@@ -10,7 +11,9 @@ neither a send queue nor this queue grows without bound when the recorder falls 
 the recorder finishes its file promptly at the end.
 
 What is written: one channel per key (and message type), `message_encoding` msgpack, a JSON
-Schema per message type, `log_time` = receive time, `publish_time` = the sender's `stamp_ns`,
+Schema per message type, `log_time` = receive time (a batched message's is its send stamp: the
+file then holds the loop's messages in time order only to within a batch), `publish_time` = the
+sender's `stamp_ns`,
 `sequence` = the sender's `seq`. The recorder decodes only the envelope, never the body: a
 sample that is not a message of a known schema is still recorded, on its key's undecodable
 channel (no schema, encoding application/octet-stream), and counted. A message whose
@@ -52,6 +55,7 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.batch import unpack
 from runtime.gate import ProgressReport
 from runtime.latched import fetch_latched
 from runtime.node import Node, NodeConfig, configure_logging
@@ -149,6 +153,8 @@ class Recorder:
         self.node = node
         self.cfg = cfg
         self.keys = node.keys
+        self._obs_key, self._control_key = node.keys.obs, node.keys.control
+        """Built once: a key's property checks its names each time (a tenth of the writer's time)."""
         self.queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self.tracker = SequenceTracker()
         self.undecodable: dict[str, int] = {}
@@ -205,7 +211,7 @@ class Recorder:
         in case it went out before this recorder listened.
         """
         session = self.node.session
-        on_sample = self.queue.put
+        on_sample, prefix = self.queue.put, self.keys.prefix
 
         def on_put(sample: zenoh.Sample) -> None:
             keep_thread_state()
@@ -216,6 +222,16 @@ class Recorder:
             alive = sample.kind == zenoh.SampleKind.PUT
             on_sample((str(sample.key_expr), alive, time.time_ns()))
 
+        def on_batch(sample: zenoh.Sample) -> None:  # a process's lockstep messages
+            keep_thread_state()
+            blob = sample.payload.to_bytes()
+            items = unpack(blob, prefix)
+            if items is None:  # recorded raw on the batch's key, and counted
+                on_sample((str(sample.key_expr), blob, time.time_ns()))
+                return
+            for key, data in items:  # log time 0: the message's own send stamp (`_handle`)
+                on_sample((key, data, 0))
+
         def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
             keep_thread_state()
             key = self.keys.of_last(str(sample.key_expr))
@@ -225,6 +241,8 @@ class Recorder:
         self._subs.append(session.declare_subscriber(f"{self.keys.prefix}/**", cb))
         last = zenoh.handlers.Callback(on_last, indirect=False)
         self._subs.append(session.declare_subscriber(self.keys.all_last, last))
+        batch = zenoh.handlers.Callback(on_batch, indirect=False)
+        self._subs.append(session.declare_subscriber(self.keys.all_batch, batch))
         # Every callback on Zenoh's thread, so liveliness changes join the queue in the order
         # they came in among the samples (a default callback has a Python thread of its own).
         alive = zenoh.handlers.Callback(on_alive, indirect=False)
@@ -282,6 +300,8 @@ class Recorder:
         self.received += 1
         self.received_bytes += len(data)
         env = peek(data)
+        if not log_time:  # from a batch: logged at its send stamp, not at the batch's arrival
+            log_time = env.stamp_ns if env is not None else time.time_ns()
         if env is None:
             n = self.undecodable[key] = self.undecodable.get(key, 0) + 1
             if n <= 5:
@@ -301,9 +321,9 @@ class Recorder:
         if verdict == "repeat" and not self.cfg.keep_repeats:
             return
         self.writer.write(key, data, log_time, env, carry=env.schema == WorldScene.SCHEMA)
-        if key == self.keys.obs:
+        if key == self._obs_key:
             self.progress.took(env.step)
-        if key == self.keys.control:
+        if key == self._control_key:
             self._on_control(env)
         self.node.last_step = max(self.node.last_step, env.step)
 

@@ -83,7 +83,10 @@ def _rewrite_run(data: bytes, run: str) -> bytes:
 
 
 def selected(path: Path, opts: ReplayOptions) -> Iterator[LogMessage]:
-    """The log's messages that `opts` selects (keys, time window), in file order."""
+    """The log's messages that `opts` selects (keys, time window), in file order.
+
+    The window is measured from the file's first message.
+    """
     pattern = zenoh.KeyExpr(opts.keys)
     matches: dict[str, bool] = {}
     reader = LogReader(path)
@@ -93,11 +96,13 @@ def selected(path: Path, opts: ReplayOptions) -> Iterator[LogMessage]:
             continue
         if t0 is None:
             t0 = m.log_time
+        # Not in time order: the loop's messages are logged at their send stamps, and written
+        # as their batches arrive (`runtime.batch`), so a window is chosen message by message.
         rel = (m.log_time - t0) / 1e9
-        if rel < opts.start_s:
+        if opts.start_s and rel < opts.start_s:
             continue
         if opts.duration_s and rel > opts.start_s + opts.duration_s:
-            break
+            continue
         ok = matches.get(m.topic)
         if ok is None:
             ok = matches[m.topic] = pattern.intersects(zenoh.KeyExpr(m.topic))

@@ -26,6 +26,7 @@ from typing import Any
 import tyro
 import zenoh
 
+from runtime.batch import unpack
 from runtime.gate import ProgressReport
 from runtime.latched import fetch_latched
 from runtime.node import Node, NodeConfig, configure_logging
@@ -89,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
             rec.spawn()
         sink = RerunSink(rec, live=True)
         q: queue.SimpleQueue[Any] = queue.SimpleQueue()
-        control, obs = node.keys.control, node.keys.obs
+        control, obs, prefix = node.keys.control, node.keys.obs, node.keys.prefix
         stop_at: list[float] = []
         progress = ProgressReport(node.session, node.keys, node.name)
 
@@ -120,6 +121,13 @@ def main(argv: list[str] | None = None) -> int:
             keep_thread_state()
             q.put((str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT, time.time_ns()))
 
+        def on_batch(sample: zenoh.Sample) -> None:  # a process's lockstep messages
+            keep_thread_state()
+            blob, now = sample.payload.to_bytes(), time.time_ns()
+            items = unpack(blob, prefix)
+            for key, data in items if items is not None else [(str(sample.key_expr), blob)]:
+                q.put((key, data, now))
+
         def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
             keep_thread_state()
             key = node.keys.of_last(str(sample.key_expr))
@@ -132,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
         subs = [
             node.session.declare_subscriber(f"{node.keys.prefix}/**", cb),
             node.session.declare_subscriber(node.keys.all_last, last),
+            node.session.declare_subscriber(
+                node.keys.all_batch, zenoh.handlers.Callback(on_batch, indirect=False)
+            ),
             node.session.liveliness().declare_subscriber(node.keys.all_alive, alive, history=True),
         ]
         fetch_latched(

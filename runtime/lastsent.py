@@ -1,5 +1,9 @@
 """A process's last message on each stream, kept in its state folder for the one that replaces it.
 
+This holds for every stream but the lockstep ones, whose messages reach the readers in batches:
+those a batch journal keeps until the batch is out (`runtime.batch`, which writes its journal
+in this module's records).
+
 A put goes out on each subscriber's link separately, so a process killed just after one can
 leave it with some subscribers and not others: preprocessing has the agent's action and the
 run goes on, while the recorder never gets it. A process with a state folder (its launcher
@@ -23,10 +27,30 @@ import struct
 import zlib
 from pathlib import Path
 
-__all__ = ["LastSent"]
+__all__ = ["LastSent", "pack_record", "read_records"]
 
 _HEAD = struct.Struct("<HII")
 """Key length, data length, CRC-32 of key + data."""
+
+
+def pack_record(key: str, data: bytes) -> bytes:
+    """One record: the header, the key, the data."""
+    raw = key.encode()
+    return _HEAD.pack(len(raw), len(data), zlib.crc32(data, zlib.crc32(raw))) + raw + data
+
+
+def read_records(blob: bytes) -> list[tuple[str, bytes]]:
+    """The (key, data) of the records at the start of `blob`, up to the first torn one."""
+    out, at = [], 0
+    while len(blob) - at >= _HEAD.size:
+        n_key, n_data, crc = _HEAD.unpack_from(blob, at)
+        at += _HEAD.size
+        raw, data = blob[at : at + n_key], blob[at + n_key : at + n_key + n_data]
+        if len(raw) != n_key or len(data) != n_data or zlib.crc32(data, zlib.crc32(raw)) != crc:
+            break
+        out.append((raw.decode(), data))
+        at += n_key + n_data
+    return out
 
 
 class LastSent:
@@ -43,27 +67,14 @@ class LastSent:
         if fd is None:
             name = key.rsplit("/", 1)[-1]
             fd = self._fds[key] = os.open(self.folder / name, os.O_RDWR | os.O_CREAT, 0o600)
-        raw = key.encode()
-        os.pwrite(
-            fd, _HEAD.pack(len(raw), len(data), zlib.crc32(data, zlib.crc32(raw))) + raw + data, 0
-        )
+        os.pwrite(fd, pack_record(key, data), 0)
 
     def load(self) -> dict[str, bytes]:
         """Key → the last message a previous process kept for it (torn records left out)."""
         out = {}
         for path in sorted(self.folder.iterdir()):
-            blob = path.read_bytes()
-            if len(blob) < _HEAD.size:
-                continue
-            n_key, n_data, crc = _HEAD.unpack_from(blob)
-            raw = blob[_HEAD.size : _HEAD.size + n_key]
-            data = blob[_HEAD.size + n_key : _HEAD.size + n_key + n_data]
-            if (
-                len(raw) == n_key
-                and len(data) == n_data
-                and zlib.crc32(data, zlib.crc32(raw)) == crc
-            ):
-                out[raw.decode()] = data
+            if path.is_file():
+                out.update(read_records(path.read_bytes())[:1])
         return out
 
     def close(self) -> None:

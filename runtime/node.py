@@ -9,9 +9,12 @@ SIGINT/SIGTERM.
 
 Every message but the stats goes through the node's send gate (`runtime.gate`): it goes out at
 once when every process the run expects is on the bus and the readers keep up, else the main
-thread (`run_forever`) sends it when they do, so no handler ever waits on a put. A process with
-a state folder keeps its last message of each stream there (`runtime.lastsent`), and the one
-that replaces it hands them to the readers before it sends anything of its own.
+thread (`run_forever`) sends it when they do, so no handler ever waits on a put. A lockstep
+message goes on its wire key to the loop's processes and in the process's next batch to the
+readers (`runtime.batch`). A process with a state folder keeps there what the readers may not
+have yet (its batches in progress, and its last message of each other stream:
+`runtime.lastsent`), and the one that replaces it hands that to the readers before it sends
+anything of its own.
 
 On the fast loop's single Zenoh thread (`launch.placement`) a handler's puts go on the wire
 once it returns, so work that need not delay them (the agent's learning after its action) is
@@ -43,6 +46,7 @@ from schemas.layout import Layout, layout_for
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
 from .affinity import pin_to
+from .batch import BATCH_EVERY_S, ReaderBatch
 from .gate import SendGate, window_steps
 from .lastsent import LastSent
 from .threadstate import keep_thread_state
@@ -128,9 +132,12 @@ class Publisher:
         cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
         self.key = key
         self._node = node
-        self._pub = node.session.declare_publisher(key, congestion_control=cc)
+        wire = node.keys.wire(key)
+        self._pub = node.session.declare_publisher(wire, congestion_control=cc)
         self._gate = node.gate if gated else None
-        self._keep = node.last_sent if gated else None
+        self._batch = node.batch if gated and wire != key else None
+        """A lockstep stream's messages reach the readers in the process's batches."""
+        self._keep = node.last_sent if gated and self._batch is None else None
         self._step = 0
         """The step of the last message sent (a re-send is of that step)."""
         self.seq = 0
@@ -166,7 +173,9 @@ class Publisher:
             data = encode(msg)
         self.seq, self._step = seq + 1, step
         t1 = time.perf_counter_ns()
-        if self._keep is not None:
+        if self._batch is not None:  # before the put: a reader must not miss what the loop got
+            self._batch.add(self.key, data)
+        elif self._keep is not None:
             self._keep.keep(self.key, data)
         if self._gate is None:
             self._pub.put(data)
@@ -181,7 +190,10 @@ class Publisher:
         return bool(self._pub.matching_status.matching)
 
     def put_raw(self, data: bytes) -> None:
-        """Publishes already-encoded bytes: the last message sent, sent again."""
+        """Publishes already-encoded bytes: the last message sent, sent again.
+
+        The readers had it already: a lockstep one is not batched again.
+        """
         if self._gate is None:
             self._pub.put(data)
         else:
@@ -216,6 +228,8 @@ class Node:
         self.gate: SendGate = None  # type: ignore[assignment]
         self.last_sent: LastSent | None = None
         """Each stream's last message, in the state folder (a process with one)."""
+        self.batch: ReaderBatch = None  # type: ignore[assignment]
+        """The process's lockstep messages on their way to the readers (`runtime.batch`)."""
         self._stats_out: Publisher | None = None
         self._after: collections.deque[Callable[[], None]] = collections.deque()
         """Work handed over by handlers (`after`), run in order under the lock."""
@@ -234,6 +248,8 @@ class Node:
         self.gate = SendGate(self.session, self.keys, self.name, self.cfg.expect, self.log)
         if self.cfg.readers and self.iface is not None:
             self.gate.lead(window_steps(self.iface))
+        journal = self.cfg.state_dir / "batch" if self.cfg.state_dir is not None else None
+        self.batch = ReaderBatch(self.session, self.keys.batch(self.name), self.gate, journal)
         if self.cfg.state_dir is not None:
             self._resend_predecessors()
         self._stats_out = self.publisher(self.keys.stats(self.name), gated=False)
@@ -275,11 +291,12 @@ class Node:
         return Publisher(self, key, reliable=reliable, gated=gated)
 
     def _resend_predecessors(self) -> None:
-        """Holds the last messages the process this one replaces kept, for the readers.
+        """Holds what the process this one replaces kept for the readers.
 
-        They go to `@last/...`, where only the readers (a recorder, a viewer) listen: the loop
-        recovers a lost message by its own re-sends, and an agent's successor must not have its
-        predecessor's action applied for it.
+        That is its last message of each stream, and the lockstep messages of the batches it
+        never sent (`runtime.batch`). They go to `@last/...` and to this process's batch, where only the readers (a recorder,
+        a viewer) listen: the loop recovers a lost message by its own re-sends, and an agent's
+        successor must not have its predecessor's action applied for it.
         """
         assert self.cfg.state_dir is not None
         self.last_sent = LastSent(self.cfg.state_dir / "last")
@@ -292,6 +309,9 @@ class Node:
             self.gate.hold(lambda d, k=last: self.session.put(k, d, congestion_control=block), data)
         if kept:
             self.log.info("handing the readers the last message of %s", ", ".join(sorted(kept)))
+        unsent = self.batch.hand_over()
+        if unsent:
+            self.log.info("handing the readers %d messages never sent in a batch", unsent)
 
     def subscribe(
         self, key: str, cls: type[M], handler: Callable[..., None], *, with_bytes: bool = False
@@ -345,7 +365,7 @@ class Node:
 
         # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step time.
         callback = zenoh.handlers.Callback(on_sample, indirect=False)
-        self._subs.append(self.session.declare_subscriber(key, callback))
+        self._subs.append(self.session.declare_subscriber(self.keys.wire(key), callback))
 
     def follow_control(self, on_control: Callable[[Control], None] | None = None) -> None:
         """Subscribes to the run's control stream: `stop` stops the node, the rest go to `on_control`."""
@@ -478,11 +498,13 @@ class Node:
         """
         next_tick = time.monotonic() + period_s
         while not self.stopping.is_set():
-            self.gate.wake.wait(max(0.0, next_tick - time.monotonic()))
+            self.gate.wake.wait(max(0.0, min(next_tick - time.monotonic(), BATCH_EVERY_S)))
             self.gate.wake.clear()
             if self._after:
                 with self.lock:
                     self.settle()
+            if self.batch.due():  # the loop paused: what it sent last goes to the readers
+                self.batch.flush()
             if self.gate.held:
                 self.gate.flush()
             now = time.monotonic()
@@ -500,6 +522,8 @@ class Node:
                 self.publish_stats()
         with self.lock:  # what the last handler handed over, before the process saves or exits
             self.settle()
+        self.batch.flush()
+        self.gate.flush()
         return 1 if self.failure else 0
 
     def close(self) -> None:
@@ -507,6 +531,9 @@ class Node:
         if self.session is None or self.session.is_closed():
             return
         self.stopping.set()
+        if self.batch is not None:
+            self.batch.flush()
+            self.gate.flush()  # what may go still goes (nothing, if the gate is shut)
         held = self.gate.drop_held()
         if held:
             self.log.warning("stopping with %d messages never sent (the gate stayed shut)", held)
@@ -519,6 +546,8 @@ class Node:
         for sub in self._subs:
             sub.undeclare()
         self.gate.close()
+        if self.batch is not None:
+            self.batch.close()
         if self.last_sent is not None:
             self.last_sent.close()
         self.session.close()

@@ -16,7 +16,13 @@ LOCKSTEP = (
     "agent/action",
     "preprocess/command",
 )
-"""The `<process>/<stream>` of the five messages every lockstep step carries, in step order."""
+"""The `<process>/<stream>` of the five messages every lockstep step carries, in step order.
+
+They travel on their wire keys (`RunKeys.wire`), under the verbatim chunk `@step`, which a
+reader's `becca/<run>/**` does not match: the loop's processes take them one by one, and the
+readers (a recorder, a viewer) several at a time, in batches (`RunKeys.batch`, `runtime.batch`).
+"""
+_LOCKSTEP = frozenset(LOCKSTEP)
 _NAME = re.compile(r"^[A-Za-z0-9_\-.]+$")
 
 
@@ -136,6 +142,47 @@ class RunKeys:
     def interface(self) -> str:
         """Queryable: the run's interface (`becca.interface`), served by the preprocessing."""
         return self.stream("preprocess", "interface")
+
+    def wire(self, key: str) -> str:
+        """The key `key`'s messages travel on: `becca/<run>/@step/...` for a lockstep one.
+
+        Any other key is its own wire key. See `LOCKSTEP`.
+        """
+        rest = key.removeprefix(self.prefix + "/")
+        return f"{self.prefix}/@step/{rest}" if rest in _LOCKSTEP else key
+
+    def batch(self, process: str) -> str:
+        """A process's lockstep messages for the readers, several in one (`runtime.batch`)."""
+        return f"{self.prefix}/@batch/{validate_name('process', process)}"
+
+    @property
+    def all_batch(self) -> str:
+        """Selector of every process's batches (not under `**`: `@` chunks are verbatim)."""
+        return f"{self.prefix}/@batch/*"
+
+    def sent_by(self, process: str) -> list[str]:
+        """Key expressions of everything `process` puts, for access control.
+
+        Its keys, and its wire keys, batches and handed-over last messages: `@` chunks, which a
+        `**` never covers.
+        """
+        chunk = validate_name("process", process)
+        return [
+            f"{self.prefix}/{chunk}/**",
+            f"{self.prefix}/@step/{chunk}/**",
+            f"{self.prefix}/@batch/{chunk}",
+            f"{self.prefix}/@last/{chunk}/**",
+        ]
+
+    @property
+    def everything(self) -> list[str]:
+        """Key expressions of every put of the run (the `@` chunks named: `**` skips them)."""
+        return [
+            f"{self.prefix}/**",
+            f"{self.prefix}/@step/**",
+            self.all_batch,
+            self.all_last,
+        ]
 
     def process_of_alive(self, key: str) -> str:
         """The process name in a liveliness key."""

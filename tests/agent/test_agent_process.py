@@ -113,7 +113,7 @@ def test_agent_process_rejects_bad_sensors_and_keeps_running(bus):
         node.keys.stats("agent"), lambda s: stats.append(decode(s.payload.to_bytes()).values)
     )
     pub = node.session.declare_publisher(
-        node.keys.sensors, congestion_control=zenoh.CongestionControl.BLOCK
+        node.keys.wire(node.keys.sensors), congestion_control=zenoh.CongestionControl.BLOCK
     )
     pub.put(b"\xc1 not msgpack")
     bad = Sensors(run=node.keys.run, step=0, sender="tester", values=np.full(9, 2.0))

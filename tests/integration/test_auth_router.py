@@ -132,7 +132,7 @@ def test_machine_bs_file_joins_as_bs_users_only_and_publishes_no_actions(guarded
     for password in mine.values():  # a taken-over B tries every password it holds as the agent
         with pytest.raises(zenoh.ZError, match="Unable to connect"):
             zenoh.open(build_config(as_password(router, "agent", password)))
-    action = RunKeys(RUN).action
+    action = RunKeys(RUN).wire(RunKeys(RUN).action)  # where the loop takes actions
     before = rejected_by(copies["A"], "preprocess")
     b_users = [as_user(spec, client(router), user, "B") for user in machine_users(spec, "B")]
     with ThreadPoolExecutor(len(b_users)) as pool:  # B's own users join (flood opens a session)

@@ -135,7 +135,7 @@ def test_it_takes_the_runs_certificate_and_the_users_password_to_join(guarded):
 
 def test_only_the_agents_user_on_the_agents_machine_may_publish_actions(guarded):
     path, tmp, _ = guarded
-    action = RunKeys(RUN).action
+    action = RunKeys(RUN).wire(RunKeys(RUN).action)  # where the loop takes actions
     before = rejected_by(path, "preprocess")
     flood(_client(path, "reward"), action)  # machine A's certificate, not the agent's user
     flood(_with_cert(_client(path, "agent"), tmp / "certs" / "B.pem"), action)  # nor machine

@@ -97,7 +97,10 @@ def garbage(keys: RunKeys) -> dict[str, list[bytes]]:
             encode(Stats(**other, values={"final": True})),
         ],
     }
-    return {k: (common if k != keys.stats("intruder") else []) + v for k, v in bad.items()}
+    # on the keys the loop's processes take them on (a lockstep stream's wire key)
+    return {
+        keys.wire(k): (common if k != keys.stats("intruder") else []) + v for k, v in bad.items()
+    }
 
 
 def test_garbage_on_every_key_is_rejected_and_the_run_completes(becca, tmp_path):

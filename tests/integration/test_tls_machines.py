@@ -120,7 +120,8 @@ def test_only_a_certificate_of_the_runs_ca_joins(guarded):
 def test_the_access_control_lets_only_the_agents_machine_publish_actions(guarded):
     path, _, _ = guarded
     spec = load(Path(path))
-    action = RunKeys("tls-guarded").action  # preprocessing (on B) reads it; the agent runs on A
+    keys = RunKeys("tls-guarded")
+    action = keys.wire(keys.action)  # preprocessing (on B) reads it; the agent runs on A
     before = rejected_by(path, "preprocess")
     flood(machine_settings(spec, "B")[1], action)  # B's certificate: denied on arrival
     assert rejected_by(path, "preprocess") == before

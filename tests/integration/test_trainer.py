@@ -99,7 +99,8 @@ def test_a_click_on_the_page_is_the_reward_of_the_step_it_landed_on(trainer_run,
     browser = chromium()
     try:
         with zenoh.open(build_config(own)) as session:
-            session.declare_subscriber(RunKeys(run_id).reward, on_reward)
+            keys = RunKeys(run_id)
+            session.declare_subscriber(keys.wire(keys.reward), on_reward)  # as the agent does
             run = trainer_run(
                 ["run", "arm1d", "--agent", "random", "--steps", str(STEPS), "--run", run_id,
                  "--zenoh-config", str(zcfg), "--trainer", "web", "--trainer-port",

@@ -131,9 +131,14 @@ def _denied(policy: dict, user: str) -> list[str]:
 def test_only_the_agent_may_publish_actions_and_only_the_supervisor_control(tmp_path):
     spec = spec_of(tmp_path)
     policy = access_control(spec)
-    action = "becca/guarded/agent/**"
+    actions = [
+        "becca/guarded/agent/**",
+        "becca/guarded/@step/agent/**",
+        "becca/guarded/@batch/agent",
+    ]
     for user in users(spec):
-        assert (action in _denied(policy, user)) == (user != "agent"), user
+        for action in actions:  # its own keys, its wire keys, its batches
+            assert (action in _denied(policy, user)) == (user != "agent"), (user, action)
     assert "becca/guarded/supervisor/**" not in _denied(policy, "world")  # it announces `done`
     assert "becca/guarded/supervisor/**" not in _denied(policy, launcher_user("ws"))
     assert "becca/guarded/supervisor/**" in _denied(policy, launcher_user("robot"))

@@ -214,11 +214,24 @@ def test_access_control_from_the_launch_file(write):
     assert acl["enabled"] and acl["default_permission"] == "allow"
     rules = {r["id"]: r for r in acl["rules"]}
     # the robot runs world and preprocessing (the world also sends `done` on the control key)
+    # each process's keys, and its wire keys, batches and handed-over last messages
     assert rules["deny-robot"]["key_exprs"] == [
+        "becca/demo/@batch/agent",
+        "becca/demo/@batch/reward",
+        "becca/demo/@last/agent/**",
+        "becca/demo/@last/reward/**",
+        "becca/demo/@step/agent/**",
+        "becca/demo/@step/reward/**",
         "becca/demo/agent/**",
         "becca/demo/reward/**",
     ]
     assert rules["deny-workstation"]["key_exprs"] == [
+        "becca/demo/@batch/preprocess",
+        "becca/demo/@batch/world",
+        "becca/demo/@last/preprocess/**",
+        "becca/demo/@last/world/**",
+        "becca/demo/@step/preprocess/**",
+        "becca/demo/@step/world/**",
         "becca/demo/preprocess/**",
         "becca/demo/world/**",
     ]

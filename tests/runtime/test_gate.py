@@ -15,13 +15,14 @@ import numpy as np
 import pytest
 import zenoh
 
+from runtime.batch import unpack
 from runtime.gate import MAX_WINDOW, window_steps
 from runtime.lastsent import LastSent
 from runtime.node import Node, NodeConfig
 from runtime.zenoh_config import ZenohSettings, build_config, free_port
 from schemas.interface import Interface
 from schemas.keys import RunKeys
-from schemas.messages import Action, Stats, decode, encode
+from schemas.messages import Action, Control, Message, Stats, decode, encode
 from schemas.specs import ArraySpec
 from world_procs.registry import make
 
@@ -63,23 +64,35 @@ def running(name: str, connect: int | None = None, **cfg) -> Iterator[tuple[Node
 
 @contextmanager
 def peer(
-    port: int, name: str, listen: bool = False
-) -> Iterator[tuple[zenoh.Session, list[Action]]]:
-    """A process `name` on `port` (connecting, or listening there): it subscribes to actions,
-    then declares its liveliness token."""
-    got: list[Action] = []
+    port: int, name: str, listen: bool = False, reader: bool = False
+) -> Iterator[tuple[zenoh.Session, list[Message]]]:
+    """A process `name` on `port` (connecting, or listening there): it subscribes, then declares
+    its liveliness token. A loop's process takes the actions on their wire key; a `reader` takes
+    what a recorder does: the batches, the predecessors' last messages and the other keys."""
+    got: list[Message] = []
     where = f"tcp/127.0.0.1:{port}"
     zs = ZenohSettings(listen=(where,)) if listen else ZenohSettings(connect=(where,))
     conf = build_config(ZenohSettings(**{**zs.__dict__, "multicast": False}))
-    def on_sample(s: zenoh.Sample) -> None:
-        got.append(decode(s.payload.to_bytes(), Action, IFACE))
 
+    def on_sample(s: zenoh.Sample) -> None:
+        got.append(decode(s.payload.to_bytes(), None, IFACE))
+
+    def on_batch(s: zenoh.Sample) -> None:
+        items = unpack(s.payload.to_bytes(), KEYS.prefix)
+        assert items is not None
+        got.extend(decode(data, None, IFACE) for _, data in items)
+
+    # On Zenoh's own thread, as the recorder's are: a callback left to its default (`indirect`)
+    # gets a thread of its own per subscriber, and two keys' samples could then be appended out
+    # of the order they came in.
+    direct = zenoh.handlers.Callback
     with zenoh.open(conf) as session:
-        for key in (KEYS.action, KEYS.last(KEYS.action)):  # like a reader: both
-            # On Zenoh's own thread, as the recorder's are: a callback left to its default
-            # (`indirect`) gets a thread of its own per subscriber, and the two keys' samples
-            # could then be appended out of the order they came in.
-            session.declare_subscriber(key, zenoh.handlers.Callback(on_sample, indirect=False))
+        if reader:
+            for key in (KEYS.control, KEYS.all_last):
+                session.declare_subscriber(key, direct(on_sample, indirect=False))
+            session.declare_subscriber(KEYS.all_batch, direct(on_batch, indirect=False))
+        else:
+            session.declare_subscriber(KEYS.wire(KEYS.action), direct(on_sample, indirect=False))
         token = session.liveliness().declare_token(KEYS.alive(name))
         yield session, got
         token.undeclare()
@@ -160,21 +173,44 @@ def test_the_window_fits_half_a_send_queue_of_the_busiest_link():
 
 def test_a_process_that_comes_back_first_hands_the_readers_what_its_predecessor_kept(tmp_path):
     state, port = tmp_path / "state", free_port()
-    with peer(port, "late", listen=True) as (_, got):
+    with peer(port, "late", listen=True, reader=True) as (_, got):
         with running("first", connect=port, expect=("late",), state_dir=state) as (node, _):
-            send_actions(node, range(3))
-            assert wait_until(lambda: len(got) == 3)
-        kept = decode(LastSent(state / "last").load()[KEYS.action], Action, IFACE)
-        assert (kept.sender, kept.step, kept.seq) == ("first", 2, 2)
+            node.publisher(KEYS.control).send(Control, 0, kind="reset", seed=1)
+            assert wait_until(lambda: len(got) == 1)
+        kept = decode(LastSent(state / "last").load()[KEYS.control], Control)
+        assert (kept.sender, kept.step, kept.seq) == ("first", 0, 0)
         got.clear()
         with running("first", port, expect=("late",), state_dir=state, restarted=True) as (
             node,
             _,
         ):
-            send_actions(node, range(3, 5))
-            assert wait_until(lambda: len(got) == 3)
+            node.publisher(KEYS.control).send(Control, 1, kind="reset", seed=2)
+            assert wait_until(lambda: len(got) == 2)
     # the predecessor's last message again (its own sequence number), then the new process's
-    assert [(m.step, m.seq) for m in got] == [(2, 2), (3, 0), (4, 1)]
+    assert [(m.step, m.seq) for m in got] == [(0, 0), (1, 0)]
+
+
+def test_lockstep_messages_a_process_never_got_to_the_readers_reach_them_through_its_successor(
+    tmp_path,
+):
+    state, port = tmp_path / "state", free_port()
+    with peer(port, "late", listen=True, reader=True) as (_, got):
+        # a process that dies before its batch goes out: its gate waits for one never there
+        never = ("late", "never")
+        with running("first", connect=port, expect=never, state_dir=state) as (node, _):
+            send_actions(node, range(3))
+        assert list((state / "batch").glob("*.batch")), "the unsent batch is not journalled"
+        time.sleep(0.3)
+        assert got == []
+        with running("first", port, expect=("late",), state_dir=state, restarted=True) as (
+            node,
+            _,
+        ):
+            send_actions(node, range(3, 5))
+            assert wait_until(lambda: len(got) == 5), got
+        assert not list((state / "batch").glob("*.batch")), "a batch that went out stays journalled"
+    # the predecessor's actions first, with its sequence numbers, then the new process's
+    assert [(m.step, m.seq) for m in got] == [(0, 0), (1, 1), (2, 2), (3, 0), (4, 1)]
 
 
 def test_the_last_key_of_a_stream_is_out_of_the_loops_sight_and_maps_back():

@@ -63,7 +63,7 @@ def test_valid_messages_reach_the_handler_and_bad_ones_are_counted_by_reason(bus
     node, other = bus
     got: list[Action] = []
     node.subscribe(node.keys.action, Action, got.append)
-    pub = other.declare_publisher(node.keys.action)
+    pub = other.declare_publisher(node.keys.wire(node.keys.action))
     assert wait_until(lambda: bool(got), tick=lambda: pub.put(action(0))), "no route to the node"
     for data in (
         b"\xc1junk",
@@ -93,7 +93,7 @@ def test_a_raising_handler_fails_the_node(bus):
         raise RuntimeError("handler exploded")
 
     node.subscribe(node.keys.action, Action, boom)
-    pub = other.declare_publisher(node.keys.action)
+    pub = other.declare_publisher(node.keys.wire(node.keys.action))
     assert wait_until(node.stopping.is_set, tick=lambda: pub.put(action(0)))
     assert "handler exploded" in node.failure and node.keys.action in node.failure
     assert node.stopping.is_set()
@@ -104,7 +104,8 @@ def test_streams_fill_in_the_envelope_and_count_seq(bus):
     node, other = bus
     received: list[Action] = []
     other.declare_subscriber(
-        node.keys.action, lambda s: received.append(decode(s.payload.to_bytes(), Action, IFACE))
+        node.keys.wire(node.keys.action),
+        lambda s: received.append(decode(s.payload.to_bytes(), Action, IFACE)),
     )
     out = node.publisher(node.keys.action)
     assert wait_until(lambda: bool(received), tick=lambda: out.send(Action, 5, values=np.zeros(8)))
@@ -153,7 +154,7 @@ def test_work_after_a_handler_runs_on_the_main_thread_and_always_before_the_next
         node.after(lambda: events.append(("after", msg.step, threading.current_thread().name)))
 
     node.subscribe(node.keys.action, Action, handle)
-    pub = other.declare_publisher(node.keys.action)
+    pub = other.declare_publisher(node.keys.wire(node.keys.action))
     assert wait_until(lambda: bool(events), tick=lambda: pub.put(action(0)))
     # no main thread yet: the next handler runs what the last one handed over, first
     pub.put(action(1))
