@@ -154,7 +154,7 @@ class Recorder:
         self.cfg = cfg
         self.keys = node.keys
         self._obs_key, self._control_key = node.keys.obs, node.keys.control
-        """Built once: a key's property checks its names each time (a tenth of the writer's time)."""
+        """Built once: a key's property checks its names each time (a tenth of the writer)."""
         self.queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self.tracker = SequenceTracker()
         self.undecodable: dict[str, int] = {}

@@ -294,9 +294,10 @@ class Node:
         """Holds what the process this one replaces kept for the readers.
 
         That is its last message of each stream, and the lockstep messages of the batches it
-        never sent (`runtime.batch`). They go to `@last/...` and to this process's batch, where only the readers (a recorder,
-        a viewer) listen: the loop recovers a lost message by its own re-sends, and an agent's
-        successor must not have its predecessor's action applied for it.
+        never sent (`runtime.batch`). They go to `@last/...` and to this process's batch, where
+        only the readers (a recorder, a viewer) listen: the loop recovers a lost message by its
+        own re-sends, and an agent's successor must not have its predecessor's action applied
+        for it.
         """
         assert self.cfg.state_dir is not None
         self.last_sent = LastSent(self.cfg.state_dir / "last")
