@@ -143,8 +143,8 @@ class ReaderBatch:
             self._bytes += len(data)
             if self._journal is not None:
                 if self._fd < 0:
-                    path = self._journal / f"{self._number}.batch"
-                    self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o600)
+                    flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND
+                    self._fd = os.open(self._journal_file(), flags, 0o600)
                 os.write(self._fd, pack_record(key, data))
             if (
                 len(self._items) >= 2 * BATCH_MAX_MESSAGES
@@ -168,13 +168,17 @@ class ReaderBatch:
         self._items, self._bytes = [], 0
         return blob
 
+    def _journal_file(self) -> Path:
+        """The journal file of the batch in progress."""
+        return self._journal / f"{self._number}.batch"  # type: ignore[operator]
+
     def _take(self) -> Callable[[bytes], None]:
         """The put of the batch being closed: it deletes the batch's journal file once it is out."""
         if self._fd < 0:
             return self._pub.put
         os.close(self._fd)
         self._fd = -1
-        path = self._journal / f"{self._number}.batch"  # type: ignore[operator]
+        path = self._journal_file()
         self._number += 1
 
         def put(blob: bytes) -> None:
