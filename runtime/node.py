@@ -12,8 +12,8 @@ once when every process the run expects is on the bus and the readers keep up, e
 thread (`run_forever`) sends it when they do, so no handler ever waits on a put. A lockstep
 message goes on its wire key to the loop's processes and in the process's next batch to the
 readers (`runtime.batch`). A process with a state folder keeps there what the readers may not
-have yet (its batches in progress, and its last message of each other stream:
-`runtime.lastsent`), and the one that replaces it hands that to the readers before it sends
+have yet (its batches in progress, and its last message of each other stream and of each
+lockstep one too large for a batch: `runtime.lastsent`), and the one that replaces it hands that to the readers before it sends
 anything of its own.
 
 On the fast loop's single Zenoh thread (`launch.placement`) a handler's puts go on the wire
@@ -46,7 +46,7 @@ from schemas.layout import Layout, layout_for
 from schemas.messages import Control, Message, RunInterface, Stats, decode, encode
 
 from .affinity import pin_to
-from .batch import BATCH_EVERY_S, ReaderBatch
+from .batch import BATCH_EVERY_S, BATCH_MAX_BYTES, ReaderBatch
 from .gate import SendGate, window_steps
 from .lastsent import LastSent
 from .threadstate import keep_thread_state
@@ -137,7 +137,9 @@ class Publisher:
         self._gate = node.gate if gated else None
         self._batch = node.batch if gated and wire != key else None
         """A lockstep stream's messages reach the readers in the process's batches."""
-        self._keep = node.last_sent if gated and self._batch is None else None
+        self._keep = node.last_sent if gated else None
+        """Where the last message is kept for a successor: of a stream the batches do not carry,
+        and a lockstep message too large for one (`BATCH_MAX_BYTES`), which goes on its own."""
         self._step = 0
         """The step of the last message sent (a re-send is of that step)."""
         self.seq = 0
@@ -175,7 +177,7 @@ class Publisher:
         t1 = time.perf_counter_ns()
         if self._batch is not None:  # before the put: a reader must not miss what the loop got
             self._batch.add(self.key, data)
-        elif self._keep is not None:
+        if self._keep is not None and (self._batch is None or len(data) > BATCH_MAX_BYTES):
             self._keep.keep(self.key, data)
         if self._gate is None:
             self._pub.put(data)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from runtime.batch import unpack
+from runtime.batch import BATCH_MAX_BYTES, unpack
 from runtime.gate import MAX_WINDOW, window_steps
 from runtime.lastsent import LastSent
 from runtime.node import Node, NodeConfig
@@ -211,6 +211,18 @@ def test_lockstep_messages_a_process_never_got_to_the_readers_reach_them_through
         assert not list((state / "batch").glob("*.batch")), "a batch that went out stays journalled"
     # the predecessor's actions first, with its sequence numbers, then the new process's
     assert [(m.step, m.seq) for m in got] == [(0, 0), (1, 1), (2, 2), (3, 0), (4, 1)]
+
+
+def test_a_lockstep_message_too_large_for_a_batch_is_kept_for_a_successor(tmp_path):
+    state = tmp_path / "state"
+    big = np.zeros(BATCH_MAX_BYTES // 8 + 1)  # goes to the readers on its own, not in a batch
+    with running("first", expect=("never",), state_dir=state) as (node, _):
+        send_actions(node, range(2))  # small: journalled in the batch, not kept on its own
+        assert LastSent(state / "last").load() == {}
+        with node.lock:
+            node.publisher(KEYS.action).send(Action, 2, values=big)
+    kept = decode(LastSent(state / "last").load()[KEYS.action], Action)
+    assert (kept.step, kept.values.size) == (2, big.size)
 
 
 def test_the_last_key_of_a_stream_is_out_of_the_loops_sight_and_maps_back():
