@@ -1,25 +1,25 @@
 """Recorder process: everything under `becca/<run>/` to MCAP, losslessly and crash-safely.
 
-It subscribes to `becca/<run>/**`, to the loop's batches of lockstep messages
-(`runtime.batch`) and to the run's liveliness tokens. Zenoh's receiving thread
-only stamps each sample with its receive time and appends the raw bytes to a queue; a writer
-thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up per period, not per
-message), so a slow disk never makes the recorder miss a sample (reliable publishers block
-instead of dropping). After each round it reports the newest observation it has written
-(`runtime.gate.ProgressReport`): the world keeps the loop within a window of steps of it, so
-neither a send queue nor this queue grows without bound when the recorder falls behind, and
-the recorder finishes its file promptly at the end.
+It subscribes to `becca/<run>/**`, to the loop's batches of lockstep messages (`runtime.batch`)
+and to the run's liveliness tokens. Zenoh's receiving thread only stamps each sample with its
+receive time and appends the raw bytes to a queue (a batch as one item, which the writer
+unpacks); a writer thread drains the queue into the MCAP file every WRITER_POLL_S (one wake-up
+per period, not per message), so a slow disk never makes the recorder miss a sample (reliable
+publishers block instead of dropping). After each round it reports the newest observation it has
+written (`runtime.gate.ProgressReport`): the world keeps the loop within a window of steps of
+it, so neither a send queue nor this queue grows without bound when the recorder falls behind,
+and the recorder finishes its file promptly at the end.
 
 What is written: one channel per key (and message type), `message_encoding` msgpack, a JSON
 Schema per message type, `log_time` = receive time (a batched message's is its send stamp: the
 file then holds the loop's messages in time order only to within a batch), `publish_time` = the
-sender's `stamp_ns`,
-`sequence` = the sender's `seq`. The recorder decodes only the envelope, never the body: a
-sample that is not a message of a known schema is still recorded, on its key's undecodable
-channel (no schema, encoding application/octet-stream), and counted. A message whose
-(sender, key, seq) was already recorded is a lockstep re-send of the same bytes and is counted
-but not written again (`--keep-repeats` writes it). A skipped sequence number is a gap: logged
-as a warning and listed in the `becca.gaps` metadata record of the file.
+sender's `stamp_ns`, `sequence` = the sender's `seq`. The recorder decodes only the envelope,
+never the body (a batched message's envelope is read from its fixed-width head:
+`envelope.HeadReader`): a sample that is not a message of a known schema is still recorded, on
+its key's undecodable channel (no schema, encoding application/octet-stream), and counted. A
+message whose (sender, key, seq) was already recorded is a lockstep re-send of the same bytes
+and is counted but not written again (`--keep-repeats` writes it). A skipped sequence number is
+a gap: logged as a warning and listed in the `becca.gaps` metadata record of the file.
 
 The world's scene (`becca.scene`, what a viewer draws) is said once: the recorder asks for it
 when it starts (a recorder started after the world published it), and writes it again at the
@@ -62,7 +62,7 @@ from runtime.node import Node, NodeConfig, configure_logging
 from runtime.threadstate import keep_thread_state
 from schemas.messages import WorldScene
 
-from .envelope import Envelope, peek
+from .envelope import Envelope, HeadReader, peek
 from .writer import DEFAULT_CHUNK_SIZE, DEFAULT_FLUSH_INTERVAL_S, LogWriter, SequenceTracker
 
 CHECKPOINT_TIMEOUT_S = 5.0
@@ -156,6 +156,9 @@ class Recorder:
         self._obs_key, self._control_key = node.keys.obs, node.keys.control
         """Built once: a key's property checks its names each time (a tenth of the writer)."""
         self.queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        """(key, message, receive time), or a whole batch (key, batch, None): the writer's."""
+        self.heads = HeadReader()
+        """Envelopes of the batched messages, read from their heads."""
         self.tracker = SequenceTracker()
         self.undecodable: dict[str, int] = {}
         self.received = 0
@@ -211,7 +214,7 @@ class Recorder:
         in case it went out before this recorder listened.
         """
         session = self.node.session
-        on_sample, prefix = self.queue.put, self.keys.prefix
+        on_sample = self.queue.put
 
         def on_put(sample: zenoh.Sample) -> None:
             keep_thread_state()
@@ -224,13 +227,7 @@ class Recorder:
 
         def on_batch(sample: zenoh.Sample) -> None:  # a process's lockstep messages
             keep_thread_state()
-            blob = sample.payload.to_bytes()
-            items = unpack(blob, prefix)
-            if items is None:  # recorded raw on the batch's key, and counted
-                on_sample((str(sample.key_expr), blob, time.time_ns()))
-                return
-            for key, data in items:  # log time 0: the message's own send stamp (`_handle`)
-                on_sample((key, data, 0))
+            on_sample((str(sample.key_expr), sample.payload.to_bytes(), None))  # the writer's
 
         def on_last(sample: zenoh.Sample) -> None:  # a predecessor's last message, handed over
             keep_thread_state()
@@ -277,7 +274,10 @@ class Recorder:
                 if item is _STOP:
                     return
                 try:
-                    self._handle(*item)
+                    if item[2] is None:
+                        self._handle_batch(item[0], item[1])
+                    else:
+                        self._handle(*item)
                 except Exception as e:  # a bad sample must not stop the recording
                     self.node.fail(f"recorder could not write a sample on {item[0]}: {e!r}")
             self.progress.flush()
@@ -287,7 +287,17 @@ class Recorder:
                 self.node.log.info("split: now writing %s", writer.current)
             time.sleep(WRITER_POLL_S)
 
+    def _handle_batch(self, key: str, blob: bytes) -> None:
+        """Writes a batch's messages (`runtime.batch`), each logged at its own send stamp."""
+        items = unpack(blob, self.keys.prefix)
+        if items is None:  # recorded raw on the batch's key, and counted
+            self._handle(key, blob, time.time_ns())
+            return
+        for item_key, data in items:
+            self._handle(item_key, data, 0)
+
     def _handle(self, key: str, data: bytes | bool, log_time: int) -> None:
+        """Writes one message; `log_time` 0: from a batch, logged at the message's send stamp."""
         if isinstance(data, bool):  # a liveliness change
             name = self.keys.process_of_alive(key)
             if data:
@@ -299,8 +309,10 @@ class Recorder:
             return
         self.received += 1
         self.received_bytes += len(data)
-        env = peek(data)
-        if not log_time:  # from a batch: logged at its send stamp, not at the batch's arrival
+        if log_time:
+            env = peek(data)
+        else:  # from a batch: its head read, and logged at its send stamp, not at the arrival
+            env = self.heads.read(key, data)
             log_time = env.stamp_ns if env is not None else time.time_ns()
         if env is None:
             n = self.undecodable[key] = self.undecodable.get(key, 0) + 1
