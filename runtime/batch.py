@@ -23,13 +23,17 @@ key the stream's own (`becca/<run>/<process>/<stream>`, the recorder's topic). A
 
 A batch goes through the send gate like every message: it keeps its place among what the gate
 holds, and waits for a reader that is off the bus. With a state folder, each batch in progress
-is journalled there, one file per batch (`runtime.lastsent`'s records), deleted once the batch
-is out. A process killed meanwhile leaves its unsent batches to the one that replaces it,
-which hands their messages to the readers (`hand_over`) before it sends anything of its own.
+is journalled there, one file per batch (`runtime.lastsent`'s records). A put only hands the
+batch to Zenoh, which writes it to the link a moment later: a file is deleted `JOURNAL_KEEP_S`
+after its batch's put (at the process's close, once its session has sent everything). A
+process killed meanwhile leaves these batches to the one that replaces it, which hands their
+messages to the readers (`hand_over`) before it sends anything of its own; a reader takes
+those it had already as re-sends (their senders' sequence numbers).
 """
 
 from __future__ import annotations
 
+import collections
 import os
 import threading
 import time
@@ -50,6 +54,10 @@ BATCH_EVERY_S = 0.02
 """Longest a lockstep message waits for the readers: they see the run at 50 batches a second."""
 BATCH_MAX_MESSAGES = 256
 """Messages in one batch at most (about 50 grid1d steps of a preprocessing process)."""
+JOURNAL_KEEP_S = 0.5
+"""How long a batch's journal file outlives its put. Deleting it at the put lost a batch now and
+then when the process was killed just after: `test_restart_state`'s killed agent left 18 of its
+actions unrecorded in 1 of 6 runs, one batch of them."""
 BATCH_MAX_BYTES = 64 * 1024
 """Bytes of messages in one batch at most: a quarter of a link's send queue
 (`runtime.zenoh_config.TX_QUEUE_BYTES`), so a handler's put of one never waits."""
@@ -101,6 +109,9 @@ class ReaderBatch:
         self._journal = journal
         self._number = 0
         self._fd = -1
+        self._out: collections.deque[tuple[float, Path]] = collections.deque()
+        """The journal files of the batches put, oldest first, with when each was put."""
+        self._out_lock = threading.Lock()
         if journal is not None:
             journal.mkdir(parents=True, exist_ok=True)
             self._number = 1 + max((int(p.stem) for p in journal.glob("*.batch")), default=0)
@@ -173,7 +184,7 @@ class ReaderBatch:
         return self._journal / f"{self._number}.batch"  # type: ignore[operator]
 
     def _take(self) -> Callable[[bytes], None]:
-        """The put of the batch being closed: it deletes the batch's journal file once it is out."""
+        """The put of the batch being closed: its journal file is deleted `JOURNAL_KEEP_S` later."""
         if self._fd < 0:
             return self._pub.put
         os.close(self._fd)
@@ -183,7 +194,11 @@ class ReaderBatch:
 
         def put(blob: bytes) -> None:
             self._pub.put(blob)
-            path.unlink(missing_ok=True)
+            now = time.monotonic()
+            with self._out_lock:
+                self._out.append((now, path))
+                while now - self._out[0][0] >= JOURNAL_KEEP_S:
+                    self._out.popleft()[1].unlink(missing_ok=True)
 
         return put
 
@@ -192,3 +207,9 @@ class ReaderBatch:
         if self._fd >= 0:
             os.close(self._fd)
             self._fd = -1
+
+    def forget_sent(self) -> None:
+        """Deletes the journal files of the batches put: call once the session is closed."""
+        with self._out_lock:
+            while self._out:
+                self._out.popleft()[1].unlink(missing_ok=True)

@@ -554,6 +554,8 @@ class Node:
         if self.last_sent is not None:
             self.last_sent.close()
         self.session.close()
+        if self.batch is not None:
+            self.batch.forget_sent()  # out: the session sent everything before it closed
         self.log.info(
             "stopped (rejected %d messages: %s)", sum(self.rejected.values()), dict(self.rejected)
         )

@@ -11,7 +11,14 @@ import msgpack
 import pytest
 import zenoh
 
-from runtime.batch import BATCH_EVERY_S, BATCH_MAX_BYTES, BATCH_MAX_MESSAGES, ReaderBatch, unpack
+from runtime.batch import (
+    BATCH_EVERY_S,
+    BATCH_MAX_BYTES,
+    BATCH_MAX_MESSAGES,
+    JOURNAL_KEEP_S,
+    ReaderBatch,
+    unpack,
+)
 from runtime.gate import SendGate
 from runtime.zenoh_config import ZenohSettings, build_config
 from schemas.keys import RunKeys
@@ -108,7 +115,17 @@ def test_a_batch_not_yet_out_stays_journalled_for_the_process_that_comes_next(bu
     gate.flush()
     assert wait_until(lambda: len(got) == 5)
     assert got == [(KEYS.action, b"action %d" % k) for k in range(5)]
-    assert list(journal.glob("*.batch")) == []  # out: forgotten
+    # the old file is gone; the successor's own stays a while, in case it is killed just now
+    assert [p.name for p in journal.glob("*.batch")] == ["2.batch"]
+    time.sleep(JOURNAL_KEEP_S)
+    successor.add(KEYS.action, b"action 5")
+    successor.flush()
+    gate.flush()
+    assert wait_until(lambda: len(got) == 6)
+    assert [p.name for p in journal.glob("*.batch")] == ["3.batch"]  # the old one's time is up
+    successor.close()
+    successor.forget_sent()  # what a node does once its session has closed
+    assert list(journal.glob("*.batch")) == []
 
 
 @pytest.mark.parametrize(
