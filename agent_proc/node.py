@@ -123,7 +123,9 @@ class AgentProcess:
             self._serve_checkpoint()
         self.action_out = node.publisher(node.keys.action)
         self.internals_out = (
-            node.publisher(node.keys.stream(node.name, "internals")) if self.learns else None
+            node.publisher(node.keys.stream(node.name, "internals"), readers_only=True)
+            if self.learns
+            else None
         )
         self.sensors: Sensors | None = None
         self.reward: Reward | None = None

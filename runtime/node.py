@@ -128,15 +128,25 @@ class Publisher:
     instead of losing steps; `reliable=False` drops under load instead.
     """
 
-    def __init__(self, node: Node, key: str, *, reliable: bool = True, gated: bool = True) -> None:
+    def __init__(
+        self,
+        node: Node,
+        key: str,
+        *,
+        reliable: bool = True,
+        gated: bool = True,
+        readers_only: bool = False,
+    ) -> None:
         cc = zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP
         self.key = key
         self._node = node
         wire = node.keys.wire(key)
         self._pub = node.session.declare_publisher(wire, congestion_control=cc)
         self._gate = node.gate if gated else None
-        self._batch = node.batch if gated and wire != key else None
+        self._batch = node.batch if gated and (wire != key or readers_only) else None
         """A lockstep stream's messages reach the readers in the process's batches."""
+        self._readers_only = self._batch is not None and readers_only
+        """Only in the batches: a stream no process of the loop takes (the agent's internals)."""
         self._keep = node.last_sent if gated else None
         """Where the last message is kept for a successor: of a stream the batches do not carry,
         and a lockstep message too large for one (`BATCH_MAX_BYTES`), which goes on its own."""
@@ -179,7 +189,9 @@ class Publisher:
             self._batch.add(self.key, data)
         if self._keep is not None and (self._batch is None or len(data) > BATCH_MAX_BYTES):
             self._keep.keep(self.key, data)
-        if self._gate is None:
+        if self._readers_only:  # the batch carries it
+            pass
+        elif self._gate is None:
             self._pub.put(data)
         else:
             self._gate.send(self._pub.put, data, step)
@@ -285,12 +297,17 @@ class Node:
                 self.fail(f"work after a handler raised:\n{traceback.format_exc()}")
             self._after_time.add(time.perf_counter_ns() - t0)
 
-    def publisher(self, key: str, *, reliable: bool = True, gated: bool = True) -> Publisher:
+    def publisher(
+        self, key: str, *, reliable: bool = True, gated: bool = True, readers_only: bool = False
+    ) -> Publisher:
         """A `Publisher` on `key`; a reliable one blocks rather than drops under load.
 
         Its messages go through the send gate unless `gated` is False (the node's own stats).
+        With `readers_only` they reach the readers in the process's batches and nothing else
+        (a stream for plots, which no process of the loop takes): a message a step on a key of
+        its own woke the recorder every step, and cost a recorded BECCA run 8 % of its rate.
         """
-        return Publisher(self, key, reliable=reliable, gated=gated)
+        return Publisher(self, key, reliable=reliable, gated=gated, readers_only=readers_only)
 
     def _resend_predecessors(self) -> None:
         """Holds what the process this one replaces kept for the readers.

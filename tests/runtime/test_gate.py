@@ -225,6 +225,22 @@ def test_a_lockstep_message_too_large_for_a_batch_is_kept_for_a_successor(tmp_pa
     assert (kept.step, kept.values.size) == (2, big.size)
 
 
+def test_a_readers_only_stream_reaches_the_readers_in_batches_and_never_on_its_own_key():
+    key, port = KEYS.stream("agent", "internals"), free_port()
+    with peer(port, "late", listen=True, reader=True) as (session, got):
+        live: list[zenoh.Sample] = []
+        session.declare_subscriber(key, zenoh.handlers.Callback(live.append, indirect=False))
+        with running("agent", connect=port, expect=("late",)) as (node, _):
+            out = node.publisher(key, readers_only=True)
+            assert out.matched()  # a reader of the run's keys listens: the agent sends them
+            with node.lock:
+                for k in range(3):
+                    out.send(Stats, k, values={"groups": k})
+            assert wait_until(lambda: len(got) == 3)
+    assert [(m.step, m.values) for m in got] == [(k, {"groups": k}) for k in range(3)]
+    assert live == []
+
+
 def test_the_last_key_of_a_stream_is_out_of_the_loops_sight_and_maps_back():
     last = KEYS.last(KEYS.action)
     assert last == f"becca/{RUN}/@last/agent/action" and KEYS.of_last(last) == KEYS.action
