@@ -31,7 +31,8 @@ def _show(value: Any, full: bool) -> Any:
         if full or value.size <= ARRAY_PREVIEW:
             return value.tolist()
         flat = value.ravel()
-        return f"{value.dtype}{list(value.shape)} [{', '.join(f'{x:.4g}' for x in flat[:ARRAY_PREVIEW])}, …]"
+        shown = ", ".join(f"{x:.4g}" for x in flat[:ARRAY_PREVIEW])
+        return f"{value.dtype}{list(value.shape)} [{shown}, …]"
     if isinstance(value, dict):
         return {k: _show(v, full) for k, v in value.items()}
     return value

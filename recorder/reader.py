@@ -336,7 +336,8 @@ def format_info(i: dict[str, Any]) -> str:
         listed = gaps["gaps"] if isinstance(gaps["gaps"], list) else json.loads(gaps["gaps"])
         for g in listed[:10]:
             lines.append(
-                f"            {g['sender']} on {g['key']}: {g['count']} missing from seq {g['first_missing']}"
+                f"            {g['sender']} on {g['key']}: "
+                f"{g['count']} missing from seq {g['first_missing']}"
             )
     width = max((len(c["topic"]) for c in i["channels"]), default=5)
     lines.append("channels:")

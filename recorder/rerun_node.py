@@ -50,7 +50,7 @@ class RerunNodeConfig(NodeConfig):
     """Live Rerun viewer feed of a run."""
 
     connect: str | None = None
-    """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy) instead of spawning one."""
+    """Send to the viewer at this URL (e.g. rerun+http://127.0.0.1:9876/proxy), not a new one."""
     save: Path | None = None
     """Write a .rrd file instead of streaming to a viewer."""
     serve: bool = False

@@ -28,7 +28,7 @@ CACHED_SUFFIXES = (".js", ".wasm", ".ico", ".png")
 
 
 def content_security_policy(grpc_origins: list[str]) -> str:
-    """The policy: the page's own files, inline scripts and wasm, and data only from `grpc_origins`."""
+    """The policy: the page's own files, inline scripts and wasm; data only from `grpc_origins`."""
     connect = " ".join(["'self'", *grpc_origins])
     return (
         "default-src 'self'; "

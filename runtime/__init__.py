@@ -1,1 +1,1 @@
-"""The node runtime every process of a run stands on: Zenoh settings, nodes, publishers, the send gate, latched messages, journals."""
+"""The node runtime every process of a run stands on: nodes, publishers, the send gate, journals."""

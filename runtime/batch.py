@@ -54,13 +54,13 @@ BATCH_EVERY_S = 0.02
 """Longest a lockstep message waits for the readers: they see the run at 50 batches a second."""
 BATCH_MAX_MESSAGES = 256
 """Messages in one batch at most (about 50 grid1d steps of a preprocessing process)."""
-JOURNAL_KEEP_S = 0.5
-"""How long a batch's journal file outlives its put. Deleting it at the put lost a batch now and
-then when the process was killed just after: `test_restart_state`'s killed agent left 18 of its
-actions unrecorded in 1 of 6 runs, one batch of them."""
 BATCH_MAX_BYTES = 64 * 1024
 """Bytes of messages in one batch at most: a quarter of a link's send queue
 (`runtime.zenoh_config.TX_QUEUE_BYTES`), so a handler's put of one never waits."""
+JOURNAL_KEEP_S = 0.5
+"""How long a batch's journal file outlives its put. Deleted at the put, a batch was lost now
+and then to a SIGKILL just after it: `test_restart_state`'s killed agent left one batch of its
+actions (18 or 19) unrecorded in 1 of 6 runs, on each of two trees."""
 
 
 def unpack(blob: bytes, prefix: str) -> list[tuple[str, bytes]] | None:

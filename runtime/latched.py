@@ -58,7 +58,7 @@ def fetch_latched(
     on_data: Callable[[str, bytes], None],
     timeout_s: float = FETCH_TIMEOUT_S,
 ) -> None:
-    """Asks for the latched message on `key` without waiting; `on_data(key, bytes)` gets each answer.
+    """Asks for the latched message on `key`, not waiting; `on_data(key, bytes)` gets each answer.
 
     Call it once the subscriber that would receive a later put is declared, so that whatever
     the sender does meanwhile reaches the caller one way or the other.

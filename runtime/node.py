@@ -13,8 +13,8 @@ thread (`run_forever`) sends it when they do, so no handler ever waits on a put.
 message goes on its wire key to the loop's processes and in the process's next batch to the
 readers (`runtime.batch`). A process with a state folder keeps there what the readers may not
 have yet (its batches in progress, and its last message of each other stream and of each
-lockstep one too large for a batch: `runtime.lastsent`), and the one that replaces it hands that to the readers before it sends
-anything of its own.
+lockstep one too large for a batch: `runtime.lastsent`), and the one that replaces it hands
+that to the readers before it sends anything of its own.
 
 On the fast loop's single Zenoh thread (`launch.placement`) a handler's puts go on the wire
 once it returns, so work that need not delay them (the agent's learning after its action) is
@@ -277,7 +277,7 @@ class Node:
         self.stopping.set()
 
     def after(self, work: Callable[[], None]) -> None:
-        """Runs `work` under the node's lock once the calling handler has returned (call it from one).
+        """Runs `work` under the node's lock once the calling handler (its caller) has returned.
 
         The main thread runs it as soon as it wakes, while Zenoh's thread sends what the handler
         put; the next handler (or anything else that calls `settle` first) runs it if the main
@@ -383,12 +383,13 @@ class Node:
                 decode_time.add(t1 - t0)
                 handler_time.add(time.perf_counter_ns() - t1)
 
-        # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step time.
+        # Run in Zenoh's receiving thread: a hop to a Python thread per message doubled the step
+        # time.
         callback = zenoh.handlers.Callback(on_sample, indirect=False)
         self._subs.append(self.session.declare_subscriber(self.keys.wire(key), callback))
 
     def follow_control(self, on_control: Callable[[Control], None] | None = None) -> None:
-        """Subscribes to the run's control stream: `stop` stops the node, the rest go to `on_control`."""
+        """Follows the run's control stream: `stop` stops the node, the rest go to `on_control`."""
 
         def handle(msg: Control) -> None:
             if msg.kind == "stop":

@@ -4,10 +4,10 @@ A journalled process (the lockstep world) writes its whole state every N steps t
 its own, one sealed file per snapshot (`runtime.plain`: plain msgpack, checksummed, never
 pickle), written atomically (temporary file, fsync, rename). Each snapshot names the journal it
 belongs to: the journal's length when it was taken and the length and sha256 of the journal's
-last record then, so a snapshot left from another journal is never taken for this one's. The newest `KEEP`
-are kept. Coming back, the newest snapshot that reads back whole and matches the journal wins; a
-torn, corrupt or foreign one is passed over with a logged line, for the one before it, or for a
-replay of the whole journal when none is left.
+last record then, so a snapshot left from another journal is never taken for this one's. The
+newest `KEEP` are kept. Coming back, the newest snapshot that reads back whole and matches the
+journal wins; a torn, corrupt or foreign one is passed over with a logged line, for the one
+before it, or for a replay of the whole journal when none is left.
 """
 
 from __future__ import annotations

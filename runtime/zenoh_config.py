@@ -57,7 +57,7 @@ class ZenohSettings:
     config_file: Path | None = None
     """A Zenoh JSON5 config file, applied first."""
     cfg: tuple[str, ...] = ()
-    """Overrides as KEY:VALUE with a JSON5 value, applied last, e.g. transport/unicast/qos/enabled:false."""
+    """Overrides KEY:VALUE, the value JSON5, applied last (transport/unicast/qos/enabled:false)."""
     user: str | None = None
     """Join as this Zenoh user, with its password from --zenoh.passwords."""
     passwords: Path | None = None
@@ -115,7 +115,7 @@ def _usrpwd(settings: ZenohSettings) -> str:
 
 
 def build_config(settings: ZenohSettings) -> zenoh.Config:
-    """The `zenoh.Config` for `settings`; raises `ValueError` with the offending item on bad input."""
+    """The `zenoh.Config` for `settings`; raises `ValueError` naming the bad item on bad input."""
     if settings.config_file is not None:
         if not settings.config_file.is_file():
             raise ValueError(f"Zenoh config file {settings.config_file} does not exist")
