@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 
 import msgpack
 
+from schemas.layout import envelope_head
 from schemas.messages import MESSAGE_TYPES
 
 __all__ = ["Envelope", "HeadReader", "peek", "json_schema", "LIVELINESS_SCHEMA"]
@@ -74,20 +75,13 @@ _NUMBER = struct.Struct(">Q")
 """A fixed-width envelope number: msgpack's uint 64 (after its 0xcf marker), big-endian."""
 
 
-def _packed(*values: Any) -> bytes:
-    return b"".join(msgpack.packb(v) for v in values)
-
-
 class _Head:
     """The bytes around a fixed-width envelope's three numbers, and its constant fields."""
 
     def __init__(self, env: Envelope) -> None:
-        self.before_step = (
-            b"\x88" + _packed("schema", env.schema, "version", env.version, "run", env.run, "step")
-        ) + b"\xcf"
-        self.before_stamp = _packed("sender", env.sender, "stamp_ns") + b"\xcf"
-        self.before_seq = _packed("seq") + b"\xcf"
-        self.before_body = _packed("body")
+        self.before_step, self.before_stamp, self.before_seq, self.before_body = envelope_head(
+            env.schema, env.version, env.run, env.sender
+        )
         self.at_step = len(self.before_step)
         self.at_stamp = self.at_step + 8 + len(self.before_stamp)
         self.at_seq = self.at_stamp + 8 + len(self.before_seq)
@@ -121,11 +115,12 @@ class HeadReader:
     them took 1.7–2.4 µs over the same messages. The body is not decoded, so it is None and
     its msgpack is not checked: this is for the loop's messages, which come in their senders'
     batches and whose bodies the recorder never reads. A message that does not fit its key's
-    head is peeked in full.
+    head is peeked in full; so is every message on a key whose first had no fixed-width head.
     """
 
     def __init__(self) -> None:
         self._heads: dict[str, _Head | None] = {}
+        """Key → the head its first message had (None: it had none)."""
 
     def read(self, key: str, data: bytes) -> Envelope | None:
         """`data`'s envelope (body None where read from its head), or None if it is none."""
@@ -133,7 +128,7 @@ class HeadReader:
         if head is not None and (env := head.read(data)) is not None:
             return env
         env = peek(data)
-        if env is not None:
+        if env is not None and key not in self._heads:
             head = _Head(env)
             self._heads[key] = head if head.read(data) == env._replace(body=None) else None
         return env

@@ -189,11 +189,9 @@ class Publisher:
             self._batch.add(self.key, data)
         if self._keep is not None and (self._batch is None or len(data) > BATCH_MAX_BYTES):
             self._keep.keep(self.key, data)
-        if self._readers_only:  # the batch carries it
-            pass
-        elif self._gate is None:
+        if self._gate is None:
             self._pub.put(data)
-        else:
+        elif not self._readers_only:  # else the batch carries it
             self._gate.send(self._pub.put, data, step)
         self._put_time.add(time.perf_counter_ns() - t1)
         self._encode_time.add(t1 - t0)

@@ -27,7 +27,7 @@ from .interface import Interface
 from .messages import REWARD_RANGE, Action, Command, Message, Observation, Reward, Sensors
 from .specs import ArraySpec, BoundedArraySpec
 
-__all__ = ["LAYOUT_TYPES", "Layout", "layout_for"]
+__all__ = ["LAYOUT_TYPES", "Layout", "envelope_head", "layout_for"]
 
 LAYOUT_TYPES = (Sensors, Action, Reward, Observation, Command)
 """The per-step message types that have a fixed layout under an interface."""
@@ -35,6 +35,25 @@ LAYOUT_TYPES = (Sensors, Action, Reward, Observation, Command)
 
 def _packb(obj: Any) -> bytes:
     return msgpack.packb(obj, use_bin_type=True)
+
+
+def envelope_head(
+    schema: str, version: int, run: str, sender: str
+) -> tuple[bytes, bytes, bytes, bytes]:
+    """The constant bytes of a fixed-width envelope, in `encode`'s key order.
+
+    They come before the step, before the stamp, before the sequence number (each a msgpack
+    uint 64 after its 0xcf marker), and before the body. The recorder reads a message's three
+    numbers between them (`recorder.envelope.HeadReader`).
+    """
+    return (
+        b"\x88"  # the envelope's 8 keys
+        + b"".join(_packb(v) for v in ("schema", schema, "version", version, "run", run, "step"))
+        + b"\xcf",
+        _packb("sender") + _packb(sender) + _packb("stamp_ns") + b"\xcf",
+        _packb("seq") + b"\xcf",
+        _packb("body"),
+    )
 
 
 def _map_header(n: int) -> bytes:
@@ -149,15 +168,16 @@ class Layout:
         self._nested = cls in (Observation, Command)
         """The arrays sit in the body's `arrays` map (else each is a body field of its own)."""
         self._array_names = frozenset(a.name for a in self._arrays)
-        pieces: list[bytes | tuple[str, str]] = [b"\x88"]  # the envelope's 8 keys, `encode`'s order
-        for key, value in (("schema", cls.SCHEMA), ("version", cls.VERSION), ("run", run)):
-            pieces.append(_packb(key) + _packb(value))
-        pieces += [_packb("step") + b"\xcf", ("Q", "step")]
-        pieces += [
-            _packb("sender") + _packb(sender) + _packb("stamp_ns") + b"\xcf",
+        step, stamp, seq, body = envelope_head(cls.SCHEMA, cls.VERSION, run, sender)
+        pieces: list[bytes | tuple[str, str]] = [
+            step,
+            ("Q", "step"),
+            stamp,
             ("Q", "stamp_ns"),
+            seq,
+            ("Q", "seq"),
+            body,
         ]
-        pieces += [_packb("seq") + b"\xcf", ("Q", "seq"), _packb("body")]
         if self._scalar is not None:
             pieces += [b"\x81" + _packb(self._scalar) + b"\xcb", ("d", self._scalar)]
         else:
