@@ -43,6 +43,19 @@ between similar states, which the situations (`situations.py`), one table row pe
 cannot do. Acrobot is the case in point: its tip rises when the torque follows one joint's turn,
 a rule over one velocity feature, while its 6 readings make a new situation on most steps.
 
+The created features (`feature_creator.py`) are not among the values' features: measured, they
+gave nothing. Over 30,000 steps, seeds 0-4, their activity beside the sensed code, at its step,
+gave Acrobot -0.0054, Blackjack -0.0497 and Pendulum -0.233 (without: -0.0016, -0.0300, -0.211),
+grid1d_noise +0.793 (+0.778), and CartPole, Taxi and MountainCarContinuous within 0.0006 of
+their scores without. Most groups hold the previous action or features, so their features tell
+apart histories rather than states. Only the features of groups of sensors, at a fifth of the
+step, gave Blackjack -0.0305, Acrobot -0.0023, Pendulum -0.211, grid1d_noise +0.778, CartPole
+-0.0041, Taxi +0.0151, MountainCarContinuous +0.0048 and visual_search +0.976: the scores
+without, within the seeds' spread. Nor could a task be built where they decide: grouping follows
+co-activity alone, so two sensors that matter only together (an exclusive or, beside 12 noise
+channels) were never grouped apart from the noise (12,000 steps: one group of all 18 inputs; with
+`min_coactivity` 0.3, random pairs).
+
 Reaction chooses the cause of highest value (ties at random), at full strength; whether it or
 deliberation acts is the arbiter's call (`arbiter.py`). Until the arbiter first gives reaction
 a turn, its values would be learned for nothing on most tasks (every task whose situations
