@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .host import describe, format_host, reference_speed
+
 if TYPE_CHECKING:
     from world_procs.base import Task
 
@@ -210,8 +212,10 @@ def bench_agent(
         **params: Agent parameter overrides for every run.
 
     Returns:
-        {"grid1d": ..., "image": ..., "memory": ..., "modes": ...} with steps/s and scores.
+        {"grid1d": ..., "image": ..., "memory": ..., "modes": ...} with steps/s and scores,
+        and "host": the host and its reference speed before the runs (`after`: after them).
     """
+    host = describe()
     results: dict[str, Any] = {"seeds": seeds, "steps": steps, "params": params}
     results["grid1d"] = _learning(_grid_task, seeds, steps, params)
     if image_task is not None:
@@ -223,6 +227,7 @@ def bench_agent(
         }
     if memory_steps:
         results["memory"] = _memory(memory_steps, params)
+    results["host"] = {**host, "after": reference_speed()}
     if verbose:
         print(format_bench(results))
     return results
@@ -257,4 +262,6 @@ def format_bench(results: dict[str, Any]) -> str:
             f"{100 * mem['rss_growth']:+.1f}% "
             f"({mem['steps_per_s']:,.0f} steps/s on the long run)"
         )
+    if "host" in results:
+        lines.append(format_host(results["host"], results["host"]["after"]))
     return "\n".join(lines)

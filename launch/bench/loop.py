@@ -24,6 +24,7 @@ from typing import Any
 
 from ..placement import PinPolicy, describe_placement
 from .breakdown import breakdown, format_breakdown
+from .host import describe, format_host, reference_speed
 
 __all__ = ["BenchLoop", "bench_loop", "medians"]
 
@@ -211,6 +212,7 @@ def bench_loop(
 
     Each figure is the median of `rounds` interleaved runs; a breakdown is its median run's.
     """
+    host = describe()
     ticks_at_start = _cpu_ticks()
     (inproc, (dist, summary), (pinned, pinned_summary), (free, free_summary), raw) = medians(
         [
@@ -318,4 +320,7 @@ def bench_loop(
                 f"CPU time taken by the hypervisor's other guests during these runs (steal, "
                 f"/proc/stat): {100 * result['stolen_cpu_share']:.0f}%"
             )
+    result["host"] = {**host, "after": reference_speed()}
+    if verbose:
+        print(format_host(host, result["host"]["after"]))
     return result

@@ -42,6 +42,9 @@ def test_bench_loop_prints_the_breakdown_of_a_real_run():
     assert "where a step of (b) goes" in out and "critical path, sum of p50s" in out
     assert result["distributed_steps_per_s"] > 0 and result["raw_pingpong_steps_per_s"] > 0
     assert 0.0 <= result["stolen_cpu_share"] <= 1.0 and "(steal, /proc/stat)" in out
+    host = result["host"]
+    assert host["cpus"] >= 1 and host["numpy_call_ns"] > 0 and host["after"]["python_step_ns"] > 0
+    assert f"host: {host['cpu']}, {host['cpus']} CPUs" in out and "; after: numpy call" in out
 
 
 def test_each_figure_is_the_median_of_interleaved_runs():
