@@ -1,7 +1,7 @@
 """The host a benchmark ran on, and how fast it was at the time.
 
 A shared virtual machine's speed drifts with no CPU time stolen: on this 2-core machine
-`becca bench agent` gave grid1d 4,899 and then 7,056 steps/s on the same tree two hours apart,
+`becca bench agent` gave grid1d 4,899 and then 7,056 steps/s on the same tree an hour apart,
 at 0 % steal, and a 10,000,000-step Python loop took 1.17-1.89 s within one hour. So the
 benchmarks time two fixed reference workloads before and after their runs, in the units our
 code spends its time in: a small numpy call (the agent's step is about a hundred of them) and a
