@@ -53,8 +53,9 @@ own discretiser (`agent_proc/discretiser.py`, 16 bins once a channel spreads):
 | Pendulum | -0.211 | -0.116 | -0.131 |
 | MountainCarContinuous | +0.0048 | +0.0052 | +0.0036 |
 
-Only Pendulum gains from finer bins, and it gains from both; the other four lose from both,
-Acrobot most. So the bridge keeps its 8 bins for every Box, and `bins` chooses otherwise."""
+Pendulum gains from both finer binnings; CartPole, MountainCar and Acrobot lose from both,
+Acrobot most; MountainCarContinuous moves little. So the bridge keeps its 8 bins for every Box,
+and `bins` chooses otherwise."""
 ACTION_LEVELS = 5
 """Action channels per Box action element: low, half-low, middle, half-high, high."""
 ACTIVE_THRESHOLD = 0.1
