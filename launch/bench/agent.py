@@ -263,5 +263,5 @@ def format_bench(results: dict[str, Any]) -> str:
             f"({mem['steps_per_s']:,.0f} steps/s on the long run)"
         )
     if "host" in results:
-        lines.append(format_host(results["host"], results["host"]["after"]))
+        lines.append(format_host(results["host"]))
     return "\n".join(lines)

@@ -68,18 +68,16 @@ def describe() -> dict[str, Any]:
     }
 
 
-def format_host(before: dict[str, Any], after: dict[str, float] | None = None) -> str:
-    """One line: the host, and its reference speed before (and after) the runs."""
+def format_host(host: dict[str, Any]) -> str:
+    """One line: the host, and its reference speed before and after the runs (`after`)."""
 
     def speed(s: dict[str, float]) -> str:
         return (
             f"numpy call {s['numpy_call_ns']:.0f} ns, Python loop step {s['python_step_ns']:.0f} ns"
         )
 
-    line = (
-        f"host: {before['cpu']}, {before['cpus']} CPUs, Python {before['python']}, numpy "
-        f"{before['numpy']}; reference speed before the runs: {speed(before)}"
+    return (
+        f"host: {host['cpu']}, {host['cpus']} CPUs, Python {host['python']}, numpy "
+        f"{host['numpy']}; reference speed before the runs: {speed(host)}; "
+        f"after: {speed(host['after'])}"
     )
-    if after is not None:
-        line += f"; after: {speed(after)}"
-    return line

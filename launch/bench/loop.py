@@ -322,5 +322,5 @@ def bench_loop(
             )
     result["host"] = {**host, "after": reference_speed()}
     if verbose:
-        print(format_host(host, result["host"]["after"]))
+        print(format_host(result["host"]))
     return result

@@ -11,8 +11,9 @@ def test_the_host_and_its_reference_speed_are_measured():
     assert host["cpu"] and host["cpus"] >= 1 and host["python"].count(".") == 2
     # a numpy call goes through dispatch, type checks and a loop: far more than a loop step
     assert host["numpy_call_ns"] > host["python_step_ns"] > 0
-    line = format_host(host)
-    assert line.startswith(f"host: {host['cpu']}, {host['cpus']} CPUs") and "after" not in line
+    line = format_host({**host, "after": host})
+    assert line.startswith(f"host: {host['cpu']}, {host['cpus']} CPUs")
+    assert line.count(f"numpy call {host['numpy_call_ns']:.0f} ns") == 2
 
 
 def test_the_agent_benchmark_prints_its_host_before_and_after_its_runs():
@@ -22,4 +23,4 @@ def test_the_agent_benchmark_prints_its_host_before_and_after_its_runs():
     host = results["host"]
     assert host["after"]["numpy_call_ns"] > 0 and host["after"]["python_step_ns"] > 0
     table = format_bench(results)
-    assert table.splitlines()[-1] == format_host(host, host["after"])
+    assert table.splitlines()[-1] == format_host(host)
