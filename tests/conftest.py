@@ -10,6 +10,17 @@ import pytest
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "slow: starts real processes on loopback (seconds each)")
+    config.addinivalue_line(
+        "markers",
+        "early: a long test that mostly waits (real-time autopilots); it starts the run, so that "
+        "the other tests run beside it on the second worker instead of after it",
+    )
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Moves the `early` tests to the front: with two workers (`-n 2`), the suite then takes
+    about as long as its longest test or half of the rest, whichever is more."""
+    items.sort(key=lambda item: item.get_closest_marker("early") is None)
 
 
 def _view_names(rrd: Path) -> set[str]:

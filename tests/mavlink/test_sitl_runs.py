@@ -116,6 +116,7 @@ class Flight:
     """From the sim-trained checkpoint of `seed`, else a fresh agent."""
 
 
+@pytest.mark.early
 @pytest.mark.timeout(TRANSFER_TIMEOUT_S)
 def test_agents_trained_from_any_seed_beat_fresh_ones_on_both_autopilots(arducopter, px4, tmp_path):
     def autopilot(name: str) -> tuple[SitlProcess, str]:
