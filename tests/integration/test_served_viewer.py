@@ -32,8 +32,9 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[2]
 BECCA = [sys.executable, "-c", "from launch.cli import main; main()"]
 STEPS = 40
-PAGE_TIMEOUT_S = 60.0
-"""Time for the page to load ~40 MB of wasm and receive the recording on a loaded box."""
+PAGE_TIMEOUT_S = 120.0
+"""Time for the page to load ~40 MB of wasm and receive the recording on a loaded box: with the
+suite's two workers and a load beside them, 60 s once saw under half of the rows."""
 EXPORT = """
 const h = window._handle;
 if (!h) return null;
@@ -97,7 +98,7 @@ def arm3d_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return log
 
 
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(240)
 def test_the_served_viewer_shows_the_whole_log_in_our_layout_and_stays_on_this_machine(
     arm3d_log, tmp_path, view_names
 ):
