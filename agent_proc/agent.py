@@ -2,8 +2,10 @@
 
 One step (the paper's figure 1), in three parts. `perceive`, on the sensors: code the sensed
 state, binning every graded sensor that the situations would blur (`discretiser.py`), and find
-the situation it is in (`situations.py`). `decide`, on the reward: train the model on the
-transition that just ended (`model.py`); plan over the model within a bounded budget
+the situation it is in (`situations.py`), with the created features chosen as contexts where
+the sensors alias states (`contexts.py`). `decide`, on the reward: train the model on the
+transition that just ended (`model.py`), and set its reward against the created features of
+its step (`contexts.py`); plan over the model within a bounded budget
 (`planner.py`); value every cause from the sensed features (`reaction.py`, which before the
 arbiter's first contest only remembers the step); let the arbiter say who acts (`arbiter.py`):
 deliberation, the cause of highest planned value (or explore, `exploration.py`: a random action
@@ -45,6 +47,7 @@ from . import checkpoint as ckpt
 from .arbiter import Arbiter, Controller
 from .attention import Attention
 from .checkpoint import CheckpointError, Interface, InterfaceMismatch
+from .contexts import ContextFinder
 from .deliberation import Deliberation
 from .discretiser import Discretiser
 from .exploration import Exploration, Mode
@@ -136,6 +139,7 @@ class Agent:
         self.attention = Attention(self.action_slice, cap, p)
         self.memory = WorkingMemory(cap, p)
         self.situations = Situations(ns, p)
+        self.contexts = ContextFinder(n_causes, self.n_base, cap, p)
         self.model = Model(n_causes, p)
         self.planner = Planner(n_causes, p)
         self.discretiser = Discretiser(ns, p)
@@ -151,6 +155,11 @@ class Agent:
         """[sensors, previous action, current created-feature activity]: the feature activity."""
         self._situation = NO_SITUATION
         """The situation the pending transition started in."""
+        self._context_values = np.zeros(p.max_contexts)
+        """This step's context channels: the chosen contexts' inputs (`contexts.py`)."""
+        self._features_then = np.zeros(cap - self.n_base)
+        """The created features' activity when the pending transition's situation was matched
+        (its inputs' previous features), for the context finder."""
         self._new_situation = False
         """Whether the latest sensed state made a new situation (for the arbiter)."""
         self._cause = self.no_action
@@ -203,11 +212,17 @@ class Agent:
         s = self._check_sensors(sensors)
         ns, nb = self.n_sensors, self.n_base
         x, f = self._inputs, self._activity
+        watching = not self.contexts.full
+        if watching:
+            self._features_then[:] = x[nb:]
         x[:ns] = s
         x[ns:nb] = self._action
         n = self.features.n_inputs
         x[nb:n] = f[nb:n]  # the features learn from these in `reflect`
         sensed = self.discretiser.code(s)
+        chosen = self.contexts.inputs
+        if chosen:
+            self._context_values[: len(chosen)] = x[chosen]
         situation = self._situation_of(sensed)
         table = self.situations
         if self.discretiser.observe(s, table.prototypes[situation], table.recalled):
@@ -240,6 +255,8 @@ class Agent:
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
+            if not self.contexts.full:
+                self._watch_contexts(r)
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
         q = self.planner.plan(self.model, self.situations.size, situation, sweep_first)
@@ -281,8 +298,8 @@ class Agent:
         The feature creator learns from the step's inputs, attention and working memory
         follow the features, the planner sweeps, deliberation sets the next goals and reaction
         learns. None of it feeds the action just chosen (the choice reads the situation and
-        the sensed code, never the created features), so the agent process runs it while the
-        action travels, and attention draws its tie-breaking noise from a generator of its own
+        the sensed code; the created features it holds as contexts are the previous step's,
+        already in the step's inputs), so the agent process runs it while the action travels, and attention draws its tie-breaking noise from a generator of its own
         (`attention_rng`), which leaves the choice's draws the same whenever this runs.
         Raises ValueError without a `decide` first.
         """
@@ -316,11 +333,28 @@ class Agent:
         self.step_count += 1
         self._perceived = self._decided = None
 
+    def _watch_contexts(self, r: float) -> None:
+        """Sets the pending pair's reward against the created features of its step.
+
+        Context features only see steps before this one; one chosen now splits situations
+        from the next step on.
+        """
+        chosen = self.contexts.record(self._situation, self._cause, r, self._features_then)
+        if chosen is not None:
+            self.situations.add_context()
+            LOG.info(
+                "step %d: created feature %d tells apart states the sensors alias (its activity "
+                "predicts the reward of cause %d): the situations hold it from now on",
+                self.step_count,
+                chosen - self.n_base,
+                self._cause,
+            )
+
     def _situation_of(self, sensors: np.ndarray) -> int:
         """The situation of the sensed state, making room in a full table first."""
         if self.situations.full:
             self._forget_situations()
-        situation, new = self.situations.match(sensors)
+        situation, new = self.situations.match(sensors, self._context_values)
         self._new_situation = new
         if new:
             self.model.add_situation()
@@ -345,6 +379,7 @@ class Agent:
         self.situations.keep(kept)
         self.model.keep_situations(remap)
         self.planner.keep_situations(kept)
+        self.contexts.keep_situations(kept)
         if self._situation != NO_SITUATION:
             self._situation = int(remap[self._situation])
 
@@ -449,6 +484,7 @@ class Agent:
                 "grouper": self.features.grouper.state(),
                 "feature_map": self.features.feature_map.state(),
                 "situations": self.situations.state(),
+                "contexts": self.contexts.state(self.situations.size),
                 "model": self.model.state(),
                 "planner": self.planner.state(self.situations.size),
                 "discretiser": self.discretiser.state(),
@@ -548,6 +584,13 @@ class Agent:
             self.discretiser.load_state(state["discretiser"])
         self.situations.widen(self.discretiser.size)
         self.situations.load_state(state["situations"])
+        if "contexts" in state:  # absent from checkpoints before contexts: none chosen yet
+            self.contexts.load_state(state["contexts"])
+        if len(self.contexts.inputs) != self.situations.n_contexts:
+            raise CheckpointError(
+                f"checkpoint has {len(self.contexts.inputs)} contexts, its situations "
+                f"{self.situations.n_contexts}"
+            )
         self.reaction.widen(self.discretiser.size)
         if "reaction" in state:  # absent before reaction learned: its values start at 0
             self.reaction.load_state(state["reaction"])

@@ -56,6 +56,14 @@ class AgentParams:
     context (2012: the same threshold, on working-memory contexts)."""
     max_situations: int = 16_384
     """Bound on known situations; past it the least visited are forgotten."""
+    max_contexts: int = 4
+    """Created features the situation may come to hold beside the sensed state, each chosen
+    where it predicts the reward the situation alone does not (`contexts.py`); 0: none."""
+    context_samples: int = 200
+    """Surprises of a cause between two judgements of which created feature splits them."""
+    context_split: float = 8.0
+    """Standard errors apart that a created feature must split a cause's surprises, with it
+    active and without, to become a context (`contexts.py`)."""
     max_entries: int = 65_536
     """Bound on the model's cause-effect entries (situation, cause, effect); reaching it forgets
     the rarest (2012: 1e4 entries)."""
@@ -154,6 +162,7 @@ class AgentParams:
             "tie_tolerance",
             "scalar_spread",
             "retry_scale",
+            "context_split",
         ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
@@ -170,6 +179,8 @@ class AgentParams:
             ("max_group_size", 2),
             ("max_features", 0),
             ("max_situations", 16),
+            ("max_contexts", 0),
+            ("context_samples", 1),
             ("max_entries", 16),
             ("known_count", 1),
             ("planning_budget", 16),

@@ -14,7 +14,9 @@ Working memory and the created features are left out of the situation, as measur
 recent past they carry (grid1d 1,413 situations instead of 9, score 0.65 instead of 0.88; Taxi
 13,876 instead of 704, score -0.17 instead of +0.017), and so does working memory, which holds
 the attended features of the last few steps. Those parts keep their jobs (attention and
-reaction, see `agent.py`); the situation is what the model's transitions link up.
+reaction, see `agent.py`); the situation is what the model's transitions link up. Only where
+the reward shows that a situation lumps states that the created features tell apart does one of
+those features join it, as a context channel beside the sensed state (`contexts.py`).
 
 Matching first looks the exact vector up (one-hot worlds repeat their vectors exactly), then
 compares it with every prototype in one product and takes the oldest one within the angle.
@@ -45,6 +47,8 @@ class Situations:
     def __init__(self, n_inputs: int, params: AgentParams) -> None:
         """Starts with no situations, for sensed states of `n_inputs` values."""
         self.n_inputs = n_inputs
+        self.n_contexts = 0
+        """Context channels in use (`contexts.py`): created features each situation also holds."""
         self.size = 0
         self.min_cosine = float(np.cos((1.0 - params.context_match) * HALF_PI))
         """Cosine at the matching angle: at or above it a state is a known situation."""
@@ -52,6 +56,8 @@ class Situations:
         cap = min(INITIAL_CAPACITY, self.limit)
         self.prototypes = np.zeros((cap, n_inputs))
         """The first state of each situation, one row each."""
+        self.contexts = np.zeros((cap, params.max_contexts))
+        """The context channels of that first state (0 for a channel added after it)."""
         self.norms = np.zeros(cap)
         self.visits = np.zeros(cap)
         """Steps spent in each situation."""
@@ -59,19 +65,21 @@ class Situations:
         self.recalled = False
         """Whether the last `match` met its state before: found it in the exact-state cache."""
 
-    def match(self, state: np.ndarray) -> tuple[int, bool]:
+    def match(self, state: np.ndarray, context: np.ndarray | None = None) -> tuple[int, bool]:
         """The situation of `state` (`n_inputs` values in [0, 1]), and whether it is new.
 
-        A full table (`max_situations`) must be cleaned (`keep`) before a new situation fits;
-        `full` says when.
+        `context` holds the context channels' values (its first `n_contexts` are read; None:
+        all 0). A full table (`max_situations`) must be cleaned (`keep`) before a new situation
+        fits; `full` says when.
         """
-        key = state.tobytes()
+        context = np.zeros(self.n_contexts) if context is None else context[: self.n_contexts]
+        key = state.tobytes() + context.tobytes()
         found = self._cache.get(key)
         self.recalled = found is not None
         if found is None:
-            found = self._nearest(state)
+            found = self._nearest(state, context)
             if found < 0:
-                found = self._add(state)
+                found = self._add(state, context)
                 new = True
             else:
                 new = False
@@ -88,30 +96,45 @@ class Situations:
         """True when no new situation fits until `keep` forgets some."""
         return self.size >= self.limit
 
-    def _nearest(self, state: np.ndarray) -> int:
+    def _nearest(self, state: np.ndarray, context: np.ndarray) -> int:
         """The oldest known situation within the matching angle of `state`, or -1."""
         n = self.size
         if n == 0:
             return -1
-        norm = float(np.sqrt(state @ state))
+        square = float(state @ state)
+        if context.size:
+            square += float(context @ context)
+        norm = np.sqrt(square)
         if norm == 0.0:  # nothing sensed: only the empty situation matches, by exact lookup
             return -1
         cosine = self.prototypes[:n] @ state
+        if context.size:
+            cosine += self.contexts[:n, : context.size] @ context
         cosine /= np.maximum(self.norms[:n], 1e-300) * norm
         close = cosine >= self.min_cosine
         first = int(close.argmax())
         return first if close[first] else -1
 
-    def _add(self, state: np.ndarray) -> int:
+    def _add(self, state: np.ndarray, context: np.ndarray) -> int:
         s = self.size
         if s >= self.prototypes.shape[0]:
-            self.prototypes = grow(self.prototypes, s + 1, limit=self.limit)
-            self.norms = grow(self.norms, s + 1, limit=self.limit)
-            self.visits = grow(self.visits, s + 1, limit=self.limit)
+            for name in ("prototypes", "contexts", "norms", "visits"):
+                setattr(self, name, grow(getattr(self, name), s + 1, limit=self.limit))
         self.prototypes[s] = state
-        self.norms[s] = np.sqrt(state @ state)
+        square = state @ state
+        if context.size:
+            self.contexts[s, : context.size] = context
+            square += context @ context
+        self.norms[s] = np.sqrt(square)
         self.size = s + 1
         return s
+
+    def add_context(self) -> None:
+        """One more context channel from the next match on (0 in every situation so far)."""
+        if self.n_contexts >= self.contexts.shape[1]:
+            raise ValueError(f"Situations: all {self.contexts.shape[1]} context channels in use")
+        self.n_contexts += 1
+        self._cache.clear()
 
     def widen(self, n_inputs: int) -> None:
         """Sensed states are `n_inputs` long from now on (the new entries are 0 in the old)."""
@@ -125,7 +148,7 @@ class Situations:
         The kept ones are renumbered 0..len(kept)-1 in order, as the model and planner do.
         """
         k = kept.size
-        for name in ("prototypes", "norms", "visits"):
+        for name in ("prototypes", "contexts", "norms", "visits"):
             array = getattr(self, name)
             array[:k] = array[kept]
             array[k : self.size] = 0
@@ -138,6 +161,8 @@ class Situations:
         return {
             "size": n,
             "prototypes": self.prototypes[:n],
+            "n_contexts": self.n_contexts,
+            "contexts": self.contexts[:n],
             "visits": self.visits[:n],
         }
 
@@ -148,8 +173,16 @@ class Situations:
         cap = max(min(INITIAL_CAPACITY, self.limit), n)
         self.prototypes = np.zeros((cap, self.n_inputs))
         self.prototypes[:n] = prototypes
+        self.n_contexts = int(state.get("n_contexts", 0))  # type: ignore[call-overload]
+        self.contexts = np.zeros((cap, self.contexts.shape[1]))
+        if self.n_contexts:
+            contexts = np.asarray(state["contexts"], dtype=np.float64).reshape(n, -1)
+            self.contexts[:n, : contexts.shape[1]] = contexts
         self.norms = np.zeros(cap)
-        self.norms[:n] = np.sqrt((prototypes * prototypes).sum(axis=1))
+        squares = (prototypes * prototypes).sum(axis=1)
+        if self.n_contexts:
+            squares += (self.contexts[:n] * self.contexts[:n]).sum(axis=1)
+        self.norms[:n] = np.sqrt(squares)
         self.visits = np.zeros(cap)
         self.visits[:n] = np.asarray(state["visits"], dtype=np.float64)
         self.size = n
