@@ -27,7 +27,7 @@ Measured, BECCA in-process, 30,000 steps. On the cue task of `tests/agent/test_c
 the cue is rewarded), 12,000 steps, the share of `go` steps done right in the last quarter,
 seeds 0-4: 1.000, 1.000, 0.976, 0.995, 1.000 with contexts (the first chosen at steps
 3,900-4,800), and 0.49-0.51 with `max_contexts=0`: the situations alone are blind to the cue.
-On the suite's 24 tasks no context was chosen on seed 0 (the runs equal the agent's without
+On the suite's 24 tasks no context was chosen, seeds 0-4 (the runs equal the agent's without
 contexts to the last digit): where rewards follow the situation and cause (grid1d, Taxi) the
 surprise is 0 after a pair's first reward; where they are chance (FrozenLake's slides,
 Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by
