@@ -2,10 +2,10 @@
 
 One step (the paper's figure 1), in three parts. `perceive`, on the sensors: code the sensed
 state, binning every graded sensor that the situations would blur (`discretiser.py`), and find
-the situation it is in (`situations.py`), with the created features chosen as contexts where
-the sensors alias states (`contexts.py`). `decide`, on the reward: train the model on the
+the situation it is in (`situations.py`), with the created features chosen as distinctions where
+the sensors alias states (`distinctions.py`). `decide`, on the reward: train the model on the
 transition that just ended (`model.py`), and set its reward against the created features of
-its step (`contexts.py`); plan over the model within a bounded budget
+its step (`distinctions.py`); plan over the model within a bounded budget
 (`planner.py`); value every cause from the sensed features (`reaction.py`, which before the
 arbiter's first contest only remembers the step); let the arbiter say who acts (`arbiter.py`):
 deliberation, the cause of highest planned value (or explore, `exploration.py`: a random action
@@ -47,9 +47,9 @@ from . import checkpoint as ckpt
 from .arbiter import Arbiter, Controller
 from .attention import Attention
 from .checkpoint import CheckpointError, Interface, InterfaceMismatch
-from .contexts import ContextFinder
 from .deliberation import Deliberation
 from .discretiser import Discretiser
+from .distinctions import DistinctionFinder
 from .exploration import Exploration, Mode
 from .feature_creator import FeatureCreator
 from .model import Model
@@ -139,7 +139,7 @@ class Agent:
         self.attention = Attention(self.action_slice, cap, p)
         self.memory = WorkingMemory(cap, p)
         self.situations = Situations(ns, p)
-        self.contexts = ContextFinder(n_causes, self.n_base, cap, p)
+        self.distinctions = DistinctionFinder(n_causes, self.n_base, cap, p)
         self.model = Model(n_causes, p)
         self.planner = Planner(n_causes, p)
         self.discretiser = Discretiser(ns, p)
@@ -155,11 +155,11 @@ class Agent:
         """[sensors, previous action, current created-feature activity]: the feature activity."""
         self._situation = NO_SITUATION
         """The situation the pending transition started in."""
-        self._context_values = np.zeros(p.max_contexts)
-        """This step's context channels: the chosen contexts' inputs (`contexts.py`)."""
+        self._distinction_values = np.zeros(p.max_distinctions)
+        """This step's distinction channels: the chosen distinctions' inputs (`distinctions.py`)."""
         self._features_then = np.zeros(cap - self.n_base)
         """The created features' activity when the pending transition's situation was matched
-        (its inputs' previous features), for the context finder."""
+        (its inputs' previous features), for the distinction finder."""
         self._new_situation = False
         """Whether the latest sensed state made a new situation (for the arbiter)."""
         self._cause = self.no_action
@@ -212,17 +212,16 @@ class Agent:
         s = self._check_sensors(sensors)
         ns, nb = self.n_sensors, self.n_base
         x, f = self._inputs, self._activity
-        watching = not self.contexts.full
-        if watching:
+        if not self.distinctions.full:
             self._features_then[:] = x[nb:]
         x[:ns] = s
         x[ns:nb] = self._action
         n = self.features.n_inputs
         x[nb:n] = f[nb:n]  # the features learn from these in `reflect`
         sensed = self.discretiser.code(s)
-        chosen = self.contexts.inputs
+        chosen = self.distinctions.inputs
         if chosen:
-            self._context_values[: len(chosen)] = x[chosen]
+            self._distinction_values[: len(chosen)] = x[chosen]
         situation = self._situation_of(sensed)
         table = self.situations
         if self.discretiser.observe(s, table.prototypes[situation], table.recalled):
@@ -255,8 +254,8 @@ class Agent:
         new_pair = False
         if self._situation != NO_SITUATION and self._cause < self.model.n_causes:
             new_pair = self.model.count[self._situation, self._cause] == 0.0
-            if not self.contexts.full:
-                self._watch_contexts(r)
+            if not self.distinctions.full:
+                self._watch_distinctions(r)
             self.model.record(self._situation, self._cause, r, situation)
         self.planner.observe(r, new_pair)
         q = self.planner.plan(self.model, self.situations.size, situation, sweep_first)
@@ -297,9 +296,10 @@ class Agent:
 
         The feature creator learns from the step's inputs, attention and working memory
         follow the features, the planner sweeps, deliberation sets the next goals and reaction
-        learns. None of it feeds the action just chosen (the choice reads the situation and
-        the sensed code; the created features it holds as contexts are the previous step's,
-        already in the step's inputs), so the agent process runs it while the action travels, and attention draws its tie-breaking noise from a generator of its own
+        learns. None of it feeds the action just chosen (the choice reads the situation and the
+        sensed code; the created features it holds as distinctions are the previous step's,
+        already in the step's inputs), so the agent process runs it while the action travels,
+        and attention draws its tie-breaking noise from a generator of its own
         (`attention_rng`), which leaves the choice's draws the same whenever this runs.
         Raises ValueError without a `decide` first.
         """
@@ -333,15 +333,15 @@ class Agent:
         self.step_count += 1
         self._perceived = self._decided = None
 
-    def _watch_contexts(self, r: float) -> None:
+    def _watch_distinctions(self, r: float) -> None:
         """Sets the pending pair's reward against the created features of its step.
 
         Context features only see steps before this one; one chosen now splits situations
         from the next step on.
         """
-        chosen = self.contexts.record(self._situation, self._cause, r, self._features_then)
+        chosen = self.distinctions.record(self._situation, self._cause, r, self._features_then)
         if chosen is not None:
-            self.situations.add_context()
+            self.situations.add_distinction()
             LOG.info(
                 "step %d: created feature %d tells apart states the sensors alias (its activity "
                 "predicts the reward of cause %d): the situations hold it from now on",
@@ -354,7 +354,7 @@ class Agent:
         """The situation of the sensed state, making room in a full table first."""
         if self.situations.full:
             self._forget_situations()
-        situation, new = self.situations.match(sensors, self._context_values)
+        situation, new = self.situations.match(sensors, self._distinction_values)
         self._new_situation = new
         if new:
             self.model.add_situation()
@@ -379,7 +379,7 @@ class Agent:
         self.situations.keep(kept)
         self.model.keep_situations(remap)
         self.planner.keep_situations(kept)
-        self.contexts.keep_situations(kept)
+        self.distinctions.keep_situations(kept)
         if self._situation != NO_SITUATION:
             self._situation = int(remap[self._situation])
 
@@ -484,7 +484,7 @@ class Agent:
                 "grouper": self.features.grouper.state(),
                 "feature_map": self.features.feature_map.state(),
                 "situations": self.situations.state(),
-                "contexts": self.contexts.state(self.situations.size),
+                "distinctions": self.distinctions.state(self.situations.size),
                 "model": self.model.state(),
                 "planner": self.planner.state(self.situations.size),
                 "discretiser": self.discretiser.state(),
@@ -584,12 +584,12 @@ class Agent:
             self.discretiser.load_state(state["discretiser"])
         self.situations.widen(self.discretiser.size)
         self.situations.load_state(state["situations"])
-        if "contexts" in state:  # absent from checkpoints before contexts: none chosen yet
-            self.contexts.load_state(state["contexts"])
-        if len(self.contexts.inputs) != self.situations.n_contexts:
+        if "distinctions" in state:  # absent from checkpoints before distinctions: none chosen yet
+            self.distinctions.load_state(state["distinctions"])
+        if len(self.distinctions.inputs) != self.situations.n_distinctions:
             raise CheckpointError(
-                f"checkpoint has {len(self.contexts.inputs)} contexts, its situations "
-                f"{self.situations.n_contexts}"
+                f"checkpoint has {len(self.distinctions.inputs)} distinctions, its situations "
+                f"{self.situations.n_distinctions}"
             )
         self.reaction.widen(self.discretiser.size)
         if "reaction" in state:  # absent before reaction learned: its values start at 0

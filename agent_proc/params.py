@@ -56,14 +56,14 @@ class AgentParams:
     context (2012: the same threshold, on working-memory contexts)."""
     max_situations: int = 16_384
     """Bound on known situations; past it the least visited are forgotten."""
-    max_contexts: int = 4
+    max_distinctions: int = 4
     """Created features the situation may come to hold beside the sensed state, each chosen
-    where it predicts the reward the situation alone does not (`contexts.py`); 0: none."""
-    context_samples: int = 200
+    where it predicts the reward the situation alone does not (`distinctions.py`); 0: none."""
+    distinction_samples: int = 200
     """Surprises of a cause between two judgements of which created feature splits them."""
-    context_split: float = 8.0
+    distinction_split: float = 8.0
     """Standard errors apart that a created feature must split a cause's surprises, with it
-    active and without, to become a context (`contexts.py`)."""
+    active and without, to become a distinction (`distinctions.py`)."""
     max_entries: int = 65_536
     """Bound on the model's cause-effect entries (situation, cause, effect); reaching it forgets
     the rarest (2012: 1e4 entries)."""
@@ -162,7 +162,7 @@ class AgentParams:
             "tie_tolerance",
             "scalar_spread",
             "retry_scale",
-            "context_split",
+            "distinction_split",
         ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
@@ -179,8 +179,8 @@ class AgentParams:
             ("max_group_size", 2),
             ("max_features", 0),
             ("max_situations", 16),
-            ("max_contexts", 0),
-            ("context_samples", 1),
+            ("max_distinctions", 0),
+            ("distinction_samples", 1),
             ("max_entries", 16),
             ("known_count", 1),
             ("planning_budget", 16),

@@ -16,7 +16,7 @@ recent past they carry (grid1d 1,413 situations instead of 9, score 0.65 instead
 the attended features of the last few steps. Those parts keep their jobs (attention and
 reaction, see `agent.py`); the situation is what the model's transitions link up. Only where
 the reward shows that a situation lumps states that the created features tell apart does one of
-those features join it, as a context channel beside the sensed state (`contexts.py`).
+those features join it, as a distinction channel beside the sensed state (`distinctions.py`).
 
 Matching first looks the exact vector up (one-hot worlds repeat their vectors exactly), then
 compares it with every prototype in one product and takes the oldest one within the angle.
@@ -47,8 +47,8 @@ class Situations:
     def __init__(self, n_inputs: int, params: AgentParams) -> None:
         """Starts with no situations, for sensed states of `n_inputs` values."""
         self.n_inputs = n_inputs
-        self.n_contexts = 0
-        """Context channels in use (`contexts.py`): created features each situation also holds."""
+        self.n_distinctions = 0
+        """Distinction channels in use (`distinctions.py`): created features situations hold."""
         self.size = 0
         self.min_cosine = float(np.cos((1.0 - params.context_match) * HALF_PI))
         """Cosine at the matching angle: at or above it a state is a known situation."""
@@ -56,8 +56,8 @@ class Situations:
         cap = min(INITIAL_CAPACITY, self.limit)
         self.prototypes = np.zeros((cap, n_inputs))
         """The first state of each situation, one row each."""
-        self.contexts = np.zeros((cap, params.max_contexts))
-        """The context channels of that first state (0 for a channel added after it)."""
+        self.distinctions = np.zeros((cap, params.max_distinctions))
+        """The distinction channels of that first state (0 for a channel added after it)."""
         self.norms = np.zeros(cap)
         self.visits = np.zeros(cap)
         """Steps spent in each situation."""
@@ -65,21 +65,21 @@ class Situations:
         self.recalled = False
         """Whether the last `match` met its state before: found it in the exact-state cache."""
 
-    def match(self, state: np.ndarray, context: np.ndarray | None = None) -> tuple[int, bool]:
+    def match(self, state: np.ndarray, values: np.ndarray | None = None) -> tuple[int, bool]:
         """The situation of `state` (`n_inputs` values in [0, 1]), and whether it is new.
 
-        `context` holds the context channels' values (its first `n_contexts` are read; None:
+        `values` holds the distinction channels' values (its first `n_distinctions` are read; None:
         all 0). A full table (`max_situations`) must be cleaned (`keep`) before a new situation
         fits; `full` says when.
         """
-        context = np.zeros(self.n_contexts) if context is None else context[: self.n_contexts]
-        key = state.tobytes() + context.tobytes()
+        values = np.zeros(self.n_distinctions) if values is None else values[: self.n_distinctions]
+        key = state.tobytes() + values.tobytes()
         found = self._cache.get(key)
         self.recalled = found is not None
         if found is None:
-            found = self._nearest(state, context)
+            found = self._nearest(state, values)
             if found < 0:
-                found = self._add(state, context)
+                found = self._add(state, values)
                 new = True
             else:
                 new = False
@@ -96,44 +96,46 @@ class Situations:
         """True when no new situation fits until `keep` forgets some."""
         return self.size >= self.limit
 
-    def _nearest(self, state: np.ndarray, context: np.ndarray) -> int:
+    def _nearest(self, state: np.ndarray, values: np.ndarray) -> int:
         """The oldest known situation within the matching angle of `state`, or -1."""
         n = self.size
         if n == 0:
             return -1
         square = float(state @ state)
-        if context.size:
-            square += float(context @ context)
+        if values.size:
+            square += float(values @ values)
         norm = np.sqrt(square)
         if norm == 0.0:  # nothing sensed: only the empty situation matches, by exact lookup
             return -1
         cosine = self.prototypes[:n] @ state
-        if context.size:
-            cosine += self.contexts[:n, : context.size] @ context
+        if values.size:
+            cosine += self.distinctions[:n, : values.size] @ values
         cosine /= np.maximum(self.norms[:n], 1e-300) * norm
         close = cosine >= self.min_cosine
         first = int(close.argmax())
         return first if close[first] else -1
 
-    def _add(self, state: np.ndarray, context: np.ndarray) -> int:
+    def _add(self, state: np.ndarray, values: np.ndarray) -> int:
         s = self.size
         if s >= self.prototypes.shape[0]:
-            for name in ("prototypes", "contexts", "norms", "visits"):
+            for name in ("prototypes", "distinctions", "norms", "visits"):
                 setattr(self, name, grow(getattr(self, name), s + 1, limit=self.limit))
         self.prototypes[s] = state
         square = state @ state
-        if context.size:
-            self.contexts[s, : context.size] = context
-            square += context @ context
+        if values.size:
+            self.distinctions[s, : values.size] = values
+            square += values @ values
         self.norms[s] = np.sqrt(square)
         self.size = s + 1
         return s
 
-    def add_context(self) -> None:
-        """One more context channel from the next match on (0 in every situation so far)."""
-        if self.n_contexts >= self.contexts.shape[1]:
-            raise ValueError(f"Situations: all {self.contexts.shape[1]} context channels in use")
-        self.n_contexts += 1
+    def add_distinction(self) -> None:
+        """One more distinction channel from the next match on (0 in every situation so far)."""
+        if self.n_distinctions >= self.distinctions.shape[1]:
+            raise ValueError(
+                f"Situations: all {self.distinctions.shape[1]} distinction channels in use"
+            )
+        self.n_distinctions += 1
         self._cache.clear()
 
     def widen(self, n_inputs: int) -> None:
@@ -148,7 +150,7 @@ class Situations:
         The kept ones are renumbered 0..len(kept)-1 in order, as the model and planner do.
         """
         k = kept.size
-        for name in ("prototypes", "contexts", "norms", "visits"):
+        for name in ("prototypes", "distinctions", "norms", "visits"):
             array = getattr(self, name)
             array[:k] = array[kept]
             array[k : self.size] = 0
@@ -161,8 +163,8 @@ class Situations:
         return {
             "size": n,
             "prototypes": self.prototypes[:n],
-            "n_contexts": self.n_contexts,
-            "contexts": self.contexts[:n],
+            "n_distinctions": self.n_distinctions,
+            "distinctions": self.distinctions[:n],
             "visits": self.visits[:n],
         }
 
@@ -173,15 +175,15 @@ class Situations:
         cap = max(min(INITIAL_CAPACITY, self.limit), n)
         self.prototypes = np.zeros((cap, self.n_inputs))
         self.prototypes[:n] = prototypes
-        self.n_contexts = int(state.get("n_contexts", 0))  # type: ignore[call-overload]
-        self.contexts = np.zeros((cap, self.contexts.shape[1]))
-        if self.n_contexts:
-            contexts = np.asarray(state["contexts"], dtype=np.float64).reshape(n, -1)
-            self.contexts[:n, : contexts.shape[1]] = contexts
+        self.n_distinctions = int(state.get("n_distinctions", 0))  # type: ignore[call-overload]
+        self.distinctions = np.zeros((cap, self.distinctions.shape[1]))
+        if self.n_distinctions:
+            distinctions = np.asarray(state["distinctions"], dtype=np.float64).reshape(n, -1)
+            self.distinctions[:n, : distinctions.shape[1]] = distinctions
         self.norms = np.zeros(cap)
         squares = (prototypes * prototypes).sum(axis=1)
-        if self.n_contexts:
-            squares += (self.contexts[:n] * self.contexts[:n]).sum(axis=1)
+        if self.n_distinctions:
+            squares += (self.distinctions[:n] * self.distinctions[:n]).sum(axis=1)
         self.norms[:n] = np.sqrt(squares)
         self.visits = np.zeros(cap)
         self.visits[:n] = np.asarray(state["visits"], dtype=np.float64)

@@ -1,38 +1,39 @@
-"""Contexts: created features that tell apart states the sensors alias, found by the reward.
+"""Distinctions: created features that tell apart states the sensors alias, found by the reward.
 
-The situation is the sensed state (`situations.py`), so two states that look the same, such as
-a corridor's junction reached after a cue to go left and after a cue to go right, are one
-situation, and no plan over situations can take a different action in each. The created
-features can tell them apart: their inputs hold the previous step's features, so a feature of a
-group of those is a feature of what came before (the paper's hierarchy). Adding every created
-feature to the situation splits every state by its recent past (`situations.py` gives the
-cost); this adds one only where the reward shows that the situation lumps states.
+The situation is the sensed state (`situations.py`), so two states that look the same, such as a
+corridor's junction reached after a cue to go left and after a cue to go right, are one
+situation, and no plan over situations can take a different action in each. The created features
+can tell them apart: their inputs hold the previous step's features, so a feature of a group of
+those is a feature of what came before (the paper's hierarchy). Adding every created feature to
+the situation splits every state by its recent past (`situations.py` gives the cost); this adds
+one only where the reward shows that the situation lumps states.
 
 How: each time a pair (situation, cause) gets its reward, the surprise (the reward less the
 pair's recent rewards, a running average at `RECENT_RATE`) is set against the created features'
 activity at the step the pair's situation was matched, per cause. The recent rewards, not the
-pair's mean over its life: once a context splits a situation, the old situation keeps the states
-the context does not mark, and its life-long mean, the mixture, would go on being surprised by
-them. Every `context_samples` surprises of a cause, each feature splits them into those while
-it was active and the rest. The feature whose split is widest, in standard errors (Welch's t),
-becomes a context if it is at least `context_split` wide and the feature's activity correlates
-with the surprises by `MIN_CORRELATION`: one more channel of every situation from the next step
-on (`Situations.match`), holding that feature's activity in the step's inputs, which are the
-previous step's features, so the situation is known before the choice. After a context the
-split situations settle (`SETTLE`) before the sums start again; a cause's sums also start again
-after `WINDOW` judgements with no context, so a weak effect never grows significant with time.
+pair's mean over its life: once a distinction splits a situation, the old situation keeps the
+states the distinction does not mark, and its life-long mean, the mixture, would go on being
+surprised by them. Every `distinction_samples` surprises of a cause, each feature splits them
+into those while it was active and the rest. The feature whose split is widest, in standard
+errors (Welch's t), becomes a distinction if it is at least `distinction_split` wide and the
+feature's activity correlates with the surprises by `MIN_CORRELATION`: one more channel of every
+situation from the next step on (`Situations.match`), holding that feature's activity in the
+step's inputs, which are the previous step's features, so the situation is known before the
+choice. After a distinction the split situations settle (`SETTLE`) before the sums start again;
+a cause's sums also start again after `WINDOW` judgements with no distinction, so a weak effect
+never grows significant with time.
 
-Measured, BECCA in-process, 30,000 steps. On the cue task of `tests/agent/test_contexts.py`
-(a cue, then a `go` step that looks the same after either cue; only the action that matches
-the cue is rewarded), 12,000 steps, the share of `go` steps done right in the last quarter,
-seeds 0-4: 1.000, 1.000, 0.976, 0.995, 1.000 with contexts (the first chosen at steps
-3,900-4,800), and 0.49-0.51 with `max_contexts=0`: the situations alone are blind to the cue.
-On the suite's 24 tasks no context was chosen, seeds 0-4 (the runs equal the agent's without
-contexts to the last digit): where rewards follow the situation and cause (grid1d, Taxi) the
-surprise is 0 after a pair's first reward; where they are chance (FrozenLake's slides,
-Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by
-correlation alone (0.5, over all time), grid1d chose three contexts on seed 0 (score 0.869
-against 0.892), Acrobot one, MountainCarContinuous and CliffWalkingSlippery four each.
+Measured, BECCA in-process. On the cue task of `tests/agent/test_distinctions.py`
+(a cue, then a `go` step that looks the same after either cue; only the action that matches the
+cue is rewarded), 12,000 steps, the share of `go` steps done right in the last quarter, seeds
+0-4: 1.000, 1.000, 0.976, 0.995, 1.000 with distinctions (the first chosen at steps
+3,900-4,800), and 0.49-0.51 with `max_distinctions=0`: the situations alone are blind to the
+cue. On the suite's 24 tasks, seeds 0-4 at 30,000 steps, no distinction was chosen (the runs equal the agent's
+without distinctions to the last digit): where rewards follow the situation and cause (grid1d,
+Taxi) the surprise is 0 after a pair's first reward; where they are chance (FrozenLake's slides,
+Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by correlation
+alone (0.5, over all time), grid1d chose three distinctions on seed 0 (score 0.869 against
+0.892), Acrobot one, MountainCarContinuous and CliffWalkingSlippery four each.
 """
 
 from __future__ import annotations
@@ -42,16 +43,16 @@ import numpy as np
 from .mathops import grow
 from .params import AgentParams
 
-__all__ = ["ContextFinder"]
+__all__ = ["DistinctionFinder"]
 
 RECENT_RATE = 0.1
 """Weight of each new reward in a pair's running average (about its last ten rewards)."""
 INITIAL_SITUATIONS = 64
 """Situation rows of the running averages allocated at first (they grow as situations come)."""
 SETTLE = 5
-"""Rewards, in `context_samples`, that pass after a context is chosen before the sums start
+"""Rewards, in `distinction_samples`, that pass after a distinction is chosen before the sums start
 again: the situations it splits start with no rewards and their averages need time to settle,
-and their first surprises, all marked by features that repeat the context, would be taken for a
+and their first surprises, all marked by features that repeat the distinction, would be taken for a
 second aliasing."""
 MIN_SIDE = 50.0
 """Rewards a feature must have been active for, and inactive for, before it may split them:
@@ -64,21 +65,21 @@ MIN_CORRELATION = 0.3
 A split many standard errors wide but this weak is the wobble of the running averages
 themselves (grid1d's random jumps), not states lumped together."""
 WINDOW = 10
-"""Judgements, each `context_samples` surprises apart, over which a cause's sums run before
+"""Judgements, each `distinction_samples` surprises apart, over which a cause's sums run before
 they start again when nothing was chosen: a weak effect never grows significant with time."""
 MIN_VARIANCE = 1e-6
 """Variance (reward units squared) a split's standard error never falls below."""
 
 
-class ContextFinder:
+class DistinctionFinder:
     """Per cause, running sums of the reward's surprise against each created feature."""
 
     def __init__(self, n_causes: int, n_base: int, capacity: int, params: AgentParams) -> None:
         """Watches the inputs `n_base..capacity-1` (the created features) for `n_causes` causes."""
         self.n_base = n_base
-        self.limit = params.max_contexts
-        self.samples = params.context_samples
-        self.threshold = params.context_split
+        self.limit = params.max_distinctions
+        self.samples = params.distinction_samples
+        self.threshold = params.distinction_split
         width = capacity - n_base
         self.recent = np.zeros((INITIAL_SITUATIONS, n_causes))
         """Each pair's running average reward."""
@@ -94,13 +95,13 @@ class ContextFinder:
         self.product_sq = np.zeros((n_causes, width))
         """Sum of surprise squared * activity, per cause and created feature."""
         self.inputs: list[int] = []
-        """The chosen contexts, as input indices, in the order they were chosen."""
+        """The chosen distinctions, as input indices, in the order they were chosen."""
         self.settling = 0
-        """Rewards still to pass, after a context is chosen, before the sums start again."""
+        """Rewards still to pass, after a distinction is chosen, before the sums start again."""
 
     @property
     def full(self) -> bool:
-        """True once `max_contexts` are chosen: nothing more is watched."""
+        """True once `max_distinctions` are chosen: nothing more is watched."""
         return len(self.inputs) >= self.limit
 
     def record(self, situation: int, cause: int, reward: float, features: np.ndarray) -> int | None:
@@ -113,7 +114,7 @@ class ContextFinder:
             features: The activity of the inputs `n_base..capacity-1` at the pair's step.
 
         Returns:
-            The input index of a feature just chosen as a context, or None.
+            The input index of a feature just chosen as a distinction, or None.
         """
         if situation >= self.recent.shape[0]:
             self.recent = grow(self.recent, situation + 1)
