@@ -212,8 +212,8 @@ class Agent:
         s = self._check_sensors(sensors)
         ns, nb = self.n_sensors, self.n_base
         x, f = self._inputs, self._activity
-        if not self.distinctions.full:
-            self._features_then[:] = x[nb:]
+        if not self.distinctions.full:  # a new array: the finder keeps it a while
+            self._features_then = x[nb:].copy()
         x[:ns] = s
         x[ns:nb] = self._action
         n = self.features.n_inputs

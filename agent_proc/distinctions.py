@@ -23,12 +23,12 @@ choice. After a distinction the split situations settle (`SETTLE`) before the su
 a cause's sums also start again after `WINDOW` judgements with no distinction, so a weak effect
 never grows significant with time.
 
-Measured, BECCA in-process. On the cue task of `tests/agent/test_distinctions.py`
-(a cue, then a `go` step that looks the same after either cue; only the action that matches the
-cue is rewarded), 12,000 steps, the share of `go` steps done right in the last quarter, seeds
-0-4: 1.000, 1.000, 0.976, 0.995, 1.000 with distinctions (the first chosen at steps
-3,900-4,800), and 0.49-0.51 with `max_distinctions=0`: the situations alone are blind to the
-cue. On the suite's 24 tasks, seeds 0-4 at 30,000 steps, no distinction was chosen (the runs equal the agent's
+Measured, BECCA in-process. On the cue task of `tests/agent/test_distinctions.py` (a cue, then a
+`go` step that looks the same after either cue; only the action that matches the cue is
+rewarded), 12,000 steps, the share of `go` steps done right in the last quarter, seeds 0-4:
+1.000, 1.000, 0.976, 0.995, 1.000 with distinctions (the first chosen at steps 3,900-4,800), and
+0.49-0.51 with `max_distinctions=0`: the situations alone are blind to the cue. On the suite's
+24 tasks, seeds 0-4 at 30,000 steps, no distinction was chosen (the runs equal the agent's
 without distinctions to the last digit): where rewards follow the situation and cause (grid1d,
 Taxi) the surprise is 0 after a pair's first reward; where they are chance (FrozenLake's slides,
 Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by correlation
@@ -50,10 +50,10 @@ RECENT_RATE = 0.1
 INITIAL_SITUATIONS = 64
 """Situation rows of the running averages allocated at first (they grow as situations come)."""
 SETTLE = 5
-"""Rewards, in `distinction_samples`, that pass after a distinction is chosen before the sums start
-again: the situations it splits start with no rewards and their averages need time to settle,
-and their first surprises, all marked by features that repeat the distinction, would be taken for a
-second aliasing."""
+"""Rewards, in `distinction_samples`, that pass after a distinction is chosen before the sums
+start again: the situations it splits start with no rewards and their averages need time to
+settle, and their first surprises, all marked by features that repeat the distinction, would be
+taken for a second aliasing."""
 MIN_SIDE = 50.0
 """Rewards a feature must have been active for, and inactive for, before it may split them:
 fewer, and a few rare large rewards (a fall off CliffWalking's cliff) could line up with it."""
@@ -85,15 +85,16 @@ class DistinctionFinder:
         """Each pair's running average reward."""
         self.rewarded = np.zeros((INITIAL_SITUATIONS, n_causes), dtype=bool)
         """Whether each pair has had a reward (its first one only starts its average)."""
-        self.count = np.zeros(n_causes)
-        self.surprise = np.zeros(n_causes)
-        self.surprise_sq = np.zeros(n_causes)
-        self.activity = np.zeros((n_causes, width))
-        self.activity_sq = np.zeros((n_causes, width))
-        self.product = np.zeros((n_causes, width))
-        """Sum of surprise * activity, per cause and created feature."""
-        self.product_sq = np.zeros((n_causes, width))
-        """Sum of surprise squared * activity, per cause and created feature."""
+        self.totals = np.zeros((n_causes, 3))
+        """Per cause: the surprises counted, their sum, and the sum of their squares."""
+        self.sums = np.zeros((n_causes, 4, width))
+        """Per cause and created feature: the sums of activity, surprise * activity, surprise
+        squared * activity, and activity squared (one array, so a reward adds to it at once)."""
+        self._surprises: list[list[float]] = [[] for _ in range(n_causes)]
+        self._features: list[list[np.ndarray]] = [[] for _ in range(n_causes)]
+        """Per cause, the surprises and feature activities not yet added to the sums: they are
+        added a judgement's worth at a time, in a few products (one reward's own additions cost
+        more, in numpy calls, than the rest of the finder)."""
         self.inputs: list[int] = []
         """The chosen distinctions, as input indices, in the order they were chosen."""
         self.settling = 0
@@ -111,7 +112,8 @@ class DistinctionFinder:
             situation: The pair's situation.
             cause: The pair's cause.
             reward: The reward that followed.
-            features: The activity of the inputs `n_base..capacity-1` at the pair's step.
+            features: The activity of the inputs `n_base..capacity-1` at the pair's step. It is
+                kept until the next judgement: pass an array nothing writes to afterwards.
 
         Returns:
             The input index of a feature just chosen as a distinction, or None.
@@ -128,36 +130,46 @@ class DistinctionFinder:
         if self.settling:
             self.settling -= 1
             return None
-        self.count[cause] += 1.0
-        self.surprise[cause] += surprise
-        self.surprise_sq[cause] += surprise * surprise
-        self.activity[cause] += features
-        self.activity_sq[cause] += features * features
-        if surprise:  # most are 0 where the rewards follow the situation and cause
-            self.product[cause] += surprise * features
-            self.product_sq[cause] += (surprise * surprise) * features
-        n = self.count[cause]
+        surprises = self._surprises[cause]
+        surprises.append(surprise)
+        self._features[cause].append(features)
+        n = self.totals[cause, 0] + len(surprises)
         if n < self.samples or n % self.samples:
             return None
+        self._add(cause)
         chosen = self._choose(cause)
         if chosen is None and n >= WINDOW * self.samples:  # judged afresh, not over all time
-            for sums in (self.count, self.surprise, self.surprise_sq):
-                sums[cause] = 0.0
-            for sums in (self.activity, self.activity_sq, self.product, self.product_sq):
-                sums[cause] = 0.0
+            self._restart(cause)
         return chosen
+
+    def _add(self, cause: int) -> None:
+        """Adds the surprises and activities not yet in `cause`'s sums to them."""
+        surprises = self._surprises[cause]
+        if not surprises:
+            return
+        e = np.array(surprises)
+        f = np.array(self._features[cause])
+        square = e * e
+        self.totals[cause] += (e.size, e.sum(), square.sum())
+        sums = self.sums[cause]
+        sums[0] += f.sum(axis=0)
+        sums[1] += e @ f
+        sums[2] += square @ f
+        sums[3] += (f * f).sum(axis=0)
+        surprises.clear()
+        self._features[cause].clear()
 
     def _choose(self, cause: int) -> int | None:
         """The feature that best splits `cause`'s surprises, if it splits them clearly enough."""
-        n = self.count[cause]
+        n, total, total_sq = self.totals[cause]
+        on, product, product_sq, activity_sq = self.sums[cause]
         # Each feature splits the surprises into those while it was active and the rest
         # (weighted by its activity): their means, and the variance of each mean.
-        on = self.activity[cause]
         off = n - on
-        mean_on = self.product[cause] / np.maximum(on, 1e-300)
-        mean_off = (self.surprise[cause] - self.product[cause]) / np.maximum(off, 1e-300)
-        square_on = self.product_sq[cause] / np.maximum(on, 1e-300)
-        square_off = (self.surprise_sq[cause] - self.product_sq[cause]) / np.maximum(off, 1e-300)
+        mean_on = product / np.maximum(on, 1e-300)
+        mean_off = (total - product) / np.maximum(off, 1e-300)
+        square_on = product_sq / np.maximum(on, 1e-300)
+        square_off = (total_sq - product_sq) / np.maximum(off, 1e-300)
         error = np.maximum(square_on - mean_on**2, 0.0) / np.maximum(on, 1e-300)
         error += np.maximum(square_off - mean_off**2, 0.0) / np.maximum(off, 1e-300)
         gap = np.abs(mean_on - mean_off)
@@ -165,9 +177,9 @@ class DistinctionFinder:
         # split of two exact values finite
         split = gap / np.sqrt(error + MIN_VARIANCE / n)
         # and how much of the surprises' spread the feature accounts for (their correlation)
-        spread = n * self.surprise_sq[cause] - self.surprise[cause] ** 2
-        variance = n * self.activity_sq[cause] - on**2
-        covariance = n * self.product[cause] - self.surprise[cause] * on
+        spread = n * total_sq - total**2
+        variance = n * activity_sq - on**2
+        covariance = n * product - total * on
         correlation = np.abs(covariance) / np.sqrt(np.maximum(variance * spread, 1e-300))
         weak = (on < MIN_SIDE) | (off < MIN_SIDE) | (gap < MIN_GAP)
         split[weak | (correlation < MIN_CORRELATION)] = 0.0
@@ -178,11 +190,16 @@ class DistinctionFinder:
         chosen = self.n_base + best
         self.inputs.append(chosen)
         self.settling = SETTLE * self.samples
-        for sums in (self.count, self.surprise, self.surprise_sq):
-            sums[:] = 0.0
-        for sums in (self.activity, self.activity_sq, self.product, self.product_sq):
-            sums[:] = 0.0
+        self._restart(slice(None))
         return chosen
+
+    def _restart(self, causes: int | slice) -> None:
+        """Empties the sums of `causes` (one cause, or every one)."""
+        self.totals[causes] = 0.0
+        self.sums[causes] = 0.0
+        for pending in (self._surprises, self._features):
+            for items in pending[causes] if isinstance(causes, slice) else [pending[causes]]:
+                items.clear()
 
     def keep_situations(self, kept: np.ndarray) -> None:
         """Forgets the pairs of every situation not in `kept`, renumbered as the table does."""
@@ -194,36 +211,35 @@ class DistinctionFinder:
             array[: inside.size] = moved
 
     def state(self, n_situations: int) -> dict[str, object]:
-        """Arrays that restore this finder exactly."""
+        """Arrays that restore this finder exactly.
+
+        The rewards not yet in the sums are added to them first, here too (the judgements keep
+        their count), so this finder and one restored from the state go on with the same sums.
+        """
+        for cause in range(self.totals.shape[0]):
+            self._add(cause)
         rows = min(n_situations, self.recent.shape[0])
         return {
             "inputs": np.asarray(self.inputs, dtype=np.int64),
             "settling": self.settling,
             "recent": self.recent[:rows],
             "rewarded": self.rewarded[:rows],
-            "count": self.count,
-            "surprise": self.surprise,
-            "surprise_sq": self.surprise_sq,
-            "activity": self.activity,
-            "activity_sq": self.activity_sq,
-            "product": self.product,
-            "product_sq": self.product_sq,
+            "totals": self.totals,
+            "sums": self.sums,
         }
 
     def load_state(self, state: dict[str, object]) -> None:
         """Restores what `state()` returned."""
         self.inputs = [int(i) for i in np.asarray(state["inputs"], dtype=np.int64)]
         self.settling = int(state["settling"])  # type: ignore[call-overload]
-        recent = np.asarray(state["recent"], dtype=np.float64).reshape(-1, self.count.size)
+        recent = np.asarray(state["recent"], dtype=np.float64).reshape(-1, self.totals.shape[0])
         rows = max(INITIAL_SITUATIONS, recent.shape[0])
-        self.recent = np.zeros((rows, self.count.size))
+        self.recent = np.zeros((rows, self.totals.shape[0]))
         self.recent[: recent.shape[0]] = recent
-        self.rewarded = np.zeros((rows, self.count.size), dtype=bool)
+        self.rewarded = np.zeros((rows, self.totals.shape[0]), dtype=bool)
         self.rewarded[: recent.shape[0]] = np.asarray(state["rewarded"], dtype=bool).reshape(
             recent.shape
         )
-        for name in (
-            "count", "surprise", "surprise_sq", "activity", "activity_sq", "product",
-            "product_sq",
-        ):  # fmt: skip
-            setattr(self, name, np.array(state[name], dtype=np.float64))
+        for name in ("totals", "sums"):
+            array = np.asarray(state[name], dtype=np.float64)
+            setattr(self, name, array.reshape(getattr(self, name).shape).copy())
