@@ -28,11 +28,12 @@ def test_a_figure_without_samples_is_left_out():
 
 def test_cpu_time_and_wakeups_grow():
     before = cpu_and_wakeups()
-    end = time.process_time() + 0.05
+    end = time.process_time() + 0.1
     while time.process_time() < end:
         pass
     for _ in range(20):
         time.sleep(0.001)  # each sleep is a voluntary context switch
     after = cpu_and_wakeups()
-    assert after["cpu_s"] >= before["cpu_s"] + 0.04
+    # os.times() counts clock ticks (10 ms): 0.05 s burnt once read as 87.70 -> 87.74
+    assert after["cpu_s"] - before["cpu_s"] >= 0.05
     assert after["wakeups"] >= before["wakeups"] + 20
