@@ -27,7 +27,7 @@ Measured, BECCA in-process. On the cue task of `tests/agent/test_distinctions.py
 `go` step that looks the same after either cue; only the action that matches the cue is
 rewarded), 12,000 steps, the share of `go` steps done right in the last quarter, seeds 0-4:
 1.000, 1.000, 0.976, 0.995, 1.000 with distinctions (the first chosen at steps 3,900-4,800), and
-0.49-0.51 with `max_distinctions=0`: the situations alone are blind to the cue. On the suite's
+0.48-0.51 with `max_distinctions=0`: the situations alone are blind to the cue. On the suite's
 24 tasks, seeds 0-4 at 30,000 steps, no distinction was chosen (the runs equal the agent's
 without distinctions to the last digit): where rewards follow the situation and cause (grid1d,
 Taxi) the surprise is 0 after a pair's first reward; where they are chance (FrozenLake's slides,
