@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from runtime.node import LAUNCHER_PID_ENV
 from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
@@ -163,7 +164,7 @@ class Children:
 
     def start(self, p: ProcessSpec, restart: bool = False) -> Child:
         """Spawns process `p` (its stderr pumped into the child's `tail`)."""
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", **{LAUNCHER_PID_ENV: str(os.getpid())})
         env.setdefault("ZENOH_RUNTIME", self.placement.runtime[p.name])
         cmd = self.command(p, restart)
         self.log.debug("spawning %s: %s", p.name, " ".join(cmd))

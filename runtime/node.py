@@ -53,7 +53,7 @@ from .threadstate import keep_thread_state
 from .timing import Timings, cpu_and_wakeups, zenoh_threads
 from .zenoh_config import ZenohSettings, build_config
 
-__all__ = ["Node", "NodeConfig", "Publisher", "configure_logging"]
+__all__ = ["LAUNCHER_PID_ENV", "Node", "NodeConfig", "Publisher", "configure_logging"]
 
 M = TypeVar("M", bound=Message)
 
@@ -66,6 +66,20 @@ INTERFACE_QUERY_S = 1.0
 """Longest wait for one answer to the interface query; the query is repeated until one comes."""
 INTERFACE_LOG_EVERY_S = 10.0
 """How often a process still waiting for the run's interface says so."""
+LAUNCHER_PID_ENV = "BECCA_LAUNCHER_PID"
+"""The launcher's pid, in the environment of each process it starts. A process whose parent is
+no longer that pid has lost its launcher (SIGKILLed, crashed): it stops as on SIGTERM, so a
+killed launcher leaves no run behind it still stepping and taking the machine's CPUs."""
+
+
+def _take_launcher_pid() -> int | None:
+    """The pid of the launcher that started this process, if one did.
+
+    It leaves the environment here, so a process this one starts is not taken for the
+    launcher's own.
+    """
+    value = os.environ.pop(LAUNCHER_PID_ENV, "")
+    return int(value) if value.isdigit() else None
 
 
 def configure_logging(process: str, level: str = "INFO") -> logging.Logger:
@@ -246,6 +260,7 @@ class Node:
         self._after: collections.deque[Callable[[], None]] = collections.deque()
         """Work handed over by handlers (`after`), run in order under the lock."""
         self._after_time = self.timings.ring("after")
+        self._launcher = _take_launcher_pid()
 
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -530,6 +545,10 @@ class Node:
             if now < next_tick or self.stopping.is_set():
                 continue
             next_tick = now + period_s
+            if self._launcher is not None and os.getppid() != self._launcher:
+                self.log.warning("the launcher (pid %d) is gone, stopping", self._launcher)
+                self.stopping.set()
+                break
             if tick is not None:
                 with self.lock:
                     try:

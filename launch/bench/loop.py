@@ -32,6 +32,8 @@ PING_BYTES = 160
 """About the size of a grid1d observation message."""
 HOPS = ("obs", "sensors", "action", "command")
 """The loop's critical path: world → preprocess → agent → preprocess → world."""
+PINGPONG_STALL_S = 15.0
+"""The ping-pong has failed when no ping came back for this long (a round trip takes < 1 ms)."""
 
 
 @dataclass
@@ -147,15 +149,24 @@ def _pingpong(steps: int) -> float:
                     pub.put(payload)
 
             session.declare_subscriber(k[3], on_back)
+            deadline = time.monotonic() + PINGPONG_STALL_S
             while not started.is_set():  # routes may still be forming: ping until one returns
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"no ping came back within {PINGPONG_STALL_S:g} s")
                 pub.put(payload)
                 started.wait(0.2)
             time.sleep(0.2)  # the other warm-up pings, if several went out, come back first
             measuring.set()
             t0 = time.perf_counter()
             pub.put(payload)
-            if not done.wait(120):
-                raise RuntimeError("ping-pong stalled")
+            seen = 0
+            while not done.wait(PINGPONG_STALL_S):
+                if count[0] == seen:
+                    raise RuntimeError(
+                        f"ping-pong stalled after {seen} of {steps} round trips: none came back"
+                        f" for {PINGPONG_STALL_S:g} s"
+                    )
+                seen = count[0]
             rate = steps / (time.perf_counter() - t0)
             time.sleep(0.05)  # a second ping in flight would come back by now
             if count[0] != steps:
@@ -165,7 +176,11 @@ def _pingpong(steps: int) -> float:
             for p in procs:
                 p.terminate()
             for p in procs:
-                p.wait()
+                try:
+                    p.wait(PINGPONG_STALL_S)
+                except subprocess.TimeoutExpired:  # a relay stuck in its close must not hang us
+                    p.kill()
+                    p.wait()
 
 
 def _cpu_ticks() -> tuple[int, int] | None:

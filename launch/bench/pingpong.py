@@ -7,6 +7,7 @@ preprocess → world), a round trip costs what four hops of bare Zenoh cost on t
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -46,7 +47,9 @@ def main(argv: list[str] | None = None) -> int:
             pub = session.declare_publisher(dst, congestion_control=zenoh.CongestionControl.BLOCK)
             subs.append(session.declare_subscriber(src, lambda s, p=pub: p.put(s.payload)))
         token = session.liveliness().declare_token(cfg.alive)
-        stop.wait()
+        bench = os.getppid()
+        while not stop.wait(0.5) and os.getppid() == bench:  # a killed bench leaves no relay
+            pass
         token.undeclare()
         for sub in subs:  # before the session closes: a late sample must not put on a closed one
             sub.undeclare()

@@ -8,6 +8,8 @@ import signal
 import pytest
 from becca_procs import ROLES, wait_gone
 
+from recorder.reader import LogReader
+
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
 
 LONG = ["run", "--agent", "random", "--steps", "200000", "--no-progress"]
@@ -48,3 +50,17 @@ def test_a_signal_stops_every_process(becca, sig):
     assert "interrupted" in run.stderr
     left = wait_gone(children, 15)
     assert not left, f"children left running after {sig.name}: {left}\n{run.stderr}"
+
+
+def test_a_killed_supervisor_leaves_no_run_behind(becca, tmp_path):
+    log = tmp_path / "run.mcap"
+    run = becca([*LONG, "--record", str(log)])
+    run.wait_for_line(r"supervisor INFO first step", timeout_s=60)
+    children = run.child_modules()
+    assert len(children) == len(ROLES) + 1, run.stderr  # the loop and the recorder
+    run.proc.kill()  # SIGKILL: the supervisor stops nothing itself
+    run.wait(10)
+    left = wait_gone(children, 15)
+    assert not left, f"children left running after their supervisor was killed: {left}"
+    steps = [m for m in LogReader(log).messages() if m.topic.endswith("/reward")]
+    assert steps, "the recorder closed its log without the run's steps"  # flushed as on SIGTERM

@@ -75,9 +75,11 @@ def test_the_default_is_the_fast_path_one_zenoh_thread_each_on_the_placement_it_
     tmp_path,
 ):
     log = tmp_path / "run.mcap"
+    leases = tmp_path / "leases"  # its own CPU leases: a concurrent test's run holds none of them
+    leases.mkdir()
     r = becca_ok(
         "run", "grid1d", "--agent", "random", "--steps", "2000", "--record", str(log), "--json",
-        "--no-progress",
+        "--no-progress", env={"TMPDIR": str(leases)},
     )  # fmt: skip
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["rewards_received"] == 2000
@@ -87,7 +89,8 @@ def test_the_default_is_the_fast_path_one_zenoh_thread_each_on_the_placement_it_
     assert "tx" in stats["recorder"]["zenoh_threads"]  # a reader's put may wait: tx drains it
     placement = summary["placement"]
     measured = placement["measured"]
-    assert measured is not None and f"{measured['free_us']:.1f} µs where the OS" in r.stderr
+    assert measured is not None, r.stderr[-3000:]  # the probe's failure, if it failed, is there
+    assert f"{measured['free_us']:.1f} µs where the OS" in r.stderr
     cpus = {tuple(stats[n]["cpus"]) for n in loop}
     if placement["loop_cpu"] is not None:  # pinning measured faster: the loop shares one CPU
         assert cpus == {(placement["loop_cpu"],)}

@@ -6,30 +6,20 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from launch.bench.breakdown import HOPS
 from launch.bench.loop import medians
 
 
 def test_bench_loop_prints_the_breakdown_of_a_real_run():
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "launch.cli",
-            "bench",
-            "loop",
-            "--steps",
-            "300",
-            "--no-targets",
-            "--rounds",
-            "1",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=180,
-        check=True,
-    ).stdout
+    cmd = [sys.executable, "-m", "launch.cli", "bench", "loop", "--steps", "300", "--no-targets",
+           "--rounds", "1", "--json"]  # fmt: skip
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=180, check=True).stdout
+    except (subprocess.TimeoutExpired, subprocess.CalledProcessError) as e:
+        err = e.stderr.decode(errors="replace") if isinstance(e.stderr, bytes) else e.stderr
+        pytest.fail(f"{e}\nits stderr ended with:\n{(err or '')[-4000:]}")
     result = json.loads(out.strip().splitlines()[-1])
     parts = result["breakdown"]
     assert [h["hop"] for h in parts["hops"]] == [label for label, _, _ in HOPS]
