@@ -212,8 +212,8 @@ class Agent:
         s = self._check_sensors(sensors)
         ns, nb = self.n_sensors, self.n_base
         x, f = self._inputs, self._activity
-        if not self.distinctions.full:  # a new array: the finder keeps it a while
-            self._features_then = x[nb:].copy()
+        if not self.distinctions.full:  # what the finder sets the pending pair's reward against
+            self._features_then[:] = x[nb:]
         x[:ns] = s
         x[ns:nb] = self._action
         n = self.features.n_inputs
@@ -336,8 +336,8 @@ class Agent:
     def _watch_distinctions(self, r: float) -> None:
         """Sets the pending pair's reward against the created features of its step.
 
-        Context features only see steps before this one; one chosen now splits situations
-        from the next step on.
+        Distinctions only see steps before this one; one chosen now splits situations from
+        the next step on.
         """
         chosen = self.distinctions.record(self._situation, self._cause, r, self._features_then)
         if chosen is not None:

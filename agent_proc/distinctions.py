@@ -90,11 +90,14 @@ class DistinctionFinder:
         self.sums = np.zeros((n_causes, 4, width))
         """Per cause and created feature: the sums of activity, surprise * activity, surprise
         squared * activity, and activity squared (one array, so a reward adds to it at once)."""
-        self._surprises: list[list[float]] = [[] for _ in range(n_causes)]
-        self._features: list[list[np.ndarray]] = [[] for _ in range(n_causes)]
-        """Per cause, the surprises and feature activities not yet added to the sums: they are
-        added a judgement's worth at a time, in a few products (one reward's own additions cost
-        more, in numpy calls, than the rest of the finder)."""
+        self._pending = np.zeros(n_causes, dtype=np.int64)
+        """Per cause, the surprises not yet added to the sums (at most `samples`)."""
+        self._surprises = np.zeros((n_causes, self.samples))
+        self._features = np.zeros((n_causes, self.samples, width))
+        """Per cause, those surprises and the feature activities beside them: they are added a
+        judgement's worth at a time, in a few products (one reward's own additions cost more,
+        in numpy calls, than the rest of the finder). Allocated once, so the finder's memory is
+        the same at every step."""
         self.inputs: list[int] = []
         """The chosen distinctions, as input indices, in the order they were chosen."""
         self.settling = 0
@@ -112,8 +115,7 @@ class DistinctionFinder:
             situation: The pair's situation.
             cause: The pair's cause.
             reward: The reward that followed.
-            features: The activity of the inputs `n_base..capacity-1` at the pair's step. It is
-                kept until the next judgement: pass an array nothing writes to afterwards.
+            features: The activity of the inputs `n_base..capacity-1` at the pair's step.
 
         Returns:
             The input index of a feature just chosen as a distinction, or None.
@@ -130,10 +132,11 @@ class DistinctionFinder:
         if self.settling:
             self.settling -= 1
             return None
-        surprises = self._surprises[cause]
-        surprises.append(surprise)
-        self._features[cause].append(features)
-        n = self.totals[cause, 0] + len(surprises)
+        k = self._pending[cause]
+        self._surprises[cause, k] = surprise
+        self._features[cause, k] = features
+        self._pending[cause] = k + 1
+        n = self.totals[cause, 0] + k + 1
         if n < self.samples or n % self.samples:
             return None
         self._add(cause)
@@ -144,11 +147,10 @@ class DistinctionFinder:
 
     def _add(self, cause: int) -> None:
         """Adds the surprises and activities not yet in `cause`'s sums to them."""
-        surprises = self._surprises[cause]
-        if not surprises:
+        k = self._pending[cause]
+        if not k:
             return
-        e = np.array(surprises)
-        f = np.array(self._features[cause])
+        e, f = self._surprises[cause, :k], self._features[cause, :k]
         square = e * e
         self.totals[cause] += (e.size, e.sum(), square.sum())
         sums = self.sums[cause]
@@ -156,8 +158,7 @@ class DistinctionFinder:
         sums[1] += e @ f
         sums[2] += square @ f
         sums[3] += (f * f).sum(axis=0)
-        surprises.clear()
-        self._features[cause].clear()
+        self._pending[cause] = 0
 
     def _choose(self, cause: int) -> int | None:
         """The feature that best splits `cause`'s surprises, if it splits them clearly enough."""
@@ -197,9 +198,7 @@ class DistinctionFinder:
         """Empties the sums of `causes` (one cause, or every one)."""
         self.totals[causes] = 0.0
         self.sums[causes] = 0.0
-        for pending in (self._surprises, self._features):
-            for items in pending[causes] if isinstance(causes, slice) else [pending[causes]]:
-                items.clear()
+        self._pending[causes] = 0
 
     def keep_situations(self, kept: np.ndarray) -> None:
         """Forgets the pairs of every situation not in `kept`, renumbered as the table does."""
