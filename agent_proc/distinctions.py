@@ -92,8 +92,9 @@ class DistinctionFinder:
         squared * activity, and activity squared (one array, so a reward adds to it at once)."""
         self._pending = np.zeros(n_causes, dtype=np.int64)
         """Per cause, the surprises not yet added to the sums (at most `samples`)."""
-        self._surprises = np.zeros((n_causes, self.samples))
-        self._features = np.zeros((n_causes, self.samples, width))
+        rows = self.samples if self.limit else 0  # with none to choose, nothing waits
+        self._surprises = np.zeros((n_causes, rows))
+        self._features = np.zeros((n_causes, rows, width))
         """Per cause, those surprises and the feature activities beside them: they are added a
         judgement's worth at a time, in a few products (one reward's own additions cost more,
         in numpy calls, than the rest of the finder). Allocated once, so the finder's memory is
