@@ -27,11 +27,17 @@ Measured, BECCA in-process. On the cue task of `tests/agent/test_distinctions.py
 `go` step that looks the same after either cue; only the action that matches the cue is
 rewarded), 12,000 steps, the share of `go` steps done right in the last quarter, seeds 0-4:
 1.000, 1.000, 0.976, 0.995, 1.000 with distinctions (the first chosen at steps 3,900-4,800), and
-0.48-0.51 with `max_distinctions=0`: the situations alone are blind to the cue. On the suite's
-24 tasks, seeds 0-4 at 30,000 steps, no distinction was chosen (the runs equal the agent's
-without distinctions to the last digit): where rewards follow the situation and cause (grid1d,
-Taxi) the surprise is 0 after a pair's first reward; where they are chance (FrozenLake's slides,
-Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by correlation
+0.48-0.51 with `max_distinctions=0`: the situations alone are blind to the cue. Seeds 5-9, not
+looked at while it was built: 0.491, 1.000, 1.000, 1.000, 0.496 (0.48-0.51 without). As the
+suite runs it (`cue`, 30,000 steps, the world's seed the agent's, seeds 0-4): +0.182 a step,
+normalised 0.54, against -0.001 without (the per-seed figures are in `world_procs/recall/cue.py`).
+Where it fails, the split is right but the situation that keeps the states the distinction does
+not mark keeps the mixture's statistics too, and with them the mixture's answer. On the suite's
+24 other tasks, seeds 0-4 at 30,000 steps, one distinction was chosen in 120 runs
+(MountainCarContinuous, seed 4: +0.0076 against +0.0078 without), and every other run equals
+the agent's without distinctions to the last digit: where rewards follow the situation and cause
+(grid1d, Taxi) the surprise is 0 after a pair's first reward; where they are chance
+(FrozenLake's slides, Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by correlation
 alone (0.5, over all time), grid1d chose three distinctions on seed 0 (score 0.869 against
 0.892), Acrobot one, MountainCarContinuous and CliffWalkingSlippery four each.
 """

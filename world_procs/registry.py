@@ -73,6 +73,7 @@ LATTICE_TASKS = (
 
 TASKS: dict[str, str] = {
     **{name: f"world_procs.lattice.{name}:make_task" for name in LATTICE_TASKS},
+    "cue": "world_procs.recall.cue:make_task",
     "arm1d": "world_procs.mujoco.arm1d:make_task",
     "arm3d": "world_procs.mujoco.arm3d:make_task",
     "handeye": "world_procs.mujoco.handeye:make_task",

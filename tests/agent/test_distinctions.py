@@ -1,8 +1,8 @@
 """Distinctions: a created feature joins the situation where it tells apart aliased states.
 
-The cue task is the issue's "a task where only a created feature separates two states that need
-different actions": a cue (A or B) shows, then a `go` step that looks the same after either, and
-only the action that matches the cue is rewarded. A situation is the sensed state, so `go` is
+The cue task (`world_procs/recall/cue.py`, a suite task) is the issue's "a task where only a
+created feature separates two states that need different actions": a cue (A or B) shows, then a
+`go` step that looks the same after either, and only the action that matches the cue is rewarded. A situation is the sensed state, so `go` is
 one situation and no plan over situations does better than chance; the created features of the
 `go` step's inputs hold the cue step's features, and the one the distinction finder picks splits it.
 """
@@ -13,34 +13,26 @@ import numpy as np
 import pytest
 
 from agent_proc.agent import Agent
+from agent_proc.agents import make_agent
 from agent_proc.distinctions import DistinctionFinder
 from agent_proc.params import AgentParams
 from agent_proc.situations import Situations
+from world_procs.inprocess import run_inprocess
+from world_procs.registry import make
 
 CUE_STEPS = 12_000
 SEEDS = range(5)
 
 
 def cue_run(seed: int, steps: int = CUE_STEPS, **params) -> tuple[Agent, float]:
-    """The cue task: its agent, and the share of `go` steps in the last quarter it got right."""
-    rng = np.random.default_rng(100 + seed)
-    agent = Agent(4, 2, seed=seed, **params)  # sensors: cue A, cue B, go, result
-    reward, cue, hits = 0.0, 0, []
-    for t in range(steps):
-        phase = t % 3
-        sensors = np.zeros(4)
-        if phase == 0:
-            cue = int(rng.integers(2))
-            sensors[cue] = 1.0
-        else:
-            sensors[phase + 1] = 1.0
-        action = agent.step(sensors, reward)
-        reward = 0.0
-        if phase == 1:  # the go step: the action that matches the cue is rewarded
-            taken = int(action.argmax()) if action.max() > 0.0 else -1
-            reward = 1.0 if taken == cue else (-1.0 if taken >= 0 else -0.5)
-            hits.append(taken == cue)
-    return agent, float(np.mean(hits[-len(hits) // 4 :]))
+    """The cue task: its agent, and the share of `go` steps in the last quarter it got right.
+
+    The world's seed is 100 + `seed` (the agent's is `seed`).
+    """
+    task = make("cue")
+    agent = make_agent("becca", task.interface(), seed=seed, **params)
+    outcomes = run_inprocess(task, agent, steps, seed=100 + seed)[2::3]  # the result steps
+    return agent, float(np.mean(outcomes[-len(outcomes) // 4 :] == 1.0))
 
 
 def test_only_a_created_feature_tells_the_cue_apart_and_with_it_the_agent_follows_the_cue():
