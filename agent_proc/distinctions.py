@@ -174,12 +174,15 @@ class DistinctionFinder:
         # Each feature splits the surprises into those while it was active and the rest
         # (weighted by its activity): their means, and the variance of each mean.
         off = n - on
-        mean_on = product / np.maximum(on, 1e-300)
-        mean_off = (total - product) / np.maximum(off, 1e-300)
-        square_on = product_sq / np.maximum(on, 1e-300)
-        square_off = (total_sq - product_sq) / np.maximum(off, 1e-300)
-        error = np.maximum(square_on - mean_on**2, 0.0) / np.maximum(on, 1e-300)
-        error += np.maximum(square_off - mean_off**2, 0.0) / np.maximum(off, 1e-300)
+        # a side under one sample is weak below, whatever it gives: the floor of 1 only keeps
+        # its quotients finite (a floor of 1e-300 overflowed their squares)
+        side_on, side_off = np.maximum(on, 1.0), np.maximum(off, 1.0)
+        mean_on = product / side_on
+        mean_off = (total - product) / side_off
+        square_on = product_sq / side_on
+        square_off = (total_sq - product_sq) / side_off
+        error = np.maximum(square_on - mean_on**2, 0.0) / side_on
+        error += np.maximum(square_off - mean_off**2, 0.0) / side_off
         gap = np.abs(mean_on - mean_off)
         # how far apart the two means are, in standard errors (Welch's t); the floor keeps a
         # split of two exact values finite
