@@ -37,9 +37,10 @@ not mark keeps the mixture's statistics too, and with them the mixture's answer.
 (MountainCarContinuous, seed 4: +0.0076 against +0.0078 without), and every other run equals
 the agent's without distinctions to the last digit: where rewards follow the situation and cause
 (grid1d, Taxi) the surprise is 0 after a pair's first reward; where they are chance
-(FrozenLake's slides, Blackjack's cards, grid1d's jumps) no created feature splits them clearly. Judged by correlation
-alone (0.5, over all time), grid1d chose three distinctions on seed 0 (score 0.869 against
-0.892), Acrobot one, MountainCarContinuous and CliffWalkingSlippery four each.
+(FrozenLake's slides, Blackjack's cards, grid1d's jumps) no created feature splits them
+clearly. Judged by correlation alone (0.5, over all time), grid1d chose three distinctions on
+seed 0 (score 0.869 against 0.892), Acrobot one, MountainCarContinuous and
+CliffWalkingSlippery four each.
 """
 
 from __future__ import annotations

@@ -2,9 +2,10 @@
 
 The cue task (`world_procs/recall/cue.py`, a suite task) is the issue's "a task where only a
 created feature separates two states that need different actions": a cue (A or B) shows, then a
-`go` step that looks the same after either, and only the action that matches the cue is rewarded. A situation is the sensed state, so `go` is
-one situation and no plan over situations does better than chance; the created features of the
-`go` step's inputs hold the cue step's features, and the one the distinction finder picks splits it.
+`go` step that looks the same after either, and only the action that matches the cue is
+rewarded. A situation is the sensed state, so `go` is one situation and no plan over situations
+does better than chance; the created features of the `go` step's inputs hold the cue step's
+features, and the one the distinction finder picks splits it.
 """
 
 from __future__ import annotations
