@@ -56,6 +56,13 @@ PX4_LOCAL_PORT = 14580
 PX4_INSTANCES = range(1, 10)
 """PX4 instances above 9 all send their offboard link to 14549 (its px4-rc.mavlink), so only
 1 to 9 have a port of their own (0 is left to people's own runs)."""
+PX4_NICE = -10
+"""PX4's scheduling priority. It runs in real time only, and when it is starved its simulated
+sensors time out: in CI, with three other flights and the rest of the suite beside it, a PX4
+armed, reported `MAG #0 failed: TIMEOUT`, then no valid barometer or compass data, and its
+failsafe landed it before it reached 1 m. It needs about 15 % of a core, so running it ahead of
+the test's other processes costs them little. A negative niceness needs root (CI runs as root);
+elsewhere `nice` says so and runs it at the usual priority."""
 ARDUCOPTER_INSTANCES = range(10, 60)
 """ArduCopter instances (TCP 5860 to 6353), clear of the usual 0."""
 STOP_S = 10.0
@@ -162,7 +169,8 @@ class Px4Sih(SitlProcess):
         # Given to sh rather than exec'd: the script was just written, and a process another
         # thread forks meanwhile holds it open for writing until its own exec, so exec'ing it
         # can fail with "Text file busy" (it did once, with flights in parallel lanes).
-        argv = ["/bin/sh", str(tree / "run.sh"), str(workdir / "state"), str(self.n)]
+        argv = ["nice", "-n", str(PX4_NICE), "/bin/sh", str(tree / "run.sh"),
+                str(workdir / "state"), str(self.n)]  # fmt: skip
         super().__init__(argv, cwd=workdir)
         self.wait_for("Ready for takeoff")
 

@@ -6,8 +6,9 @@ then, flies each autopilot from the vehicle's own start, by file (`--checkpoint`
 pulled over the bus from the sim side's agent (`--checkpoint-from`); a fresh agent of the same
 seed flies a fresh vehicle for comparison. Every flight starts its own autopilot (so it takes
 off into cell (0, 0, 0)) and ends landed and disarmed, and the sim-trained agent must beat the
-fresh one on every seed on both autopilots. The flights run `LANES` at a time while the agents
-train. The world process lands on SIGTERM and SIGINT in flight, and PX4 holds, then lands,
+fresh one on every seed on both autopilots (a flight whose autopilot failed its own start-up,
+its simulated sensors lapsing under load, is flown once more on a fresh one). The flights run
+`LANES` at a time while the agents train. The world process lands on SIGTERM and SIGINT in flight, and PX4 holds, then lands,
 when its agent falls silent.
 """
 
@@ -56,18 +57,33 @@ SLACK_S = 1.5
 ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
 TAKEOFF_M = 1.0
 """The grid's lowest layer."""
+FLIGHT_ATTEMPTS = 2
+"""Tries of a flight whose autopilot failed its own start-up (`starved_start`), each on a fresh
+autopilot: in CI a PX4 beside three other flights and the suite once lost its simulated
+barometer and compass right after arming, and its failsafe landed it before the run began. A
+flight that fails any other way fails the test at once."""
 RUN_TIMEOUT_S = 240.0
 """Longest `becca run`: a PX4 flight took up to 90 s with three others beside it under load."""
 TRANSFER_TIMEOUT_S = 1200
 """The whole transfer test (5 to 7 minutes): generous, as the flights share 2 loaded cores."""
 
 
-def becca_run(*args: str) -> tuple[dict, str]:
-    """`becca run ... --json`: its summary and its log; fails the test unless it exits 0."""
+STARVED_TEXTS = ("No valid data from", "TIMEOUT")
+"""What a starved autopilot says of its own simulated sensors (PX4: `MAG #0 failed: TIMEOUT!`,
+`Preflight Fail: No valid data from Baro 0`)."""
+
+
+def becca_run(*args: str) -> tuple[int, dict | None, str]:
+    """`becca run ... --json`: its exit code, its summary (None unless it exited 0), its log."""
     p = Proc([*BECCA, "run", *args, "--json", "--no-progress"])
     code = p.finish(RUN_TIMEOUT_S)
-    assert code == 0, p.log()
-    return json.loads(p.lines[-1]), p.log()
+    return code, json.loads(p.lines[-1]) if code == 0 else None, p.log()
+
+
+def starved_start(log: str) -> bool:
+    """The autopilot, not becca, failed the flight: its simulated sensors lapsed during the
+    vehicle's start-up, so the run never stepped."""
+    return "vehicle start-up failed" in log and any(t in log for t in STARVED_TEXTS)
 
 
 def landed(log: str) -> bool:
@@ -81,9 +97,10 @@ def landed(log: str) -> bool:
 
 def train(seed: int, out: Path) -> Path:
     """A BECCA agent trained on quad3d in lockstep with `seed`, saved to `out`."""
-    summary, _ = becca_run(
+    code, summary, log = becca_run(
         "quad3d", "--steps", str(SIM_STEPS), "--seed", str(seed), "--save", str(out), "--quiet"
     )
+    assert code == 0 and summary is not None, log
     assert summary["steps"] == SIM_STEPS and out.is_file()
     print(f"quad3d (lockstep sim), seed {seed}: score {summary['score']:+.3f}")
     return out
@@ -138,17 +155,25 @@ def test_agents_trained_from_any_seed_beat_fresh_ones_on_both_autopilots(arducop
             args += ["--checkpoint-from", key, "--zenoh-config", str(config)]
         elif checkpoint is not None:
             args += ["--checkpoint", str(checkpoint.result())]
-        sitl, address = autopilot(flight.autopilot)
         try:
-            summary, log = becca_run(
-                "mavlink3d", "--vehicle", address, "--steps", str(FLIGHT_STEPS),
-                "--period", PERIODS[flight.autopilot], *args,
-            )  # fmt: skip
-        finally:  # a SITL left running (PX4 in real time) slows the flights beside it
-            sitl.stop()
+            for attempt in range(1, FLIGHT_ATTEMPTS + 1):
+                sitl, address = autopilot(flight.autopilot)
+                try:
+                    code, summary, log = becca_run(
+                        "mavlink3d", "--vehicle", address, "--steps", str(FLIGHT_STEPS),
+                        "--period", PERIODS[flight.autopilot], *args,
+                    )  # fmt: skip
+                finally:  # a SITL left running (PX4 in real time) slows the flights beside it
+                    sitl.stop()
+                if code == 0 or attempt == FLIGHT_ATTEMPTS or not starved_start(log):
+                    break
+                print(f"{flight}: the autopilot's sensors lapsed at start-up, flying it again "
+                      "on a fresh autopilot")  # fmt: skip
+        finally:
             if server is not None:
                 server.proc.send_signal(signal.SIGINT)
                 server.finish(10)
+        assert code == 0 and summary is not None, log
         assert landed(log), log
         assert summary["rewards_received"] == FLIGHT_STEPS, summary
         assert "not streamed" not in log, "an interval the autopilot does not stream was asked for"
