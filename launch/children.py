@@ -32,6 +32,7 @@ from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
 from .placement import PinPolicy, Placement, place
+from .placement_trial import PlacementTrial, set_affinity
 
 __all__ = ["Child", "Children", "exit_text"]
 
@@ -104,6 +105,7 @@ class Children:
         self.pin = pin
         self.placement = Placement()
         """Each process's Zenoh threads, flags and CPU (`spawn_all` takes the CPU's lease)."""
+        self._trial = PlacementTrial()
         self.all: list[Child] = []
         """The children, in the order of `local` (a restarted one replaces its predecessor)."""
         self.restarts: collections.Counter[str] = collections.Counter()
@@ -133,15 +135,36 @@ class Children:
         """Places every local process (`launch.placement`), then starts each."""
         self.placement = place(self.spec, self.local, self.pin)
         placed = self.placement
-        if placed.probe_error is not None:
-            self.log.warning("%s: the loop's processes are pinned all the same", placed.probe_error)
-        measured = f"{placed.handoffs.describe()}: " if placed.handoffs is not None else ""
-        if placed.lease is not None:
-            self.log.info("%sthe loop's processes run on CPU %d", measured, placed.lease.cpu)
-        elif placed.handoffs is not None:
-            self.log.info("%sthe OS places the loop's processes", measured)
+        if placed.trial:
+            self.log.info(
+                "the loop's processes start on CPU %d; its first seconds are timed both ways",
+                placed.lease.cpu,
+            )
+        elif placed.lease is not None:
+            self.log.info("the loop's processes run on CPU %d", placed.lease.cpu)
         for p in self.local:
             self.all.append(self.start(p))
+
+    def tick_placement(self, now: float, steps: int) -> None:
+        """Drives the placement trial with the run's `steps` so far (`launch.placement_trial`).
+
+        Moves the loop's processes between its CPU and the OS's placement as the trial says,
+        and once it has decided, keeps the faster placement.
+        """
+        if not self.placement.trial:
+            return
+        pinned = self._trial.tick(now, steps)
+        if pinned is not None:
+            for c in self.all:
+                cpus = self.placement.cpus(pinned).get(c.name)
+                if cpus is not None:
+                    set_affinity(c.proc.pid, cpus)
+        result = self._trial.result
+        if result is not None:
+            cpu = self.placement.lease.cpu if self.placement.lease is not None else None
+            self.placement.settle(result)
+            where = f"keeps it on CPU {cpu}" if result.pinned else "leaves it to the OS"
+            self.log.info("%s: the launcher %s", result.describe(), where)
 
     def command(self, p: ProcessSpec, restart: bool = False) -> list[str]:
         """The command line of process `p`: the run's facts, then its own flags."""

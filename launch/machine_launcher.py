@@ -64,7 +64,9 @@ class MachineLauncher:
             process_settings(spec, kids, cfg.machine),
             cfg.echo_logs,
             log,
-            cfg.pin,
+            # the placement trial times the run by its rewards, which the supervisor counts for
+            # its own machine's loop: here the OS places the loop, unless pinning is forced
+            "never" if cfg.pin == "measured" else cfg.pin,
         )
         self.watch = RunWatch(self.keys)
         self.stop_reason: str | None = None

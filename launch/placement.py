@@ -14,12 +14,12 @@
 - **One CPU for the loop, where that is faster** (unless pinning is off, or a process names its
   own `cpus`): each hand-off of a step is then a plain switch on a warm core instead of a
   wake-up of another one, but the loop's work all waits for that core. Which is faster
-  depends on the host's state at the hour, so the launcher measures before each run
-  (`launch.handoff_probe`, about 0.15 s) and pins only where it finds that pinning helps
-  (`becca bench loop` measures both placements). A run of fewer than `MEASURE_FROM_STEPS`
-  steps is over in about a second either way: the OS places it, unmeasured. It leases the CPU
-  for the run with a lock file, so concurrent runs on one machine take different CPUs; when
-  every CPU is leased the OS places the run. The readers get the other CPUs.
+  depends on the run's work and on the host's state at the hour, so the loop starts pinned and
+  the launcher times the run's first seconds both ways (`launch.placement_trial`), then keeps
+  the faster. A run of fewer than `MEASURE_FROM_STEPS` steps would spend most of its time in
+  the trial: the OS places it, untried. It leases the CPU for the run with a lock file, so concurrent
+  runs on one machine take different CPUs; when every CPU is leased the OS places the run. While
+  the loop is pinned, the readers get the other CPUs.
 - **What the gate waits for:** every process is given the run's process list (`--expect`),
   and the lockstep world the run's readers (`--readers`).
 """
@@ -35,8 +35,8 @@ from typing import Any, Literal
 
 from schemas.interface import Interface
 
-from .handoff_probe import Handoffs, measure_handoffs
 from .launchfile import ProcessSpec, RunSpec
+from .placement_trial import TrialResult
 
 __all__ = [
     "CpuLease",
@@ -75,11 +75,11 @@ FAST_MAX_MESSAGE_BYTES = 256 * 1024
 """Largest per-step message of a run on one Zenoh thread: a quarter of a link's send queue
 (`runtime.zenoh_config.TX_QUEUE_BYTES`), so a handler's answers always fit."""
 PinPolicy = Literal["measured", "always", "never"]
-"""Whether the loop's processes share one leased CPU: where the hand-off probe finds it faster
-(the default), always (`becca bench loop`'s pinned column), or never (`--no-pin`)."""
-MEASURE_FROM_STEPS = 2_000
-"""Shortest run whose placement is measured: below it the probe's 0.15 s would cost more than
-either placement could save (grid1d: about 1.3 s of steps at 1,500 steps/s)."""
+"""Whether the loop's processes share one leased CPU: where the run timed faster that way (the
+default), always (`becca bench loop`'s pinned column), or never (`--no-pin`)."""
+MEASURE_FROM_STEPS = 5_000
+"""Shortest run whose placement is tried: below it, the trial's 2 s, half of them in the slower
+placement, would be most of the run (grid1d: 4,000 steps at 2,000 steps/s)."""
 LOCK_PREFIX = "becca-cpu-"
 """Lock files of the CPU leases, in the system's temp folder: becca-cpu-N.lock."""
 
@@ -150,24 +150,43 @@ class Placement:
     """Process name → flags added to its own (never replacing one it names)."""
     lease: CpuLease | None = None
     """The CPU the loop's processes are pinned to; None: the OS places them."""
-    handoffs: Handoffs | None = None
-    """What the probe measured, where the pin was decided by measuring."""
-    probe_error: str | None = None
-    """Why the probe gave no answer (the loop is then pinned, as before it measured)."""
+    movable: dict[str, bool] = field(default_factory=dict)
+    """The processes placed here that a trial moves: name → True for the loop's, False for a
+    reader (which gets the other CPUs while the loop is pinned)."""
+    trial: bool = False
+    """Whether the pin is still to be decided by timing the run (`launch.placement_trial`)."""
+    tried: TrialResult | None = None
+    """What the trial timed, once it has."""
 
     def release(self) -> None:
         """Gives the CPU lease back."""
         if self.lease is not None:
             self.lease.release()
 
+    def cpus(self, pinned: bool) -> dict[str, set[int]]:
+        """Where each movable process goes with the loop pinned, or not, to the leased CPU."""
+        allowed = os.sched_getaffinity(0)
+        if not pinned or self.lease is None:
+            return {name: allowed for name in self.movable}
+        cpu = self.lease.cpu
+        others = allowed - {cpu} or allowed
+        return {name: {cpu} if loop else others for name, loop in self.movable.items()}
+
+    def settle(self, result: TrialResult) -> None:
+        """Keeps the placement the trial found faster: a restart starts there too."""
+        self.tried, self.trial = result, False
+        if result.pinned:
+            return
+        for name in self.movable:
+            self.args[name].pop("cpus", None)
+        self.release()
+        self.lease = None
+
     def summary(self) -> dict[str, Any]:
-        """For a run's summary: the loop's CPU (None: the OS placed it) and what was measured."""
-        h = self.handoffs
+        """For a run's summary: the loop's CPU (None: the OS placed it) and what was timed."""
         return {
             "loop_cpu": self.lease.cpu if self.lease is not None else None,
-            "measured": None
-            if h is None
-            else {"busy": h.busy, "shared_us": h.shared_us, "free_us": h.free_us},
+            "measured": None if self.tried is None else self.tried.as_dict(),
         }
 
 
@@ -191,14 +210,7 @@ def place(
     out = Placement(
         lease=CpuLease.take(locks) if pin != "never" and not short and fast and loop else None
     )
-    if out.lease is not None and pin == "measured":
-        try:
-            out.handoffs = measure_handoffs(out.lease.cpu)
-        except RuntimeError as e:
-            out.probe_error = str(e)
-        if out.handoffs is not None and not out.handoffs.pin_helps:
-            out.release()
-            out.lease = None
+    out.trial = out.lease is not None and pin == "measured"
     names = [p.name for p in spec.processes]
     readers = [p.name for p in spec.processes if p.module in READER_MODULES]
     others = (
@@ -215,14 +227,16 @@ def place(
         if "cpus" not in p.args and out.lease is not None:
             if in_loop:
                 extra["cpus"] = [out.lease.cpu]
+                out.movable[p.name] = True
             elif p.module in READER_MODULES and others:
                 extra["cpus"] = others
+                out.movable[p.name] = False
         out.args[p.name] = extra
     return out
 
 
 def describe_placement(placement: dict[str, Any]) -> str:
-    """A run summary's `placement`, for people: where the loop ran, and what was measured."""
+    """A run summary's `placement`, for people: where the loop ran, and what was timed."""
     cpu, m = placement.get("loop_cpu"), placement.get("measured")
     where = f"pinned to CPU {cpu}" if cpu is not None else "left to the OS"
-    return where if m is None else f"{where} ({Handoffs(**m).describe()})"
+    return where if m is None else f"{where} ({TrialResult(**m).describe()})"

@@ -123,10 +123,10 @@ class Run:
     """With --trainer: add the world's own reward to the clicks (--no-world-reward: clicks only)."""
     pin: bool = True
     """Pin the lockstep loop's processes to one free CPU, leased for the run (concurrent runs take
-    different ones), where that is faster: the launcher first measures how busy the CPUs are
-    and what a hand-off between processes costs on one CPU and across them (0.15 s; its log says
-    what it found and chose; `becca bench loop` measures both placements; a run of fewer than
-    2,000 steps is left to the OS unmeasured). --no-pin: the OS always places them."""
+    different ones), where that is faster: the loop starts pinned and the launcher times its
+    first seconds on that CPU and where the OS places it, by turns (1–2 s; its log says what
+    it timed and kept; `becca bench loop` measures both placements; a run of fewer than 5,000
+    steps is left to the OS untried). --no-pin: the OS always places them."""
     cpus: tuple[int, ...] = ()
     """Pin every process of the run, the recorder and viewer too, to these CPUs instead, e.g.
     `--cpus 0`."""
@@ -242,9 +242,10 @@ class Launch:
     ready_timeout_s: float | None = None
     """Longest wait for every process to be alive (default: 30 s, or 120 s with --machine)."""
     pin: bool = True
-    """Pin this machine's lockstep processes to one free CPU, leased for the run, where a
-    measurement before the run finds that faster (see `becca run --help`); --no-pin lets the OS
-    place them. A process's own `cpus` in the file wins."""
+    """Pin the supervisor's machine's lockstep processes to one free CPU, leased for the run,
+    where the run times faster that way (see `becca run --help`; another machine's launcher
+    leaves its loop to the OS); --no-pin lets the OS place them. A process's own `cpus` in the
+    file wins."""
 
     def spec(self) -> RunSpec:
         """The file's run, with the command line's overrides and recorder."""

@@ -4,8 +4,8 @@ Measures, in one invocation, grid1d with the random agent (a) in one process wit
 transport, (b) as separate processes over Zenoh, as `becca run` starts them, and (c) a raw
 Zenoh ping-pong over the same four hops as the loop's critical path, and prints steps/s for each
 and the per-step transport overhead of (b) over (a) against the raw floor (c). (b) runs as `becca
-run` does by default, which measures first whether the loop is faster on one CPU
-(`launch.handoff_probe`), and with each placement forced: the loop pinned to one CPU, and left
+run` does by default, which times the run's first seconds on one CPU and where the OS puts it
+and keeps the faster (`launch.placement_trial`), and with each placement forced: the loop pinned to one CPU, and left
 to the OS (`--no-pin`); for each, where a step went, from its processes' own timers
 (`launch.bench.breakdown`). With targets on, the other runs the loop's targets name (BECCA on
 grid1d and arm1d) the same three ways, each beside its target.
@@ -45,8 +45,9 @@ class BenchLoop:
     launch/bench/loop.py.
     """
 
-    steps: int = 5_000
-    """Steps of each measurement."""
+    steps: int = 10_000
+    """Steps of each measurement: `becca run`'s default, so that the default placement's figure
+    holds the placement trial's first seconds (`launch.placement_trial`) as a user's run does."""
     targets: bool = True
     """Also run the targets' other runs (BECCA on grid1d, arm1d with the random agent and with
     BECCA) and print every target beside its figure."""

@@ -34,8 +34,8 @@ RATE_TARGET = 0.9
 class BenchRecord:
     """Messages/s and MB/s the recorder keeps and loses at grid1d's loop rate, with a camera."""
 
-    steps: int = 5_000
-    """Steps of each run."""
+    steps: int = 10_000
+    """Steps of each run: `becca run`'s default, placement trial included."""
     fps: float = 30.0
     """Frame rate of the 320×240 RGB camera-like stream beside the loop (0: no camera run)."""
     keep: Path | None = None
@@ -101,7 +101,7 @@ def _one(steps: int, out: Path | None, camera_fps: float, seed: int = 0) -> dict
 
 
 def bench_record(
-    steps: int = 5000, fps: float = 30.0, keep: Path | None = None, rounds: int = 3
+    steps: int = 10_000, fps: float = 30.0, keep: Path | None = None, rounds: int = 3
 ) -> dict[str, Any]:
     """Runs the measurements and prints them; returns the numbers.
 

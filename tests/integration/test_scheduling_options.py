@@ -71,35 +71,42 @@ def wakeups_per_step(summary: dict) -> float:
     return sum(t["wakeups"] for t in summary["timing"].values()) / summary["steps"]
 
 
-def test_the_default_is_the_fast_path_one_zenoh_thread_each_on_the_placement_it_measured(
+def test_the_default_is_the_fast_path_one_zenoh_thread_each_on_the_placement_it_timed(
     tmp_path,
 ):
+    from launch.placement import MEASURE_FROM_STEPS
+
     log = tmp_path / "run.mcap"
     leases = tmp_path / "leases"  # its own CPU leases: a concurrent test's run holds none of them
     leases.mkdir()
+    steps = MEASURE_FROM_STEPS
     r = becca_ok(
-        "run", "grid1d", "--agent", "random", "--steps", "2000", "--record", str(log), "--json",
-        "--no-progress", env={"TMPDIR": str(leases)},
+        "run", "grid1d", "--agent", "random", "--steps", str(steps), "--record", str(log),
+        "--json", "--no-progress", env={"TMPDIR": str(leases)},
     )  # fmt: skip
     summary = json.loads(r.stdout.strip().splitlines()[-1])
-    assert summary["rewards_received"] == 2000
+    assert summary["rewards_received"] == steps
     stats = last_stats(log)
     loop = ("world", "preprocess", "reward", "agent")
     assert all(stats[n]["zenoh_threads"].keys() == {"app"} for n in loop), stats  # one pool
     assert "tx" in stats["recorder"]["zenoh_threads"]  # a reader's put may wait: tx drains it
     placement = summary["placement"]
-    measured = placement["measured"]
-    assert measured is not None, r.stderr[-3000:]  # the probe's failure, if it failed, is there
-    assert f"{measured['free_us']:.1f} µs where the OS" in r.stderr
-    cpus = {tuple(stats[n]["cpus"]) for n in loop}
-    if placement["loop_cpu"] is not None:  # pinning measured faster: the loop shares one CPU
+    timed = placement["measured"]
+    assert timed is not None, r.stderr[-3000:]  # the trial ran, in the run's first seconds
+    assert timed["pinned_steps_per_s"] > 0 and timed["free_steps_per_s"] > 0
+    assert f"the loop ran {timed['pinned_steps_per_s']:,.0f} steps/s on one CPU" in r.stderr
+    cpus = {tuple(stats[n]["cpus"]) for n in loop}  # as each process ended
+    if placement["loop_cpu"] is not None:  # pinning timed faster: the loop shares one CPU
+        assert timed["pinned_steps_per_s"] > timed["free_steps_per_s"]
         assert cpus == {(placement["loop_cpu"],)}
-        assert "the loop's processes run on CPU" in r.stderr
+        assert f"the launcher keeps it on CPU {placement['loop_cpu']}" in r.stderr
         if len(os.sched_getaffinity(0)) > 1:
             assert placement["loop_cpu"] not in stats["recorder"]["cpus"]  # off the loop's CPU
-    else:  # the OS's placement measured faster: every process may run anywhere
+    else:  # the OS's placement timed faster: every process may run anywhere
+        assert timed["pinned_steps_per_s"] <= timed["free_steps_per_s"]
         assert cpus == {tuple(sorted(os.sched_getaffinity(0)))}
-        assert "the OS places the loop's processes" in r.stderr
+        assert tuple(stats["recorder"]["cpus"]) == tuple(sorted(os.sched_getaffinity(0)))
+        assert "the launcher leaves it to the OS" in r.stderr
 
 
 def test_no_pin_leaves_the_placement_to_the_os_and_gives_the_same_run():

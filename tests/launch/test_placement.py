@@ -1,5 +1,5 @@
 """Where a run's processes run (`launch.placement`): the loop on one Zenoh thread each and one
-leased CPU where a measurement finds that faster, everything else on Zenoh's pools, and what
+leased CPU where a trial on the run finds that faster (`launch.placement_trial`), everything else on Zenoh's pools, and what
 each process's send gate waits for."""
 
 from __future__ import annotations
@@ -7,10 +7,10 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 
 import pytest
 
-from launch.handoff_probe import Handoffs, measure_handoffs
 from launch.launchfile import ProcessSpec, default_spec
 from launch.placement import (
     FAST_MAX_MESSAGE_BYTES,
@@ -21,6 +21,16 @@ from launch.placement import (
     largest_message,
     one_thread_fits,
     place,
+)
+from launch.placement_trial import (
+    CLEAR_AFTER,
+    CLEAR_MARGIN,
+    ORDER,
+    PHASE_MAX_S,
+    PlacementTrial,
+    TrialResult,
+    set_affinity,
+    thread_ids,
 )
 from schemas.interface import Interface
 from schemas.specs import ArraySpec
@@ -94,58 +104,108 @@ def test_concurrent_runs_lease_different_cpus_until_none_is_left(tmp_path):
             lease.release()
 
 
-def test_the_pin_rule_pins_on_busy_cpus_or_dear_handoffs_and_else_leaves_the_loop_to_the_os():
-    assert not Handoffs(busy=0.0, shared_us=8.6, free_us=16.7).pin_helps  # idle: the OS won
-    assert Handoffs(busy=0.95, shared_us=21.0, free_us=39.0).pin_helps  # busy: pinning won
-    assert Handoffs(busy=0.0, shared_us=9.0, free_us=100.0).pin_helps  # a dear wake-up
-    assert "50 % busy" in Handoffs(busy=0.5, shared_us=9.6, free_us=9.7).describe()
+def run_trial(
+    rate: Callable[[bool, float], float], dt: float = 0.02
+) -> tuple[PlacementTrial, list]:
+    """Ticks a trial as a launcher does, every `dt` s, with a run stepping at `rate(pinned, t)`."""
+    trial, moves, pinned, now, steps = PlacementTrial(), [], True, 0.0, 0.0
+    while trial.result is None and now < 60.0:
+        now += dt
+        steps += rate(pinned, now) * dt
+        move = trial.tick(now, int(steps))
+        if move is not None:
+            moves.append(move)
+            pinned = move
+    return trial, moves
+
+
+def test_the_trial_times_both_placements_by_turns_and_keeps_the_faster():
+    for pinned_rate, free_rate in ((2_500.0, 1_800.0), (1_400.0, 1_900.0)):  # clear: half a trial
+        trial, moves = run_trial(lambda pinned, t, a=pinned_rate, b=free_rate: a if pinned else b)
+        assert moves == [*ORDER[:CLEAR_AFTER], pinned_rate > free_rate]  # the phases, the keeper
+        assert trial.result.pinned_steps_per_s == pytest.approx(pinned_rate, rel=0.1)
+        assert trial.result.free_steps_per_s == pytest.approx(free_rate, rel=0.1)
+        assert trial.result.pinned == (pinned_rate > free_rate)
+    for pinned_rate, free_rate in ((2_000.0, 1_900.0), (1_900.0, 2_000.0)):  # close: all of it
+        trial, moves = run_trial(lambda pinned, t, a=pinned_rate, b=free_rate: a if pinned else b)
+        assert moves == [*ORDER, pinned_rate > free_rate]
+        assert trial.result.margin < CLEAR_MARGIN and trial.result.pinned == (
+            pinned_rate > free_rate
+        )
+    assert "2,500 steps/s on one CPU" in TrialResult(2_500.0, 1_800.0).describe()
+
+
+def test_a_steady_drift_falls_on_both_placements_alike():
+    trial, _ = run_trial(lambda pinned, t: 3_000.0 - 200.0 * t)  # an agent that grows
+    r = trial.result
+    assert r.pinned_steps_per_s == pytest.approx(r.free_steps_per_s, rel=0.02), r
+
+
+def test_a_slow_run_counts_enough_steps_per_phase_and_a_stalled_one_still_ends():
+    trial, _ = run_trial(lambda pinned, t: 200.0)  # PHASE_MIN_STEPS take half a second
+    assert trial.result is not None and trial.result.free_steps_per_s == pytest.approx(200, rel=0.1)
+    assert trial.started is not None and trial.phase == len(ORDER) - 1
+    crawl, _ = run_trial(lambda pinned, t: 5.0)  # each phase ends at PHASE_MAX_S
+    assert crawl.result is not None and crawl.phase_start[0] >= (len(ORDER) - 1) * PHASE_MAX_S
+
+
+def test_set_affinity_moves_every_thread_of_a_running_process():
+    cpus = sorted(os.sched_getaffinity(0))
+    child = subprocess.Popen(
+        [sys.executable, "-c", THREADS_THEN_WAIT], stdin=subprocess.PIPE, stdout=subprocess.PIPE
+    )
+    try:
+        assert child.stdout.readline().strip() == b"ready"
+        tids = thread_ids(child.pid)
+        assert len(tids) >= 4  # the main thread and its three
+        set_affinity(child.pid, {cpus[0]})
+        assert all(os.sched_getaffinity(t) == {cpus[0]} for t in tids)
+        set_affinity(child.pid, set(cpus))
+        assert all(os.sched_getaffinity(t) == set(cpus) for t in tids)
+    finally:
+        child.kill()
+        child.wait()
+    assert thread_ids(child.pid) == [] and set_affinity(child.pid, {cpus[0]}) is None  # gone
+
+
+THREADS_THEN_WAIT = """
+import sys, threading
+stop = threading.Event()
+for _ in range(3):
+    threading.Thread(target=stop.wait, daemon=True).start()
+print("ready", flush=True)
+sys.stdin.read()
+"""
 
 
 @pinning
-def test_the_probe_measures_real_handoffs_and_sees_every_cpu_busy_under_a_hog(tmp_path):
-    cpu = min(os.sched_getaffinity(0))
-    idle = measure_handoffs(cpu)
-    assert 0.0 <= idle.busy <= 1.0 and 0.0 < idle.shared_us < 10_000 and 0.0 < idle.free_us
-    hogs = [
-        subprocess.Popen([sys.executable, "-c", "while True: pass"])
-        for _ in os.sched_getaffinity(0)
-    ]
-    try:
-        busy = measure_handoffs(cpu)
-        spec = default_spec("grid1d", "random", 10_000)
-        placed = place(spec, spec.processes, locks=tmp_path)
-    finally:
-        for h in hogs:
-            h.kill()
-            h.wait()
-    try:
-        assert busy.busy >= 0.8 and busy.pin_helps, busy
-        assert placed.handoffs is not None and placed.handoffs.pin_helps
-        assert placed.lease is not None  # so the loop shares one CPU
-        assert placed.args["world"]["cpus"] == [placed.lease.cpu]
-    finally:
-        placed.release()
-
-
-@pinning
-def test_a_measured_placement_pins_exactly_when_its_measurement_says_so(tmp_path):
+def test_a_long_run_starts_pinned_for_its_trial_and_keeps_what_the_trial_found(tmp_path):
     short = default_spec("grid1d", "random", MEASURE_FROM_STEPS - 1)
-    unmeasured = place(short, short.processes, locks=tmp_path)  # over in a second either way
-    assert unmeasured.handoffs is None and unmeasured.lease is None
-    spec = default_spec("grid1d", "random", MEASURE_FROM_STEPS)
-    placed = place(spec, spec.processes, locks=tmp_path)
-    try:
-        assert placed.handoffs is not None and placed.probe_error is None
-        assert (placed.lease is not None) == placed.handoffs.pin_helps
-        cpus = [placed.lease.cpu] if placed.lease is not None else None
-        assert all(placed.args[n].get("cpus") == cpus for n in ("world", "agent"))
-        assert placed.summary()["measured"]["free_us"] == placed.handoffs.free_us
-    finally:
-        placed.release()
+    untried = place(short, short.processes, locks=tmp_path)  # the trial would be most of it
+    assert not untried.trial and untried.lease is None and untried.summary()["measured"] is None
+    for pinned in (True, False):
+        spec = recorded()
+        spec.steps = MEASURE_FROM_STEPS
+        placed = place(spec, spec.processes, locks=tmp_path)
+        try:
+            cpu = placed.lease.cpu
+            assert placed.trial and placed.args["world"]["cpus"] == [cpu]
+            assert placed.movable == {**dict.fromkeys(LOOP, True), "recorder": False}
+            assert placed.cpus(True)["agent"] == {cpu}
+            assert placed.cpus(False)["agent"] == os.sched_getaffinity(0)
+            result = TrialResult(2_000.0, 1_500.0) if pinned else TrialResult(1_500.0, 2_000.0)
+            placed.settle(result)
+            assert not placed.trial and placed.summary()["measured"] == result.as_dict()
+            if pinned:  # kept: a restarted process starts on the loop's CPU too
+                assert placed.summary()["loop_cpu"] == cpu and placed.args["agent"]["cpus"] == [cpu]
+            else:  # let go: the lease is free for the next run, and restarts go anywhere
+                assert placed.lease is None and placed.summary()["loop_cpu"] is None
+                assert all("cpus" not in placed.args[n] for n in [*LOOP, "recorder"])
+                again = CpuLease.take(tmp_path)
+                assert again is not None and again.cpu == cpu
+                again.release()
+        finally:
+            placed.release()
 
 
-@pinning
-def test_a_probe_that_cannot_run_says_why():
-    beyond = max(os.sched_getaffinity(0)) + 1  # a CPU this process may not use
-    with pytest.raises(RuntimeError, match="the hand-off probe failed"):
-        measure_handoffs(beyond)
+LOOP = ("world", "preprocess", "reward", "agent")
