@@ -28,10 +28,11 @@ from pathlib import Path
 from typing import Any
 
 from runtime.node import LAUNCHER_PID_ENV
+from runtime.step_counter import STEP_COUNTER_ENV, StepCounter
 from runtime.zenoh_config import ZenohSettings
 
 from .launchfile import ProcessSpec, RunSpec
-from .placement import PinPolicy, Placement, place
+from .placement import LEAD_MODULE, PinPolicy, Placement, place
 from .placement_trial import PlacementTrial, set_affinity
 
 __all__ = ["Child", "Children", "exit_text"]
@@ -106,6 +107,8 @@ class Children:
         self.placement = Placement()
         """Each process's Zenoh threads, flags and CPU (`spawn_all` takes the CPU's lease)."""
         self._trial = PlacementTrial()
+        self._steps: StepCounter | None = None
+        """The lead world's steps, shared with it while the trial runs."""
         self.all: list[Child] = []
         """The children, in the order of `local` (a restarted one replaces its predecessor)."""
         self.restarts: collections.Counter[str] = collections.Counter()
@@ -125,6 +128,9 @@ class Children:
 
     def done(self) -> None:
         """Deletes the run's restart state and gives its CPU back, once the processes are gone."""
+        if self._steps is not None:
+            self._steps.close()
+            self._steps = None
         if self._state_dir is not None:
             shutil.rmtree(self._state_dir, ignore_errors=True)
         self.placement.release()
@@ -136,6 +142,7 @@ class Children:
         self.placement = place(self.spec, self.local, self.pin)
         placed = self.placement
         if placed.trial:
+            self._steps = StepCounter(self.state_dir() / "lead-world.steps", create=True)
             self.log.info(
                 "the loop's processes start on CPU %d; its first seconds are timed both ways",
                 placed.lease.cpu,
@@ -145,15 +152,15 @@ class Children:
         for p in self.local:
             self.all.append(self.start(p))
 
-    def tick_placement(self, now: float, steps: int) -> None:
-        """Drives the placement trial with the run's `steps` so far (`launch.placement_trial`).
+    def tick_placement(self, now: float) -> None:
+        """Drives the placement trial by the lead world's steps (`launch.placement_trial`).
 
         Moves the loop's processes between its CPU and the OS's placement as the trial says,
         and once it has decided, keeps the faster placement.
         """
-        if not self.placement.trial:
+        if not self.placement.trial or self._steps is None:
             return
-        pinned = self._trial.tick(now, steps)
+        pinned = self._trial.tick(now, self._steps.read() + 1)
         if pinned is not None:
             for c in self.all:
                 cpus = self.placement.cpus(pinned).get(c.name)
@@ -163,6 +170,8 @@ class Children:
         if result is not None:
             cpu = self.placement.lease.cpu if self.placement.lease is not None else None
             self.placement.settle(result)
+            self._steps.close()
+            self._steps = None
             where = f"keeps it on CPU {cpu}" if result.pinned else "leaves it to the OS"
             self.log.info("%s: the launcher %s", result.describe(), where)
 
@@ -189,6 +198,8 @@ class Children:
         """Spawns process `p` (its stderr pumped into the child's `tail`)."""
         env = dict(os.environ, PYTHONUNBUFFERED="1", **{LAUNCHER_PID_ENV: str(os.getpid())})
         env.setdefault("ZENOH_RUNTIME", self.placement.runtime[p.name])
+        if self._steps is not None and p.module == LEAD_MODULE:
+            env[STEP_COUNTER_ENV] = str(self.state_dir() / "lead-world.steps")
         cmd = self.command(p, restart)
         self.log.debug("spawning %s: %s", p.name, " ".join(cmd))
         proc = subprocess.Popen(

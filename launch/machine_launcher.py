@@ -64,9 +64,7 @@ class MachineLauncher:
             process_settings(spec, kids, cfg.machine),
             cfg.echo_logs,
             log,
-            # the placement trial times the run by its rewards, which the supervisor counts for
-            # its own machine's loop: here the OS places the loop, unless pinning is forced
-            "never" if cfg.pin == "measured" else cfg.pin,
+            cfg.pin,
         )
         self.watch = RunWatch(self.keys)
         self.stop_reason: str | None = None
@@ -142,7 +140,8 @@ class MachineLauncher:
 
     def _watch(self) -> None:
         t0 = time.monotonic()
-        while not self.stopped.wait(0.05):
+        while not self.stopped.wait(0.02):
+            self.children.tick_placement(time.monotonic())
             dead = self.children.dead()  # restarts what its policy restarts
             if dead is not None and self.spec.process(dead.name).restart != "never":
                 # the supervisor ignores the token of a process that may come back: say it won't

@@ -43,6 +43,7 @@ __all__ = [
     "PinPolicy",
     "Placement",
     "place",
+    "LEAD_MODULE",
     "LOOP_MODULES",
     "READER_MODULES",
     "ZENOH_RUNTIME",
@@ -210,7 +211,10 @@ def place(
     out = Placement(
         lease=CpuLease.take(locks) if pin != "never" and not short and fast and loop else None
     )
-    out.trial = out.lease is not None and pin == "measured"
+    # the trial times the run by the lead world's steps, so it runs where the world does
+    out.trial = (
+        out.lease is not None and pin == "measured" and LEAD_MODULE in {p.module for p in loop}
+    )
     names = [p.name for p in spec.processes]
     readers = [p.name for p in spec.processes if p.module in READER_MODULES]
     others = (

@@ -17,10 +17,12 @@ machine (`becca bench loop`, `becca run`, medians of interleaved runs):
 A probe that timed hand-offs between two bare processes could see the host but not the run: it
 left the random agent to the OS and pinned handeye, each the slower way. So the launcher starts
 the loop pinned to its leased CPU and, once steps flow, times the run in both placements by
-turns, `PHASE_S` and `PHASE_MIN_STEPS` steps at least each, in the order `ORDER` (a drift in the
-run's own speed, as an agent grows, falls equally on both), then keeps the faster by the median
-of each placement's phases, or after half of them where one is clearly faster
-(`CLEAR_MARGIN`). One phase alone says little here: over half-second phases of one
+turns, counting the lead world's steps in a page it shares with the launcher
+(`runtime.step_counter`: nothing is added to the bus). Each phase holds `PHASE_S` and
+`PHASE_MIN_STEPS` steps at least, in the order `ORDER` (a drift in the run's own speed, as an
+agent grows, falls equally on both); the launcher keeps the faster by the median of each
+placement's phases, or after half of them where one is clearly faster (`CLEAR_MARGIN`). One
+phase alone says little here: over half-second phases of one
 grid1d run with the random agent, pinned 1,224–1,634 steps/s, OS-placed 772–1,372; with BECCA,
 pinned 961–1,319, OS-placed 1,237–1,909. It takes 1–2 s, and the run steps throughout.
 """

@@ -242,10 +242,9 @@ class Launch:
     ready_timeout_s: float | None = None
     """Longest wait for every process to be alive (default: 30 s, or 120 s with --machine)."""
     pin: bool = True
-    """Pin the supervisor's machine's lockstep processes to one free CPU, leased for the run,
-    where the run times faster that way (see `becca run --help`; another machine's launcher
-    leaves its loop to the OS); --no-pin lets the OS place them. A process's own `cpus` in the
-    file wins."""
+    """Pin this machine's lockstep processes to one free CPU, leased for the run, where the run
+    times faster that way (see `becca run --help`; a machine whose loop has no world leaves it
+    to the OS); --no-pin lets the OS place them. A process's own `cpus` in the file wins."""
 
     def spec(self) -> RunSpec:
         """The file's run, with the command line's overrides and recorder."""

@@ -87,8 +87,8 @@ class SupervisorConfig:
     the other machines' too; None: every process here, on the embedded loopback default."""
     pin: PinPolicy = "measured"
     """Whether the lockstep loop's processes share one CPU of this machine, leased for the run so
-    that concurrent runs take different ones: where the run times faster that way (the trial
-    needs the rewards the supervisor counts), always, or never (`launch.placement`)."""
+    that concurrent runs take different ones: where the run times faster that way, always, or
+    never (`launch.placement`)."""
 
 
 def process_settings(
@@ -128,8 +128,6 @@ class Supervisor:
         self.machines_alive: set[str] = set()
         self.machines_seen: set[str] = set()
         self.first_reward = threading.Event()
-        self.rewards = 0
-        """Rewards seen while the placement trial runs (`launch.placement_trial`)."""
         self.done = threading.Event()
         self._lock = threading.Lock()
 
@@ -150,12 +148,9 @@ class Supervisor:
                 self.machines_alive.discard(name)
 
     def _on_reward(self, sample: zenoh.Sample) -> None:
-        """The first reward shows the loop is closed; the next ones time the placement trial."""
-        if self.first_reward.is_set():
-            self.rewards += 1
-        elif self.watch.decode(sample, Reward) is not None:
+        """Only the first reward matters here: it shows the loop is closed."""
+        if self.watch.decode(sample, Reward) is not None:
             self.first_reward.set()
-            self.rewards = 1
 
     def _on_control(self, sample: zenoh.Sample) -> None:
         msg = self.watch.decode(sample, Control)
@@ -315,15 +310,12 @@ class Supervisor:
                 if t_first is None:
                     if self.first_reward.is_set():
                         t_first = now
+                        reward_sub.undeclare()  # the supervisor stays off the per-step path
                         log.info("first step %.2f s after launch", now - t_launch)
                     elif now - last_sent > START_RESEND_S:
                         send("start", seed=self.spec.seed, steps=self.spec.steps)
                         last_sent = now
-                if reward_sub is not None and t_first is not None:
-                    self.children.tick_placement(now, self.rewards)
-                    if not self.children.placement.trial:
-                        reward_sub.undeclare()  # the supervisor stays off the per-step path
-                        reward_sub = None
+                self.children.tick_placement(now)
                 n, recent = self._progress_numbers()
                 if n != last_n:
                     if paused:

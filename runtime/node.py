@@ -49,6 +49,7 @@ from .affinity import pin_to
 from .batch import BATCH_EVERY_S, BATCH_MAX_BYTES, ReaderBatch
 from .gate import SendGate, window_steps
 from .lastsent import LastSent
+from .step_counter import StepCounter
 from .threadstate import keep_thread_state
 from .timing import Timings, cpu_and_wakeups, zenoh_threads
 from .zenoh_config import ZenohSettings, build_config
@@ -240,7 +241,8 @@ class Node:
         self.rejected: collections.Counter[str] = collections.Counter()
         self._reject_by_key: collections.Counter[tuple[str, str]] = collections.Counter()
         self.failure: str | None = None
-        self.last_step = -1
+        self._last_step = -1
+        self._step_counter = StepCounter.from_env()
         self.extra_stats: Callable[[], dict[str, Any]] | None = None
         self.timings = Timings()
         """Hop latency and the time of each message's decode, handler, encode and put."""
@@ -261,6 +263,17 @@ class Node:
         """Work handed over by handlers (`after`), run in order under the lock."""
         self._after_time = self.timings.ring("after")
         self._launcher = _take_launcher_pid()
+
+    @property
+    def last_step(self) -> int:
+        """The last step this process handled (-1 before the first)."""
+        return self._last_step
+
+    @last_step.setter
+    def last_step(self, step: int) -> None:
+        self._last_step = step
+        if self._step_counter is not None:  # the launcher times the run's placement by it
+            self._step_counter.write(step)
 
     def __enter__(self) -> Node:
         for sig in (signal.SIGINT, signal.SIGTERM):
