@@ -46,6 +46,8 @@ TAIL_LINES = 20
 """Lines of a child's stderr kept to explain its death."""
 TERMINATE_WAIT_S = 3.0
 """After SIGTERM, how long a child gets before SIGKILL."""
+STEPS_FILE = "lead-world.steps"
+"""The lead world's step counter in the run's state folder, while the placement trial runs."""
 
 log = logging.getLogger("supervisor")
 
@@ -142,7 +144,7 @@ class Children:
         self.placement = place(self.spec, self.local, self.pin)
         placed = self.placement
         if placed.trial:
-            self._steps = StepCounter(self.state_dir() / "lead-world.steps", create=True)
+            self._steps = StepCounter(self.state_dir() / STEPS_FILE, create=True)
             self.log.info(
                 "the loop's processes start on CPU %d; its first seconds are timed both ways",
                 placed.lease.cpu,
@@ -162,18 +164,18 @@ class Children:
             return
         pinned = self._trial.tick(now, self._steps.read() + 1)
         if pinned is not None:
+            where = self.placement.cpus(pinned)
             for c in self.all:
-                cpus = self.placement.cpus(pinned).get(c.name)
-                if cpus is not None:
-                    set_affinity(c.proc.pid, cpus)
+                if c.name in where:
+                    set_affinity(c.proc.pid, where[c.name])
         result = self._trial.result
         if result is not None:
             cpu = self.placement.lease.cpu if self.placement.lease is not None else None
             self.placement.settle(result)
             self._steps.close()
             self._steps = None
-            where = f"keeps it on CPU {cpu}" if result.pinned else "leaves it to the OS"
-            self.log.info("%s: the launcher %s", result.describe(), where)
+            kept = f"keeps it on CPU {cpu}" if result.pinned else "leaves it to the OS"
+            self.log.info("%s: the launcher %s", result.describe(), kept)
 
     def command(self, p: ProcessSpec, restart: bool = False) -> list[str]:
         """The command line of process `p`: the run's facts, then its own flags."""
@@ -199,7 +201,7 @@ class Children:
         env = dict(os.environ, PYTHONUNBUFFERED="1", **{LAUNCHER_PID_ENV: str(os.getpid())})
         env.setdefault("ZENOH_RUNTIME", self.placement.runtime[p.name])
         if self._steps is not None and p.module == LEAD_MODULE:
-            env[STEP_COUNTER_ENV] = str(self.state_dir() / "lead-world.steps")
+            env[STEP_COUNTER_ENV] = str(self.state_dir() / STEPS_FILE)
         cmd = self.command(p, restart)
         self.log.debug("spawning %s: %s", p.name, " ".join(cmd))
         proc = subprocess.Popen(

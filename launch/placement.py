@@ -17,9 +17,10 @@
   depends on the run's work and on the host's state at the hour, so the loop starts pinned and
   the launcher times the run's first seconds both ways (`launch.placement_trial`), then keeps
   the faster. A run of fewer than `MEASURE_FROM_STEPS` steps would spend most of its time in
-  the trial: the OS places it, untried. It leases the CPU for the run with a lock file, so concurrent
-  runs on one machine take different CPUs; when every CPU is leased the OS places the run. While
-  the loop is pinned, the readers get the other CPUs.
+  the trial, and a machine's loop without the world has no steps to time it by: the OS places
+  them, untried. It leases the CPU for the run with a lock file, so concurrent runs on one
+  machine take different CPUs; when every CPU is leased the OS places the run. While the loop
+  is pinned, the readers get the other CPUs.
 - **What the gate waits for:** every process is given the run's process list (`--expect`),
   and the lockstep world the run's readers (`--readers`).
 """
@@ -207,14 +208,12 @@ def place(
     """
     fast = one_thread_fits(spec)
     loop = [p for p in local if p.module in LOOP_MODULES and "cpus" not in p.args]
-    short = pin == "measured" and spec.steps < MEASURE_FROM_STEPS
-    out = Placement(
-        lease=CpuLease.take(locks) if pin != "never" and not short and fast and loop else None
-    )
-    # the trial times the run by the lead world's steps, so it runs where the world does
-    out.trial = (
-        out.lease is not None and pin == "measured" and LEAD_MODULE in {p.module for p in loop}
-    )
+    short = spec.steps < MEASURE_FROM_STEPS
+    # the trial times the run by the lead world's steps, so it can run only where the world does
+    timed = LEAD_MODULE in {p.module for p in loop}
+    pins = pin == "always" or (pin == "measured" and timed and not short)
+    out = Placement(lease=CpuLease.take(locks) if pins and fast and loop else None)
+    out.trial = out.lease is not None and pin == "measured"
     names = [p.name for p in spec.processes]
     readers = [p.name for p in spec.processes if p.module in READER_MODULES]
     others = (

@@ -183,6 +183,13 @@ def test_a_long_run_starts_pinned_for_its_trial_and_keeps_what_the_trial_found(t
     short = default_spec("grid1d", "random", MEASURE_FROM_STEPS - 1)
     untried = place(short, short.processes, locks=tmp_path)  # the trial would be most of it
     assert not untried.trial and untried.lease is None and untried.summary()["measured"] is None
+    spec = default_spec("grid1d", "random", MEASURE_FROM_STEPS)
+    worldless = [p for p in spec.processes if p.name != "world"]  # a machine without the world
+    unseen = place(spec, worldless, locks=tmp_path)  # no steps here to time it by
+    assert not unseen.trial and unseen.lease is None
+    forced = place(spec, worldless, pin="always", locks=tmp_path)
+    assert forced.lease is not None and not forced.trial
+    forced.release()
     for pinned in (True, False):
         spec = recorded()
         spec.steps = MEASURE_FROM_STEPS
