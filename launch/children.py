@@ -110,7 +110,7 @@ class Children:
         """Each process's Zenoh threads, flags and CPU (`spawn_all` takes the CPU's lease)."""
         self._trial = PlacementTrial()
         self._steps: StepCounter | None = None
-        """The lead world's steps, shared with it while the trial runs."""
+        """The lead world's steps, shared with it while the trial runs (None: no trial now)."""
         self.all: list[Child] = []
         """The children, in the order of `local` (a restarted one replaces its predecessor)."""
         self.restarts: collections.Counter[str] = collections.Counter()
@@ -160,7 +160,7 @@ class Children:
         Moves the loop's processes between its CPU and the OS's placement as the trial says,
         and once it has decided, keeps the faster placement.
         """
-        if not self.placement.trial or self._steps is None:
+        if self._steps is None:  # no trial, or it has decided
             return
         pinned = self._trial.tick(now, self._steps.read() + 1)
         if pinned is not None:
