@@ -36,6 +36,9 @@ class SimConfig:
     """Stop sending anything this many seconds after the first arming (0: never)."""
     mute_for_s: float = 0.0
     """How long the silence lasts."""
+    failsafe_after_s: float = 0.0
+    """Lose the simulated sensors this many seconds after the first arming: say "No valid data
+    from Baro 0" and land, as a starved PX4 SITL's failsafe did (0: never)."""
     report_every_s: float = 5.0
     """Log the setpoint rate received this often while setpoints come."""
     log_level: str = "INFO"

@@ -2,11 +2,12 @@
 
 `Vehicle.start` runs the start-up sequence (wait for the vehicle, ask for telemetry, wait for
 a position estimate, guided mode, arm, take off, fly to the first target), each step checked
-by its COMMAND_ACK, with refusals that time cures retried. A streaming thread then sends
-SET_POSITION_TARGET_LOCAL_NED at `setpoint_hz` whatever the agent does (autopilots leave
-guided control when setpoints stop), walking the setpoint towards the target no faster than
-`max_speed`; every target is checked and clamped into the geofence first. If the agent or the
-link goes silent the failsafe holds, then lands; `land_and_disarm` ends every run.
+by its COMMAND_ACK, with refusals that time cures retried; once armed, a vehicle that leaves
+the guided mode or disarms (the autopilot's failsafe, a pilot) ends it at once. A streaming
+thread then sends SET_POSITION_TARGET_LOCAL_NED at `setpoint_hz` whatever the agent does
+(autopilots leave guided control when setpoints stop), walking the setpoint towards the target
+no faster than `max_speed`; every target is checked and clamped into the geofence first. If the
+agent or the link goes silent the failsafe holds, then lands; `land_and_disarm` ends every run.
 """
 
 from __future__ import annotations
@@ -136,6 +137,9 @@ class Vehicle:
         self.cfg = cfg
         self.abort = abort or threading.Event()
         self._starting = False
+        self._started_at = 0.0
+        self._flying_mode: str | None = None
+        """The guided mode, armed in, that start-up's later steps need the vehicle to keep."""
         self.log = log or logging.getLogger("mavlink")
         self.fence = Geofence(cfg.geofence_low, cfg.geofence_high)
         self.link = MavLink(cfg.address, cfg.baud, self.log)
@@ -187,7 +191,7 @@ class Vehicle:
         """
         t0 = time.monotonic()
         cfg, link = self.cfg, self.link
-        self._starting = True
+        self._starting, self._started_at = True, t0
         try:
             link.wait_heartbeat(cfg.connect_timeout_s)
             self.flavour = flavour_of(link.state.autopilot)
@@ -206,6 +210,7 @@ class Vehicle:
                 time.sleep(PX4_PRESTREAM_S)
             self._retry("set mode", lambda: self.set_mode(self.flavour.guided_mode))
             self._retry("arm", self._arm)
+            self._flying_mode = self.flavour.guided_mode
             self._take_off(altitude)
             above = np.array([*link.state.position[:2], altitude])
             target = self._fenced(check_target(above if first_target is None else first_target))
@@ -216,7 +221,7 @@ class Vehicle:
         except (LinkError, CommandFailed, ValueError) as e:
             raise StartupError(f"vehicle start-up failed: {e}") from None
         finally:
-            self._starting = False
+            self._starting, self._flying_mode = False, None
         with self._lock:
             self._last_target = time.monotonic()
             self._guarding = True
@@ -307,6 +312,8 @@ class Vehicle:
         while not done():
             if self._starting and self.abort.is_set():
                 raise StartupError(f"start-up given up (stopping) before the vehicle could {what}")
+            if self._flying_mode is not None:
+                self._check_still_flying(what)
             if time.monotonic() > deadline:
                 texts = self.link.texts_since(deadline - timeout_s)
                 raise StartupError(
@@ -316,6 +323,23 @@ class Vehicle:
             if self.link.heartbeat_age() > self.cfg.link_timeout_s:
                 raise LinkError(f"vehicle link silent for {self.link.heartbeat_age():.1f} s")
             time.sleep(0.02)
+
+    def _check_still_flying(self, what: str) -> None:
+        """Ends start-up at once where the autopilot left the guided mode or disarmed.
+
+        Its own failsafe does that (a starved PX4 SITL lost its simulated sensors after arming
+        and landed), and so does a pilot's switch; waiting out `flight_timeout_s` then only
+        delays the error, and the autopilot's words are what says why.
+        """
+        s = self.link.state
+        if s.mode == self._flying_mode and s.armed:
+            return
+        change = f"left {self._flying_mode} for {s.mode}" if s.armed else f"disarmed in {s.mode}"
+        texts = self.link.texts_since(self._started_at)
+        raise StartupError(
+            f"the vehicle {change} before it could {what} (its failsafe or a pilot took over)"
+            + (f" (vehicle said: {'; '.join(texts[-5:])})" if texts else "")
+        )
 
     def _airborne(self) -> bool:
         """In the air by the autopilot's landed state, or else by height."""

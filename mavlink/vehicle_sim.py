@@ -10,7 +10,9 @@ take-off with MAV_CMD_NAV_TAKEOFF; position setpoints followed by simple point-m
 setpoints stop; LAND descends and disarms on touch-down. `--autopilot px4` answers as PX4
 instead: OFFBOARD refused unless setpoints are already streaming, take-off by a setpoint, no
 EKF_STATUS_REPORT, and a lost offboard stream switches to LOITER. `--mute-after-s` and `--mute-for-s`
-silence everything it sends for a while (a lost downlink), to test the link's failsafe.
+silence everything it sends for a while (a lost downlink), to test the link's failsafe;
+`--failsafe-after-s` has the autopilot lose its sensors and land on its own, to test a start-up
+that the autopilot breaks off.
 """
 
 from __future__ import annotations
@@ -87,6 +89,8 @@ class VehicleSim:
         self.report_at = 0.0
         self.report_count = 0
         self.estimator_logged = False
+        self.failed = False
+        """Whether the configured sensor failsafe has fired (`--failsafe-after-s`)."""
 
     def now(self) -> float:
         """Seconds since start."""
@@ -310,8 +314,19 @@ class VehicleSim:
         elif msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
             self.send("sys_status", 0, 0, 0, 500, 12600, -1, 90, 0, 0, 0, 0, 0, 0)
 
+    def sensor_failsafe(self) -> None:
+        """The configured sensor loss: once, that long after the first arming, say so and land."""
+        c = self.cfg
+        if self.failed or not c.failsafe_after_s or not self.armed_at:
+            return
+        if time.monotonic() - self.armed_at >= c.failsafe_after_s:
+            self.failed = True
+            self.text(mavlink.MAV_SEVERITY_CRITICAL, "Preflight Fail: No valid data from Baro 0")
+            self.set_mode("LAND")
+
     def tick(self) -> None:
         """Sends whatever is due and reports the setpoint rate."""
+        self.sensor_failsafe()
         now = self.now()
         if now >= self.next_heartbeat:
             self.next_heartbeat = now + HEARTBEAT_S

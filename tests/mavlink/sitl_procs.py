@@ -6,7 +6,8 @@ checkout; `sitl_binary` skips the test with the variable's name when neither exi
 it instead under `BECCA_SITL_REQUIRED`, as in CI). Every
 test starts its own autopilot in a fresh temporary directory with an instance number no other
 test (or other pytest process on the machine) holds: each process starts its search at a place
-set by its pid and xdist worker, and a number whose ports are taken is passed over. `Observer` is a second
+set by its pid and xdist worker, a number whose ports are taken is passed over, and the number
+is held with a lock file until the autopilot stops. `Observer` is a second
 MAVLink link to the vehicle (ArduCopter's SERIAL1), never a ground station, so it shows what
 the autopilot itself reports without taking part in its GCS failsafe.
 """
@@ -14,6 +15,7 @@ the autopilot itself reports without taking part in its GCS failsafe.
 from __future__ import annotations
 
 import collections
+import fcntl
 import itertools
 import os
 import shutil
@@ -25,7 +27,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import pytest
@@ -67,6 +69,8 @@ ARDUCOPTER_INSTANCES = range(10, 60)
 """ArduCopter instances (TCP 5860 to 6353), clear of the usual 0."""
 STOP_S = 10.0
 """Wait after SIGTERM before SIGKILL."""
+LOCK_DIR = Path("/tmp")
+"""Where the instance numbers' lock files are: one place for every test process of the machine."""
 
 _counter = itertools.count()
 
@@ -94,27 +98,48 @@ def _free(port: int, kind: int) -> bool:
     return True
 
 
-def instance_number(ports: Callable[[int], list[tuple[int, int]]], candidates: range) -> int:
+def instance_number(
+    ports: Callable[[int], list[tuple[int, int]]], candidates: range, autopilot: str
+) -> tuple[int, IO[bytes]]:
     """An instance number whose ports are all free, each process starting at its own place.
+
+    Free ports alone do not reserve a number: two workers once chose PX4 instance 2 within the
+    same second, before either PX4 had bound its ports, and the second said "PX4 server already
+    running for instance 2". So each number is also taken with an exclusive lock on a file of
+    its own, held until the autopilot stops (the kernel drops it with a killed test process).
 
     Args:
         ports: The (port, socket kind) pairs instance N opens.
         candidates: The numbers to hand out.
+        autopilot: Names its lock files (`/tmp/becca-sitl-AUTOPILOT-N.lock`).
+
+    Returns:
+        The number and its open lock file: close it once the autopilot has stopped.
     """
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw")
     start = os.getpid() * 7 + int(worker or 0) * 3 + next(_counter)
     for k in range(len(candidates)):
         n = candidates[(start + k) % len(candidates)]
+        lock = (LOCK_DIR / f"becca-sitl-{autopilot}-{n}.lock").open("ab")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            lock.close()
+            continue
         if all(_free(p, kind) for p, kind in ports(n)):
-            return n
+            return n, lock
+        lock.close()
     raise RuntimeError(f"no SITL instance number in {candidates} has its ports free")
 
 
 class SitlProcess(Proc):
     """An autopilot process, stopped by its pid: SIGTERM, then SIGKILL."""
 
+    lock: IO[bytes]
+    """The lock on its instance number (`instance_number`), given up once it has stopped."""
+
     def stop(self) -> int:
-        """Stops it and returns its exit code."""
+        """Stops it, gives up its instance number, and returns its exit code."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
         try:
@@ -122,6 +147,8 @@ class SitlProcess(Proc):
         except subprocess.TimeoutExpired:
             self.proc.kill()
             return self.proc.wait()
+        finally:
+            self.lock.close()
 
 
 class ArduCopter(SitlProcess):
@@ -132,9 +159,10 @@ class ArduCopter(SitlProcess):
 
     def __init__(self, binary: Path, workdir: Path, *params: tuple[str, float]) -> None:
         """Starts it; `params` are written to a second defaults file (e.g. FS_GCS_ENABLE)."""
-        self.n = instance_number(
+        self.n, self.lock = instance_number(
             lambda n: [(ARDUCOPTER_BASE_PORT + 10 * n + k, socket.SOCK_STREAM) for k in (0, 2, 3)],
             ARDUCOPTER_INSTANCES,
+            "arducopter",
         )
         self.serial0 = f"tcp:127.0.0.1:{ARDUCOPTER_BASE_PORT + 10 * self.n}"
         self.serial1 = f"tcp:127.0.0.1:{ARDUCOPTER_BASE_PORT + 10 * self.n + 2}"
@@ -157,12 +185,13 @@ class Px4Sih(SitlProcess):
 
     def __init__(self, folder: Path, workdir: Path) -> None:
         """Starts it from a private copy of the folder's module links, then waits for it."""
-        self.n = instance_number(
+        self.n, self.lock = instance_number(
             lambda n: [
                 (PX4_OFFBOARD_PORT + n, socket.SOCK_DGRAM),
                 (PX4_LOCAL_PORT + n, socket.SOCK_DGRAM),
             ],  # fmt: skip
             PX4_INSTANCES,
+            "px4",
         )
         self.address = f"udpin:0.0.0.0:{PX4_OFFBOARD_PORT + self.n}"
         tree = _px4_tree(folder, workdir / "px4")

@@ -15,7 +15,7 @@ import pytest
 
 from mavlink.autopilot import RetryPolicy
 from mavlink.failsafe import FailsafeState
-from mavlink.vehicle import Vehicle, VehicleConfig
+from mavlink.vehicle import StartupError, Vehicle, VehicleConfig
 
 pytestmark = pytest.mark.slow
 
@@ -117,3 +117,22 @@ def test_px4_startup_streams_before_offboard_and_lands(vehicle_sim, caplog):
         time.sleep(1.0)  # PX4 leaves OFFBOARD after about 1 s without setpoints
         assert v.setpoints_sent - sent0 >= 7, "the stream goes on with no agent target"
     sim.wait_for("disarmed after landing")
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_startup_ends_at_once_when_the_autopilot_lands_on_its_own(vehicle_sim, autopilot):
+    # a starved PX4 SITL lost its sensors right after arming and landed: start-up used to wait
+    # out its whole flight timeout (30 s) before it said why
+    sim = vehicle_sim(
+        "udp", "--autopilot", autopilot, "--estimator-delay-s", "0.3", "--arm-delay-s", "0",
+        "--failsafe-after-s", "0.3",
+    )  # fmt: skip
+    with vehicle(sim.address) as v:
+        t0 = time.monotonic()
+        with pytest.raises(StartupError) as failed:
+            v.start(2.0)
+        waited = time.monotonic() - t0
+    guided = "OFFBOARD" if autopilot == "px4" else "GUIDED"
+    assert f"left {guided} for LAND" in str(failed.value), failed.value
+    assert "No valid data from Baro 0" in str(failed.value), failed.value
+    assert waited < v.cfg.flight_timeout_s / 3, waited
