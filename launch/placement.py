@@ -44,6 +44,7 @@ __all__ = [
     "PinPolicy",
     "Placement",
     "place",
+    "take_lock",
     "LEAD_MODULE",
     "LOOP_MODULES",
     "READER_MODULES",
@@ -105,6 +106,24 @@ def one_thread_fits(spec: RunSpec) -> bool:
     return largest_message(interface(spec.task)) <= FAST_MAX_MESSAGE_BYTES
 
 
+def take_lock(path: Path) -> int | None:
+    """An exclusive `flock` on `path` (made if missing): its descriptor, to close to give it up.
+
+    None where another process holds it, or the file is another user's (theirs to take). The OS
+    drops the lock when its holder exits, however it exits.
+    """
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
 class CpuLease:
     """One CPU of this machine for one run's loop, held with a lock file until `release`.
 
@@ -123,16 +142,9 @@ class CpuLease:
             return None
         folder = folder or Path(tempfile.gettempdir())
         for cpu in sorted(os.sched_getaffinity(0)):
-            try:
-                fd = os.open(folder / f"{LOCK_PREFIX}{cpu}.lock", os.O_RDWR | os.O_CREAT, 0o666)
-            except OSError:  # another user's lock file: that CPU is theirs to lease
-                continue
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                os.close(fd)
-                continue
-            return cls(cpu, fd)
+            fd = take_lock(folder / f"{LOCK_PREFIX}{cpu}.lock")
+            if fd is not None:
+                return cls(cpu, fd)
         return None
 
     def release(self) -> None:

@@ -5,10 +5,10 @@ transport, (b) as separate processes over Zenoh, as `becca run` starts them, and
 Zenoh ping-pong over the same four hops as the loop's critical path, and prints steps/s for each
 and the per-step transport overhead of (b) over (a) against the raw floor (c). (b) runs as `becca
 run` does by default, which times the run's first seconds on one CPU and where the OS puts it
-and keeps the faster (`launch.placement_trial`), and with each placement forced: the loop pinned to one CPU, and left
-to the OS (`--no-pin`); for each, where a step went, from its processes' own timers
-(`launch.bench.breakdown`). With targets on, the other runs the loop's targets name (BECCA on
-grid1d and arm1d) the same three ways, each beside its target.
+and keeps the faster (`launch.placement_trial`), and with each placement forced: the loop
+pinned to one CPU, and left to the OS (`--no-pin`); for each, where a step went, from its
+processes' own timers (`launch.bench.breakdown`). With targets on, the other runs the loop's
+targets name (BECCA on grid1d and arm1d) the same three ways, each beside its target.
 """
 
 from __future__ import annotations

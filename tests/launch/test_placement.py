@@ -1,6 +1,6 @@
 """Where a run's processes run (`launch.placement`): the loop on one Zenoh thread each and one
-leased CPU where a trial on the run finds that faster (`launch.placement_trial`), everything else on Zenoh's pools, and what
-each process's send gate waits for."""
+leased CPU where a trial on the run finds that faster (`launch.placement_trial`), everything
+else on Zenoh's pools, and what each process's send gate waits for."""
 
 from __future__ import annotations
 

@@ -15,7 +15,6 @@ the autopilot itself reports without taking part in its GCS failsafe.
 from __future__ import annotations
 
 import collections
-import fcntl
 import itertools
 import os
 import shutil
@@ -27,12 +26,13 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 import pytest
 from sim_procs import ROOT, Proc
 
+from launch.placement import take_lock
 from mavlink.frames import ned_to_enu
 from mavlink.mav import mavlink, mavutil
 from mavlink.vehicle import Vehicle, VehicleConfig
@@ -100,7 +100,7 @@ def _free(port: int, kind: int) -> bool:
 
 def instance_number(
     ports: Callable[[int], list[tuple[int, int]]], candidates: range, autopilot: str
-) -> tuple[int, IO[bytes]]:
+) -> tuple[int, int]:
     """An instance number whose ports are all free, each process starting at its own place.
 
     Free ports alone do not reserve a number: two workers once chose PX4 instance 2 within the
@@ -114,29 +114,26 @@ def instance_number(
         autopilot: Names its lock files (`/tmp/becca-sitl-AUTOPILOT-N.lock`).
 
     Returns:
-        The number and its open lock file: close it once the autopilot has stopped.
+        The number and its lock's descriptor: close it once the autopilot has stopped.
     """
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw")
     start = os.getpid() * 7 + int(worker or 0) * 3 + next(_counter)
     for k in range(len(candidates)):
         n = candidates[(start + k) % len(candidates)]
-        lock = (LOCK_DIR / f"becca-sitl-{autopilot}-{n}.lock").open("ab")
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            lock.close()
+        lock = take_lock(LOCK_DIR / f"becca-sitl-{autopilot}-{n}.lock")
+        if lock is None:
             continue
         if all(_free(p, kind) for p, kind in ports(n)):
             return n, lock
-        lock.close()
+        os.close(lock)
     raise RuntimeError(f"no SITL instance number in {candidates} has its ports free")
 
 
 class SitlProcess(Proc):
     """An autopilot process, stopped by its pid: SIGTERM, then SIGKILL."""
 
-    lock: IO[bytes]
-    """The lock on its instance number (`instance_number`), given up once it has stopped."""
+    lock: int
+    """The lock's descriptor on its instance number (`instance_number`), given up once it has stopped."""
 
     def stop(self) -> int:
         """Stops it, gives up its instance number, and returns its exit code."""
@@ -148,7 +145,7 @@ class SitlProcess(Proc):
             self.proc.kill()
             return self.proc.wait()
         finally:
-            self.lock.close()
+            os.close(self.lock)
 
 
 class ArduCopter(SitlProcess):
@@ -162,7 +159,7 @@ class ArduCopter(SitlProcess):
         self.n, self.lock = instance_number(
             lambda n: [(ARDUCOPTER_BASE_PORT + 10 * n + k, socket.SOCK_STREAM) for k in (0, 2, 3)],
             ARDUCOPTER_INSTANCES,
-            "arducopter",
+            self.name,
         )
         self.serial0 = f"tcp:127.0.0.1:{ARDUCOPTER_BASE_PORT + 10 * self.n}"
         self.serial1 = f"tcp:127.0.0.1:{ARDUCOPTER_BASE_PORT + 10 * self.n + 2}"
@@ -191,7 +188,7 @@ class Px4Sih(SitlProcess):
                 (PX4_LOCAL_PORT + n, socket.SOCK_DGRAM),
             ],  # fmt: skip
             PX4_INSTANCES,
-            "px4",
+            self.name,
         )
         self.address = f"udpin:0.0.0.0:{PX4_OFFBOARD_PORT + self.n}"
         tree = _px4_tree(folder, workdir / "px4")
