@@ -132,8 +132,10 @@ def instance_number(
 class SitlProcess(Proc):
     """An autopilot process, stopped by its pid: SIGTERM, then SIGKILL."""
 
-    lock: int
-    """The lock's descriptor on its instance number (`instance_number`), given up once it has stopped."""
+    lock: int | None
+    """The lock's descriptor on its instance number (`instance_number`), given up once it has
+    stopped (None after: `stop` may be called again, and a descriptor closed twice could close
+    another file's)."""
 
     def stop(self) -> int:
         """Stops it, gives up its instance number, and returns its exit code."""
@@ -145,7 +147,9 @@ class SitlProcess(Proc):
             self.proc.kill()
             return self.proc.wait()
         finally:
-            os.close(self.lock)
+            if self.lock is not None:
+                os.close(self.lock)
+                self.lock = None
 
 
 class ArduCopter(SitlProcess):
