@@ -24,22 +24,24 @@ the oracle's score; Taxi +0.017; FrozenLake +0.013; grid2d 0.85; arm1d 1.00; ima
 Optimism's cost in MountainCar, measured and left as it is: at the end of seed 0's run an
 untried cause of a bin the car had reached 3 times in 30,000 steps was still promised the flag
 every step (99), and the least chance of getting there lifted every plan (the planner's mean
-value +1.6 over the last quarter, the return the agent then collected -0.8). Each fix tried
-cost other tasks more than it gave (30,000 steps in-process, seeds 0-4 unless said):
-promising the reward rate of the best return collected over 459 steps instead of the best
-reward (MountainCar -0.0067 to -0.0062, but Taxi +0.0146 to +0.0124, visual_search +0.977 to
-+0.950, cue +0.182 to +0.139, Acrobot -0.0016 to -0.0047); optimism capped at 2 once a reward
-above 0 came (MountainCar seeds 0-9 -0.0076 to -0.0057, Acrobot -0.0037 to -0.0046); the
-untried causes of a situation fading while the agent is elsewhere, by exp(-steps / 2000)
-(MountainCar -0.0044 beside the two changes below, but Taxi's seed 1 -0.061, under its floor,
-and CartPole 0.93 to 0.91); a TD(lambda) correction of every pair by the returns its plans
-collected (MountainCar seed 0 -0.0081 to -0.0093). Two changes outside the planner together
-made MountainCar adequate and were not kept either: restlessness at a tenth once a reward above
-0 came (`exploration.py`) with no "no action" cause in a discrete Gymnasium space (there it is
-a copy of the default action's channel) gave MountainCar -0.0042 (0.70), Acrobot -0.0030 and
-grid1d_noise +0.783, but FrozenLake +0.0057 (0.44: seeds 1 and 3 circle the safe row),
-Blackjack -0.0446 (under DQN's -0.035) and MountainCarContinuous +0.0030 (0.28, its first
-flags came from the holds). Restlessness at a quarter once rewarded, alone: MountainCar -0.0059.
+value +1.6 over the last quarter, the return the agent then collected -0.8). Each fix tried cost
+other tasks more than it gave (30,000 steps in-process, seeds 0-4 unless said): promising no
+more than the best return collected over 459 steps (the best reward once at least), with the
+fading hope on top, instead of the best reward forever (MountainCar -0.0067 to -0.0062, but Taxi
++0.0146 to +0.0124, visual_search +0.977 to +0.950, cue +0.182 to +0.139, Acrobot -0.0016 to
+-0.0047; without the hope handeye fell from +0.879 to +0.2 on two seeds; promising that return's
+rate forever, visual_search +0.928); optimism capped at 2 once a reward above 0 came
+(MountainCar seeds 0-9 -0.0076 to -0.0057, Acrobot -0.0037 to -0.0046); the untried causes of a
+situation fading while the agent is elsewhere, by exp(-steps / 2000) (MountainCar -0.0044 beside
+the two changes below, restlessness at a quarter, but Taxi's seed 1 -0.061, under its floor, and
+CartPole 0.93 to 0.91); a TD(lambda) correction of every pair by the returns its plans collected
+(MountainCar seed 0 -0.0081 to -0.0093). Two changes outside the planner together made
+MountainCar adequate and were not kept either: restlessness at a tenth once a reward above 0
+came (`exploration.py`) with no "no action" cause in a discrete Gymnasium space (there it is a
+copy of the default action's channel) gave MountainCar -0.0042 (0.70), Acrobot -0.0030 and
+grid1d_noise +0.783, but FrozenLake +0.0057 (0.44: seeds 1 and 3 circle the safe row), Blackjack
+-0.0446 (under DQN's -0.035) and MountainCarContinuous +0.0030 (0.28, its first flags came from
+the holds). Restlessness at a quarter once rewarded, alone: MountainCar -0.0059.
 
 Retries (`retry_scale`): in a situation visited N times where some cause has had several effects
 (`Model.branches`), a cause stays valued by optimism until it has been tried retry_scale *
